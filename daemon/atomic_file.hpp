@@ -1,0 +1,22 @@
+// Writing files so that a reader sees either the old content or the whole new content,
+// never a torn file: write a temporary file beside the target, fsync it, rename it over the
+// target, fsync the directory.
+#pragma once
+
+#include <filesystem>
+#include <string_view>
+
+namespace quadcrl::daemon {
+
+// Throws std::system_error naming the path and the failed call (ENOSPC on a full disk, ...);
+// the previous file, if any, is left untouched and the temporary file removed.
+void write_file_atomically(const std::filesystem::path& path, std::string_view content);
+
+// A temporary name in the same directory as `path`, for writers (like gnuplot) that need
+// to write the file themselves before it is renamed into place.
+std::filesystem::path temporary_sibling(const std::filesystem::path& path);
+
+// Renames `from` over `to` and fsyncs the directory; throws std::system_error.
+void commit_file(const std::filesystem::path& from, const std::filesystem::path& to);
+
+}  // namespace quadcrl::daemon

@@ -1,0 +1,30 @@
+// quadcrl — the command-line client.
+//
+// Exit codes: 0 success; 1 a runtime failure (I/O, a failed tool); 2 bad input (options,
+// configuration, files), with the reason on stderr.
+#include <cstdio>
+#include <exception>
+#include <stdexcept>
+#include <system_error>
+
+#include <CLI/CLI.hpp>
+
+#include "daemon/fly_command.hpp"
+
+int main(int argc, char** argv) {
+  CLI::App app{"quadcrl — learn quadcopter maneuvers (client)"};
+  app.require_subcommand(1);
+  quadcrl::daemon::add_fly_command(app);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  } catch (const std::invalid_argument& e) {
+    std::fprintf(stderr, "quadcrl: error: %s\n", e.what());
+    return 2;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "quadcrl: error: %s\n", e.what());
+    return 1;
+  }
+  return 0;
+}
