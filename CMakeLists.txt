@@ -30,6 +30,8 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(ODE REQUIRED IMPORTED_TARGET ode>=0.16)
 
 add_subdirectory(sim)
+add_subdirectory(policy)
+add_subdirectory(workers)
 add_subdirectory(daemon)
 
 include(CTest)

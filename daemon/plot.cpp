@@ -7,9 +7,13 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "daemon/atomic_file.hpp"
+#include "policy/atomic_file.hpp"
 
 namespace quadcrl::daemon {
+
+using policy::commit_file;
+using policy::temporary_sibling;
+using policy::write_file_atomically;
 
 namespace {
 

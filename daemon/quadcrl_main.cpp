@@ -9,12 +9,16 @@
 
 #include <CLI/CLI.hpp>
 
+#include "daemon/eval_command.hpp"
 #include "daemon/fly_command.hpp"
+#include "daemon/train_command.hpp"
 
 int main(int argc, char** argv) {
   CLI::App app{"quadcrl — learn quadcopter maneuvers (client)"};
   app.require_subcommand(1);
   quadcrl::daemon::add_fly_command(app);
+  quadcrl::daemon::add_train_command(app);
+  quadcrl::daemon::add_eval_command(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -9,6 +9,8 @@ add_library(quadcrl_sim
   disturbance.cpp
   quad_task.cpp
   baseline_controllers.cpp
+  cartpole.cpp
+  env_factory.cpp
   flight_metrics.cpp
   flight_runner.cpp
 )

@@ -29,3 +29,10 @@ add_dependencies(client_test quadcrl)
 if(QUADCRL_BUILD_BENCHMARKS)
   add_subdirectory(bench)
 endif()
+
+set(QUADCRL_TEST_LIBS quadcrl_policy)
+quadcrl_test(policy_test
+  policy/gaussian_policy_test.cpp
+  policy/network_test.cpp
+)
+target_compile_options(policy_test PRIVATE -Wno-maybe-uninitialized)

@@ -10,7 +10,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
-#include "daemon/atomic_file.hpp"
+#include "policy/atomic_file.hpp"
 
 namespace {
 
@@ -108,11 +108,11 @@ TEST(AtomicFile, FailureLeavesThePreviousFileIntact) {
   const auto dir = std::filesystem::temp_directory_path() / ("quadcrl_atomic_test_" + std::to_string(::getpid()));
   std::filesystem::create_directories(dir);
   const auto file = dir / "f.txt";
-  quadcrl::daemon::write_file_atomically(file, "first");
-  quadcrl::daemon::write_file_atomically(file, "second");
+  quadcrl::policy::write_file_atomically(file, "first");
+  quadcrl::policy::write_file_atomically(file, "second");
   std::ifstream in(file);
   EXPECT_EQ(std::string(std::istreambuf_iterator<char>(in), {}), "second");
-  EXPECT_THROW(quadcrl::daemon::write_file_atomically(dir / "missing" / "f.txt", "x"), std::system_error);
+  EXPECT_THROW(quadcrl::policy::write_file_atomically(dir / "missing" / "f.txt", "x"), std::system_error);
   std::filesystem::remove_all(dir);
 }
 

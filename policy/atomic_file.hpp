@@ -6,7 +6,7 @@
 #include <filesystem>
 #include <string_view>
 
-namespace quadcrl::daemon {
+namespace quadcrl::policy {
 
 // Throws std::system_error naming the path and the failed call (ENOSPC on a full disk, ...);
 // the previous file, if any, is left untouched and the temporary file removed.
@@ -19,4 +19,4 @@ std::filesystem::path temporary_sibling(const std::filesystem::path& path);
 // Renames `from` over `to` and fsyncs the directory; throws std::system_error.
 void commit_file(const std::filesystem::path& from, const std::filesystem::path& to);
 
-}  // namespace quadcrl::daemon
+}  // namespace quadcrl::policy

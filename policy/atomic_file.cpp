@@ -1,4 +1,4 @@
-#include "daemon/atomic_file.hpp"
+#include "policy/atomic_file.hpp"
 
 #include <fcntl.h>
 #include <unistd.h>
@@ -7,7 +7,7 @@
 #include <string>
 #include <system_error>
 
-namespace quadcrl::daemon {
+namespace quadcrl::policy {
 
 namespace {
 
@@ -67,4 +67,4 @@ void write_file_atomically(const std::filesystem::path& path, std::string_view c
   commit_file(tmp, path);
 }
 
-}  // namespace quadcrl::daemon
+}  // namespace quadcrl::policy

@@ -1,0 +1,26 @@
+// Progress of a training run on stderr: a redrawn bar on a terminal, plain lines (at most
+// one every few seconds) when stderr is a file or pipe.
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+
+#include "workers/serial_trainer.hpp"
+
+namespace quadcrl::daemon {
+
+class ProgressBar {
+ public:
+  ProgressBar(std::int64_t total_steps, std::int64_t start_steps, double max_seconds);
+  void update(const workers::UpdateReport& report);
+  void finish();
+
+ private:
+  std::int64_t total_steps_, start_steps_;
+  double max_seconds_;
+  bool terminal_;
+  std::chrono::steady_clock::time_point start_, last_line_;
+  bool drawn_ = false;
+};
+
+}  // namespace quadcrl::daemon

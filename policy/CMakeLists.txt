@@ -1,0 +1,15 @@
+add_library(quadcrl_policy
+  atomic_file.cpp
+  checkpoint.cpp
+  gae.cpp
+  gaussian_policy.cpp
+  network.cpp
+  observation_normalizer.cpp
+  trpo.cpp
+  value_function.cpp
+)
+target_include_directories(quadcrl_policy PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(quadcrl_policy PUBLIC Eigen3::Eigen)
+# GCC 12 reports false "maybe uninitialized" warnings inside Eigen's AVX-512 kernels
+# (gcc bug 105593); they say nothing about this code.
+target_compile_options(quadcrl_policy PRIVATE -Wno-maybe-uninitialized)

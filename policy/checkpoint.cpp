@@ -1,0 +1,206 @@
+#include "policy/checkpoint.hpp"
+
+#include <cstring>
+#include <fstream>
+#include <sstream>
+#include <stdexcept>
+
+#include <boost/crc.hpp>
+
+#include "policy/atomic_file.hpp"
+
+namespace quadcrl::policy {
+
+namespace {
+
+constexpr char kMagic[8] = {'Q', 'C', 'R', 'L', 'C', 'K', 'P', 'T'};
+constexpr std::size_t kMaxTaskName = 256;
+constexpr std::int64_t kMaxParameters = std::int64_t{1} << 28;
+
+std::uint32_t crc32(const char* data, std::size_t n) {
+  boost::crc_32_type crc;
+  crc.process_bytes(data, n);
+  return crc.checksum();
+}
+
+class Writer {
+ public:
+  template <class T>
+  void put(const T& v) {
+    static_assert(std::is_trivially_copyable_v<T>);
+    out_.append(reinterpret_cast<const char*>(&v), sizeof v);
+  }
+  void put_string(const std::string& s) {
+    put(static_cast<std::uint32_t>(s.size()));
+    out_.append(s);
+  }
+  void put_floats(const std::vector<float>& v) {
+    put(static_cast<std::int64_t>(v.size()));
+    out_.append(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(float));
+  }
+  void put_doubles(const Eigen::VectorXd& v) {
+    put(static_cast<std::int64_t>(v.size()));
+    out_.append(reinterpret_cast<const char*>(v.data()), static_cast<std::size_t>(v.size()) * sizeof(double));
+  }
+  std::string& bytes() { return out_; }
+
+ private:
+  std::string out_;
+};
+
+class Reader {
+ public:
+  Reader(const std::string& bytes, std::size_t end) : bytes_(bytes), end_(end) {}
+  template <class T>
+  T get() {
+    T v;
+    std::memcpy(&v, take(sizeof v), sizeof v);
+    return v;
+  }
+  std::string get_string() {
+    const auto n = get<std::uint32_t>();
+    if (n > kMaxTaskName) throw std::runtime_error("task name too long");
+    return std::string(take(n), n);
+  }
+  std::vector<float> get_floats() {
+    const std::int64_t n = get<std::int64_t>();
+    if (n < 0 || n > kMaxParameters) throw std::runtime_error("implausible parameter count");
+    std::vector<float> v(static_cast<std::size_t>(n));
+    std::memcpy(v.data(), take(v.size() * sizeof(float)), v.size() * sizeof(float));
+    return v;
+  }
+  Eigen::VectorXd get_doubles() {
+    const std::int64_t n = get<std::int64_t>();
+    if (n < 0 || n > 4096) throw std::runtime_error("implausible normaliser size");
+    Eigen::VectorXd v(n);
+    std::memcpy(v.data(), take(static_cast<std::size_t>(n) * sizeof(double)), static_cast<std::size_t>(n) * sizeof(double));
+    return v;
+  }
+  bool done() const { return at_ == end_; }
+
+ private:
+  const char* take(std::size_t n) {
+    if (n > end_ - at_) throw std::runtime_error("truncated");
+    const char* p = bytes_.data() + at_;
+    at_ += n;
+    return p;
+  }
+  const std::string& bytes_;
+  std::size_t end_, at_ = 0;
+};
+
+void put_network(Writer& w, const NetworkSpec& s) {
+  w.put(static_cast<std::int32_t>(s.trunk));
+  w.put(static_cast<std::int32_t>(s.input_size));
+  w.put(static_cast<std::int32_t>(s.hidden_size));
+  w.put(static_cast<std::int32_t>(s.trunk_size));
+  w.put(static_cast<std::int32_t>(s.output_size));
+}
+
+NetworkSpec get_network(Reader& r) {
+  NetworkSpec s;
+  const auto trunk = r.get<std::int32_t>();
+  if (trunk != static_cast<int>(Trunk::kLstm) && trunk != static_cast<int>(Trunk::kMlp))
+    throw std::runtime_error("unknown network type");
+  s.trunk = static_cast<Trunk>(trunk);
+  s.input_size = r.get<std::int32_t>();
+  s.hidden_size = r.get<std::int32_t>();
+  s.trunk_size = r.get<std::int32_t>();
+  s.output_size = r.get<std::int32_t>();
+  s.validate();
+  return s;
+}
+
+}  // namespace
+
+std::string serialize_checkpoint(const Checkpoint& c) {
+  Writer w;
+  w.bytes().append(kMagic, sizeof kMagic);
+  w.put(kCheckpointVersion);
+  w.put_string(c.task);
+  put_network(w, c.policy.network());
+  w.put(static_cast<std::int32_t>(c.policy.action_size));
+  w.put(static_cast<std::int32_t>(c.policy.sigma_head));
+  w.put(c.policy.initial_sigma);
+  w.put(c.policy.sigma_floor);
+  put_network(w, c.value);
+  w.put_floats(c.theta);
+  w.put_floats(c.phi);
+  w.put(c.normalizer.count());
+  w.put_doubles(c.normalizer.mean());
+  w.put_doubles(c.normalizer.sum_of_squares());
+  w.put(c.counters.env_steps);
+  w.put(c.counters.updates);
+  w.put(c.counters.episodes);
+  w.put(c.counters.wall_s);
+  w.put(crc32(w.bytes().data(), w.bytes().size()));
+  return std::move(w.bytes());
+}
+
+Checkpoint parse_checkpoint(const std::string& bytes) {
+  if (bytes.size() < sizeof kMagic + 8 || std::memcmp(bytes.data(), kMagic, sizeof kMagic) != 0)
+    throw std::runtime_error("not a quadcrl checkpoint (bad magic)");
+  const std::size_t body = bytes.size() - sizeof(std::uint32_t);
+  std::uint32_t stored_crc;
+  std::memcpy(&stored_crc, bytes.data() + body, sizeof stored_crc);
+  std::uint32_t version;
+  std::memcpy(&version, bytes.data() + sizeof kMagic, sizeof version);
+  if (version != kCheckpointVersion)
+    throw std::runtime_error("checkpoint format version " + std::to_string(version) + ", this build reads version " +
+                             std::to_string(kCheckpointVersion));
+  if (crc32(bytes.data(), body) != stored_crc) throw std::runtime_error("damaged (CRC-32 mismatch)");
+
+  Reader r(bytes, body);
+  r.get<std::uint64_t>();  // magic
+  r.get<std::uint32_t>();  // version
+  Checkpoint c;
+  c.task = r.get_string();
+  const NetworkSpec policy_net = get_network(r);
+  c.policy.trunk = policy_net.trunk;
+  c.policy.observation_size = policy_net.input_size;
+  c.policy.hidden_size = policy_net.hidden_size;
+  c.policy.trunk_size = policy_net.trunk_size;
+  c.policy.action_size = r.get<std::int32_t>();
+  const auto head = r.get<std::int32_t>();
+  if (head != static_cast<int>(SigmaHead::kSoftplus) && head != static_cast<int>(SigmaHead::kStateIndependent))
+    throw std::runtime_error("unknown σ head");
+  c.policy.sigma_head = static_cast<SigmaHead>(head);
+  c.policy.initial_sigma = r.get<double>();
+  c.policy.sigma_floor = r.get<double>();
+  c.policy.validate();
+  if (!(c.policy.network() == policy_net)) throw std::runtime_error("policy head does not match its network");
+  c.value = get_network(r);
+  c.theta = r.get_floats();
+  c.phi = r.get_floats();
+  const auto count = r.get<double>();
+  const Eigen::VectorXd mean = r.get_doubles(), m2 = r.get_doubles();
+  c.normalizer.restore(count, mean, m2);
+  c.counters.env_steps = r.get<std::int64_t>();
+  c.counters.updates = r.get<std::int64_t>();
+  c.counters.episodes = r.get<std::int64_t>();
+  c.counters.wall_s = r.get<double>();
+  if (!r.done()) throw std::runtime_error("trailing bytes");
+  if (static_cast<std::int64_t>(c.theta.size()) != GaussianPolicy<float>(c.policy).parameter_count() ||
+      static_cast<std::int64_t>(c.phi.size()) != Network<float>(c.value).parameter_count() ||
+      c.normalizer.size() != c.policy.observation_size || c.value.input_size != c.policy.observation_size)
+    throw std::runtime_error("parameter counts do not match the architecture");
+  return c;
+}
+
+void save_checkpoint(const std::filesystem::path& path, const Checkpoint& checkpoint) {
+  write_file_atomically(path, serialize_checkpoint(checkpoint));
+}
+
+Checkpoint load_checkpoint(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw std::runtime_error("checkpoint " + path.string() + ": cannot open (missing or unreadable)");
+  std::ostringstream bytes;
+  bytes << in.rdbuf();
+  try {
+    return parse_checkpoint(bytes.str());
+  } catch (const std::exception& e) {
+    throw std::runtime_error("checkpoint " + path.string() + ": " + e.what());
+  }
+}
+
+}  // namespace quadcrl::policy

@@ -1,0 +1,48 @@
+// The checkpoint file: everything needed to resume training or fly a policy — the policy and
+// value architectures, θ and φ, the observation normaliser and the training counters.
+//
+// Format (little-endian): magic "QCRLCKPT", u32 format version, then the fields in the
+// order of Checkpoint, then a CRC-32 of all preceding bytes. Written atomically (temporary
+// file, fsync, rename): a crash leaves the previous checkpoint.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "policy/gaussian_policy.hpp"
+#include "policy/observation_normalizer.hpp"
+
+namespace quadcrl::policy {
+
+inline constexpr std::uint32_t kCheckpointVersion = 1;
+
+struct TrainingCounters {
+  std::int64_t env_steps = 0;
+  std::int64_t updates = 0;
+  std::int64_t episodes = 0;
+  double wall_s = 0.0;
+  bool operator==(const TrainingCounters&) const = default;
+};
+
+struct Checkpoint {
+  std::string task;  // e.g. "hover": what the policy was trained on
+  PolicySpec policy;
+  NetworkSpec value;
+  std::vector<float> theta, phi;
+  ObservationNormalizer normalizer;
+  TrainingCounters counters;
+};
+
+// Throws std::system_error (with the path) when the file cannot be written.
+void save_checkpoint(const std::filesystem::path& path, const Checkpoint& checkpoint);
+
+// Throws std::runtime_error naming the path and what is wrong: missing, not a checkpoint,
+// another format version, truncated, damaged (CRC mismatch), inconsistent sizes.
+Checkpoint load_checkpoint(const std::filesystem::path& path);
+
+std::string serialize_checkpoint(const Checkpoint& checkpoint);
+Checkpoint parse_checkpoint(const std::string& bytes);  // throws std::runtime_error
+
+}  // namespace quadcrl::policy

@@ -1,0 +1,29 @@
+// Builds any task by name with the options the command line and job specs share.
+#pragma once
+
+#include <memory>
+#include <string>
+
+#include <Eigen/Core>
+
+#include "sim/env.hpp"
+#include "sim/quad_task.hpp"
+
+namespace quadcrl::sim {
+
+struct EnvOptions {
+  Eigen::Vector3d wind_force_n = Eigen::Vector3d::Zero();
+  double gust_sigma_n = 0.0;
+  double actuator_noise = 0.0;
+  double episode_s = 40.0;  // quadcopter tasks
+  double start_x_m = 0.0, start_y_m = 0.0;
+  PhysicsBackend physics = PhysicsBackend::kOde;
+};
+
+// Task names: hover | pole | pole-free | cartpole.
+bool is_quad_task(const std::string& task);
+TaskConfig quad_task_config(const std::string& task, const EnvOptions& options);
+// Throws std::invalid_argument for an unknown task or a bad option.
+std::unique_ptr<Env> make_env(const std::string& task, const EnvOptions& options);
+
+}  // namespace quadcrl::sim

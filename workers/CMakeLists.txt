@@ -1,0 +1,10 @@
+add_library(quadcrl_workers
+  evaluation.cpp
+  policy_controller.cpp
+  rollout.cpp
+  serial_trainer.cpp
+  training_run.cpp
+)
+target_include_directories(quadcrl_workers PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(quadcrl_workers PUBLIC quadcrl_sim quadcrl_policy)
+target_compile_options(quadcrl_workers PRIVATE -Wno-maybe-uninitialized)  # see policy/CMakeLists.txt

@@ -1,0 +1,78 @@
+// Collects a batch of complete episodes from several environments stepped in lockstep, so
+// the policy runs as one matrix–matrix product per step for all of them (envpool-style:
+// episode seeds are seed + env id · 2³² + episode index).
+//
+// Every batch starts fresh episodes and ends each one (terminated or truncated), so no
+// recurrent state crosses batches. Each environment's steps become one packed sequence;
+// a truncated episode is followed by one padding sample holding its final observation, whose
+// value is the bootstrap V(s_T) (weight 0: it trains nothing).
+//
+// One collector per process; not thread-safe. Buffers are reserved for an environment's
+// expected share of the batch and keep their capacity, so the step loop does not allocate
+// unless one environment takes far more than its share.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <random>
+#include <vector>
+
+#include "policy/gae.hpp"
+#include "policy/gaussian_policy.hpp"
+#include "policy/observation_normalizer.hpp"
+#include "policy/trpo.hpp"
+#include "sim/env.hpp"
+
+namespace quadcrl::workers {
+
+using EnvFactory = std::function<std::unique_ptr<sim::Env>()>;
+
+// Maps a normalised action in [-1, 1] (clipped) onto the environment's bounds.
+void to_env_action(const sim::EnvSpec& spec, const float* normalized, std::span<double> out);
+
+struct Rollout {
+  policy::PolicyBatch batch;            // advantages still empty
+  std::vector<float> rewards;           // packed; 0 for padding
+  std::vector<policy::StepEnd> ends;    // packed
+  std::vector<std::uint8_t> is_pad;     // packed: bootstrap samples and tail padding
+  Eigen::MatrixXd raw_observations;     // observation_size × env_steps, for the normaliser
+  std::vector<double> episode_returns;  // one per completed episode
+  std::vector<std::int64_t> episode_steps;
+  std::int64_t env_steps = 0;
+};
+
+class RolloutCollector {
+ public:
+  RolloutCollector(const EnvFactory& make_env, int env_count, std::uint64_t seed);
+
+  const sim::EnvSpec& spec() const { return envs_.front()->spec(); }
+  int env_count() const { return static_cast<int>(envs_.size()); }
+
+  // Rolls out with actions sampled from π_θ until at least `min_steps` steps are taken and
+  // every environment has finished its episode.
+  const Rollout& collect(const policy::GaussianPolicy<float>& policy, const float* theta,
+                         const policy::ObservationNormalizer& normalizer, std::int64_t min_steps);
+
+ private:
+  void reserve(std::int64_t min_steps, int obs_size, int act_size);
+  void pack(int obs_size, int act_size);
+
+  std::vector<std::unique_ptr<sim::Env>> envs_;
+  std::uint64_t seed_;
+  std::vector<std::uint64_t> episodes_started_;
+  std::mt19937_64 rng_;
+  std::normal_distribution<float> normal_{0.0f, 1.0f};
+  // Per-environment sequences, flat: observation (normalised), action, reward, end, pad.
+  struct Sequence {
+    std::vector<float> observations, actions, rewards;
+    std::vector<policy::StepEnd> ends;
+    std::vector<std::uint8_t> pads, starts;
+    std::vector<double> raw_observations;
+    std::size_t length() const { return rewards.size(); }
+  };
+  std::vector<Sequence> sequences_;
+  Rollout rollout_;
+};
+
+}  // namespace quadcrl::workers

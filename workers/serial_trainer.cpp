@@ -1,0 +1,139 @@
+#include "workers/serial_trainer.hpp"
+
+#include <chrono>
+#include <numeric>
+#include <stdexcept>
+
+namespace quadcrl::workers {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+EnvFactory factory_for(const TrainerConfig& c) {
+  return [task = c.task, env = c.env] { return sim::make_env(task, env); };
+}
+
+}  // namespace
+
+void TrainerConfig::validate() const {
+  if (batch_steps < 1 || batch_steps > 10'000'000) throw std::invalid_argument("batch_steps must be in [1, 10^7]");
+  if (envs < 1 || envs > 1024) throw std::invalid_argument("envs must be in [1, 1024]");
+  if (!(initial_sigma > 0.0 && initial_sigma <= 10.0)) throw std::invalid_argument("initial_sigma must be in (0, 10]");
+  if (!(gae.gamma > 0 && gae.gamma <= 1) || !(gae.lambda >= 0 && gae.lambda <= 1))
+    throw std::invalid_argument("gamma must be in (0, 1] and lambda in [0, 1]");
+  trpo.validate();
+  value_fit.validate();
+}
+
+policy::PolicySpec policy_spec_for(policy::Trunk network, const sim::EnvSpec& spec, double initial_sigma) {
+  policy::PolicySpec p = network == policy::Trunk::kLstm ? policy::thesis_policy(spec.observation_size, spec.action_size)
+                                                         : policy::mlp_policy(spec.observation_size, spec.action_size);
+  p.initial_sigma = initial_sigma;
+  return p;
+}
+
+policy::NetworkSpec value_spec_for(const policy::PolicySpec& p) {
+  return {p.trunk, p.observation_size, p.hidden_size, p.trunk_size, 1};
+}
+
+SerialTrainer::SerialTrainer(const TrainerConfig& config, std::optional<policy::Checkpoint> resume)
+    : config_((config.validate(), config)),
+      collector_(factory_for(config), config.envs, config.seed),
+      policy_(resume ? resume->policy : policy_spec_for(config.network, collector_.spec(), config.initial_sigma)),
+      value_(resume ? resume->value : value_spec_for(policy_.spec())),
+      normalizer_(collector_.spec().observation_size) {
+  if (resume) {
+    if (resume->task != config.task)
+      throw std::invalid_argument("checkpoint was trained on '" + resume->task + "', not '" + config.task + "'");
+    if (resume->policy.observation_size != collector_.spec().observation_size ||
+        resume->policy.action_size != collector_.spec().action_size)
+      throw std::invalid_argument("checkpoint's policy does not fit the task's sizes");
+    theta_ = std::move(resume->theta);
+    phi_ = std::move(resume->phi);
+    normalizer_ = resume->normalizer;
+    counters_ = resume->counters;
+    return;
+  }
+  theta_.resize(policy_.parameter_count());
+  phi_.resize(value_.parameter_count());
+  policy_.initialize(theta_, config.seed);
+  value_.initialize(phi_, config.seed + 1);
+}
+
+UpdateReport SerialTrainer::iterate() {
+  UpdateReport report;
+  // 1. Roll out.
+  const Clock::time_point start = Clock::now();
+  const Rollout& rollout = collector_.collect(policy_, theta_.data(), normalizer_, config_.batch_steps);
+  report.rollout_s = seconds_since(start);
+
+  // 2. Advantages (GAE) and value targets.
+  const Clock::time_point update_start = Clock::now();
+  policy::PolicyBatch batch = rollout.batch;
+  const std::vector<float> targets = estimate_advantages(rollout, batch.advantages);
+
+  // 3. Policy step, 4. value fit.
+  report.trpo = policy::trpo_update(policy_, theta_, batch, config_.trpo);
+  const policy::ValueBatch value_batch{batch.observations, batch.steps, batch.batch, batch.keep, batch.weights, targets};
+  report.value_loss = value_.fit(phi_, value_batch, config_.value_fit).loss_after;
+  normalizer_.update(rollout.raw_observations);
+  report.update_s = seconds_since(update_start);
+
+  // 5. Log.
+  counters_.env_steps += rollout.env_steps;
+  counters_.updates += 1;
+  counters_.episodes += static_cast<std::int64_t>(rollout.episode_returns.size());
+  const double elapsed = seconds_since(start);
+  counters_.wall_s += elapsed;
+  report.counters = counters_;
+  report.batch_steps = rollout.env_steps;
+  const double episodes = static_cast<double>(rollout.episode_returns.size());
+  report.mean_return = std::accumulate(rollout.episode_returns.begin(), rollout.episode_returns.end(), 0.0) / episodes;
+  report.mean_episode_s = std::accumulate(rollout.episode_steps.begin(), rollout.episode_steps.end(), 0.0) / episodes *
+                          collector_.spec().control_period_s;
+  report.steps_per_s = static_cast<double>(rollout.env_steps) / elapsed;
+  return report;
+}
+
+std::vector<float> SerialTrainer::estimate_advantages(const Rollout& rollout, std::vector<float>& batch_advantages) {
+  const policy::PolicyBatch& b = rollout.batch;
+  const std::size_t n = b.weights.size();
+  batch_advantages.assign(n, 0.0f);
+  std::vector<float> values(n);
+  value_.predict(phi_.data(), b.observations, b.steps, b.batch, b.keep, values);
+  std::vector<float> targets(n, 0.0f);
+  std::vector<double> rewards, v, bootstrap, advantages, returns;
+  std::vector<policy::StepEnd> ends;
+  std::vector<std::size_t> index;
+  for (int e = 0; e < b.batch; ++e) {
+    rewards.clear(), v.clear(), bootstrap.clear(), ends.clear(), index.clear();
+    for (int t = 0; t < b.steps; ++t) {
+      const std::size_t k = static_cast<std::size_t>(t) * b.batch + e;
+      if (rollout.is_pad[k]) continue;
+      rewards.push_back(rollout.rewards[k]);
+      v.push_back(values[k]);
+      ends.push_back(rollout.ends[k]);
+      // A truncated step is followed by its bootstrap sample in the same sequence.
+      bootstrap.push_back(rollout.ends[k] == policy::StepEnd::kTruncated ? values[k + b.batch] : 0.0);
+      index.push_back(k);
+    }
+    advantages.resize(rewards.size());
+    returns.resize(rewards.size());
+    policy::generalized_advantages(rewards, v, bootstrap, ends, config_.gae, advantages, returns);
+    for (std::size_t j = 0; j < index.size(); ++j) {
+      batch_advantages[index[j]] = static_cast<float>(advantages[j]);
+      targets[index[j]] = static_cast<float>(config_.lambda_returns ? advantages[j] + v[j] : returns[j]);
+    }
+  }
+  policy::normalize_weighted(batch_advantages, b.weights);
+  return targets;
+}
+
+policy::Checkpoint SerialTrainer::checkpoint() const {
+  return {config_.task, policy_.spec(), value_.network().spec(), theta_, phi_, normalizer_, counters_};
+}
+
+}  // namespace quadcrl::workers

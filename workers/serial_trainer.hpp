@@ -1,0 +1,77 @@
+// The serial trainer: one process, one policy, the loop of thesis Algorithm 2 —
+// roll out a batch, estimate advantages with GAE, take a TRPO step, fit the value function
+// by L-BFGS, log. It is the readable reference the concurrent modes are tested against.
+// Not thread-safe.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "policy/checkpoint.hpp"
+#include "policy/gae.hpp"
+#include "policy/trpo.hpp"
+#include "policy/value_function.hpp"
+#include "sim/env_factory.hpp"
+#include "workers/rollout.hpp"
+
+namespace quadcrl::workers {
+
+struct TrainerConfig {
+  std::string task = "hover";
+  sim::EnvOptions env;
+  policy::Trunk network = policy::Trunk::kLstm;  // lstm: the thesis's network; mlp: 64-64
+  std::uint64_t seed = 1;
+  std::int64_t batch_steps = 5000;
+  int envs = 8;  // environments stepped together per worker
+  double initial_sigma = 0.5;
+  policy::GaeConfig gae;
+  policy::TrpoConfig trpo;
+  policy::ValueFitConfig value_fit;
+  bool lambda_returns = false;  // value targets: Monte-Carlo returns (thesis) or λ-returns
+
+  void validate() const;  // throws std::invalid_argument naming the field
+};
+
+struct UpdateReport {
+  policy::TrainingCounters counters;  // after this update
+  double mean_return = 0.0;           // episodes completed in this batch
+  double mean_episode_s = 0.0;
+  std::int64_t batch_steps = 0;
+  double value_loss = 0.0;
+  double rollout_s = 0.0, update_s = 0.0;
+  double steps_per_s = 0.0;  // env steps of this batch over its wall time
+  policy::TrpoStats trpo;
+};
+
+class SerialTrainer {
+ public:
+  // Starts from fresh parameters, or resumes from `resume` (θ, φ, normaliser, counters).
+  explicit SerialTrainer(const TrainerConfig& config, std::optional<policy::Checkpoint> resume = std::nullopt);
+
+  UpdateReport iterate();  // one batch and one update
+  policy::Checkpoint checkpoint() const;
+  const policy::TrainingCounters& counters() const { return counters_; }
+  const TrainerConfig& config() const { return config_; }
+
+ private:
+  // Writes the normalised advantages of every packed sample and returns the value targets.
+  std::vector<float> estimate_advantages(const Rollout& rollout, std::vector<float>& advantages);
+
+  TrainerConfig config_;
+  RolloutCollector collector_;
+  policy::GaussianPolicy<float> policy_;
+  policy::ValueFunction value_;
+  std::vector<float> theta_, phi_;
+  policy::ObservationNormalizer normalizer_;
+  policy::TrainingCounters counters_;
+};
+
+// Policy and value architectures for a task's sizes.
+policy::PolicySpec policy_spec_for(policy::Trunk network, const sim::EnvSpec& spec, double initial_sigma);
+policy::NetworkSpec value_spec_for(const policy::PolicySpec& policy);
+
+}  // namespace quadcrl::workers
