@@ -1,17 +1,23 @@
 include(GoogleTest)
 
 # One test program per folder under test; each file mirrors the source it tests.
+# Tests whose name starts with "SerialTrainerLearning" train for real (seconds to a minute)
+# and carry the label "learning"; everything else is "unit". .ci/run runs the unit tests
+# again under the sanitizers.
 function(quadcrl_test name)
   add_executable(${name} ${ARGN})
   target_link_libraries(${name} PRIVATE GTest::gtest_main ${QUADCRL_TEST_LIBS})
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR})
   target_compile_definitions(${name} PRIVATE QUADCRL_BINARY_DIR="${PROJECT_BINARY_DIR}")
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)
+  target_compile_options(${name} PRIVATE -Wno-maybe-uninitialized)  # see policy/CMakeLists.txt
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 TEST_FILTER "-SerialTrainerLearning.*" PROPERTIES LABELS unit)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 TEST_FILTER "SerialTrainerLearning.*" PROPERTIES LABELS learning)
 endfunction()
 
 set(QUADCRL_TEST_LIBS quadcrl_sim)
 quadcrl_test(sim_test
   allocation_counter.cpp
+  sim/cartpole_test.cpp
   sim/cvode_quad_test.cpp
   sim/disturbance_test.cpp
   sim/flight_metrics_test.cpp
@@ -20,9 +26,16 @@ quadcrl_test(sim_test
   sim/quad_task_test.cpp
 )
 
+set(QUADCRL_TEST_LIBS quadcrl_workers)
+quadcrl_test(workers_test
+  workers/rollout_test.cpp
+  workers/serial_trainer_test.cpp
+)
+
 set(QUADCRL_TEST_LIBS quadcrl_client)
 quadcrl_test(client_test
   daemon/fly_command_test.cpp
+  daemon/train_command_test.cpp
 )
 add_dependencies(client_test quadcrl)
 
@@ -32,7 +45,10 @@ endif()
 
 set(QUADCRL_TEST_LIBS quadcrl_policy)
 quadcrl_test(policy_test
+  policy/checkpoint_test.cpp
+  policy/gae_test.cpp
   policy/gaussian_policy_test.cpp
   policy/network_test.cpp
+  policy/trpo_test.cpp
+  policy/value_function_test.cpp
 )
-target_compile_options(policy_test PRIVATE -Wno-maybe-uninitialized)

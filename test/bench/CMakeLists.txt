@@ -1,3 +1,7 @@
 find_package(benchmark REQUIRED)
 add_executable(bench_sim bench_sim.cpp)
 target_link_libraries(bench_sim PRIVATE quadcrl_sim PkgConfig::ODE benchmark::benchmark)
+
+add_executable(bench_policy bench_policy.cpp)
+target_link_libraries(bench_policy PRIVATE quadcrl_workers benchmark::benchmark)
+target_compile_options(bench_policy PRIVATE -Wno-maybe-uninitialized)  # see policy/CMakeLists.txt

@@ -47,6 +47,20 @@ double loss(const Network<double>& net, const Problem& p, const Vector<double>& 
   return (cache.output.array() * p.weights.array()).sum();
 }
 
+Vector<double> random_direction(Eigen::Index n, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> normal;
+  return Vector<double>::NullaryExpr(n, [&] { return normal(rng); });
+}
+
+// J v at the problem's point; leaves the forward pass in `cache`.
+Matrix<double> jvp_at(const Network<double>& net, const Problem& p, const Vector<double>& v, NetworkCache<double>& cache) {
+  net.forward(p.params.data(), p.input, p.steps, p.batch, p.keep, &p.initial, cache);
+  Matrix<double> jv;
+  net.jvp(p.params.data(), cache, v.data(), jv);
+  return jv;
+}
+
 class NetworkDerivatives : public ::testing::TestWithParam<Trunk> {};
 
 TEST_P(NetworkDerivatives, BackwardMatchesFiniteDifferencesThroughTwentyFourSteps) {
@@ -71,13 +85,9 @@ TEST_P(NetworkDerivatives, BackwardMatchesFiniteDifferencesThroughTwentyFourStep
 TEST_P(NetworkDerivatives, JvpMatchesFiniteDifferences) {
   const Problem p = make_problem(GetParam(), 20, 2, 12);
   Network<double> net(p.spec);
-  std::mt19937_64 rng(5);
-  std::normal_distribution<double> normal;
-  const Vector<double> v = Vector<double>::NullaryExpr(net.parameter_count(), [&] { return normal(rng); });
+  const Vector<double> v = random_direction(net.parameter_count(), 5);
   NetworkCache<double> cache;
-  net.forward(p.params.data(), p.input, p.steps, p.batch, p.keep, &p.initial, cache);
-  Matrix<double> jv;
-  net.jvp(p.params.data(), cache, v.data(), jv);
+  const Matrix<double> jv = jvp_at(net, p, v, cache);
 
   const double eps = 1e-6;
   NetworkCache<double> plus, minus;
@@ -92,13 +102,9 @@ TEST_P(NetworkDerivatives, JvpAndBackwardAreAdjoint) {
   // uᵀ (J v) = (Jᵀ u)ᵀ v for random u, v: the two modes describe the same Jacobian.
   const Problem p = make_problem(GetParam(), 30, 4, 13);
   Network<double> net(p.spec);
-  std::mt19937_64 rng(6);
-  std::normal_distribution<double> normal;
-  const Vector<double> v = Vector<double>::NullaryExpr(net.parameter_count(), [&] { return normal(rng); });
+  const Vector<double> v = random_direction(net.parameter_count(), 6);
   NetworkCache<double> cache;
-  net.forward(p.params.data(), p.input, p.steps, p.batch, p.keep, &p.initial, cache);
-  Matrix<double> jv;
-  net.jvp(p.params.data(), cache, v.data(), jv);
+  const Matrix<double> jv = jvp_at(net, p, v, cache);
   Vector<double> jtu = Vector<double>::Zero(net.parameter_count());
   net.backward(p.params.data(), cache, p.weights, jtu.data());
   EXPECT_NEAR((p.weights.array() * jv.array()).sum(), jtu.dot(v), 1e-9 * std::abs(jtu.dot(v)));

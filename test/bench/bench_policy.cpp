@@ -1,0 +1,119 @@
+// Policy and update costs on one core:
+//   - forward µs per step at batch 1 and 16 (LSTM and MLP), as in a rollout;
+//   - one TRPO update on 5,000 samples, with the time split into gradient, Fisher-vector
+//     products and line search (counters), and the L-BFGS value fit on the same batch;
+//   - collecting 5,000 hover steps with the policy in the loop (the rollout share).
+//   build/release/test/bench/bench_policy --benchmark_repetitions=3 --benchmark_report_aggregates_only=true
+#include <random>
+
+#include <benchmark/benchmark.h>
+
+#include "policy/trpo.hpp"
+#include "policy/value_function.hpp"
+#include "sim/env_factory.hpp"
+#include "workers/rollout.hpp"
+#include "workers/serial_trainer.hpp"
+
+namespace {
+
+using namespace quadcrl;
+
+policy::PolicySpec spec_for(int trunk) {
+  return trunk == 0 ? policy::thesis_policy(8, 2) : policy::mlp_policy(8, 2);
+}
+
+void BM_PolicyStep(benchmark::State& state) {
+  const policy::PolicySpec spec = spec_for(static_cast<int>(state.range(0)));
+  const int batch = static_cast<int>(state.range(1));
+  policy::GaussianPolicy<float> p(spec);
+  std::vector<float> theta(p.parameter_count());
+  p.initialize(theta, 1);
+  const policy::Matrix<float> obs = policy::Matrix<float>::Random(8, batch);
+  const std::vector<float> keep(batch, 1.0f);
+  policy::RecurrentState<float> s{policy::Matrix<float>::Zero(spec.trunk_size, batch),
+                                  policy::Matrix<float>::Zero(spec.trunk_size, batch)};
+  policy::PolicyCache<float> cache;
+  for (auto _ : state) {
+    p.evaluate(theta.data(), obs, 1, batch, keep, &s, cache);
+    p.network().copy_final_state(cache.net, s);
+    benchmark::DoNotOptimize(cache.mean.data());
+  }
+  state.SetLabel(policy::trunk_name(spec.trunk) + " batch " + std::to_string(batch));
+  state.counters["us_per_env_step"] =
+      benchmark::Counter(static_cast<double>(state.iterations()) * batch, benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+}
+BENCHMARK(BM_PolicyStep)->Args({0, 1})->Args({0, 16})->Args({1, 1})->Args({1, 16})->Unit(benchmark::kMicrosecond);
+
+// 5,000 samples as 8 sequences of 625 steps, one episode each.
+policy::PolicyBatch synthetic_batch() {
+  policy::PolicyBatch b;
+  b.steps = 625;
+  b.batch = 8;
+  const int n = b.steps * b.batch;
+  std::mt19937_64 rng(1);
+  std::normal_distribution<float> normal;
+  b.observations = policy::Matrix<float>::NullaryExpr(8, n, [&] { return normal(rng); });
+  b.actions = policy::Matrix<float>::NullaryExpr(2, n, [&] { return normal(rng); });
+  for (int k = 0; k < n; ++k) {
+    b.keep.push_back(k < b.batch ? 0.0f : 1.0f);
+    b.weights.push_back(1.0f);
+    b.advantages.push_back(normal(rng));
+  }
+  return b;
+}
+
+void BM_TrpoUpdate(benchmark::State& state) {
+  const policy::PolicySpec spec = spec_for(static_cast<int>(state.range(0)));
+  policy::GaussianPolicy<float> p(spec);
+  std::vector<float> theta(p.parameter_count());
+  const policy::PolicyBatch batch = synthetic_batch();
+  policy::TrpoConfig config;
+  config.fisher_subsample = static_cast<int>(state.range(1));
+  double gradient = 0, fisher = 0, line_search = 0;
+  for (auto _ : state) {
+    p.initialize(theta, 1);
+    const policy::TrpoStats s = policy::trpo_update(p, theta, batch, config);
+    gradient += s.gradient_s;
+    fisher += s.fisher_s;
+    line_search += s.line_search_s;
+  }
+  const double n = static_cast<double>(state.iterations());
+  state.SetLabel(policy::trunk_name(spec.trunk) + ", Fisher on every " + std::to_string(config.fisher_subsample) + "th sequence");
+  state.counters["gradient_s"] = gradient / n;
+  state.counters["fisher_s"] = fisher / n;
+  state.counters["line_search_s"] = line_search / n;
+}
+BENCHMARK(BM_TrpoUpdate)->Args({0, 1})->Args({0, 5})->Args({1, 1})->Args({1, 5})->Unit(benchmark::kMillisecond);
+
+void BM_ValueFit(benchmark::State& state) {
+  const policy::PolicySpec spec = spec_for(static_cast<int>(state.range(0)));
+  policy::ValueFunction value(workers::value_spec_for(spec));
+  std::vector<float> phi(value.parameter_count());
+  const policy::PolicyBatch b = synthetic_batch();
+  policy::ValueBatch vb{b.observations, b.steps, b.batch, b.keep, b.weights, b.advantages};
+  const policy::ValueFitConfig config{static_cast<int>(state.range(1)), 0.0};
+  for (auto _ : state) {
+    value.initialize(phi, 1);
+    benchmark::DoNotOptimize(value.fit(phi, vb, config).loss_after);
+  }
+  state.SetLabel(policy::trunk_name(spec.trunk) + ", " + std::to_string(config.max_iterations) + " L-BFGS iterations");
+}
+BENCHMARK(BM_ValueFit)->Args({0, 20})->Args({1, 20})->Unit(benchmark::kMillisecond);
+
+void BM_HoverRollout(benchmark::State& state) {
+  const policy::PolicySpec spec = spec_for(static_cast<int>(state.range(0)));
+  workers::RolloutCollector collector([] { return sim::make_env("hover", {}); }, 8, 1);
+  policy::GaussianPolicy<float> p(spec);
+  std::vector<float> theta(p.parameter_count());
+  p.initialize(theta, 1);
+  policy::ObservationNormalizer normalizer(8);
+  std::int64_t steps = 0;
+  for (auto _ : state) steps += collector.collect(p, theta.data(), normalizer, 5000).env_steps;
+  state.SetLabel(policy::trunk_name(spec.trunk) + ", 8 envs, >= 5000 steps of whole episodes");
+  state.counters["env_steps_per_s"] = benchmark::Counter(static_cast<double>(steps), benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_HoverRollout)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+
+}  // namespace
+
+BENCHMARK_MAIN();

@@ -1,0 +1,101 @@
+// `quadcrl train`, `eval` and `fly --controller policy:` end to end with the real binary.
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <thread>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "policy/checkpoint.hpp"
+
+namespace {
+
+const std::string kQuadcrl = std::string(QUADCRL_BINARY_DIR) + "/daemon/quadcrl";
+
+std::filesystem::path fresh_dir(const std::string& name) {
+  const auto dir = std::filesystem::temp_directory_path() / (name + "_" + std::to_string(::getpid()));
+  std::filesystem::remove_all(dir);
+  return dir;
+}
+
+std::string output_of(const std::string& args) {
+  std::string out;
+  FILE* pipe = ::popen((kQuadcrl + " " + args + " 2>/dev/null").c_str(), "r");
+  char buffer[4096];
+  while (const std::size_t n = std::fread(buffer, 1, sizeof buffer, pipe)) out.append(buffer, n);
+  EXPECT_EQ(::pclose(pipe), 0) << args;
+  return out;
+}
+
+TEST(TrainCommand, WritesMetricsAndACheckpointThatEvalAndFlyUse) {
+  const auto dir = fresh_dir("quadcrl_train");
+  output_of("train --task hover --policy mlp --batch-steps 2000 --max-steps 4000 --out " + dir.string());
+  std::ifstream metrics(dir / "metrics.csv");
+  std::string header, row;
+  std::getline(metrics, header);
+  EXPECT_EQ(header, "wall_s,env_steps,updates,mean_return,mean_episode_s,kl,entropy,value_loss,steps_per_s");
+  int rows = 0;
+  while (std::getline(metrics, row)) ++rows;
+  EXPECT_GE(rows, 2);
+  const auto checkpoint = (dir / "checkpoint.qcrl").string();
+  EXPECT_EQ(quadcrl::policy::load_checkpoint(checkpoint).task, "hover");
+
+  const auto eval = nlohmann::json::parse(output_of("eval --checkpoint " + checkpoint + " --task hover --episodes 2 --seconds 5 --json"));
+  EXPECT_EQ(eval["episodes"], 2);
+  EXPECT_TRUE(eval["mean"].contains("absement_x"));
+  EXPECT_TRUE(eval["worst"].contains("survived_s"));
+  const auto fly = nlohmann::json::parse(output_of("fly --controller policy:" + checkpoint + " --seconds 5 --json"));
+  EXPECT_TRUE(fly.contains("absement_y"));
+
+  // A policy for another task's sizes is refused with the reason.
+  const int status = std::system((kQuadcrl + " fly --task pole --controller policy:" + checkpoint + " > /dev/null 2>&1").c_str());
+  EXPECT_EQ(WEXITSTATUS(status), 2);
+  std::filesystem::remove_all(dir);
+}
+
+TEST(TrainCommand, InterruptStopsCleanlyWithAFinalCheckpoint) {
+  const auto dir = fresh_dir("quadcrl_train_sigint");
+  const pid_t pid = ::fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    ::freopen("/dev/null", "w", stdout);
+    ::freopen("/dev/null", "w", stderr);
+    ::execl(kQuadcrl.c_str(), "quadcrl", "train", "--task", "cartpole", "--policy", "mlp", "--max-steps", "100000000",
+            "--out", dir.c_str(), static_cast<char*>(nullptr));
+    ::_exit(127);
+  }
+  // Wait for the first metrics row, then interrupt.
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  while (std::chrono::steady_clock::now() < deadline) {
+    std::ifstream metrics(dir / "metrics.csv");
+    std::string line;
+    int lines = 0;
+    while (std::getline(metrics, line)) ++lines;
+    if (lines >= 2) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  ::kill(pid, SIGINT);
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 0);
+  const auto checkpoint = quadcrl::policy::load_checkpoint(dir / "checkpoint.qcrl");
+  EXPECT_GE(checkpoint.counters.updates, 1);
+  std::filesystem::remove_all(dir);
+}
+
+TEST(TrainCommand, BadOptionsAreRefused) {
+  for (const char* args : {"train --task hoover", "train --mode async", "train --policy gru", "train --batch-steps 0",
+                           "eval --checkpoint /nonexistent.qcrl --task hover"}) {
+    const int status = std::system((kQuadcrl + " " + args + " > /dev/null 2>&1").c_str());
+    EXPECT_NE(WEXITSTATUS(status), 0) << args;
+  }
+}
+
+}  // namespace

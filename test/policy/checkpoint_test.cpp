@@ -1,0 +1,98 @@
+#include "policy/checkpoint.hpp"
+
+#include <filesystem>
+#include <fstream>
+
+#include <gtest/gtest.h>
+
+namespace quadcrl::policy {
+namespace {
+
+Checkpoint sample() {
+  Checkpoint c;
+  c.task = "hover";
+  c.policy = thesis_policy(8, 2);
+  c.value = {Trunk::kLstm, 8, 128, 128, 1};
+  GaussianPolicy<float> policy(c.policy);
+  c.theta.resize(policy.parameter_count());
+  policy.initialize(c.theta, 1);
+  c.phi.resize(Network<float>(c.value).parameter_count());
+  Network<float>(c.value).initialize(c.phi, 2, 1.0f);
+  c.normalizer = ObservationNormalizer(8);
+  c.normalizer.update(Eigen::MatrixXd::Random(8, 50));
+  c.counters = {123456, 42, 99, 61.5};
+  return c;
+}
+
+std::string error_of(const std::string& bytes) {
+  try {
+    parse_checkpoint(bytes);
+  } catch (const std::runtime_error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(Checkpoint, RoundTripIsExact) {
+  const Checkpoint c = sample();
+  const auto path = std::filesystem::temp_directory_path() / ("quadcrl_ckpt_" + std::to_string(::getpid()) + ".qcrl");
+  save_checkpoint(path, c);
+  const Checkpoint back = load_checkpoint(path);
+  std::filesystem::remove(path);
+  EXPECT_EQ(back.task, c.task);
+  EXPECT_EQ(back.policy, c.policy);
+  EXPECT_EQ(back.value, c.value);
+  EXPECT_EQ(back.theta, c.theta);
+  EXPECT_EQ(back.phi, c.phi);
+  EXPECT_EQ(back.normalizer.count(), c.normalizer.count());
+  EXPECT_EQ(back.normalizer.mean(), c.normalizer.mean());
+  EXPECT_EQ(back.normalizer.sum_of_squares(), c.normalizer.sum_of_squares());
+  EXPECT_EQ(back.counters, c.counters);
+}
+
+TEST(Checkpoint, EveryFlippedByteIsDetected) {
+  const std::string bytes = serialize_checkpoint(sample());
+  // A sample of positions across header, parameters and trailer.
+  for (std::size_t at = 0; at < bytes.size(); at += bytes.size() / 97 + 1) {
+    std::string damaged = bytes;
+    damaged[at] = static_cast<char>(damaged[at] ^ 0x10);
+    EXPECT_FALSE(error_of(damaged).empty()) << "flip at byte " << at << " went unnoticed";
+  }
+  std::string damaged = bytes;
+  damaged[bytes.size() / 2] ^= 1;
+  EXPECT_NE(error_of(damaged).find("CRC"), std::string::npos);
+}
+
+TEST(Checkpoint, ForeignTruncatedAndMissingFilesAreRefusedClearly) {
+  const std::string bytes = serialize_checkpoint(sample());
+  EXPECT_NE(error_of("PNG and other things").find("not a quadcrl checkpoint"), std::string::npos);
+  EXPECT_FALSE(error_of(bytes.substr(0, bytes.size() / 3)).empty());
+  std::string future = bytes;
+  future[8] = 7;  // format version
+  EXPECT_NE(error_of(future).find("version 7"), std::string::npos);
+  try {
+    load_checkpoint("/nonexistent/checkpoint.qcrl");
+    FAIL();
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("/nonexistent/checkpoint.qcrl"), std::string::npos);
+  }
+}
+
+TEST(ObservationNormalizer, MergedStatisticsEqualTheWholeBatch) {
+  const Eigen::MatrixXd all = Eigen::MatrixXd::Random(3, 100) * 5.0 + Eigen::MatrixXd::Constant(3, 100, 2.0);
+  ObservationNormalizer merged(3);
+  merged.update(all.leftCols(30));
+  merged.update(all.middleCols(30, 50));
+  merged.update(all.rightCols(20));
+  const Eigen::VectorXd mean = all.rowwise().mean();
+  const Eigen::VectorXd var = (all.colwise() - mean).rowwise().squaredNorm() / 100.0;
+  EXPECT_LT((merged.mean() - mean).norm(), 1e-12);
+  EXPECT_LT((merged.variance() - var).norm(), 1e-10);
+  std::vector<float> out(3);
+  const Eigen::VectorXd x = mean + 2.0 * var.cwiseSqrt();
+  merged.normalize({x.data(), 3}, out);
+  for (float v : out) EXPECT_NEAR(v, 2.0f, 1e-5f);
+}
+
+}  // namespace
+}  // namespace quadcrl::policy

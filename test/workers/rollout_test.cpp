@@ -1,0 +1,85 @@
+#include "workers/rollout.hpp"
+
+#include <gtest/gtest.h>
+
+#include "sim/cartpole.hpp"
+#include "sim/env_factory.hpp"
+
+namespace quadcrl::workers {
+namespace {
+
+TEST(Rollout, PacksWholeEpisodesWithBootstrapSamplesAfterTruncation) {
+  sim::CartPoleConfig short_episodes;
+  short_episodes.max_episode_steps = 30;  // many truncations
+  RolloutCollector collector([&] { return std::make_unique<sim::CartPole>(short_episodes); }, 3, 7);
+  policy::GaussianPolicy<float> policy(policy::thesis_policy(4, 1));
+  std::vector<float> theta(policy.parameter_count());
+  policy.initialize(theta, 1);
+  policy::ObservationNormalizer normalizer(4);
+  const Rollout& r = collector.collect(policy, theta.data(), normalizer, 200);
+
+  EXPECT_GE(r.env_steps, 200);
+  const auto& b = r.batch;
+  ASSERT_EQ(b.batch, 3);
+  std::int64_t real = 0, truncations = 0, bootstraps = 0, starts = 0;
+  for (int e = 0; e < b.batch; ++e) {
+    bool expect_start = true;
+    for (int t = 0; t < b.steps; ++t) {
+      const std::size_t k = static_cast<std::size_t>(t) * b.batch + e;
+      const bool pad = r.is_pad[k];
+      EXPECT_EQ(b.weights[k], pad ? 0.0f : 1.0f);
+      if (pad) {
+        expect_start = true;
+        continue;
+      }
+      ++real;
+      EXPECT_EQ(b.keep[k] == 0.0f, expect_start) << "env " << e << " step " << t;
+      starts += expect_start;
+      expect_start = r.ends[k] != policy::StepEnd::kNone;
+      if (r.ends[k] == policy::StepEnd::kTruncated) {
+        ++truncations;
+        // The next sample holds the bootstrap observation, weight 0.
+        ASSERT_LT(t + 1, b.steps);
+        EXPECT_TRUE(r.is_pad[k + b.batch]);
+        ++bootstraps;
+      }
+    }
+  }
+  EXPECT_EQ(real, r.env_steps);
+  EXPECT_EQ(r.raw_observations.cols(), r.env_steps);
+  EXPECT_EQ(starts, static_cast<std::int64_t>(r.episode_returns.size()));
+  EXPECT_GT(truncations, 0);
+  EXPECT_EQ(bootstraps, truncations);
+}
+
+TEST(Rollout, SameSeedSameBatch) {
+  auto make = [] { return RolloutCollector([] { return sim::make_env("hover", {}); }, 2, 11); };
+  RolloutCollector a = make(), b = make();
+  policy::GaussianPolicy<float> policy(policy::mlp_policy(8, 2));
+  std::vector<float> theta(policy.parameter_count());
+  policy.initialize(theta, 1);
+  policy::ObservationNormalizer normalizer(8);
+  const Rollout& ra = a.collect(policy, theta.data(), normalizer, 300);
+  const Rollout& rb = b.collect(policy, theta.data(), normalizer, 300);
+  EXPECT_EQ(ra.batch.observations, rb.batch.observations);
+  EXPECT_EQ(ra.batch.actions, rb.batch.actions);
+  EXPECT_EQ(ra.rewards, rb.rewards);
+}
+
+TEST(ToEnvAction, MapsTheUnitBoxOntoTheBoundsAndClips) {
+  sim::EnvSpec spec;
+  spec.action_size = 1;
+  spec.action_low = {-3.0};
+  spec.action_high = {1.0};
+  double out[1];
+  const float a[3] = {-1.0f, 0.5f, 7.0f};
+  to_env_action(spec, &a[0], out);
+  EXPECT_DOUBLE_EQ(out[0], -3.0);
+  to_env_action(spec, &a[1], out);
+  EXPECT_DOUBLE_EQ(out[0], 0.0);
+  to_env_action(spec, &a[2], out);
+  EXPECT_DOUBLE_EQ(out[0], 1.0);
+}
+
+}  // namespace
+}  // namespace quadcrl::workers
