@@ -22,6 +22,10 @@ if(QUADCRL_SANITIZE)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
+# GCC 12 reports false "(maybe) uninitialized" warnings inside Eigen's AVX-512 kernels
+# (gcc bug 105593); targets that instantiate Eigen's float kernels turn just those off.
+set(QUADCRL_EIGEN_WARNING_FLAGS -Wno-maybe-uninitialized -Wno-uninitialized)
+
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(SUNDIALS REQUIRED)
 find_package(nlohmann_json 3.11 REQUIRED)

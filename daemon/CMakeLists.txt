@@ -11,4 +11,4 @@ target_link_libraries(quadcrl_client PUBLIC quadcrl_workers nlohmann_json::nlohm
 
 add_executable(quadcrl quadcrl_main.cpp)
 target_link_libraries(quadcrl PRIVATE quadcrl_client)
-target_compile_options(quadcrl_client PRIVATE -Wno-maybe-uninitialized)  # see policy/CMakeLists.txt
+target_compile_options(quadcrl_client PRIVATE ${QUADCRL_EIGEN_WARNING_FLAGS})

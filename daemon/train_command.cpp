@@ -28,6 +28,8 @@ struct TrainOptions {
   double max_seconds = 0.0;
   int envs = 8;
   int checkpoint_every = 10;
+  int eval_every = 0;
+  int eval_episodes = 5;
   double max_kl = 0.01;
   int fisher_subsample = 5;
   int value_iterations = 20;
@@ -68,13 +70,16 @@ int run_train(const TrainOptions& o) {
                o.out.c_str());
   ProgressBar progress(o.max_steps, trainer.counters().env_steps, o.max_seconds);
   const workers::RunResult result = workers::run_training(
-      trainer, {o.max_steps, o.max_seconds, o.checkpoint_every}, o.out, g_stop,
+      trainer, {o.max_steps, o.max_seconds, o.checkpoint_every, o.eval_every, o.eval_episodes}, o.out, g_stop,
       [&](const workers::UpdateReport& r) { progress.update(r); });
   progress.finish();
   std::printf("%s after %lld env steps, %lld updates, %.1f s; last mean return %.4f\ncheckpoint: %s\nmetrics: %s/metrics.csv\n",
               result.stopped ? "stopped" : "finished", static_cast<long long>(result.counters.env_steps),
               static_cast<long long>(result.counters.updates), result.counters.wall_s, result.last_mean_return,
               result.checkpoint.c_str(), o.out.c_str());
+  if (o.eval_every > 0)
+    std::printf("best evaluated policy (mean return %.4f over %d episodes): %s/best.qcrl, history: %s/eval.csv\n",
+                result.best_eval_return, o.eval_episodes, o.out.c_str(), o.out.c_str());
   return 0;
 }
 
@@ -95,6 +100,9 @@ void add_train_command(CLI::App& app) {
   c->add_option("--envs", o->envs, "Environments stepped together")->capture_default_str()->check(CLI::Range(1, 1024));
   c->add_option("--checkpoint-every", o->checkpoint_every, "Updates between checkpoints")
       ->capture_default_str()->check(CLI::Range(1, 1'000'000));
+  c->add_option("--eval-every", o->eval_every, "Evaluate the mean-action policy every N updates (eval.csv, best.qcrl)")
+      ->check(CLI::Range(0, 1'000'000));
+  c->add_option("--eval-episodes", o->eval_episodes, "Episodes per evaluation")->capture_default_str()->check(CLI::Range(1, 1000));
   c->add_option("--max-kl", o->max_kl, "TRPO step size δ")->capture_default_str()->check(CLI::Range(1e-6, 0.5));
   c->add_option("--fisher-subsample", o->fisher_subsample, "Fisher-vector products on every k-th sequence")
       ->capture_default_str()->check(CLI::Range(1, 1000));

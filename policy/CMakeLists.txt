@@ -10,6 +10,4 @@ add_library(quadcrl_policy
 )
 target_include_directories(quadcrl_policy PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(quadcrl_policy PUBLIC Eigen3::Eigen)
-# GCC 12 reports false "maybe uninitialized" warnings inside Eigen's AVX-512 kernels
-# (gcc bug 105593); they say nothing about this code.
-target_compile_options(quadcrl_policy PRIVATE -Wno-maybe-uninitialized)
+target_compile_options(quadcrl_policy PRIVATE ${QUADCRL_EIGEN_WARNING_FLAGS})

@@ -9,7 +9,7 @@ function(quadcrl_test name)
   target_link_libraries(${name} PRIVATE GTest::gtest_main ${QUADCRL_TEST_LIBS})
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR})
   target_compile_definitions(${name} PRIVATE QUADCRL_BINARY_DIR="${PROJECT_BINARY_DIR}")
-  target_compile_options(${name} PRIVATE -Wno-maybe-uninitialized)  # see policy/CMakeLists.txt
+  target_compile_options(${name} PRIVATE ${QUADCRL_EIGEN_WARNING_FLAGS})
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 TEST_FILTER "-SerialTrainerLearning.*" PROPERTIES LABELS unit)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 TEST_FILTER "SerialTrainerLearning.*" PROPERTIES LABELS learning)
 endfunction()

@@ -7,4 +7,4 @@ add_library(quadcrl_workers
 )
 target_include_directories(quadcrl_workers PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(quadcrl_workers PUBLIC quadcrl_sim quadcrl_policy)
-target_compile_options(quadcrl_workers PRIVATE -Wno-maybe-uninitialized)  # see policy/CMakeLists.txt
+target_compile_options(quadcrl_workers PRIVATE ${QUADCRL_EIGEN_WARNING_FLAGS})

@@ -3,7 +3,10 @@
 #include <chrono>
 #include <cstdio>
 #include <memory>
+#include <limits>
 #include <system_error>
+
+#include "workers/evaluation.hpp"
 
 namespace quadcrl::workers {
 
@@ -13,19 +16,45 @@ struct FileCloser {
   void operator()(std::FILE* f) const { std::fclose(f); }
 };
 
-std::unique_ptr<std::FILE, FileCloser> open_metrics(const std::filesystem::path& path) {
+using CsvFile = std::unique_ptr<std::FILE, FileCloser>;
+
+CsvFile open_csv(const std::filesystem::path& path, const char* header) {
   const bool fresh = !std::filesystem::exists(path) || std::filesystem::file_size(path) == 0;
-  std::unique_ptr<std::FILE, FileCloser> file(std::fopen(path.c_str(), "a"));
+  CsvFile file(std::fopen(path.c_str(), "a"));
   if (!file) throw std::system_error(errno, std::generic_category(), "open " + path.string());
-  if (fresh) std::fprintf(file.get(), "%s\n", kMetricsHeader);
+  if (fresh) std::fprintf(file.get(), "%s\n", header);
   return file;
 }
 
+void check_written(int printed, std::FILE* file, const std::filesystem::path& path) {
+  if (printed < 0 || std::fflush(file) != 0) throw std::system_error(errno, std::generic_category(), "write " + path.string());
+}
+
+// Mean-action episodes on fixed seeds, so successive evaluations are comparable.
+constexpr std::uint64_t kEvalSeed = 1'000'000'007;
+
+double evaluate(const SerialTrainer& trainer, const RunBudget& budget, std::FILE* file, const std::filesystem::path& path) {
+  const policy::Checkpoint checkpoint = trainer.checkpoint();
+  const auto outcomes =
+      evaluate_episodes(checkpoint, trainer.config().task, trainer.config().env, budget.eval_episodes, kEvalSeed);
+  double mean = 0, lowest = std::numeric_limits<double>::infinity(), steps = 0;
+  for (const EpisodeOutcome& o : outcomes) {
+    mean += o.episode_return / static_cast<double>(outcomes.size());
+    steps += static_cast<double>(o.steps) / static_cast<double>(outcomes.size());
+    lowest = std::min(lowest, o.episode_return);
+  }
+  const policy::TrainingCounters& c = checkpoint.counters;
+  check_written(std::fprintf(file, "%.3f,%lld,%lld,%.6g,%.6g,%.1f\n", c.wall_s, static_cast<long long>(c.env_steps),
+                             static_cast<long long>(c.updates), mean, lowest, steps),
+                file, path);
+  return mean;
+}
+
 void append_row(std::FILE* file, const UpdateReport& r, const std::filesystem::path& path) {
-  const int n = std::fprintf(file, "%.3f,%lld,%lld,%.6g,%.4f,%.6g,%.6g,%.6g,%.1f\n", r.counters.wall_s,
+  check_written(std::fprintf(file, "%.3f,%lld,%lld,%.6g,%.4f,%.6g,%.6g,%.6g,%.1f\n", r.counters.wall_s,
                              static_cast<long long>(r.counters.env_steps), static_cast<long long>(r.counters.updates),
-                             r.mean_return, r.mean_episode_s, r.trpo.kl, r.trpo.entropy, r.value_loss, r.steps_per_s);
-  if (n < 0 || std::fflush(file) != 0) throw std::system_error(errno, std::generic_category(), "write " + path.string());
+                             r.mean_return, r.mean_episode_s, r.trpo.kl, r.trpo.entropy, r.value_loss, r.steps_per_s),
+                file, path);
 }
 
 }  // namespace
@@ -33,9 +62,11 @@ void append_row(std::FILE* file, const UpdateReport& r, const std::filesystem::p
 RunResult run_training(SerialTrainer& trainer, const RunBudget& budget, const std::filesystem::path& out_dir,
                        const std::atomic<bool>& stop, const std::function<void(const UpdateReport&)>& on_update) {
   std::filesystem::create_directories(out_dir);
-  const auto metrics_path = out_dir / "metrics.csv";
-  const auto metrics = open_metrics(metrics_path);
+  const auto metrics_path = out_dir / "metrics.csv", eval_path = out_dir / "eval.csv";
+  const CsvFile metrics = open_csv(metrics_path, kMetricsHeader);
+  const CsvFile evals = budget.eval_every > 0 ? open_csv(eval_path, kEvalHeader) : nullptr;
   RunResult result;
+  result.best_eval_return = -std::numeric_limits<double>::infinity();
   result.checkpoint = out_dir / "checkpoint.qcrl";
   const auto start = std::chrono::steady_clock::now();
   auto out_of_time = [&] {
@@ -48,6 +79,13 @@ RunResult run_training(SerialTrainer& trainer, const RunBudget& budget, const st
     result.last_mean_return = report.mean_return;
     if (budget.checkpoint_every > 0 && report.counters.updates % budget.checkpoint_every == 0)
       policy::save_checkpoint(result.checkpoint, trainer.checkpoint());
+    if (evals && report.counters.updates % budget.eval_every == 0) {
+      const double score = evaluate(trainer, budget, evals.get(), eval_path);
+      if (score > result.best_eval_return) {
+        result.best_eval_return = score;
+        policy::save_checkpoint(out_dir / "best.qcrl", trainer.checkpoint());
+      }
+    }
     if (on_update) on_update(report);
   }
   result.stopped = stop.load();

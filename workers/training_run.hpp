@@ -16,20 +16,29 @@ struct RunBudget {
   std::int64_t max_steps = 1'000'000;  // env steps, counted across resumes
   double max_seconds = 0.0;            // wall-clock of this run; 0 = no limit
   int checkpoint_every = 10;           // updates
+  // Every `eval_every` updates (0: never) fly the mean-action policy for `eval_episodes`
+  // fixed-seed episodes, append a row to eval.csv and keep the best policy in best.qcrl.
+  int eval_every = 0;
+  int eval_episodes = 5;
 };
 
 // The columns of metrics.csv, in order.
 inline constexpr const char* kMetricsHeader =
     "wall_s,env_steps,updates,mean_return,mean_episode_s,kl,entropy,value_loss,steps_per_s";
 
+// The columns of eval.csv, in order.
+inline constexpr const char* kEvalHeader = "wall_s,env_steps,updates,eval_mean_return,eval_min_return,eval_mean_steps";
+
 struct RunResult {
   policy::TrainingCounters counters;
   double last_mean_return = 0.0;
+  double best_eval_return = 0.0;  // when evaluating
   bool stopped = false;  // by `stop`, not by the budget
   std::filesystem::path checkpoint;
 };
 
-// Writes DIR/metrics.csv (appending when resuming) and DIR/checkpoint.qcrl. Throws
+// Writes DIR/metrics.csv (appending when resuming), DIR/checkpoint.qcrl and, when
+// evaluating, DIR/eval.csv and DIR/best.qcrl. Throws
 // std::system_error when DIR or its files cannot be written.
 RunResult run_training(SerialTrainer& trainer, const RunBudget& budget, const std::filesystem::path& out_dir,
                        const std::atomic<bool>& stop, const std::function<void(const UpdateReport&)>& on_update);

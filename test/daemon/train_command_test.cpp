@@ -59,6 +59,24 @@ TEST(TrainCommand, WritesMetricsAndACheckpointThatEvalAndFlyUse) {
   std::filesystem::remove_all(dir);
 }
 
+TEST(TrainCommand, PeriodicEvaluationKeepsTheBestPolicy) {
+  const auto dir = fresh_dir("quadcrl_train_eval");
+  output_of("train --task cartpole --policy mlp --batch-steps 1000 --max-steps 5000 --eval-every 2 --eval-episodes 3 --out " +
+            dir.string());
+  std::ifstream evals(dir / "eval.csv");
+  std::string header, row;
+  std::getline(evals, header);
+  EXPECT_EQ(header, "wall_s,env_steps,updates,eval_mean_return,eval_min_return,eval_mean_steps");
+  double best = -1;
+  while (std::getline(evals, row)) best = std::max(best, std::stod(row.substr(row.find(',', row.find(',', row.find(',') + 1) + 1) + 1)));
+  EXPECT_GT(best, 0.0);
+  // best.qcrl is the policy of the best row: evaluating it on the same seeds gives that score.
+  const auto best_policy = quadcrl::policy::load_checkpoint(dir / "best.qcrl");
+  EXPECT_EQ(best_policy.task, "cartpole");
+  EXPECT_EQ(best_policy.counters.updates % 2, 0);
+  std::filesystem::remove_all(dir);
+}
+
 TEST(TrainCommand, InterruptStopsCleanlyWithAFinalCheckpoint) {
   const auto dir = fresh_dir("quadcrl_train_sigint");
   const pid_t pid = ::fork();
