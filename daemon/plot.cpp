@@ -51,7 +51,7 @@ void plot_flight(const sim::Flight& flight, double half_width_m, const std::stri
 
   const double w = half_width_m;
   std::ostringstream gp;
-  gp << "set terminal pngcairo size 900,1100 font 'sans,10'\n"
+  gp << "set terminal pngcairo size 900,1100 font 'sans,10' noenhanced\n"
      << "set output " << quoted(out.string()) << "\n"
      << "set multiplot layout 2,1 title " << quoted(title) << "\n"
      << "set size ratio -1\nset grid\nset xlabel 'x (m)'\nset ylabel 'y (m)'\n"

@@ -33,6 +33,7 @@ struct TrainOptions {
   double max_kl = 0.01;
   int fisher_subsample = 5;
   int value_iterations = 20;
+  int bptt_truncation = 0;
   std::string out = "runs/train";
   std::string resume;
 };
@@ -58,6 +59,7 @@ int run_train(const TrainOptions& o) {
   config.trpo.max_kl = o.max_kl;
   config.trpo.fisher_subsample = o.fisher_subsample;
   config.value_fit.max_iterations = o.value_iterations;
+  config.trpo.bptt_truncation = config.value_fit.bptt_truncation = o.bptt_truncation;
   std::optional<policy::Checkpoint> resume;
   if (!o.resume.empty()) resume = policy::load_checkpoint(o.resume);
   workers::SerialTrainer trainer(config, std::move(resume));
@@ -108,6 +110,8 @@ void add_train_command(CLI::App& app) {
       ->capture_default_str()->check(CLI::Range(1, 1000));
   c->add_option("--value-iterations", o->value_iterations, "L-BFGS iterations per value fit")
       ->capture_default_str()->check(CLI::Range(1, 10000));
+  c->add_option("--bptt-truncation", o->bptt_truncation, "Truncate backpropagation through time every N steps (0: whole episodes)")
+      ->capture_default_str()->check(CLI::Range(0, 1'000'000));
   c->add_option("--out", o->out, "Output folder (checkpoint.qcrl, metrics.csv)")->capture_default_str();
   c->add_option("--resume", o->resume, "Continue from this checkpoint");
   c->callback([o] {

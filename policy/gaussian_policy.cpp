@@ -87,15 +87,15 @@ void GaussianPolicy<S>::evaluate(const S* theta, const Matrix<S>& observations, 
 
 template <class S>
 void GaussianPolicy<S>::backward_through_heads(const S* theta, PolicyCache<S>& c, const Matrix<S>& d_mean,
-                                               const Matrix<S>& d_sigma, S* gradient) const {
+                                               const Matrix<S>& d_sigma, S* gradient, int truncation_steps) const {
   const int a = spec_.action_size;
   if (spec_.sigma_head == SigmaHead::kSoftplus) {
     c.d_output.resize(2 * a, d_mean.cols());
     c.d_output.topRows(a) = d_mean;
     c.d_output.bottomRows(a) = d_sigma.cwiseProduct(c.sigma_slope);
-    net_.backward(theta, c.net, c.d_output, gradient);
+    net_.backward(theta, c.net, c.d_output, gradient, truncation_steps);
   } else {
-    net_.backward(theta, c.net, d_mean, gradient);
+    net_.backward(theta, c.net, d_mean, gradient, truncation_steps);
     Eigen::Map<Vector<S>>(gradient + net_.parameter_count(), a) += d_sigma.cwiseProduct(c.sigma_slope).rowwise().sum();
   }
 }
@@ -103,7 +103,7 @@ void GaussianPolicy<S>::backward_through_heads(const S* theta, PolicyCache<S>& c
 template <class S>
 double GaussianPolicy<S>::surrogate_gradient(const S* theta, PolicyCache<S>& c, const Matrix<S>& actions,
                                              std::span<const S> advantages, std::span<const S> weights,
-                                             std::span<const S> old_log_prob, S* gradient) const {
+                                             std::span<const S> old_log_prob, S* gradient, int truncation_steps) const {
   const Eigen::Index n = actions.cols();
   std::vector<S> log_prob(n);
   gaussian_log_prob<S>(c.mean, c.sigma, actions, log_prob);
@@ -115,7 +115,7 @@ double GaussianPolicy<S>::surrogate_gradient(const S* theta, PolicyCache<S>& c, 
   const auto var = c.sigma.array().square();
   const Matrix<S> d_mean = (diff / var).rowwise() * coef;
   const Matrix<S> d_sigma = ((diff.square() / (var * c.sigma.array()) - c.sigma.array().inverse())).rowwise() * coef;
-  backward_through_heads(theta, c, d_mean, d_sigma, gradient);
+  backward_through_heads(theta, c, d_mean, d_sigma, gradient, truncation_steps);
   return coef.sum();
 }
 

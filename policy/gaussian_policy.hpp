@@ -60,10 +60,11 @@ class GaussianPolicy {
                 const RecurrentState<S>* initial, PolicyCache<S>& cache) const;
 
   // Surrogate L(θ) = Σ w·A·exp(log π(a) − log π_old(a)) / Σ w at the cached point, and its
-  // gradient added to `gradient`.
+  // gradient added to `gradient` (back through time, truncated every `truncation_steps`
+  // steps when > 0).
   double surrogate_gradient(const S* theta, PolicyCache<S>& cache, const Matrix<S>& actions,
                             std::span<const S> advantages, std::span<const S> weights, std::span<const S> old_log_prob,
-                            S* gradient) const;
+                            S* gradient, int truncation_steps = 0) const;
 
   // Mean KL(old ‖ π_θ) = Σ w·KL / Σ w against a fixed old distribution, with its gradient.
   double kl_gradient(const S* theta, PolicyCache<S>& cache, const Matrix<S>& old_mean, const Matrix<S>& old_sigma,
@@ -77,7 +78,7 @@ class GaussianPolicy {
 
  private:
   void backward_through_heads(const S* theta, PolicyCache<S>& cache, const Matrix<S>& d_mean, const Matrix<S>& d_sigma,
-                              S* gradient) const;
+                              S* gradient, int truncation_steps = 0) const;
 
   PolicySpec spec_;
   Network<S> net_;

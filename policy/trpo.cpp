@@ -44,6 +44,7 @@ void TrpoConfig::validate() const {
   if (line_search_steps < 1 || line_search_steps > 100) throw std::invalid_argument("trpo: line_search_steps must be in [1, 100]");
   if (!(backtrack_ratio > 0 && backtrack_ratio < 1)) throw std::invalid_argument("trpo: backtrack_ratio must be in (0, 1)");
   if (fisher_subsample < 1) throw std::invalid_argument("trpo: fisher_subsample must be >= 1");
+  if (bptt_truncation < 0) throw std::invalid_argument("trpo: bptt_truncation must be >= 0");
 }
 
 PolicyBatch every_kth_sequence(const PolicyBatch& b, int k) {
@@ -81,7 +82,8 @@ TrpoStats trpo_update(const GaussianPolicy<float>& policy, std::span<float> thet
   gaussian_log_prob<float>(old.mean, old.sigma, b.actions, old_log_prob);
   stats.entropy = gaussian_mean_entropy<float>(old.sigma, b.weights);
   Vector<float> g = Vector<float>::Zero(n_params);
-  policy.surrogate_gradient(theta.data(), old, b.actions, b.advantages, b.weights, old_log_prob, g.data());
+  policy.surrogate_gradient(theta.data(), old, b.actions, b.advantages, b.weights, old_log_prob, g.data(),
+                            config.bptt_truncation);
   const Eigen::VectorXd gradient = g.cast<double>();
   stats.gradient_s = seconds_since(start);
   if (!gradient.allFinite()) throw std::runtime_error("trpo: the policy gradient is not finite");

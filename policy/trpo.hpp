@@ -21,6 +21,9 @@ struct TrpoConfig {
   double backtrack_ratio = 0.5;
   // Fisher-vector products on every k-th sequence only (trpo_mpi: every 5th sample); 1 = all.
   int fisher_subsample = 1;
+  // Truncated backpropagation through time for the policy gradient (0: whole episodes). The
+  // Fisher-vector products stay exact (untruncated) so F remains symmetric.
+  int bptt_truncation = 0;
 
   void validate() const;  // throws std::invalid_argument
 };

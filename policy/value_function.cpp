@@ -10,6 +10,7 @@ namespace quadcrl::policy {
 void ValueFitConfig::validate() const {
   if (max_iterations < 1 || max_iterations > 10000) throw std::invalid_argument("value fit: max_iterations must be in [1, 10000]");
   if (!(l2 >= 0 && std::isfinite(l2))) throw std::invalid_argument("value fit: l2 must be >= 0");
+  if (bptt_truncation < 0) throw std::invalid_argument("value fit: bptt_truncation must be >= 0");
 }
 
 ValueFunction::ValueFunction(const NetworkSpec& spec) : net_(spec) {
@@ -25,7 +26,8 @@ void ValueFunction::predict(const float* phi, const Matrix<float>& observations,
   Eigen::Map<Matrix<float>>(values.data(), 1, cache.output.cols()) = cache.output;
 }
 
-double ValueFunction::loss_gradient(const float* phi, const ValueBatch& b, NetworkCache<float>& cache, float* gradient) const {
+double ValueFunction::loss_gradient(const float* phi, const ValueBatch& b, NetworkCache<float>& cache, float* gradient,
+                                    int truncation_steps) const {
   net_.forward(phi, b.observations, b.steps, b.batch, b.keep, nullptr, cache);
   const Eigen::Index n = cache.output.cols();
   const Eigen::Map<const Eigen::RowVectorXf> w(b.weights.data(), n), target(b.targets.data(), n);
@@ -33,7 +35,7 @@ double ValueFunction::loss_gradient(const float* phi, const ValueBatch& b, Netwo
   const Eigen::RowVectorXf error = cache.output.row(0) - target;
   const Matrix<float> d_output = (2.0f / static_cast<float>(total)) * error.cwiseProduct(w);
   std::fill(gradient, gradient + net_.parameter_count(), 0.0f);
-  net_.backward(phi, cache, d_output, gradient);
+  net_.backward(phi, cache, d_output, gradient, truncation_steps);
   return static_cast<double>(error.cwiseProduct(error).cwiseProduct(w).sum()) / total;
 }
 
@@ -47,7 +49,7 @@ ValueFitStats ValueFunction::fit(std::span<float> phi, const ValueBatch& batch, 
   Eigen::VectorXd best_x;
   auto objective = [&](const Eigen::VectorXd& x, Eigen::VectorXd& grad) {
     phi32 = x.cast<float>();
-    double loss = loss_gradient(phi32.data(), batch, cache, grad32.data());
+    double loss = loss_gradient(phi32.data(), batch, cache, grad32.data(), config.bptt_truncation);
     grad = grad32.cast<double>();
     if (config.l2 > 0) {
       loss += config.l2 * x.squaredNorm();

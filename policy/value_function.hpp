@@ -19,6 +19,7 @@ struct ValueBatch {
 struct ValueFitConfig {
   int max_iterations = 20;
   double l2 = 0.0;  // weight decay on φ
+  int bptt_truncation = 0;  // truncated backpropagation through time (0: whole episodes)
   void validate() const;
 };
 
@@ -40,7 +41,8 @@ class ValueFunction {
                std::span<float> values) const;
 
   // Weighted mean squared error and its gradient (overwritten).
-  double loss_gradient(const float* phi, const ValueBatch& batch, NetworkCache<float>& cache, float* gradient) const;
+  double loss_gradient(const float* phi, const ValueBatch& batch, NetworkCache<float>& cache, float* gradient,
+                       int truncation_steps = 0) const;
 
   // Runs L-BFGS on φ in place; keeps the best φ it evaluated. A line-search failure ends
   // the fit early rather than failing the update.
