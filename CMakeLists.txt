@@ -35,6 +35,7 @@ pkg_check_modules(ODE REQUIRED IMPORTED_TARGET ode>=0.16)
 
 add_subdirectory(sim)
 add_subdirectory(policy)
+add_subdirectory(shm)
 add_subdirectory(workers)
 add_subdirectory(daemon)
 

@@ -52,3 +52,8 @@ quadcrl_test(policy_test
   policy/trpo_test.cpp
   policy/value_function_test.cpp
 )
+
+set(QUADCRL_TEST_LIBS quadcrl_shm)
+quadcrl_test(shm_test
+  shm/parameter_store_test.cpp
+)
