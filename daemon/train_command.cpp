@@ -7,6 +7,7 @@
 
 #include "daemon/env_options.hpp"
 #include "daemon/progress.hpp"
+#include "workers/job_runner.hpp"
 #include "workers/training_run.hpp"
 
 namespace quadcrl::daemon {
@@ -21,6 +22,7 @@ extern "C" void request_stop(int) { g_stop.store(true); }
 struct TrainOptions {
   EnvCliOptions env;
   std::string mode = "serial";
+  int workers = 2;
   std::string policy = "lstm";
   std::uint64_t seed = 1;
   std::int64_t batch_steps = 5000;
@@ -47,8 +49,8 @@ void install_stop_handlers() {
 }
 
 int run_train(const TrainOptions& o) {
-  if (o.mode != "serial")
-    throw std::invalid_argument("--mode " + o.mode + ": this build trains serially only (sync and async arrive with the shared-memory workers)");
+  if (o.mode != "serial" && o.mode != "async")
+    throw std::invalid_argument("--mode " + o.mode + ": expected serial or async (sync, the data-parallel update, is not built yet)");
   workers::TrainerConfig config;
   config.task = o.env.task;
   config.env = o.env.to_env_options();
@@ -62,18 +64,29 @@ int run_train(const TrainOptions& o) {
   config.trpo.bptt_truncation = config.value_fit.bptt_truncation = o.bptt_truncation;
   std::optional<policy::Checkpoint> resume;
   if (!o.resume.empty()) resume = policy::load_checkpoint(o.resume);
-  workers::SerialTrainer trainer(config, std::move(resume));
+  const std::int64_t start_steps = resume ? resume->counters.env_steps : 0;
+  const workers::RunBudget budget{o.max_steps, o.max_seconds, o.checkpoint_every, o.eval_every, o.eval_episodes};
 
   install_stop_handlers();
-  std::fprintf(stderr, "quadcrl train: task %s, %s policy, serial, seed %llu, batch %lld steps, budget %lld steps%s → %s\n",
-               o.env.task.c_str(), o.policy.c_str(), static_cast<unsigned long long>(o.seed),
+  const std::string mode = o.mode == "async" ? "async, " + std::to_string(o.workers) + " workers" : "serial";
+  std::fprintf(stderr, "quadcrl train: task %s, %s policy, %s, seed %llu, batch %lld steps, budget %lld steps%s → %s\n",
+               o.env.task.c_str(), o.policy.c_str(), mode.c_str(), static_cast<unsigned long long>(o.seed),
                static_cast<long long>(o.batch_steps), static_cast<long long>(o.max_steps),
                o.max_seconds > 0 ? (" or " + std::to_string(static_cast<int>(o.max_seconds)) + " s").c_str() : "",
                o.out.c_str());
-  ProgressBar progress(o.max_steps, trainer.counters().env_steps, o.max_seconds);
-  const workers::RunResult result = workers::run_training(
-      trainer, {o.max_steps, o.max_seconds, o.checkpoint_every, o.eval_every, o.eval_episodes}, o.out, g_stop,
-      [&](const workers::UpdateReport& r) { progress.update(r); });
+  ProgressBar progress(o.max_steps, start_steps, o.max_seconds);
+  const auto on_update = [&](const workers::UpdateReport& r) { progress.update(r); };
+  workers::RunResult result;
+  if (o.mode == "async") {
+    const workers::AsyncJobConfig job{config, o.workers, budget, "", 3, 600.0};
+    result = workers::run_async_training(job, std::move(resume), o.out, g_stop, on_update, [&](const std::string& line) {
+      progress.finish();
+      std::fprintf(stderr, "quadcrl train: %s\n", line.c_str());
+    });
+  } else {
+    workers::SerialTrainer trainer(config, std::move(resume));
+    result = workers::run_training(trainer, budget, o.out, g_stop, on_update);
+  }
   progress.finish();
   std::printf("%s after %lld env steps, %lld updates, %.1f s; last mean return %.4f\ncheckpoint: %s\nmetrics: %s/metrics.csv\n",
               result.stopped ? "stopped" : "finished", static_cast<long long>(result.counters.env_steps),
@@ -91,7 +104,8 @@ void add_train_command(CLI::App& app) {
   auto o = std::make_shared<TrainOptions>();
   CLI::App* c = app.add_subcommand("train", "Train a policy with TRPO + GAE in this process");
   add_env_options(*c, o->env, "hover | pole | pole-free | cartpole");
-  c->add_option("--mode", o->mode, "serial (sync and async: see quadcrld)")->capture_default_str();
+  c->add_option("--mode", o->mode, "serial | async (forked workers sharing θ, φ HOGWILD-style)")->capture_default_str();
+  c->add_option("--workers", o->workers, "Rollout worker processes (async)")->capture_default_str()->check(CLI::Range(1, 256));
   c->add_option("--policy", o->policy, "lstm (the thesis's dense 128 → LSTM 128) | mlp (64-64)")->capture_default_str();
   c->add_option("--seed", o->seed, "Seed of the parameters and the environments")->capture_default_str();
   c->add_option("--batch-steps", o->batch_steps, "Env steps per update (whole episodes are kept)")

@@ -12,6 +12,7 @@
 #include <system_error>
 
 #include <boost/interprocess/mapped_region.hpp>
+#include <boost/interprocess/sync/interprocess_mutex.hpp>
 #include <boost/interprocess/shared_memory_object.hpp>
 
 namespace quadcrl::shm {
@@ -32,6 +33,7 @@ struct alignas(64) SegmentHeader {
   std::uint64_t creator_start_ticks;
   std::atomic<std::int64_t> env_steps{0}, updates{0}, version{0};
   std::atomic<std::int64_t> ring_head{0};
+  std::atomic<std::int32_t> stop{0};
 };
 
 struct RingEntry {
@@ -46,15 +48,22 @@ static_assert(std::atomic<std::int64_t>::is_always_lock_free && std::atomic<doub
 
 std::size_t align_up(std::size_t n) { return (n + kAlign - 1) / kAlign * kAlign; }
 
+struct Statistics {
+  bip::interprocess_mutex mutex;
+  double count = 0.0;
+  // followed by mean[statistics_size] and m2[statistics_size]
+};
+
 struct Offsets {
-  std::size_t slots, ring, theta, phi, total;
+  std::size_t slots, ring, statistics, theta, phi, total;
 };
 
 Offsets offsets_of(const StoreLayout& l) {
   Offsets o;
   o.slots = align_up(sizeof(SegmentHeader));
   o.ring = align_up(o.slots + sizeof(WorkerSlot) * static_cast<std::size_t>(l.worker_count));
-  o.theta = align_up(o.ring + sizeof(RingEntry) * static_cast<std::size_t>(l.metrics_capacity));
+  o.statistics = align_up(o.ring + sizeof(RingEntry) * static_cast<std::size_t>(l.metrics_capacity));
+  o.theta = align_up(o.statistics + sizeof(Statistics) + 2 * sizeof(double) * static_cast<std::size_t>(l.statistics_size));
   o.phi = align_up(o.theta + sizeof(float) * static_cast<std::size_t>(l.theta_count));
   o.total = align_up(o.phi + sizeof(float) * static_cast<std::size_t>(l.phi_count));
   return o;
@@ -127,6 +136,8 @@ void StoreLayout::validate() const {
     throw std::invalid_argument("parameter store: worker count must be in [1, " + std::to_string(kMaxWorkers) + "]");
   if (metrics_capacity < 1 || metrics_capacity > (1 << 20))
     throw std::invalid_argument("parameter store: metrics capacity must be in [1, 2^20]");
+  if (statistics_size < 0 || statistics_size > 65536)
+    throw std::invalid_argument("parameter store: statistics size must be in [0, 65536]");
 }
 
 struct ParameterStore::Mapping {
@@ -180,6 +191,7 @@ ParameterStore ParameterStore::create(const std::string& job_id, const StoreLayo
   auto* header = new (base) SegmentHeader{};
   for (int w = 0; w < layout.worker_count; ++w) new (base + off.slots + w * sizeof(WorkerSlot)) WorkerSlot{};
   for (int r = 0; r < layout.metrics_capacity; ++r) new (base + off.ring + r * sizeof(RingEntry)) RingEntry{};
+  new (base + off.statistics) Statistics{};
   header->layout_version = kLayoutVersion;
   header->total_bytes = off.total;
   header->layout = layout;
@@ -228,6 +240,9 @@ std::atomic<std::int64_t>& ParameterStore::env_steps() { return mapping_->header
 std::atomic<std::int64_t>& ParameterStore::updates() { return mapping_->header().updates; }
 std::atomic<std::int64_t>& ParameterStore::version() { return mapping_->header().version; }
 
+void ParameterStore::request_stop() { mapping_->header().stop.store(1, std::memory_order_release); }
+bool ParameterStore::stop_requested() const { return mapping_->header().stop.load(std::memory_order_acquire) != 0; }
+
 WorkerSlot& ParameterStore::slot(int worker) {
   if (worker < 0 || worker >= layout_.worker_count) throw std::out_of_range("parameter store: no worker slot " + std::to_string(worker));
   return *reinterpret_cast<WorkerSlot*>(mapping_->base() + offsets_of(layout_).slots + worker * sizeof(WorkerSlot));
@@ -250,6 +265,23 @@ void ParameterStore::add_theta(std::span<const float> d, Accumulate mode) {
 }
 void ParameterStore::add_phi(std::span<const float> d, Accumulate mode) {
   accumulate(floats(mapping_->base(), offsets_of(layout_).phi, layout_.phi_count), d, mode);
+}
+
+void ParameterStore::lock_statistics() {
+  reinterpret_cast<Statistics*>(mapping_->base() + offsets_of(layout_).statistics)->mutex.lock();
+}
+
+void ParameterStore::unlock_statistics() {
+  reinterpret_cast<Statistics*>(mapping_->base() + offsets_of(layout_).statistics)->mutex.unlock();
+}
+
+double* ParameterStore::statistics_count() {
+  return &reinterpret_cast<Statistics*>(mapping_->base() + offsets_of(layout_).statistics)->count;
+}
+
+std::span<double> ParameterStore::statistics_array(int which) {
+  auto* first = reinterpret_cast<double*>(mapping_->base() + offsets_of(layout_).statistics + sizeof(Statistics));
+  return {first + which * layout_.statistics_size, static_cast<std::size_t>(layout_.statistics_size)};
 }
 
 void ParameterStore::publish(const MetricsRecord& record) {

@@ -8,6 +8,8 @@
 //   WorkerSlot[n]  one per worker: pid, state, heartbeat, steps, episodes, last return,
 //                  last error — written by that worker, read by the job runner;
 //   MetricsRing    a bounded multi-producer ring of per-update records the runner drains;
+//   Statistics     a count and two arrays of doubles behind an interprocess mutex (the running
+//                  observation normaliser every worker merges its batches into);
 //   θ, φ           flat float arrays with exactly the layout of the learning core's vectors.
 //
 // Thread- and process-safety: counters and slot fields are std::atomic (lock-free, so they
@@ -38,6 +40,7 @@ struct StoreLayout {
   std::int64_t phi_count = 0;
   int worker_count = 1;
   int metrics_capacity = 1024;  // records in the ring
+  int statistics_size = 0;      // doubles of shared running statistics (observation normaliser)
 
   void validate() const;  // throws std::invalid_argument
   bool operator==(const StoreLayout&) const = default;
@@ -90,6 +93,9 @@ class ParameterStore {
   std::atomic<std::int64_t>& env_steps();
   std::atomic<std::int64_t>& updates();
   std::atomic<std::int64_t>& version();  // bumped after every applied update
+  // Asks every worker to finish its update and exit (checked between updates).
+  void request_stop();
+  bool stop_requested() const;
   WorkerSlot& slot(int worker);
 
   // θ and φ: copy out (element-wise relaxed loads), overwrite, or add a delta.
@@ -100,6 +106,20 @@ class ParameterStore {
   void add_theta(std::span<const float> delta, Accumulate mode = Accumulate::kHogwild);
   void add_phi(std::span<const float> delta, Accumulate mode = Accumulate::kHogwild);
 
+  // Runs `body(count, mean, m2)` on the shared statistics under their mutex (held briefly:
+  // copy out or merge, nothing slow).
+  template <class Body>
+  void with_statistics(Body&& body) {
+    lock_statistics();
+    try {
+      body(*statistics_count(), statistics_array(0), statistics_array(1));
+    } catch (...) {
+      unlock_statistics();
+      throw;
+    }
+    unlock_statistics();
+  }
+
   // Metrics ring: any process publishes; one reader drains in order. A record overwritten
   // before it was drained (a reader too slow) is counted in `dropped`.
   void publish(const MetricsRecord& record);
@@ -108,6 +128,10 @@ class ParameterStore {
  private:
   struct Mapping;
   ParameterStore(std::unique_ptr<Mapping> mapping, const StoreLayout& layout, bool owner, std::string job_id);
+  void lock_statistics();
+  void unlock_statistics();
+  double* statistics_count();
+  std::span<double> statistics_array(int which);
 
   std::unique_ptr<Mapping> mapping_;
   StoreLayout layout_;

@@ -1,8 +1,8 @@
 include(GoogleTest)
 
 # One test program per folder under test; each file mirrors the source it tests.
-# Tests whose name starts with "SerialTrainerLearning" train for real (seconds to a minute)
-# and carry the label "learning"; everything else is "unit". .ci/run runs the unit tests
+# Test suites whose name ends in "Learning" train for real (seconds to a minute) and carry
+# the label "learning"; everything else is "unit". .ci/run runs the unit tests
 # again under the sanitizers.
 function(quadcrl_test name)
   add_executable(${name} ${ARGN})
@@ -10,8 +10,8 @@ function(quadcrl_test name)
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR})
   target_compile_definitions(${name} PRIVATE QUADCRL_BINARY_DIR="${PROJECT_BINARY_DIR}")
   target_compile_options(${name} PRIVATE ${QUADCRL_EIGEN_WARNING_FLAGS})
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 TEST_FILTER "-SerialTrainerLearning.*" PROPERTIES LABELS unit)
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 TEST_FILTER "SerialTrainerLearning.*" PROPERTIES LABELS learning)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 TEST_FILTER "-*Learning.*" PROPERTIES LABELS unit)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 TEST_FILTER "*Learning.*" PROPERTIES LABELS learning)
 endfunction()
 
 set(QUADCRL_TEST_LIBS quadcrl_sim)
@@ -28,6 +28,7 @@ quadcrl_test(sim_test
 
 set(QUADCRL_TEST_LIBS quadcrl_workers)
 quadcrl_test(workers_test
+  workers/job_runner_test.cpp
   workers/rollout_test.cpp
   workers/serial_trainer_test.cpp
 )

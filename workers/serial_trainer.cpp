@@ -80,6 +80,7 @@ UpdateReport SerialTrainer::iterate() {
   const policy::ValueBatch value_batch{batch.observations, batch.steps, batch.batch, batch.keep, batch.weights, targets};
   report.value_loss = value_.fit(phi_, value_batch, config_.value_fit).loss_after;
   normalizer_.update(rollout.raw_observations);
+  last_batch_observations_ = rollout.raw_observations;
   report.update_s = seconds_since(update_start);
 
   // 5. Log.

@@ -54,6 +54,14 @@ class SerialTrainer {
 
   UpdateReport iterate();  // one batch and one update
   policy::Checkpoint checkpoint() const;
+
+  // The parameters and normaliser it trains (an asynchronous worker loads the shared ones
+  // here before each iteration and pushes the change afterwards).
+  std::span<float> theta() { return theta_; }
+  std::span<float> phi() { return phi_; }
+  policy::ObservationNormalizer& normalizer() { return normalizer_; }
+  // Raw observations of the last batch (observation_size × env steps).
+  const Eigen::MatrixXd& last_batch_observations() const { return last_batch_observations_; }
   const policy::TrainingCounters& counters() const { return counters_; }
   const TrainerConfig& config() const { return config_; }
 
@@ -68,6 +76,7 @@ class SerialTrainer {
   std::vector<float> theta_, phi_;
   policy::ObservationNormalizer normalizer_;
   policy::TrainingCounters counters_;
+  Eigen::MatrixXd last_batch_observations_;
 };
 
 // Policy and value architectures for a task's sizes.

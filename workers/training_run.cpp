@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <memory>
 #include <limits>
+#include <optional>
 #include <system_error>
 
 #include "workers/evaluation.hpp"
@@ -12,15 +13,9 @@ namespace quadcrl::workers {
 
 namespace {
 
-struct FileCloser {
-  void operator()(std::FILE* f) const { std::fclose(f); }
-};
-
-using CsvFile = std::unique_ptr<std::FILE, FileCloser>;
-
-CsvFile open_csv(const std::filesystem::path& path, const char* header) {
+std::unique_ptr<std::FILE, int (*)(std::FILE*)> open_csv(const std::filesystem::path& path, const char* header) {
   const bool fresh = !std::filesystem::exists(path) || std::filesystem::file_size(path) == 0;
-  CsvFile file(std::fopen(path.c_str(), "a"));
+  std::unique_ptr<std::FILE, int (*)(std::FILE*)> file(std::fopen(path.c_str(), "a"), std::fclose);
   if (!file) throw std::system_error(errno, std::generic_category(), "open " + path.string());
   if (fresh) std::fprintf(file.get(), "%s\n", header);
   return file;
@@ -33,10 +28,23 @@ void check_written(int printed, std::FILE* file, const std::filesystem::path& pa
 // Mean-action episodes on fixed seeds, so successive evaluations are comparable.
 constexpr std::uint64_t kEvalSeed = 1'000'000'007;
 
-double evaluate(const SerialTrainer& trainer, const RunBudget& budget, std::FILE* file, const std::filesystem::path& path) {
-  const policy::Checkpoint checkpoint = trainer.checkpoint();
-  const auto outcomes =
-      evaluate_episodes(checkpoint, trainer.config().task, trainer.config().env, budget.eval_episodes, kEvalSeed);
+}  // namespace
+
+MetricsLog::MetricsLog(const std::filesystem::path& path) : path_(path), file_(open_csv(path, kMetricsHeader)) {}
+
+void MetricsLog::append(const UpdateReport& r) {
+  check_written(std::fprintf(file_.get(), "%.3f,%lld,%lld,%.6g,%.4f,%.6g,%.6g,%.6g,%.1f\n", r.counters.wall_s,
+                             static_cast<long long>(r.counters.env_steps), static_cast<long long>(r.counters.updates),
+                             r.mean_return, r.mean_episode_s, r.trpo.kl, r.trpo.entropy, r.value_loss, r.steps_per_s),
+                file_.get(), path_);
+}
+
+EvalLog::EvalLog(const std::filesystem::path& out_dir, int episodes)
+    : dir_(out_dir), episodes_(episodes), file_(open_csv(out_dir / "eval.csv", kEvalHeader)),
+      best_(-std::numeric_limits<double>::infinity()) {}
+
+double EvalLog::evaluate(const policy::Checkpoint& checkpoint, const std::string& task, const sim::EnvOptions& env) {
+  const auto outcomes = evaluate_episodes(checkpoint, task, env, episodes_, kEvalSeed);
   double mean = 0, lowest = std::numeric_limits<double>::infinity(), steps = 0;
   for (const EpisodeOutcome& o : outcomes) {
     mean += o.episode_return / static_cast<double>(outcomes.size());
@@ -44,29 +52,23 @@ double evaluate(const SerialTrainer& trainer, const RunBudget& budget, std::FILE
     lowest = std::min(lowest, o.episode_return);
   }
   const policy::TrainingCounters& c = checkpoint.counters;
-  check_written(std::fprintf(file, "%.3f,%lld,%lld,%.6g,%.6g,%.1f\n", c.wall_s, static_cast<long long>(c.env_steps),
+  check_written(std::fprintf(file_.get(), "%.3f,%lld,%lld,%.6g,%.6g,%.1f\n", c.wall_s, static_cast<long long>(c.env_steps),
                              static_cast<long long>(c.updates), mean, lowest, steps),
-                file, path);
+                file_.get(), dir_ / "eval.csv");
+  if (mean > best_) {
+    best_ = mean;
+    policy::save_checkpoint(dir_ / "best.qcrl", checkpoint);
+  }
   return mean;
 }
-
-void append_row(std::FILE* file, const UpdateReport& r, const std::filesystem::path& path) {
-  check_written(std::fprintf(file, "%.3f,%lld,%lld,%.6g,%.4f,%.6g,%.6g,%.6g,%.1f\n", r.counters.wall_s,
-                             static_cast<long long>(r.counters.env_steps), static_cast<long long>(r.counters.updates),
-                             r.mean_return, r.mean_episode_s, r.trpo.kl, r.trpo.entropy, r.value_loss, r.steps_per_s),
-                file, path);
-}
-
-}  // namespace
 
 RunResult run_training(SerialTrainer& trainer, const RunBudget& budget, const std::filesystem::path& out_dir,
                        const std::atomic<bool>& stop, const std::function<void(const UpdateReport&)>& on_update) {
   std::filesystem::create_directories(out_dir);
-  const auto metrics_path = out_dir / "metrics.csv", eval_path = out_dir / "eval.csv";
-  const CsvFile metrics = open_csv(metrics_path, kMetricsHeader);
-  const CsvFile evals = budget.eval_every > 0 ? open_csv(eval_path, kEvalHeader) : nullptr;
+  MetricsLog metrics(out_dir / "metrics.csv");
+  std::optional<EvalLog> evals;
+  if (budget.eval_every > 0) evals.emplace(out_dir, budget.eval_episodes);
   RunResult result;
-  result.best_eval_return = -std::numeric_limits<double>::infinity();
   result.checkpoint = out_dir / "checkpoint.qcrl";
   const auto start = std::chrono::steady_clock::now();
   auto out_of_time = [&] {
@@ -75,19 +77,15 @@ RunResult run_training(SerialTrainer& trainer, const RunBudget& budget, const st
   };
   while (trainer.counters().env_steps < budget.max_steps && !out_of_time() && !stop.load()) {
     const UpdateReport report = trainer.iterate();
-    append_row(metrics.get(), report, metrics_path);
+    metrics.append(report);
     result.last_mean_return = report.mean_return;
     if (budget.checkpoint_every > 0 && report.counters.updates % budget.checkpoint_every == 0)
       policy::save_checkpoint(result.checkpoint, trainer.checkpoint());
-    if (evals && report.counters.updates % budget.eval_every == 0) {
-      const double score = evaluate(trainer, budget, evals.get(), eval_path);
-      if (score > result.best_eval_return) {
-        result.best_eval_return = score;
-        policy::save_checkpoint(out_dir / "best.qcrl", trainer.checkpoint());
-      }
-    }
+    if (evals && report.counters.updates % budget.eval_every == 0)
+      evals->evaluate(trainer.checkpoint(), trainer.config().task, trainer.config().env);
     if (on_update) on_update(report);
   }
+  if (evals) result.best_eval_return = evals->best();
   result.stopped = stop.load();
   policy::save_checkpoint(result.checkpoint, trainer.checkpoint());
   result.counters = trainer.counters();

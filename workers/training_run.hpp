@@ -6,7 +6,9 @@
 #include <atomic>
 #include <cstdint>
 #include <filesystem>
+#include <cstdio>
 #include <functional>
+#include <memory>
 
 #include "workers/serial_trainer.hpp"
 
@@ -35,6 +37,32 @@ struct RunResult {
   double best_eval_return = 0.0;  // when evaluating
   bool stopped = false;  // by `stop`, not by the budget
   std::filesystem::path checkpoint;
+};
+
+// metrics.csv: one row per update, appended (resumed runs continue the file).
+class MetricsLog {
+ public:
+  explicit MetricsLog(const std::filesystem::path& path);  // throws std::system_error
+  void append(const UpdateReport& report);
+
+ private:
+  std::filesystem::path path_;
+  std::unique_ptr<std::FILE, int (*)(std::FILE*)> file_;
+};
+
+// eval.csv and best.qcrl: flies a checkpoint's mean action on fixed seeds and keeps the best.
+class EvalLog {
+ public:
+  EvalLog(const std::filesystem::path& out_dir, int episodes);
+  // Returns the evaluated mean return.
+  double evaluate(const policy::Checkpoint& checkpoint, const std::string& task, const sim::EnvOptions& env);
+  double best() const { return best_; }
+
+ private:
+  std::filesystem::path dir_;
+  int episodes_;
+  std::unique_ptr<std::FILE, int (*)(std::FILE*)> file_;
+  double best_;
 };
 
 // Writes DIR/metrics.csv (appending when resuming), DIR/checkpoint.qcrl and, when

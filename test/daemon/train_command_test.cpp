@@ -4,10 +4,13 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <string>
+#include <sstream>
 #include <thread>
+#include <vector>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -108,8 +111,106 @@ TEST(TrainCommand, InterruptStopsCleanlyWithAFinalCheckpoint) {
   std::filesystem::remove_all(dir);
 }
 
+// Starts `quadcrl ARGS...` with stdout to /dev/null and stderr to `log`; returns its pid.
+pid_t start_quadcrl(const std::vector<std::string>& args, const std::filesystem::path& log) {
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    ::freopen("/dev/null", "w", stdout);
+    ::freopen(log.c_str(), "w", stderr);
+    std::vector<char*> argv{const_cast<char*>("quadcrl")};
+    for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+    argv.push_back(nullptr);
+    ::execv(kQuadcrl.c_str(), argv.data());
+    ::_exit(127);
+  }
+  return pid;
+}
+
+int metrics_rows(const std::filesystem::path& dir) {
+  std::ifstream metrics(dir / "metrics.csv");
+  int lines = 0;
+  for (std::string line; std::getline(metrics, line);) ++lines;
+  return std::max(lines - 1, 0);
+}
+
+bool wait_for_rows(const std::filesystem::path& dir, int rows) {
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  while (metrics_rows(dir) < rows)
+    if (std::chrono::steady_clock::now() > deadline) return false;
+    else std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  return true;
+}
+
+std::vector<pid_t> children_of(pid_t parent) {
+  std::vector<pid_t> out;
+  for (const auto& entry : std::filesystem::directory_iterator("/proc")) {
+    const std::string name = entry.path().filename();
+    if (name.find_first_not_of("0123456789") != std::string::npos) continue;
+    std::ifstream stat(entry.path() / "stat");
+    std::string line;
+    std::getline(stat, line);
+    const auto close = line.rfind(')');
+    if (close == std::string::npos) continue;
+    std::istringstream fields(line.substr(close + 2));
+    std::string state;
+    pid_t ppid = 0;
+    fields >> state >> ppid;
+    if (ppid == parent) out.push_back(std::stoi(name));
+  }
+  return out;
+}
+
+std::string file_text(const std::filesystem::path& p) {
+  std::ifstream in(p);
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
+
+TEST(TrainCommandAsync, KilledWorkerIsRespawnedAndTheJobCompletes) {
+  const auto dir = fresh_dir("quadcrl_async_kill");
+  std::filesystem::create_directories(dir);
+  const pid_t runner = start_quadcrl({"train", "--task", "cartpole", "--policy", "mlp", "--mode", "async", "--workers", "2",
+                                      "--batch-steps", "2000", "--max-steps", "60000", "--out", dir.string()},
+                                     dir / "log");
+  ASSERT_TRUE(wait_for_rows(dir, 2)) << file_text(dir / "log");
+  const std::vector<pid_t> workers = children_of(runner);
+  ASSERT_EQ(workers.size(), 2u);
+  ASSERT_EQ(::kill(workers[0], SIGKILL), 0);
+  int status = 0;
+  ::waitpid(runner, &status, 0);
+  const std::string log = file_text(dir / "log");
+  ASSERT_TRUE(WIFEXITED(status)) << log;
+  EXPECT_EQ(WEXITSTATUS(status), 0) << log;
+  EXPECT_NE(log.find("killed by signal 9; respawning (1 of 3)"), std::string::npos) << log;
+  const auto checkpoint = quadcrl::policy::load_checkpoint(dir / "checkpoint.qcrl");
+  EXPECT_GE(checkpoint.counters.env_steps, 60000);
+  for (float v : checkpoint.theta) ASSERT_TRUE(std::isfinite(v));
+  EXPECT_FALSE(std::filesystem::exists("/dev/shm/quadcrl.train-" + std::to_string(runner)));
+  std::filesystem::remove_all(dir);
+}
+
+TEST(TrainCommandAsync, SigtermStopsWorkersCheckpointsAndRemovesTheSegment) {
+  const auto dir = fresh_dir("quadcrl_async_term");
+  std::filesystem::create_directories(dir);
+  const pid_t runner = start_quadcrl({"train", "--task", "cartpole", "--policy", "mlp", "--mode", "async", "--workers", "2",
+                                      "--batch-steps", "2000", "--max-steps", "100000000", "--out", dir.string()},
+                                     dir / "log");
+  ASSERT_TRUE(wait_for_rows(dir, 2)) << file_text(dir / "log");
+  const std::string segment = "/dev/shm/quadcrl.train-" + std::to_string(runner);
+  EXPECT_TRUE(std::filesystem::exists(segment));
+  const std::vector<pid_t> workers = children_of(runner);
+  ::kill(runner, SIGTERM);
+  int status = 0;
+  ::waitpid(runner, &status, 0);
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 0) << file_text(dir / "log");
+  EXPECT_FALSE(std::filesystem::exists(segment));
+  for (pid_t w : workers) EXPECT_NE(::kill(w, 0), 0) << "worker " << w << " outlived the job";
+  EXPECT_GE(quadcrl::policy::load_checkpoint(dir / "checkpoint.qcrl").counters.updates, 2);
+  std::filesystem::remove_all(dir);
+}
+
 TEST(TrainCommand, BadOptionsAreRefused) {
-  for (const char* args : {"train --task hoover", "train --mode async", "train --policy gru", "train --batch-steps 0",
+  for (const char* args : {"train --task hoover", "train --mode sync", "train --mode async --workers 0", "train --policy gru", "train --batch-steps 0",
                            "eval --checkpoint /nonexistent.qcrl --task hover"}) {
     const int status = std::system((kQuadcrl + " " + args + " > /dev/null 2>&1").c_str());
     EXPECT_NE(WEXITSTATUS(status), 0) << args;

@@ -48,7 +48,7 @@ int in_children(int n, Body body) {
   return ok;
 }
 
-const StoreLayout kLayout{1000, 300, 4, 64};
+const StoreLayout kLayout{1000, 300, 4, 64, 3};
 
 TEST(ParameterStore, CreatedOwnerOnlyAndRemovedByItsOwner) {
   const std::string id = unique_id("perm");
@@ -164,6 +164,26 @@ TEST(ParameterStore, MetricsRingDeliversInOrderAndCountsOverflow) {
   EXPECT_EQ(drained, 64);
   EXPECT_EQ(dropped, 136);
   EXPECT_EQ(r.env_steps, 199);
+}
+
+TEST(ParameterStore, SharedStatisticsMergeUnderTheLock) {
+  const std::string id = unique_id("stats");
+  ParameterStore store = ParameterStore::create(id, kLayout);
+  EXPECT_EQ(in_children(4,
+                        [&](int) {
+                          ParameterStore child = ParameterStore::attach(id, kLayout);
+                          for (int k = 0; k < 500; ++k)
+                            child.with_statistics([](double& count, std::span<double> mean, std::span<double>) {
+                              count += 1.0;  // a read-modify-write that would lose updates unlocked
+                              mean[2] += 2.0;
+                            });
+                        }),
+            4);
+  store.with_statistics([](double& count, std::span<double> mean, std::span<double> m2) {
+    EXPECT_EQ(count, 2000.0);
+    EXPECT_EQ(mean[2], 4000.0);
+    EXPECT_EQ(m2.size(), 3u);
+  });
 }
 
 TEST(StoreLayout, RejectsAbsurdSizes) {

@@ -1,0 +1,34 @@
+// A short, honest asynchronous run: two forked workers sharing θ HOGWILD-style must balance
+// the cart-pole far better than a random policy (≈ 20 steps) within a small budget.
+#include "workers/job_runner.hpp"
+
+#include <unistd.h>
+
+#include <filesystem>
+
+#include <gtest/gtest.h>
+
+namespace quadcrl::workers {
+namespace {
+
+TEST(AsyncTrainingLearning, TwoWorkersBalanceTheCartPole) {
+  AsyncJobConfig job;
+  job.trainer.task = "cartpole";
+  job.trainer.network = policy::Trunk::kMlp;
+  job.trainer.batch_steps = 2000;
+  job.workers = 2;
+  job.budget = {80'000, 0.0, 10, 2, 5};
+  job.job_id = "test-async-" + std::to_string(::getpid());
+  const auto dir = std::filesystem::temp_directory_path() / job.job_id;
+  std::atomic<bool> stop{false};
+  std::vector<std::string> log;
+  const RunResult r = run_async_training(job, std::nullopt, dir, stop, nullptr, [&](const std::string& line) { log.push_back(line); });
+  EXPECT_GE(r.counters.env_steps, 80'000);
+  EXPECT_GT(r.best_eval_return, 500.0);
+  EXPECT_TRUE(log.empty()) << log.front();
+  EXPECT_FALSE(std::filesystem::exists("/dev/shm/quadcrl." + job.job_id));
+  std::filesystem::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace quadcrl::workers

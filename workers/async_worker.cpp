@@ -1,0 +1,89 @@
+#include "workers/async_worker.hpp"
+
+#include <time.h>
+#include <unistd.h>
+
+#include <cstring>
+#include <vector>
+
+namespace quadcrl::workers {
+
+namespace {
+
+std::int64_t monotonic_ns() {
+  timespec t{};
+  ::clock_gettime(CLOCK_MONOTONIC, &t);
+  return static_cast<std::int64_t>(t.tv_sec) * 1'000'000'000 + t.tv_nsec;
+}
+
+void load_shared(shm::ParameterStore& store, SerialTrainer& trainer) {
+  store.read_theta(trainer.theta());
+  store.read_phi(trainer.phi());
+  store.with_statistics([&](double& count, std::span<double> mean, std::span<double> m2) {
+    trainer.normalizer().restore(count, Eigen::Map<const Eigen::VectorXd>(mean.data(), mean.size()),
+                                 Eigen::Map<const Eigen::VectorXd>(m2.data(), m2.size()));
+  });
+}
+
+void merge_statistics(shm::ParameterStore& store, const Eigen::MatrixXd& batch, int size) {
+  store.with_statistics([&](double& count, std::span<double> mean, std::span<double> m2) {
+    policy::ObservationNormalizer merged(size);
+    merged.restore(count, Eigen::Map<const Eigen::VectorXd>(mean.data(), size), Eigen::Map<const Eigen::VectorXd>(m2.data(), size));
+    merged.update(batch);
+    count = merged.count();
+    Eigen::Map<Eigen::VectorXd>(mean.data(), size) = merged.mean();
+    Eigen::Map<Eigen::VectorXd>(m2.data(), size) = merged.sum_of_squares();
+  });
+}
+
+}  // namespace
+
+TrainerConfig worker_config(const TrainerConfig& job, int worker) {
+  TrainerConfig c = job;
+  c.seed = job.seed + static_cast<std::uint64_t>(worker) * 1'000'003ULL;
+  return c;
+}
+
+int run_async_worker(const std::string& job_id, const shm::StoreLayout& layout, const TrainerConfig& job, int worker,
+                     std::int64_t max_steps) {
+  shm::ParameterStore store = shm::ParameterStore::attach(job_id, layout);
+  shm::WorkerSlot& slot = store.slot(worker);
+  slot.pid.store(::getpid());
+  slot.heartbeat_ns.store(monotonic_ns());
+  slot.state.store(shm::WorkerState::kStarting);
+  try {
+    SerialTrainer trainer(worker_config(job, worker));
+    std::vector<float> theta_old(layout.theta_count), phi_old(layout.phi_count);
+    slot.state.store(shm::WorkerState::kRunning);
+    while (!store.stop_requested() && store.env_steps().load() < max_steps) {
+      load_shared(store, trainer);
+      std::copy(trainer.theta().begin(), trainer.theta().end(), theta_old.begin());
+      std::copy(trainer.phi().begin(), trainer.phi().end(), phi_old.begin());
+      const UpdateReport r = trainer.iterate();
+      // Δ = local − copied, in place in the copies, then added without locks.
+      for (std::size_t i = 0; i < theta_old.size(); ++i) theta_old[i] = trainer.theta()[i] - theta_old[i];
+      for (std::size_t i = 0; i < phi_old.size(); ++i) phi_old[i] = trainer.phi()[i] - phi_old[i];
+      store.add_theta(theta_old);
+      store.add_phi(phi_old);
+      merge_statistics(store, trainer.last_batch_observations(), layout.statistics_size);
+      const std::int64_t steps = store.env_steps().fetch_add(r.batch_steps) + r.batch_steps;
+      const std::int64_t updates = store.updates().fetch_add(1) + 1;
+      store.version().fetch_add(1);
+      slot.env_steps.fetch_add(r.batch_steps);
+      slot.episodes.store(r.counters.episodes);
+      slot.updates.fetch_add(1);
+      slot.last_return.store(r.mean_return);
+      slot.heartbeat_ns.store(monotonic_ns());
+      store.publish({worker, steps, updates, r.mean_return, r.mean_episode_s, r.trpo.kl, r.trpo.entropy, r.value_loss,
+                     static_cast<double>(r.batch_steps), r.rollout_s + r.update_s});
+    }
+    slot.state.store(shm::WorkerState::kStopped);
+    return 0;
+  } catch (const std::exception& e) {
+    std::strncpy(slot.last_error, e.what(), shm::kErrorTextSize - 1);
+    slot.state.store(shm::WorkerState::kFailed);
+    return 1;
+  }
+}
+
+}  // namespace quadcrl::workers

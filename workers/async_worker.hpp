@@ -1,0 +1,24 @@
+// The asynchronous rollout worker (thesis Algorithm 4, ATRPO), run in a forked child:
+// attach to the job's segment, then repeat — copy θ'←θ, φ'←φ and the normaliser, roll out
+// a batch, GAE, a TRPO step and an L-BFGS value fit on the local copies, and add Δθ, Δφ into
+// shared memory without locks (HOGWILD); bump T, the update count and the version; report
+// in its worker slot and the metrics ring. Environments are built here, after the fork.
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+#include "shm/parameter_store.hpp"
+#include "workers/serial_trainer.hpp"
+
+namespace quadcrl::workers {
+
+// Seeds differ per worker: job seed + worker · 1,000,003 (environments and exploration).
+TrainerConfig worker_config(const TrainerConfig& job, int worker);
+
+// Runs until the store's stop flag is raised or T reaches `max_steps`. Returns the process
+// exit code: 0 after a clean stop, 1 after an error (its text is in the worker slot).
+int run_async_worker(const std::string& job_id, const shm::StoreLayout& layout, const TrainerConfig& job, int worker,
+                     std::int64_t max_steps);
+
+}  // namespace quadcrl::workers
