@@ -4,6 +4,8 @@
 //     products and line search (counters), and the L-BFGS value fit on the same batch;
 //   - collecting 5,000 hover steps with the policy in the loop (the rollout share).
 //   build/release/test/bench/bench_policy --benchmark_repetitions=3 --benchmark_report_aggregates_only=true
+#include <unistd.h>
+
 #include <random>
 
 #include <benchmark/benchmark.h>
@@ -12,6 +14,7 @@
 #include "policy/value_function.hpp"
 #include "sim/env_factory.hpp"
 #include "workers/rollout.hpp"
+#include "shm/parameter_store.hpp"
 #include "workers/serial_trainer.hpp"
 
 namespace {
@@ -113,6 +116,19 @@ void BM_HoverRollout(benchmark::State& state) {
   state.counters["env_steps_per_s"] = benchmark::Counter(static_cast<double>(steps), benchmark::Counter::kIsRate);
 }
 BENCHMARK(BM_HoverRollout)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+
+// Adding one Δθ of the thesis's LSTM policy into shared memory (HOGWILD relaxed stores),
+// the per-update cost an asynchronous worker pays to publish its step.
+void BM_PushDelta(benchmark::State& state) {
+  const policy::GaussianPolicy<float> p(policy::thesis_policy(8, 2));
+  const shm::StoreLayout layout{p.parameter_count(), 1, 1, 16, 8};
+  shm::ParameterStore store = shm::ParameterStore::create("bench-push-" + std::to_string(::getpid()), layout);
+  const std::vector<float> delta(p.parameter_count(), 1e-6f);
+  const auto mode = state.range(0) == 0 ? shm::Accumulate::kHogwild : shm::Accumulate::kLossless;
+  for (auto _ : state) store.add_theta(delta, mode);
+  state.SetLabel(std::to_string(p.parameter_count()) + " floats, " + (state.range(0) == 0 ? "HOGWILD" : "lossless CAS"));
+}
+BENCHMARK(BM_PushDelta)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 
