@@ -60,9 +60,12 @@ int run_async_worker(const std::string& job_id, const shm::StoreLayout& layout, 
       std::copy(trainer.theta().begin(), trainer.theta().end(), theta_old.begin());
       std::copy(trainer.phi().begin(), trainer.phi().end(), phi_old.begin());
       const UpdateReport r = trainer.iterate();
-      // Δ = local − copied, in place in the copies, then added without locks.
-      for (std::size_t i = 0; i < theta_old.size(); ++i) theta_old[i] = trainer.theta()[i] - theta_old[i];
-      for (std::size_t i = 0; i < phi_old.size(); ++i) phi_old[i] = trainer.phi()[i] - phi_old[i];
+      // Δ = (local − copied) / N, in place in the copies, then added without locks. N workers
+      // step from nearly the same θ at once; unscaled, their sum overshoots the trust region
+      // N-fold (measured: 4 unscaled workers never learned the hover, scaled ones all did).
+      const float scale = 1.0f / static_cast<float>(layout.worker_count);
+      for (std::size_t i = 0; i < theta_old.size(); ++i) theta_old[i] = scale * (trainer.theta()[i] - theta_old[i]);
+      for (std::size_t i = 0; i < phi_old.size(); ++i) phi_old[i] = scale * (trainer.phi()[i] - phi_old[i]);
       store.add_theta(theta_old);
       store.add_phi(phi_old);
       merge_statistics(store, trainer.last_batch_observations(), layout.statistics_size);

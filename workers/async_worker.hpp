@@ -1,7 +1,7 @@
 // The asynchronous rollout worker (thesis Algorithm 4, ATRPO), run in a forked child:
 // attach to the job's segment, then repeat — copy θ'←θ, φ'←φ and the normaliser, roll out
-// a batch, GAE, a TRPO step and an L-BFGS value fit on the local copies, and add Δθ, Δφ into
-// shared memory without locks (HOGWILD); bump T, the update count and the version; report
+// a batch, GAE, a TRPO step and an L-BFGS value fit on the local copies, and add Δθ/N, Δφ/N
+// into shared memory without locks (HOGWILD; N the worker count, see docs/benchmarks.md); bump T, the update count and the version; report
 // in its worker slot and the metrics ring. Environments are built here, after the fork.
 #pragma once
 
