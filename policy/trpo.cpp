@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <optional>
 #include <stdexcept>
 
 #include "policy/conjugate_gradient.hpp"
@@ -90,7 +91,9 @@ TrpoStats trpo_update(const GaussianPolicy<float>& policy, std::span<float> thet
   if (gradient.squaredNorm() == 0.0) return stats;
 
   start = Clock::now();
-  const PolicyBatch fisher_batch = every_kth_sequence(b, config.fisher_subsample);
+  std::optional<PolicyBatch> subsample;
+  if (config.fisher_subsample > 1) subsample = every_kth_sequence(b, config.fisher_subsample);
+  const PolicyBatch& fisher_batch = subsample ? *subsample : b;
   PolicyCache<float> fisher_cache;
   policy.evaluate(theta.data(), fisher_batch.observations, fisher_batch.steps, fisher_batch.batch, fisher_batch.keep,
                   nullptr, fisher_cache);

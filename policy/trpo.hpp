@@ -54,7 +54,7 @@ struct TrpoStats {
 TrpoStats trpo_update(const GaussianPolicy<float>& policy, std::span<float> theta, const PolicyBatch& batch,
                       const TrpoConfig& config);
 
-// Every k-th sequence of `batch`, repacked (the Fisher subsample).
+// Every k-th sequence of `batch`, repacked (the Fisher subsample); k ≤ 1 copies it whole.
 PolicyBatch every_kth_sequence(const PolicyBatch& batch, int k);
 
 }  // namespace quadcrl::policy

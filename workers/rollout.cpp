@@ -18,7 +18,7 @@ RolloutCollector::RolloutCollector(const EnvFactory& make_env, int env_count, st
   for (int e = 0; e < env_count; ++e) envs_.push_back(make_env());
 }
 
-const Rollout& RolloutCollector::collect(const policy::GaussianPolicy<float>& policy, const float* theta,
+Rollout& RolloutCollector::collect(const policy::GaussianPolicy<float>& policy, const float* theta,
                                          const policy::ObservationNormalizer& normalizer, std::int64_t min_steps) {
   const sim::EnvSpec& spec = this->spec();
   const int obs_size = spec.observation_size, act_size = spec.action_size, n_envs = env_count();

@@ -51,8 +51,11 @@ class RolloutCollector {
 
   // Rolls out with actions sampled from π_θ until at least `min_steps` steps are taken and
   // every environment has finished its episode.
-  const Rollout& collect(const policy::GaussianPolicy<float>& policy, const float* theta,
-                         const policy::ObservationNormalizer& normalizer, std::int64_t min_steps);
+  // The rollout stays owned by the collector until the next collect(); the caller may fill
+  // its batch's advantages in place.
+  Rollout& collect(const policy::GaussianPolicy<float>& policy, const float* theta,
+                   const policy::ObservationNormalizer& normalizer, std::int64_t min_steps);
+  const Rollout& last() const { return rollout_; }
 
  private:
   void reserve(std::int64_t min_steps, int obs_size, int act_size);

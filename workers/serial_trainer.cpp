@@ -67,20 +67,19 @@ UpdateReport SerialTrainer::iterate() {
   UpdateReport report;
   // 1. Roll out.
   const Clock::time_point start = Clock::now();
-  const Rollout& rollout = collector_.collect(policy_, theta_.data(), normalizer_, config_.batch_steps);
+  Rollout& rollout = collector_.collect(policy_, theta_.data(), normalizer_, config_.batch_steps);
   report.rollout_s = seconds_since(start);
 
   // 2. Advantages (GAE) and value targets.
   const Clock::time_point update_start = Clock::now();
-  policy::PolicyBatch batch = rollout.batch;
-  const std::vector<float> targets = estimate_advantages(rollout, batch.advantages);
+  const std::vector<float> targets = estimate_advantages(rollout, rollout.batch.advantages);
+  const policy::PolicyBatch& batch = rollout.batch;
 
   // 3. Policy step, 4. value fit.
   report.trpo = policy::trpo_update(policy_, theta_, batch, config_.trpo);
   const policy::ValueBatch value_batch{batch.observations, batch.steps, batch.batch, batch.keep, batch.weights, targets};
   report.value_loss = value_.fit(phi_, value_batch, config_.value_fit).loss_after;
   normalizer_.update(rollout.raw_observations);
-  last_batch_observations_ = rollout.raw_observations;
   report.update_s = seconds_since(update_start);
 
   // 5. Log.

@@ -61,12 +61,14 @@ class SerialTrainer {
   std::span<float> phi() { return phi_; }
   policy::ObservationNormalizer& normalizer() { return normalizer_; }
   // Raw observations of the last batch (observation_size × env steps).
-  const Eigen::MatrixXd& last_batch_observations() const { return last_batch_observations_; }
+  const Eigen::MatrixXd& last_batch_observations() const { return collector_.last().raw_observations; }
   const policy::TrainingCounters& counters() const { return counters_; }
   const TrainerConfig& config() const { return config_; }
 
  private:
-  // Writes the normalised advantages of every packed sample and returns the value targets.
+  // Writes the normalised advantages of every packed sample (into `advantages`, which may be
+  // the rollout's own batch.advantages: only weights, rewards and values are read) and
+  // returns the value targets.
   std::vector<float> estimate_advantages(const Rollout& rollout, std::vector<float>& advantages);
 
   TrainerConfig config_;
@@ -76,7 +78,6 @@ class SerialTrainer {
   std::vector<float> theta_, phi_;
   policy::ObservationNormalizer normalizer_;
   policy::TrainingCounters counters_;
-  Eigen::MatrixXd last_batch_observations_;
 };
 
 // Policy and value architectures for a task's sizes.

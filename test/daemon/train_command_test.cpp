@@ -165,13 +165,19 @@ std::string file_text(const std::filesystem::path& p) {
   return std::string(std::istreambuf_iterator<char>(in), {});
 }
 
-TEST(TrainCommandAsync, KilledWorkerIsRespawnedAndTheJobCompletes) {
-  const auto dir = fresh_dir("quadcrl_async_kill");
+// Starts an async cart-pole job with 2 workers in `dir` and waits for its first 2 updates.
+pid_t start_async_job(const std::filesystem::path& dir, const std::string& max_steps) {
   std::filesystem::create_directories(dir);
   const pid_t runner = start_quadcrl({"train", "--task", "cartpole", "--policy", "mlp", "--mode", "async", "--workers", "2",
-                                      "--batch-steps", "2000", "--max-steps", "60000", "--out", dir.string()},
+                                      "--batch-steps", "2000", "--max-steps", max_steps, "--out", dir.string()},
                                      dir / "log");
-  ASSERT_TRUE(wait_for_rows(dir, 2)) << file_text(dir / "log");
+  EXPECT_TRUE(wait_for_rows(dir, 2)) << file_text(dir / "log");
+  return runner;
+}
+
+TEST(TrainCommandAsync, KilledWorkerIsRespawnedAndTheJobCompletes) {
+  const auto dir = fresh_dir("quadcrl_async_kill");
+  const pid_t runner = start_async_job(dir, "60000");
   const std::vector<pid_t> workers = children_of(runner);
   ASSERT_EQ(workers.size(), 2u);
   ASSERT_EQ(::kill(workers[0], SIGKILL), 0);
@@ -190,11 +196,7 @@ TEST(TrainCommandAsync, KilledWorkerIsRespawnedAndTheJobCompletes) {
 
 TEST(TrainCommandAsync, SigtermStopsWorkersCheckpointsAndRemovesTheSegment) {
   const auto dir = fresh_dir("quadcrl_async_term");
-  std::filesystem::create_directories(dir);
-  const pid_t runner = start_quadcrl({"train", "--task", "cartpole", "--policy", "mlp", "--mode", "async", "--workers", "2",
-                                      "--batch-steps", "2000", "--max-steps", "100000000", "--out", dir.string()},
-                                     dir / "log");
-  ASSERT_TRUE(wait_for_rows(dir, 2)) << file_text(dir / "log");
+  const pid_t runner = start_async_job(dir, "100000000");
   const std::string segment = "/dev/shm/quadcrl.train-" + std::to_string(runner);
   EXPECT_TRUE(std::filesystem::exists(segment));
   const std::vector<pid_t> workers = children_of(runner);
