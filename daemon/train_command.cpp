@@ -49,8 +49,8 @@ void install_stop_handlers() {
 }
 
 int run_train(const TrainOptions& o) {
-  if (o.mode != "serial" && o.mode != "async")
-    throw std::invalid_argument("--mode " + o.mode + ": expected serial or async (sync, the data-parallel update, is not built yet)");
+  if (o.mode != "serial" && o.mode != "sync" && o.mode != "async")
+    throw std::invalid_argument("--mode " + o.mode + ": expected serial, sync or async");
   workers::TrainerConfig config;
   config.task = o.env.task;
   config.env = o.env.to_env_options();
@@ -68,7 +68,7 @@ int run_train(const TrainOptions& o) {
   const workers::RunBudget budget{o.max_steps, o.max_seconds, o.checkpoint_every, o.eval_every, o.eval_episodes};
 
   install_stop_handlers();
-  const std::string mode = o.mode == "async" ? "async, " + std::to_string(o.workers) + " workers" : "serial";
+  const std::string mode = o.mode == "serial" ? "serial" : o.mode + ", " + std::to_string(o.workers) + " workers";
   std::fprintf(stderr, "quadcrl train: task %s, %s policy, %s, seed %llu, batch %lld steps, budget %lld steps%s → %s\n",
                o.env.task.c_str(), o.policy.c_str(), mode.c_str(), static_cast<unsigned long long>(o.seed),
                static_cast<long long>(o.batch_steps), static_cast<long long>(o.max_steps),
@@ -77,9 +77,10 @@ int run_train(const TrainOptions& o) {
   ProgressBar progress(o.max_steps, start_steps, o.max_seconds);
   const auto on_update = [&](const workers::UpdateReport& r) { progress.update(r); };
   workers::RunResult result;
-  if (o.mode == "async") {
-    const workers::AsyncJobConfig job{config, o.workers, budget, "", 3, 600.0};
-    result = workers::run_async_training(job, std::move(resume), o.out, g_stop, on_update, [&](const std::string& line) {
+  if (o.mode != "serial") {
+    const auto worker_mode = o.mode == "sync" ? workers::WorkerMode::kSync : workers::WorkerMode::kAsync;
+    const workers::WorkerJobConfig job{config, worker_mode, o.workers, budget, "", 3, 600.0};
+    result = workers::run_worker_training(job, std::move(resume), o.out, g_stop, on_update, [&](const std::string& line) {
       progress.finish();
       std::fprintf(stderr, "quadcrl train: %s\n", line.c_str());
     });
@@ -104,8 +105,8 @@ void add_train_command(CLI::App& app) {
   auto o = std::make_shared<TrainOptions>();
   CLI::App* c = app.add_subcommand("train", "Train a policy with TRPO + GAE in this process");
   add_env_options(*c, o->env, "hover | pole | pole-free | cartpole");
-  c->add_option("--mode", o->mode, "serial | async (forked workers sharing θ, φ HOGWILD-style)")->capture_default_str();
-  c->add_option("--workers", o->workers, "Rollout worker processes (async)")->capture_default_str()->check(CLI::Range(1, 256));
+  c->add_option("--mode", o->mode, "serial | sync (forked workers computing one update data-parallel) | async (forked workers sharing θ, φ HOGWILD-style)")->capture_default_str();
+  c->add_option("--workers", o->workers, "Rollout worker processes (sync, async)")->capture_default_str()->check(CLI::Range(1, 256));
   c->add_option("--policy", o->policy, "lstm (the thesis's dense 128 → LSTM 128) | mlp (64-64)")->capture_default_str();
   c->add_option("--seed", o->seed, "Seed of the parameters and the environments")->capture_default_str();
   c->add_option("--batch-steps", o->batch_steps, "Env steps per update (whole episodes are kept)")

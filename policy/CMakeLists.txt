@@ -5,6 +5,7 @@ add_library(quadcrl_policy
   gaussian_policy.cpp
   network.cpp
   observation_normalizer.cpp
+  reducer.cpp
   trpo.cpp
   value_function.cpp
 )

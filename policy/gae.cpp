@@ -35,15 +35,16 @@ void generalized_advantages(std::span<const double> rewards, std::span<const dou
   }
 }
 
-void normalize_weighted(std::span<float> values, std::span<const float> weights) {
-  double w = 0, sum = 0, sq = 0;
+void normalize_weighted(std::span<float> values, std::span<const float> weights, Reducer* reducer) {
+  double w = 0, moments[2] = {0, 0};  // Σ w·x, Σ w·x², then their means
   for (std::size_t k = 0; k < values.size(); ++k) {
     w += weights[k];
-    sum += weights[k] * values[k];
-    sq += weights[k] * static_cast<double>(values[k]) * values[k];
+    moments[0] += weights[k] * values[k];
+    moments[1] += weights[k] * static_cast<double>(values[k]) * values[k];
   }
-  if (w <= 0) return;
-  const double mean = sum / w, sd = std::sqrt(std::max(sq / w - mean * mean, 0.0)) + 1e-8;
+  for (double& m : moments) m = w > 0 ? m / w : 0.0;
+  if (weighted_mean(reducer, moments, w) <= 0) return;
+  const double mean = moments[0], sd = std::sqrt(std::max(moments[1] - mean * mean, 0.0)) + 1e-8;
   for (float& v : values) v = static_cast<float>((v - mean) / sd);
 }
 

@@ -7,6 +7,8 @@
 #include <cstdint>
 #include <span>
 
+#include "policy/reducer.hpp"
+
 namespace quadcrl::policy {
 
 enum class StepEnd : std::uint8_t { kNone, kTerminated, kTruncated };
@@ -25,7 +27,8 @@ void generalized_advantages(std::span<const double> rewards, std::span<const dou
                             std::span<const double> bootstrap, std::span<const StepEnd> ends, const GaeConfig& config,
                             std::span<double> advantages, std::span<double> returns);
 
-// Shifts and scales `values` (weighted by `weights`) to mean 0 and standard deviation 1.
-void normalize_weighted(std::span<float> values, std::span<const float> weights);
+// Shifts and scales `values` (weighted by `weights`) to mean 0 and standard deviation 1 — over
+// every worker's values when a reducer is given.
+void normalize_weighted(std::span<float> values, std::span<const float> weights, Reducer* reducer = nullptr);
 
 }  // namespace quadcrl::policy

@@ -13,16 +13,24 @@ Eigen::VectorXd ObservationNormalizer::variance() const {
   return m2_ / count_;
 }
 
-void ObservationNormalizer::update(const Eigen::MatrixXd& x) {
+void ObservationNormalizer::update(const Eigen::MatrixXd& x, Reducer* reducer) {
   if (x.rows() != mean_.size()) throw std::invalid_argument("ObservationNormalizer::update: wrong observation size");
-  const double n = static_cast<double>(x.cols());
+  // Sums of x − mean_ and (x − mean_)²: shifted by the current mean (the same in every
+  // worker) so that they can be summed across workers without losing precision.
+  const Eigen::Index d = mean_.size();
+  Eigen::VectorXd sums(2 * d + 1);
+  const Eigen::MatrixXd shifted = x.colwise() - mean_;
+  sums.head(d) = shifted.rowwise().sum();
+  sums.segment(d, d) = shifted.rowwise().squaredNorm();
+  sums[2 * d] = static_cast<double>(x.cols());
+  if (reducer) reducer->sum({sums.data(), static_cast<std::size_t>(sums.size())});
+  const double n = sums[2 * d];
   if (n == 0) return;
-  const Eigen::VectorXd batch_mean = x.rowwise().mean();
-  const Eigen::VectorXd batch_m2 = (x.colwise() - batch_mean).rowwise().squaredNorm();
+  const Eigen::VectorXd delta = sums.head(d) / n;  // batch mean − mean_
+  const Eigen::VectorXd batch_m2 = sums.segment(d, d) - n * delta.cwiseAbs2();
   const double total = count_ + n;
-  const Eigen::VectorXd delta = batch_mean - mean_;
   mean_ += delta * (n / total);
-  m2_ += batch_m2 + delta.cwiseAbs2() * (count_ * n / total);
+  m2_ += batch_m2.cwiseMax(0.0) + delta.cwiseAbs2() * (count_ * n / total);
   count_ = total;
 }
 

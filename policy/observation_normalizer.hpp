@@ -7,6 +7,8 @@
 
 #include <Eigen/Core>
 
+#include "policy/reducer.hpp"
+
 namespace quadcrl::policy {
 
 class ObservationNormalizer {
@@ -21,8 +23,9 @@ class ObservationNormalizer {
   const Eigen::VectorXd& mean() const { return mean_; }
   Eigen::VectorXd variance() const;
 
-  // Merges the statistics of `observations` (size × n).
-  void update(const Eigen::MatrixXd& observations);
+  // Merges the statistics of `observations` (size × n) — of every worker's observations when
+  // a reducer is given.
+  void update(const Eigen::MatrixXd& observations, Reducer* reducer = nullptr);
   void normalize(std::span<const double> observation, std::span<float> out) const;
 
   // Restores saved statistics; throws std::invalid_argument if they are inconsistent.

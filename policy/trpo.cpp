@@ -21,7 +21,8 @@ struct SurrogateAndKl {
 
 // Forward pass at `theta` against the old distribution.
 SurrogateAndKl evaluate_step(const GaussianPolicy<float>& policy, const float* theta, const PolicyBatch& b,
-                             const PolicyCache<float>& old, std::span<const float> old_log_prob, PolicyCache<float>& c) {
+                             const PolicyCache<float>& old, std::span<const float> old_log_prob, PolicyCache<float>& c,
+                             Reducer* reducer) {
   policy.evaluate(theta, b.observations, b.steps, b.batch, b.keep, nullptr, c);
   const auto n = static_cast<std::size_t>(b.observations.cols());
   std::vector<float> log_prob(n), kl(n);
@@ -33,7 +34,15 @@ SurrogateAndKl evaluate_step(const GaussianPolicy<float>& policy, const float* t
     surrogate += b.weights[k] * b.advantages[k] * std::exp(static_cast<double>(log_prob[k]) - old_log_prob[k]);
     mean_kl += b.weights[k] * kl[k];
   }
-  return {surrogate / w, mean_kl / w};
+  double means[2] = {surrogate / w, mean_kl / w};
+  weighted_mean(reducer, means, w);
+  return {means[0], means[1]};
+}
+
+double total_weight(std::span<const float> weights) {
+  double w = 0;
+  for (float x : weights) w += x;
+  return w;
 }
 
 }  // namespace
@@ -71,7 +80,7 @@ PolicyBatch every_kth_sequence(const PolicyBatch& b, int k) {
 }
 
 TrpoStats trpo_update(const GaussianPolicy<float>& policy, std::span<float> theta, const PolicyBatch& b,
-                      const TrpoConfig& config) {
+                      const TrpoConfig& config, Reducer* reducer) {
   config.validate();
   TrpoStats stats;
   const std::int64_t n_params = policy.parameter_count();
@@ -81,11 +90,14 @@ TrpoStats trpo_update(const GaussianPolicy<float>& policy, std::span<float> thet
   policy.evaluate(theta.data(), b.observations, b.steps, b.batch, b.keep, nullptr, old);
   std::vector<float> old_log_prob(b.observations.cols());
   gaussian_log_prob<float>(old.mean, old.sigma, b.actions, old_log_prob);
+  const double weight = total_weight(b.weights);
   stats.entropy = gaussian_mean_entropy<float>(old.sigma, b.weights);
+  weighted_mean(reducer, {&stats.entropy, 1}, weight);
   Vector<float> g = Vector<float>::Zero(n_params);
   policy.surrogate_gradient(theta.data(), old, b.actions, b.advantages, b.weights, old_log_prob, g.data(),
                             config.bptt_truncation);
-  const Eigen::VectorXd gradient = g.cast<double>();
+  Eigen::VectorXd gradient = g.cast<double>();
+  weighted_mean(reducer, gradient, weight);
   stats.gradient_s = seconds_since(start);
   if (!gradient.allFinite()) throw std::runtime_error("trpo: the policy gradient is not finite");
   if (gradient.squaredNorm() == 0.0) return stats;
@@ -97,11 +109,14 @@ TrpoStats trpo_update(const GaussianPolicy<float>& policy, std::span<float> thet
   PolicyCache<float> fisher_cache;
   policy.evaluate(theta.data(), fisher_batch.observations, fisher_batch.steps, fisher_batch.batch, fisher_batch.keep,
                   nullptr, fisher_cache);
+  const double fisher_weight = total_weight(fisher_batch.weights);
   Vector<float> v32(n_params), fv32(n_params);
   auto damped_fisher = [&](const Eigen::VectorXd& v, Eigen::VectorXd& out) {
     v32 = v.cast<float>();
     policy.fisher_vector_product(theta.data(), fisher_cache, fisher_batch.weights, v32.data(), fv32.data());
-    out = fv32.cast<double>() + config.cg_damping * v;
+    out = fv32.cast<double>();
+    weighted_mean(reducer, out, fisher_weight);
+    out += config.cg_damping * v;
     ++stats.fisher_products;
   };
   const CgResult cg = conjugate_gradient(damped_fisher, gradient, config.cg_iterations);
@@ -116,12 +131,12 @@ TrpoStats trpo_update(const GaussianPolicy<float>& policy, std::span<float> thet
   start = Clock::now();
   const Vector<float> theta_old = Eigen::Map<const Vector<float>>(theta.data(), n_params);
   PolicyCache<float> trial;
-  const double surrogate_old = evaluate_step(policy, theta_old.data(), b, old, old_log_prob, trial).surrogate;
+  const double surrogate_old = evaluate_step(policy, theta_old.data(), b, old, old_log_prob, trial, reducer).surrogate;
   double fraction = 1.0;
   Vector<float> candidate(n_params);
   for (int k = 0; k < config.line_search_steps; ++k, fraction *= config.backtrack_ratio) {
     candidate = theta_old + (fraction * full_step).cast<float>();
-    const SurrogateAndKl r = evaluate_step(policy, candidate.data(), b, old, old_log_prob, trial);
+    const SurrogateAndKl r = evaluate_step(policy, candidate.data(), b, old, old_log_prob, trial, reducer);
     if (std::isfinite(r.surrogate) && r.kl <= config.max_kl && r.surrogate > surrogate_old) {
       Eigen::Map<Vector<float>>(theta.data(), n_params) = candidate;
       stats.accepted = true;

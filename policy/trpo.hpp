@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "policy/gaussian_policy.hpp"
+#include "policy/reducer.hpp"
 
 namespace quadcrl::policy {
 
@@ -50,9 +51,12 @@ struct TrpoStats {
   double gradient_s = 0.0, fisher_s = 0.0, line_search_s = 0.0;
 };
 
-// Updates θ in place. The old policy is θ as passed in.
+// Updates θ in place. The old policy is θ as passed in. With a reducer, `batch` is this
+// worker's part of the batch and every worker takes the same step: the one a serial update
+// on the concatenated batch would take, up to float rounding. With a Fisher subsample, each
+// worker subsamples its own part.
 TrpoStats trpo_update(const GaussianPolicy<float>& policy, std::span<float> theta, const PolicyBatch& batch,
-                      const TrpoConfig& config);
+                      const TrpoConfig& config, Reducer* reducer = nullptr);
 
 // Every k-th sequence of `batch`, repacked (the Fisher subsample); k ≤ 1 copies it whole.
 PolicyBatch every_kth_sequence(const PolicyBatch& batch, int k);

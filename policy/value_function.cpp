@@ -39,18 +39,25 @@ double ValueFunction::loss_gradient(const float* phi, const ValueBatch& b, Netwo
   return static_cast<double>(error.cwiseProduct(error).cwiseProduct(w).sum()) / total;
 }
 
-ValueFitStats ValueFunction::fit(std::span<float> phi, const ValueBatch& batch, const ValueFitConfig& config) const {
+ValueFitStats ValueFunction::fit(std::span<float> phi, const ValueBatch& batch, const ValueFitConfig& config,
+                                 Reducer* reducer) const {
   config.validate();
   const Eigen::Index n = net_.parameter_count();
   NetworkCache<float> cache;
   Vector<float> phi32(n), grad32(n);
+  Eigen::VectorXd loss_and_gradient(n + 1);
+  double weight = 0;
+  for (float w : batch.weights) weight += w;
   ValueFitStats stats;
   double best = std::numeric_limits<double>::infinity();
   Eigen::VectorXd best_x;
   auto objective = [&](const Eigen::VectorXd& x, Eigen::VectorXd& grad) {
     phi32 = x.cast<float>();
-    double loss = loss_gradient(phi32.data(), batch, cache, grad32.data(), config.bptt_truncation);
-    grad = grad32.cast<double>();
+    loss_and_gradient[n] = loss_gradient(phi32.data(), batch, cache, grad32.data(), config.bptt_truncation);
+    loss_and_gradient.head(n) = grad32.cast<double>();
+    weighted_mean(reducer, loss_and_gradient, weight);
+    double loss = loss_and_gradient[n];
+    grad = loss_and_gradient.head(n);
     if (config.l2 > 0) {
       loss += config.l2 * x.squaredNorm();
       grad += 2.0 * config.l2 * x;

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "policy/network.hpp"
+#include "policy/reducer.hpp"
 
 namespace quadcrl::policy {
 
@@ -45,8 +46,10 @@ class ValueFunction {
                        int truncation_steps = 0) const;
 
   // Runs L-BFGS on φ in place; keeps the best φ it evaluated. A line-search failure ends
-  // the fit early rather than failing the update.
-  ValueFitStats fit(std::span<float> phi, const ValueBatch& batch, const ValueFitConfig& config) const;
+  // the fit early rather than failing the update. With a reducer, `batch` is this worker's
+  // part and every worker fits the same φ on the loss over all parts.
+  ValueFitStats fit(std::span<float> phi, const ValueBatch& batch, const ValueFitConfig& config,
+                    Reducer* reducer = nullptr) const;
 
  private:
   Network<float> net_;

@@ -34,6 +34,7 @@ struct alignas(64) SegmentHeader {
   std::atomic<std::int64_t> env_steps{0}, updates{0}, version{0};
   std::atomic<std::int64_t> ring_head{0};
   std::atomic<std::int32_t> stop{0};
+  SyncControl sync;
 };
 
 struct RingEntry {
@@ -55,7 +56,7 @@ struct Statistics {
 };
 
 struct Offsets {
-  std::size_t slots, ring, statistics, theta, phi, total;
+  std::size_t slots, ring, statistics, theta, phi, sync, total;
 };
 
 Offsets offsets_of(const StoreLayout& l) {
@@ -65,7 +66,8 @@ Offsets offsets_of(const StoreLayout& l) {
   o.statistics = align_up(o.ring + sizeof(RingEntry) * static_cast<std::size_t>(l.metrics_capacity));
   o.theta = align_up(o.statistics + sizeof(Statistics) + 2 * sizeof(double) * static_cast<std::size_t>(l.statistics_size));
   o.phi = align_up(o.theta + sizeof(float) * static_cast<std::size_t>(l.theta_count));
-  o.total = align_up(o.phi + sizeof(float) * static_cast<std::size_t>(l.phi_count));
+  o.sync = align_up(o.phi + sizeof(float) * static_cast<std::size_t>(l.phi_count));
+  o.total = align_up(o.sync + sizeof(double) * static_cast<std::size_t>(l.sync_buffer_size) * l.worker_count);
   return o;
 }
 
@@ -138,6 +140,8 @@ void StoreLayout::validate() const {
     throw std::invalid_argument("parameter store: metrics capacity must be in [1, 2^20]");
   if (statistics_size < 0 || statistics_size > 65536)
     throw std::invalid_argument("parameter store: statistics size must be in [0, 65536]");
+  if (sync_buffer_size < 0 || sync_buffer_size > kMaxFloats)
+    throw std::invalid_argument("parameter store: sync buffer size must be in [0, 2^30]");
 }
 
 struct ParameterStore::Mapping {
@@ -246,6 +250,14 @@ bool ParameterStore::stop_requested() const { return mapping_->header().stop.loa
 WorkerSlot& ParameterStore::slot(int worker) {
   if (worker < 0 || worker >= layout_.worker_count) throw std::out_of_range("parameter store: no worker slot " + std::to_string(worker));
   return *reinterpret_cast<WorkerSlot*>(mapping_->base() + offsets_of(layout_).slots + worker * sizeof(WorkerSlot));
+}
+
+SyncControl& ParameterStore::sync_control() { return mapping_->header().sync; }
+
+std::span<double> ParameterStore::sync_buffer(int worker) {
+  if (worker < 0 || worker >= layout_.worker_count) throw std::out_of_range("parameter store: no sync buffer " + std::to_string(worker));
+  const std::size_t size = static_cast<std::size_t>(layout_.sync_buffer_size);
+  return {reinterpret_cast<double*>(mapping_->base() + offsets_of(layout_).sync) + worker * size, size};
 }
 
 void ParameterStore::read_theta(std::span<float> out) const {

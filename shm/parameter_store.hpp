@@ -10,7 +10,9 @@
 //   MetricsRing    a bounded multi-producer ring of per-update records the runner drains;
 //   Statistics     a count and two arrays of doubles behind an interprocess mutex (the running
 //                  observation normaliser every worker merges its batches into);
-//   θ, φ           flat float arrays with exactly the layout of the learning core's vectors.
+//   θ, φ           flat float arrays with exactly the layout of the learning core's vectors;
+//   sync buffers   (sync mode) one array of doubles per worker for the allreduce of
+//                  shm/sync_group.hpp, whose barrier lives in the header's SyncControl.
 //
 // Thread- and process-safety: counters and slot fields are std::atomic (lock-free, so they
 // work across processes); θ and φ are accessed element-wise through std::atomic_ref —
@@ -30,7 +32,7 @@
 
 namespace quadcrl::shm {
 
-inline constexpr std::uint32_t kLayoutVersion = 1;
+inline constexpr std::uint32_t kLayoutVersion = 2;
 inline constexpr int kMaxWorkers = 256;
 inline constexpr std::size_t kErrorTextSize = 200;
 
@@ -41,6 +43,7 @@ struct StoreLayout {
   int worker_count = 1;
   int metrics_capacity = 1024;  // records in the ring
   int statistics_size = 0;      // doubles of shared running statistics (observation normaliser)
+  std::int64_t sync_buffer_size = 0;  // doubles per worker for sync mode's allreduce (0: none)
 
   void validate() const;  // throws std::invalid_argument
   bool operator==(const StoreLayout&) const = default;
@@ -70,6 +73,16 @@ struct MetricsRecord {
 
 enum class Accumulate { kHogwild, kLossless };
 
+// The synchronisation words of sync mode (see shm/sync_group.hpp for the protocol).
+struct alignas(64) SyncControl {
+  std::atomic<std::uint64_t> barrier{0};  // epoch (16 bits) | generation (32) | arrived (16)
+  std::atomic<std::uint32_t> wake{0};     // futex word, bumped whenever waiters must look again
+  std::atomic<std::int32_t> leader{0};    // the worker whose θ, φ and statistics every round starts from
+  // Even while θ, φ and the statistics in the store are consistent, odd while the leader
+  // writes them (a seqlock, so a checkpoint never mixes two updates).
+  std::atomic<std::uint64_t> publish_sequence{0};
+};
+
 class ParameterStore {
  public:
   // Creates the segment for `job_id` ([A-Za-z0-9_-], 1–64 characters), zero-filled, owned by
@@ -97,6 +110,8 @@ class ParameterStore {
   void request_stop();
   bool stop_requested() const;
   WorkerSlot& slot(int worker);
+  SyncControl& sync_control();
+  std::span<double> sync_buffer(int worker);  // layout().sync_buffer_size doubles
 
   // θ and φ: copy out (element-wise relaxed loads), overwrite, or add a delta.
   void read_theta(std::span<float> out) const;

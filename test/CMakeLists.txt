@@ -31,6 +31,7 @@ quadcrl_test(workers_test
   workers/job_runner_test.cpp
   workers/rollout_test.cpp
   workers/serial_trainer_test.cpp
+  workers/sync_update_test.cpp
 )
 
 set(QUADCRL_TEST_LIBS quadcrl_client)
@@ -57,4 +58,5 @@ quadcrl_test(policy_test
 set(QUADCRL_TEST_LIBS quadcrl_shm)
 quadcrl_test(shm_test
   shm/parameter_store_test.cpp
+  shm/sync_group_test.cpp
 )

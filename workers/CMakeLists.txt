@@ -5,7 +5,9 @@ add_library(quadcrl_workers
   policy_controller.cpp
   rollout.cpp
   serial_trainer.cpp
+  sync_worker.cpp
   training_run.cpp
+  worker_process.cpp
 )
 target_include_directories(quadcrl_workers PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(quadcrl_workers PUBLIC quadcrl_sim quadcrl_policy quadcrl_shm)

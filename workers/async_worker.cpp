@@ -1,29 +1,12 @@
 #include "workers/async_worker.hpp"
 
-#include <time.h>
-#include <unistd.h>
-
-#include <cstring>
 #include <vector>
+
+#include "workers/worker_process.hpp"
 
 namespace quadcrl::workers {
 
 namespace {
-
-std::int64_t monotonic_ns() {
-  timespec t{};
-  ::clock_gettime(CLOCK_MONOTONIC, &t);
-  return static_cast<std::int64_t>(t.tv_sec) * 1'000'000'000 + t.tv_nsec;
-}
-
-void load_shared(shm::ParameterStore& store, SerialTrainer& trainer) {
-  store.read_theta(trainer.theta());
-  store.read_phi(trainer.phi());
-  store.with_statistics([&](double& count, std::span<double> mean, std::span<double> m2) {
-    trainer.normalizer().restore(count, Eigen::Map<const Eigen::VectorXd>(mean.data(), mean.size()),
-                                 Eigen::Map<const Eigen::VectorXd>(m2.data(), m2.size()));
-  });
-}
 
 void merge_statistics(shm::ParameterStore& store, const Eigen::MatrixXd& batch, int size) {
   store.with_statistics([&](double& count, std::span<double> mean, std::span<double> m2) {
@@ -46,12 +29,7 @@ TrainerConfig worker_config(const TrainerConfig& job, int worker) {
 
 int run_async_worker(const std::string& job_id, const shm::StoreLayout& layout, const TrainerConfig& job, int worker,
                      std::int64_t max_steps) {
-  shm::ParameterStore store = shm::ParameterStore::attach(job_id, layout);
-  shm::WorkerSlot& slot = store.slot(worker);
-  slot.pid.store(::getpid());
-  slot.heartbeat_ns.store(monotonic_ns());
-  slot.state.store(shm::WorkerState::kStarting);
-  try {
+  return run_worker_process(job_id, layout, worker, [&](shm::ParameterStore& store, shm::WorkerSlot& slot) {
     SerialTrainer trainer(worker_config(job, worker));
     std::vector<float> theta_old(layout.theta_count), phi_old(layout.phi_count);
     slot.state.store(shm::WorkerState::kRunning);
@@ -72,21 +50,9 @@ int run_async_worker(const std::string& job_id, const shm::StoreLayout& layout, 
       const std::int64_t steps = store.env_steps().fetch_add(r.batch_steps) + r.batch_steps;
       const std::int64_t updates = store.updates().fetch_add(1) + 1;
       store.version().fetch_add(1);
-      slot.env_steps.fetch_add(r.batch_steps);
-      slot.episodes.store(r.counters.episodes);
-      slot.updates.fetch_add(1);
-      slot.last_return.store(r.mean_return);
-      slot.heartbeat_ns.store(monotonic_ns());
-      store.publish({worker, steps, updates, r.mean_return, r.mean_episode_s, r.trpo.kl, r.trpo.entropy, r.value_loss,
-                     static_cast<double>(r.batch_steps), r.rollout_s + r.update_s});
+      report_update(store, slot, worker, r, steps, updates);
     }
-    slot.state.store(shm::WorkerState::kStopped);
-    return 0;
-  } catch (const std::exception& e) {
-    std::strncpy(slot.last_error, e.what(), shm::kErrorTextSize - 1);
-    slot.state.store(shm::WorkerState::kFailed);
-    return 1;
-  }
+  });
 }
 
 }  // namespace quadcrl::workers

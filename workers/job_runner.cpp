@@ -12,19 +12,16 @@
 #include <vector>
 
 #include "shm/parameter_store.hpp"
+#include "shm/sync_group.hpp"
 #include "workers/async_worker.hpp"
+#include "workers/sync_worker.hpp"
+#include "workers/worker_process.hpp"
 
 namespace quadcrl::workers {
 
 namespace {
 
 using Clock = std::chrono::steady_clock;
-
-std::int64_t monotonic_ns() {
-  timespec t{};
-  ::clock_gettime(CLOCK_MONOTONIC, &t);
-  return static_cast<std::int64_t>(t.tv_sec) * 1'000'000'000 + t.tv_nsec;
-}
 
 std::string describe_exit(int status) {
   if (WIFSIGNALED(status)) return "killed by signal " + std::to_string(WTERMSIG(status));
@@ -54,11 +51,10 @@ policy::Checkpoint initial_state(const TrainerConfig& c, std::optional<policy::C
 
 class Supervisor {
  public:
-  Supervisor(const AsyncJobConfig& config, policy::Checkpoint state, const std::filesystem::path& out_dir, const LogLine& log)
+  Supervisor(const WorkerJobConfig& config, policy::Checkpoint state, const std::filesystem::path& out_dir, const LogLine& log)
       : config_(config),
         state_(std::move(state)),
-        layout_{static_cast<std::int64_t>(state_.theta.size()), static_cast<std::int64_t>(state_.phi.size()),
-                config.workers, 4096, state_.policy.observation_size},
+        layout_(layout_for(config, state_)),
         job_id_(config.job_id.empty() ? "train-" + std::to_string(::getpid()) : config.job_id),
         store_(shm::ParameterStore::create(job_id_, layout_)),
         out_dir_(out_dir),
@@ -67,11 +63,7 @@ class Supervisor {
         start_(Clock::now()) {
     store_.write_theta(state_.theta);
     store_.write_phi(state_.phi);
-    store_.with_statistics([&](double& count, std::span<double> mean, std::span<double> m2) {
-      count = state_.normalizer.count();
-      Eigen::Map<Eigen::VectorXd>(mean.data(), mean.size()) = state_.normalizer.mean();
-      Eigen::Map<Eigen::VectorXd>(m2.data(), m2.size()) = state_.normalizer.sum_of_squares();
-    });
+    store_statistics(store_, state_.normalizer);
     store_.env_steps().store(state_.counters.env_steps);
     store_.updates().store(state_.counters.updates);
     steps_at_start_ = state_.counters.env_steps;
@@ -99,11 +91,11 @@ class Supervisor {
         result.last_mean_return = r.mean_return;
         if (on_update) on_update(r);
         if (r.counters.updates >= next_checkpoint) {
-          policy::save_checkpoint(result.checkpoint, snapshot());
+          if (const auto now = snapshot()) policy::save_checkpoint(result.checkpoint, *now);
           next_checkpoint = next_multiple(r.counters.updates, config_.budget.checkpoint_every);
         }
         if (evals && r.counters.updates >= next_eval) {
-          evals->evaluate(snapshot(), config_.trainer.task, config_.trainer.env);
+          if (const auto now = snapshot()) evals->evaluate(*now, config_.trainer.task, config_.trainer.env);
           next_eval = next_multiple(r.counters.updates, config_.budget.eval_every);
         }
       }
@@ -125,15 +117,31 @@ class Supervisor {
       std::this_thread::sleep_for(std::chrono::milliseconds(20));
     }
     if (evals) result.best_eval_return = evals->best();
-    const policy::Checkpoint last = snapshot();
-    policy::save_checkpoint(result.checkpoint, last);
-    result.counters = last.counters;
+    const std::optional<policy::Checkpoint> last = snapshot();
+    if (!last)
+      throw std::runtime_error("the workers' last published state is incomplete (its writer died); " +
+                               result.checkpoint.string() + " holds the last complete one");
+    policy::save_checkpoint(result.checkpoint, *last);
+    result.counters = last->counters;
     result.stopped = stop.load();
     return result;
   }
 
  private:
   static std::int64_t next_multiple(std::int64_t n, int every) { return (n / every + 1) * every; }
+
+  static shm::StoreLayout layout_for(const WorkerJobConfig& config, const policy::Checkpoint& state) {
+    const auto theta = static_cast<std::int64_t>(state.theta.size()), phi = static_cast<std::int64_t>(state.phi.size());
+    const int observations = state.policy.observation_size;
+    const std::int64_t sync = config.mode == WorkerMode::kSync ? sync_buffer_size(theta, phi, observations) : 0;
+    return {theta, phi, config.workers, 4096, observations, sync};
+  }
+
+  int run_worker(int k) {
+    return config_.mode == WorkerMode::kSync
+               ? run_sync_worker(job_id_, layout_, config_.trainer, k, config_.budget.max_steps)
+               : run_async_worker(job_id_, layout_, config_.trainer, k, config_.budget.max_steps);
+  }
 
   void spawn(int k) {
     shm::WorkerSlot& slot = store_.slot(k);
@@ -146,7 +154,7 @@ class Supervisor {
       ::signal(SIGTERM, SIG_DFL);
       int code = 1;
       try {
-        code = run_async_worker(job_id_, layout_, config_.trainer, k, config_.budget.max_steps);
+        code = run_worker(k);
       } catch (...) {
       }
       ::_exit(code);  // no destructors: the segment belongs to the runner
@@ -174,6 +182,8 @@ class Supervisor {
       if (slot.state.load() == shm::WorkerState::kFailed) why += ": " + std::string(slot.last_error);
       if (stopping) {
         log_(why);
+        // The rest of a sync group would wait for it at the next barrier.
+        if (config_.mode == WorkerMode::kSync) kill_all();
         continue;
       }
       if (respawns_ >= config_.max_respawns) {
@@ -182,8 +192,16 @@ class Supervisor {
       }
       ++respawns_;
       log_(why + "; respawning (" + std::to_string(respawns_) + " of " + std::to_string(config_.max_respawns) + ")");
+      if (config_.mode == WorkerMode::kSync) restart_round_without(k);
       spawn(k);
     }
+  }
+
+  // Before the replacement of worker k starts: the group abandons its round and the next
+  // one starts from a survivor's state (k's own, in the store, when it is alone).
+  void restart_round_without(int k) {
+    const int leader = store_.sync_control().leader.load();
+    shm::abort_sync_round(store_, leader == k ? (k + 1) % config_.workers : leader);
   }
 
   void check_heartbeats(bool stopping) {
@@ -222,22 +240,32 @@ class Supervisor {
     return r;
   }
 
-  // θ, φ, normaliser and counters as they are in shared memory now.
-  policy::Checkpoint snapshot() {
+  // θ, φ, normaliser and counters as they are in shared memory now. In sync mode the copy is
+  // retried until no publish overlapped it (async mode never publishes: HOGWILD adds land
+  // whenever they land); nullopt if the publisher died halfway (the next round republishes).
+  std::optional<policy::Checkpoint> snapshot() {
     policy::Checkpoint c = state_;
-    store_.read_theta(c.theta);
-    store_.read_phi(c.phi);
-    store_.with_statistics([&](double& count, std::span<double> mean, std::span<double> m2) {
-      c.normalizer.restore(count, Eigen::Map<const Eigen::VectorXd>(mean.data(), mean.size()),
-                           Eigen::Map<const Eigen::VectorXd>(m2.data(), m2.size()));
-    });
+    const std::atomic<std::uint64_t>& sequence = store_.sync_control().publish_sequence;
+    for (int attempt = 0;; ++attempt) {
+      const std::uint64_t before = sequence.load(std::memory_order_acquire);
+      store_.read_theta(c.theta);
+      store_.read_phi(c.phi);
+      load_statistics(store_, c.normalizer);
+      std::atomic_thread_fence(std::memory_order_acquire);
+      if (before % 2 == 0 && sequence.load(std::memory_order_relaxed) == before) break;
+      if (attempt == 100) {
+        log_("skipped a checkpoint: the parameters were being published by a worker that did not finish");
+        return std::nullopt;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    }
     c.counters.env_steps = store_.env_steps().load();
     c.counters.updates = store_.updates().load();
     c.counters.wall_s = state_.counters.wall_s + std::chrono::duration<double>(Clock::now() - start_).count();
     return c;
   }
 
-  const AsyncJobConfig& config_;
+  const WorkerJobConfig& config_;
   const policy::Checkpoint state_;
   const shm::StoreLayout layout_;
   const std::string job_id_;
@@ -252,7 +280,7 @@ class Supervisor {
 
 }  // namespace
 
-RunResult run_async_training(const AsyncJobConfig& config, std::optional<policy::Checkpoint> resume,
+RunResult run_worker_training(const WorkerJobConfig& config, std::optional<policy::Checkpoint> resume,
                              const std::filesystem::path& out_dir, const std::atomic<bool>& stop,
                              const std::function<void(const UpdateReport&)>& on_update, const LogLine& log) {
   if (config.workers < 1 || config.workers > shm::kMaxWorkers)

@@ -39,12 +39,14 @@ policy::NetworkSpec value_spec_for(const policy::PolicySpec& p) {
   return {p.trunk, p.observation_size, p.hidden_size, p.trunk_size, 1};
 }
 
-SerialTrainer::SerialTrainer(const TrainerConfig& config, std::optional<policy::Checkpoint> resume)
+SerialTrainer::SerialTrainer(const TrainerConfig& config, std::optional<policy::Checkpoint> resume,
+                             policy::Reducer* reducer)
     : config_((config.validate(), config)),
       collector_(factory_for(config), config.envs, config.seed),
       policy_(resume ? resume->policy : policy_spec_for(config.network, collector_.spec(), config.initial_sigma)),
       value_(resume ? resume->value : value_spec_for(policy_.spec())),
-      normalizer_(collector_.spec().observation_size) {
+      normalizer_(collector_.spec().observation_size),
+      reducer_(reducer) {
   if (resume) {
     if (resume->task != config.task)
       throw std::invalid_argument("checkpoint was trained on '" + resume->task + "', not '" + config.task + "'");
@@ -76,26 +78,34 @@ UpdateReport SerialTrainer::iterate() {
   const policy::PolicyBatch& batch = rollout.batch;
 
   // 3. Policy step, 4. value fit.
-  report.trpo = policy::trpo_update(policy_, theta_, batch, config_.trpo);
+  report.trpo = policy::trpo_update(policy_, theta_, batch, config_.trpo, reducer_);
   const policy::ValueBatch value_batch{batch.observations, batch.steps, batch.batch, batch.keep, batch.weights, targets};
-  report.value_loss = value_.fit(phi_, value_batch, config_.value_fit).loss_after;
-  normalizer_.update(rollout.raw_observations);
+  report.value_loss = value_.fit(phi_, value_batch, config_.value_fit, reducer_).loss_after;
+  normalizer_.update(rollout.raw_observations, reducer_);
   report.update_s = seconds_since(update_start);
 
   // 5. Log.
-  counters_.env_steps += rollout.env_steps;
-  counters_.updates += 1;
-  counters_.episodes += static_cast<std::int64_t>(rollout.episode_returns.size());
+  report_batch(rollout, report);
   const double elapsed = seconds_since(start);
   counters_.wall_s += elapsed;
   report.counters = counters_;
-  report.batch_steps = rollout.env_steps;
-  const double episodes = static_cast<double>(rollout.episode_returns.size());
-  report.mean_return = std::accumulate(rollout.episode_returns.begin(), rollout.episode_returns.end(), 0.0) / episodes;
-  report.mean_episode_s = std::accumulate(rollout.episode_steps.begin(), rollout.episode_steps.end(), 0.0) / episodes *
-                          collector_.spec().control_period_s;
-  report.steps_per_s = static_cast<double>(rollout.env_steps) / elapsed;
+  report.steps_per_s = static_cast<double>(report.batch_steps) / elapsed;
   return report;
+}
+
+void SerialTrainer::report_batch(const Rollout& rollout, UpdateReport& report) {
+  // Episodes, Σ return, Σ episode steps, env steps.
+  double sums[4] = {static_cast<double>(rollout.episode_returns.size()),
+                    std::accumulate(rollout.episode_returns.begin(), rollout.episode_returns.end(), 0.0),
+                    std::accumulate(rollout.episode_steps.begin(), rollout.episode_steps.end(), 0.0),
+                    static_cast<double>(rollout.env_steps)};
+  if (reducer_) reducer_->sum(sums);
+  report.mean_return = sums[1] / sums[0];
+  report.mean_episode_s = sums[2] / sums[0] * collector_.spec().control_period_s;
+  report.batch_steps = static_cast<std::int64_t>(sums[3]);
+  counters_.env_steps += report.batch_steps;
+  counters_.updates += 1;
+  counters_.episodes += static_cast<std::int64_t>(sums[0]);
 }
 
 std::vector<float> SerialTrainer::estimate_advantages(const Rollout& rollout, std::vector<float>& batch_advantages) {
@@ -128,7 +138,7 @@ std::vector<float> SerialTrainer::estimate_advantages(const Rollout& rollout, st
       targets[index[j]] = static_cast<float>(config_.lambda_returns ? advantages[j] + v[j] : returns[j]);
     }
   }
-  policy::normalize_weighted(batch_advantages, b.weights);
+  policy::normalize_weighted(batch_advantages, b.weights, reducer_);
   return targets;
 }
 

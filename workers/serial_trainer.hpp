@@ -50,7 +50,11 @@ struct UpdateReport {
 class SerialTrainer {
  public:
   // Starts from fresh parameters, or resumes from `resume` (θ, φ, normaliser, counters).
-  explicit SerialTrainer(const TrainerConfig& config, std::optional<policy::Checkpoint> resume = std::nullopt);
+  // With a reducer it is one worker of a sync group: its batch is its part of the group's,
+  // every quantity of the update is reduced over the group, and the report and counters
+  // describe the whole group's batch.
+  explicit SerialTrainer(const TrainerConfig& config, std::optional<policy::Checkpoint> resume = std::nullopt,
+                         policy::Reducer* reducer = nullptr);
 
   UpdateReport iterate();  // one batch and one update
   policy::Checkpoint checkpoint() const;
@@ -70,6 +74,8 @@ class SerialTrainer {
   // the rollout's own batch.advantages: only weights, rewards and values are read) and
   // returns the value targets.
   std::vector<float> estimate_advantages(const Rollout& rollout, std::vector<float>& advantages);
+  // Episode statistics and counters of this batch (of the group's batch with a reducer).
+  void report_batch(const Rollout& rollout, UpdateReport& report);
 
   TrainerConfig config_;
   RolloutCollector collector_;
@@ -78,6 +84,7 @@ class SerialTrainer {
   std::vector<float> theta_, phi_;
   policy::ObservationNormalizer normalizer_;
   policy::TrainingCounters counters_;
+  policy::Reducer* reducer_;
 };
 
 // Policy and value architectures for a task's sizes.

@@ -3,6 +3,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -165,22 +166,26 @@ std::string file_text(const std::filesystem::path& p) {
   return std::string(std::istreambuf_iterator<char>(in), {});
 }
 
-// Starts an async cart-pole job with 2 workers in `dir` and waits for its first 2 updates.
-pid_t start_async_job(const std::filesystem::path& dir, const std::string& max_steps) {
+// Starts a cart-pole job of 2 workers in `mode` (async or sync) in `dir` and waits for its
+// first 2 updates.
+pid_t start_worker_job(const std::string& mode, const std::filesystem::path& dir, const std::string& max_steps) {
   std::filesystem::create_directories(dir);
-  const pid_t runner = start_quadcrl({"train", "--task", "cartpole", "--policy", "mlp", "--mode", "async", "--workers", "2",
+  const pid_t runner = start_quadcrl({"train", "--task", "cartpole", "--policy", "mlp", "--mode", mode, "--workers", "2",
                                       "--batch-steps", "2000", "--max-steps", max_steps, "--out", dir.string()},
                                      dir / "log");
   EXPECT_TRUE(wait_for_rows(dir, 2)) << file_text(dir / "log");
   return runner;
 }
 
-TEST(TrainCommandAsync, KilledWorkerIsRespawnedAndTheJobCompletes) {
-  const auto dir = fresh_dir("quadcrl_async_kill");
-  const pid_t runner = start_async_job(dir, "60000");
-  const std::vector<pid_t> workers = children_of(runner);
+class TrainCommandWorkers : public testing::TestWithParam<std::string> {};
+
+TEST_P(TrainCommandWorkers, KilledWorkerIsRespawnedAndTheJobCompletes) {
+  const auto dir = fresh_dir("quadcrl_kill_" + GetParam());
+  const pid_t runner = start_worker_job(GetParam(), dir, "60000");
+  std::vector<pid_t> workers = children_of(runner);
   ASSERT_EQ(workers.size(), 2u);
-  ASSERT_EQ(::kill(workers[0], SIGKILL), 0);
+  std::sort(workers.begin(), workers.end());
+  ASSERT_EQ(::kill(workers[0], SIGKILL), 0);  // worker 0: in sync mode, the leader
   int status = 0;
   ::waitpid(runner, &status, 0);
   const std::string log = file_text(dir / "log");
@@ -194,9 +199,9 @@ TEST(TrainCommandAsync, KilledWorkerIsRespawnedAndTheJobCompletes) {
   std::filesystem::remove_all(dir);
 }
 
-TEST(TrainCommandAsync, SigtermStopsWorkersCheckpointsAndRemovesTheSegment) {
-  const auto dir = fresh_dir("quadcrl_async_term");
-  const pid_t runner = start_async_job(dir, "100000000");
+TEST_P(TrainCommandWorkers, SigtermStopsWorkersCheckpointsAndRemovesTheSegment) {
+  const auto dir = fresh_dir("quadcrl_term_" + GetParam());
+  const pid_t runner = start_worker_job(GetParam(), dir, "100000000");
   const std::string segment = "/dev/shm/quadcrl.train-" + std::to_string(runner);
   EXPECT_TRUE(std::filesystem::exists(segment));
   const std::vector<pid_t> workers = children_of(runner);
@@ -211,8 +216,11 @@ TEST(TrainCommandAsync, SigtermStopsWorkersCheckpointsAndRemovesTheSegment) {
   std::filesystem::remove_all(dir);
 }
 
+INSTANTIATE_TEST_SUITE_P(Modes, TrainCommandWorkers, testing::Values("async", "sync"),
+                         [](const testing::TestParamInfo<std::string>& mode) { return mode.param; });
+
 TEST(TrainCommand, BadOptionsAreRefused) {
-  for (const char* args : {"train --task hoover", "train --mode sync", "train --mode async --workers 0", "train --policy gru", "train --batch-steps 0",
+  for (const char* args : {"train --task hoover", "train --mode hogwild", "train --mode async --workers 0", "train --policy gru", "train --batch-steps 0",
                            "eval --checkpoint /nonexistent.qcrl --task hover"}) {
     const int status = std::system((kQuadcrl + " " + args + " > /dev/null 2>&1").c_str());
     EXPECT_NE(WEXITSTATUS(status), 0) << args;

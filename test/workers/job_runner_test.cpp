@@ -12,7 +12,7 @@ namespace quadcrl::workers {
 namespace {
 
 TEST(AsyncTrainingLearning, TwoWorkersBalanceTheCartPole) {
-  AsyncJobConfig job;
+  WorkerJobConfig job;
   job.trainer.task = "cartpole";
   job.trainer.network = policy::Trunk::kMlp;
   job.trainer.batch_steps = 2000;
@@ -22,7 +22,7 @@ TEST(AsyncTrainingLearning, TwoWorkersBalanceTheCartPole) {
   const auto dir = std::filesystem::temp_directory_path() / job.job_id;
   std::atomic<bool> stop{false};
   std::vector<std::string> log;
-  const RunResult r = run_async_training(job, std::nullopt, dir, stop, nullptr, [&](const std::string& line) { log.push_back(line); });
+  const RunResult r = run_worker_training(job, std::nullopt, dir, stop, nullptr, [&](const std::string& line) { log.push_back(line); });
   EXPECT_GE(r.counters.env_steps, 80'000);
   EXPECT_GT(r.best_eval_return, 500.0);
   EXPECT_TRUE(log.empty()) << log.front();
