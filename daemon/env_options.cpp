@@ -1,5 +1,7 @@
 #include "daemon/env_options.hpp"
 
+#include "daemon/spec_fields.hpp"
+
 namespace quadcrl::daemon {
 
 sim::EnvOptions EnvCliOptions::to_env_options() const {
@@ -16,17 +18,9 @@ sim::EnvOptions EnvCliOptions::to_env_options() const {
   return o;
 }
 
-void add_env_options(CLI::App& c, EnvCliOptions& o, const std::string& tasks) {
-  c.add_option("--task", o.task, tasks)->capture_default_str();
-  c.add_option("--seconds", o.seconds, "Episode duration of the quadcopter tasks (s)")
-      ->capture_default_str()
-      ->check(CLI::Range(0.05, 86400.0));
-  c.add_option("--wind", o.wind_n, "Constant wind force FX,FY,FZ (N, NED world axes)")->delimiter(',')->expected(3);
-  c.add_option("--gusts", o.gusts_n, "Gust force σ per horizontal axis (N, Ornstein-Uhlenbeck, τ = 1 s)")
-      ->check(CLI::Range(0.0, 100.0));
-  c.add_option("--actuator-noise", o.actuator_noise, "Relative σ of the motor commands")->check(CLI::Range(0.0, 0.99));
-  c.add_option("--start", o.start_m, "Start position X,Y (m) relative to the target")->delimiter(',')->expected(2);
-  c.add_option("--physics", o.physics, "ode | cvode (the reference model; hover only)")->capture_default_str();
+void add_env_options(CLI::App& command, EnvCliOptions& options, const std::vector<std::string>& tasks) {
+  CliFields fields(command);
+  visit_env_fields(options, fields, tasks);
 }
 
 }  // namespace quadcrl::daemon

@@ -4,7 +4,9 @@
 #include <cstdio>
 #include <iostream>
 
+#include "daemon/client_commands.hpp"
 #include "daemon/env_options.hpp"
+#include "daemon/protocol.hpp"
 #include "daemon/fly_command.hpp"
 #include "daemon/plot.hpp"
 #include "workers/evaluation.hpp"
@@ -16,6 +18,7 @@ namespace {
 struct EvalOptions {
   EnvCliOptions env;
   std::string checkpoint;
+  std::string job, socket = default_socket_path();
   int episodes = 10;
   std::uint64_t seed = 1000;
   bool json = false;
@@ -105,13 +108,21 @@ void eval_episodes(const EvalOptions& o, const policy::Checkpoint& checkpoint) {
 void add_eval_command(CLI::App& app) {
   auto o = std::make_shared<EvalOptions>();
   CLI::App* c = app.add_subcommand("eval", "Evaluate a checkpoint's policy (mean action) over several episodes");
-  c->add_option("--checkpoint", o->checkpoint, "Checkpoint file (checkpoint.qcrl)")->required();
-  add_env_options(*c, o->env, "hover | pole | pole-free | cartpole");
+  auto* file = c->add_option("--checkpoint", o->checkpoint, "Checkpoint file (checkpoint.qcrl)");
+  c->add_option("--job", o->job, "Or the latest checkpoint of this quadcrld job (its task too)")->excludes(file);
+  c->add_option("--socket", o->socket, "quadcrld's control socket (with --job)")->capture_default_str();
+  add_env_options(*c, o->env, kAllTasks);
   c->add_option("--episodes", o->episodes, "Number of episodes")->capture_default_str()->check(CLI::Range(1, 100000));
   c->add_option("--seed", o->seed, "Seed of the first episode (then +1 each)")->capture_default_str();
   c->add_flag("--json", o->json, "Print one JSON object");
   c->add_option("--plot", o->plot_png, "Draw the first episode's flight into this PNG");
   c->callback([o] {
+    if (!o->job.empty()) {
+      const nlohmann::json job = DaemonConnection(o->socket).request({{"cmd", "status"}, {"job", o->job}})["job"];
+      o->checkpoint = job["checkpoint"];
+      o->env.task = job["spec"]["task"];
+    }
+    if (o->checkpoint.empty()) throw std::invalid_argument("eval: give --checkpoint FILE or --job JOB");
     const policy::Checkpoint checkpoint = policy::load_checkpoint(o->checkpoint);
     if (sim::is_quad_task(o->env.task)) eval_flights(*o, checkpoint);
     else eval_episodes(*o, checkpoint);

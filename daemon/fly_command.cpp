@@ -14,7 +14,7 @@ namespace quadcrl::daemon {
 void add_fly_command(CLI::App& app) {
   auto options = std::make_shared<FlyOptions>();
   CLI::App* fly = app.add_subcommand("fly", "Fly a controller through one episode and print the flight metrics");
-  add_env_options(*fly, options->env, "hover | pole | pole-free");
+  add_env_options(*fly, options->env, kQuadTasks);
   fly->add_option("--controller", options->controller, "none | pid | onboard | policy:CHECKPOINT")->capture_default_str();
   fly->add_option("--seed", options->seed, "Seed of the initial state and the disturbances")->capture_default_str();
   fly->add_flag("--json", options->json, "Print one JSON object instead of a table");

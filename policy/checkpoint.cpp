@@ -113,6 +113,10 @@ NetworkSpec get_network(Reader& r) {
 
 }  // namespace
 
+std::uint32_t parameters_crc(std::span<const float> parameters) {
+  return crc32(reinterpret_cast<const char*>(parameters.data()), parameters.size_bytes());
+}
+
 std::string serialize_checkpoint(const Checkpoint& c) {
   Writer w;
   w.bytes().append(kMagic, sizeof kMagic);

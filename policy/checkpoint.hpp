@@ -8,6 +8,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -43,6 +44,8 @@ void save_checkpoint(const std::filesystem::path& path, const Checkpoint& checkp
 Checkpoint load_checkpoint(const std::filesystem::path& path);
 
 std::string serialize_checkpoint(const Checkpoint& checkpoint);
+// CRC-32 of a parameter vector's bytes: names θ or φ exactly in logs ("resumed from θ …").
+std::uint32_t parameters_crc(std::span<const float> parameters);
 Checkpoint parse_checkpoint(const std::string& bytes);  // throws std::runtime_error
 
 }  // namespace quadcrl::policy

@@ -1,13 +1,13 @@
 #include "shm/parameter_store.hpp"
 
+#include "shm/process_identity.hpp"
+
 #include <signal.h>
 #include <unistd.h>
 
 #include <cerrno>
 #include <cstring>
-#include <fstream>
 #include <new>
-#include <sstream>
 #include <stdexcept>
 #include <system_error>
 
@@ -69,25 +69,6 @@ Offsets offsets_of(const StoreLayout& l) {
   o.sync = align_up(o.phi + sizeof(float) * static_cast<std::size_t>(l.phi_count));
   o.total = align_up(o.sync + sizeof(double) * static_cast<std::size_t>(l.sync_buffer_size) * l.worker_count);
   return o;
-}
-
-// Field 22 of /proc/<pid>/stat: the start time in clock ticks since boot. Together with the
-// pid it names one process, even after the pid is reused.
-std::uint64_t process_start_ticks(pid_t pid) {
-  std::ifstream in("/proc/" + std::to_string(pid) + "/stat");
-  std::string stat((std::istreambuf_iterator<char>(in)), {});
-  const std::size_t after_name = stat.rfind(')');
-  if (after_name == std::string::npos) return 0;
-  std::istringstream fields(stat.substr(after_name + 2));
-  std::string field;
-  for (int k = 3; k <= 22 && fields >> field; ++k)
-    if (k == 22) return std::stoull(field);
-  return 0;
-}
-
-bool process_alive(pid_t pid, std::uint64_t start_ticks) {
-  if (pid <= 0 || (::kill(pid, 0) != 0 && errno != EPERM)) return false;
-  return process_start_ticks(pid) == start_ticks;
 }
 
 [[noreturn]] void rethrow_as_system_error(const bip::interprocess_exception& e, const std::string& what) {

@@ -6,6 +6,8 @@
 
 namespace quadcrl::sim {
 
+bool is_task(const std::string& task) { return is_quad_task(task) || task == "cartpole"; }
+
 bool is_quad_task(const std::string& task) { return task == "hover" || task == "pole" || task == "pole-free"; }
 
 TaskConfig quad_task_config(const std::string& task, const EnvOptions& o) {

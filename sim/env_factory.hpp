@@ -21,6 +21,7 @@ struct EnvOptions {
 };
 
 // Task names: hover | pole | pole-free | cartpole.
+bool is_task(const std::string& task);
 bool is_quad_task(const std::string& task);
 TaskConfig quad_task_config(const std::string& task, const EnvOptions& options);
 // Throws std::invalid_argument for an unknown task or a bad option.

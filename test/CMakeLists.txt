@@ -8,7 +8,7 @@ function(quadcrl_test name)
   add_executable(${name} ${ARGN})
   target_link_libraries(${name} PRIVATE GTest::gtest_main ${QUADCRL_TEST_LIBS})
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR})
-  target_compile_definitions(${name} PRIVATE QUADCRL_BINARY_DIR="${PROJECT_BINARY_DIR}")
+  target_compile_definitions(${name} PRIVATE QUADCRL_BINARY_DIR="${PROJECT_BINARY_DIR}" QUADCRL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   target_compile_options(${name} PRIVATE ${QUADCRL_EIGEN_WARNING_FLAGS})
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 TEST_FILTER "-*Learning.*" PROPERTIES LABELS unit)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 TEST_FILTER "*Learning.*" PROPERTIES LABELS learning)
@@ -34,12 +34,14 @@ quadcrl_test(workers_test
   workers/sync_update_test.cpp
 )
 
-set(QUADCRL_TEST_LIBS quadcrl_client)
+set(QUADCRL_TEST_LIBS quadcrl_daemon)
 quadcrl_test(client_test
+  daemon/daemon_test.cpp
   daemon/fly_command_test.cpp
+  daemon/protocol_test.cpp
   daemon/train_command_test.cpp
 )
-add_dependencies(client_test quadcrl)
+add_dependencies(client_test quadcrl quadcrld)
 
 if(QUADCRL_BUILD_BENCHMARKS)
   add_subdirectory(bench)

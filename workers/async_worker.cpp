@@ -21,16 +21,10 @@ void merge_statistics(shm::ParameterStore& store, const Eigen::MatrixXd& batch, 
 
 }  // namespace
 
-TrainerConfig worker_config(const TrainerConfig& job, int worker) {
-  TrainerConfig c = job;
-  c.seed = job.seed + static_cast<std::uint64_t>(worker) * 1'000'003ULL;
-  return c;
-}
-
 int run_async_worker(const std::string& job_id, const shm::StoreLayout& layout, const TrainerConfig& job, int worker,
                      std::int64_t max_steps) {
   return run_worker_process(job_id, layout, worker, [&](shm::ParameterStore& store, shm::WorkerSlot& slot) {
-    SerialTrainer trainer(worker_config(job, worker));
+    SerialTrainer trainer(worker_config(job, worker, layout.worker_count));
     std::vector<float> theta_old(layout.theta_count), phi_old(layout.phi_count);
     slot.state.store(shm::WorkerState::kRunning);
     while (!store.stop_requested() && store.env_steps().load() < max_steps) {

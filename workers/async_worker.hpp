@@ -1,6 +1,6 @@
 // The asynchronous rollout worker (thesis Algorithm 4, ATRPO), run in a forked child:
 // attach to the job's segment, then repeat — copy θ'←θ, φ'←φ and the normaliser, roll out
-// a batch, GAE, a TRPO step and an L-BFGS value fit on the local copies, and add Δθ/N, Δφ/N
+// its own smaller batch (its 1/N share of the job's batch and environments), GAE, a TRPO step and an L-BFGS value fit on the local copies, and add Δθ/N, Δφ/N
 // into shared memory without locks (HOGWILD; N the worker count, see docs/benchmarks.md); bump T, the update count and the version; report
 // in its worker slot and the metrics ring. Environments are built here, after the fork.
 #pragma once
@@ -12,9 +12,6 @@
 #include "workers/serial_trainer.hpp"
 
 namespace quadcrl::workers {
-
-// Seeds differ per worker: job seed + worker · 1,000,003 (environments and exploration).
-TrainerConfig worker_config(const TrainerConfig& job, int worker);
 
 // Runs until the store's stop flag is raised or T reaches `max_steps`. Returns the process
 // exit code: 0 after a clean stop, 1 after an error (its text is in the worker slot).

@@ -1,6 +1,7 @@
 #include "workers/job_runner.hpp"
 
 #include <signal.h>
+#include <sys/prctl.h>
 #include <sys/wait.h>
 #include <time.h>
 #include <unistd.h>
@@ -60,6 +61,7 @@ class Supervisor {
         out_dir_(out_dir),
         log_(log),
         pids_(config.workers, 0),
+        runner_pid_(::getpid()),
         start_(Clock::now()) {
     store_.write_theta(state_.theta);
     store_.write_phi(state_.phi);
@@ -71,7 +73,7 @@ class Supervisor {
 
   ~Supervisor() { kill_all(); }
 
-  RunResult run(const std::atomic<bool>& stop, const std::function<void(const UpdateReport&)>& on_update) {
+  RunResult run(RunSignals& signals, const std::function<void(const UpdateReport&)>& on_update) {
     MetricsLog metrics(out_dir_ / "metrics.csv");
     std::optional<EvalLog> evals;
     if (config_.budget.eval_every > 0) evals.emplace(out_dir_, config_.budget.eval_episodes);
@@ -83,27 +85,30 @@ class Supervisor {
     std::int64_t next_checkpoint = next_multiple(state_.counters.updates, config_.budget.checkpoint_every);
     std::int64_t next_eval = next_multiple(state_.counters.updates, std::max(config_.budget.eval_every, 1));
     for (;;) {
+      // A bounded batch of records per round, then at most one checkpoint and one evaluation,
+      // so that fast workers can never keep the runner from its stop and budget checks.
       shm::MetricsRecord record;
-      std::int64_t dropped = 0;
-      while (store_.drain_one(record, dropped)) {
+      std::int64_t dropped = 0, updates = -1;
+      for (int k = 0; k < 1024 && store_.drain_one(record, dropped); ++k) {
         const UpdateReport r = report_of(record);
         metrics.append(r);
         result.last_mean_return = r.mean_return;
+        updates = std::max(updates, r.counters.updates);
         if (on_update) on_update(r);
-        if (r.counters.updates >= next_checkpoint) {
-          if (const auto now = snapshot()) policy::save_checkpoint(result.checkpoint, *now);
-          next_checkpoint = next_multiple(r.counters.updates, config_.budget.checkpoint_every);
-        }
-        if (evals && r.counters.updates >= next_eval) {
-          if (const auto now = snapshot()) evals->evaluate(*now, config_.trainer.task, config_.trainer.env);
-          next_eval = next_multiple(r.counters.updates, config_.budget.eval_every);
-        }
       }
       if (dropped > 0) log_("metrics: " + std::to_string(dropped) + " records were overwritten before they were read");
+      if ((updates >= 0 && updates >= next_checkpoint) || signals.checkpoint_now.exchange(false)) {
+        if (const auto now = snapshot()) policy::save_checkpoint(result.checkpoint, *now);
+        next_checkpoint = next_multiple(std::max(updates, next_checkpoint - 1), config_.budget.checkpoint_every);
+      }
+      if (evals && updates >= next_eval) {
+        if (const auto now = snapshot()) evals->evaluate(*now, config_.trainer.task, config_.trainer.env);
+        next_eval = next_multiple(updates, config_.budget.eval_every);
+      }
       reap(stopping);
       check_heartbeats(stopping);
       const double elapsed = std::chrono::duration<double>(Clock::now() - start_).count();
-      if (!stopping && (store_.env_steps().load() >= config_.budget.max_steps || stop.load() ||
+      if (!stopping && (store_.env_steps().load() >= config_.budget.max_steps || signals.stop.load() ||
                         (config_.budget.max_seconds > 0 && elapsed >= config_.budget.max_seconds))) {
         stopping = true;
         stop_time = Clock::now();
@@ -123,7 +128,7 @@ class Supervisor {
                                result.checkpoint.string() + " holds the last complete one");
     policy::save_checkpoint(result.checkpoint, *last);
     result.counters = last->counters;
-    result.stopped = stop.load();
+    result.stopped = signals.stop.load();
     return result;
   }
 
@@ -149,9 +154,12 @@ class Supervisor {
     const pid_t pid = ::fork();
     if (pid < 0) throw std::system_error(errno, std::generic_category(), "fork worker " + std::to_string(k));
     if (pid == 0) {
-      // The child: default signal handling (Ctrl-C reaches the runner, which stops us).
+      // The child: default signal handling (Ctrl-C reaches the runner, which stops us), and
+      // death with the runner, so no worker outlives a killed job.
       ::signal(SIGINT, SIG_IGN);
       ::signal(SIGTERM, SIG_DFL);
+      ::prctl(PR_SET_PDEATHSIG, SIGKILL);
+      if (::getppid() != runner_pid_) ::_exit(1);
       int code = 1;
       try {
         code = run_worker(k);
@@ -273,6 +281,7 @@ class Supervisor {
   const std::filesystem::path out_dir_;
   const LogLine& log_;
   std::vector<pid_t> pids_;
+  const pid_t runner_pid_;
   int respawns_ = 0;
   std::int64_t steps_at_start_ = 0;
   const Clock::time_point start_;
@@ -281,14 +290,14 @@ class Supervisor {
 }  // namespace
 
 RunResult run_worker_training(const WorkerJobConfig& config, std::optional<policy::Checkpoint> resume,
-                             const std::filesystem::path& out_dir, const std::atomic<bool>& stop,
+                             const std::filesystem::path& out_dir, RunSignals& signals,
                              const std::function<void(const UpdateReport&)>& on_update, const LogLine& log) {
   if (config.workers < 1 || config.workers > shm::kMaxWorkers)
     throw std::invalid_argument("workers must be in [1, " + std::to_string(shm::kMaxWorkers) + "]");
   config.trainer.validate();
   std::filesystem::create_directories(out_dir);
   Supervisor supervisor(config, initial_state(config.trainer, std::move(resume)), out_dir, log);
-  return supervisor.run(stop, on_update);
+  return supervisor.run(signals, on_update);
 }
 
 }  // namespace quadcrl::workers

@@ -36,7 +36,7 @@ using LogLine = std::function<void(const std::string&)>;
 // Throws std::runtime_error when a worker keeps failing (with its last error), and whatever
 // creating the segment or writing the output throws; the segment is removed either way.
 RunResult run_worker_training(const WorkerJobConfig& config, std::optional<policy::Checkpoint> resume,
-                             const std::filesystem::path& out_dir, const std::atomic<bool>& stop,
+                             const std::filesystem::path& out_dir, RunSignals& signals,
                              const std::function<void(const UpdateReport&)>& on_update, const LogLine& log);
 
 }  // namespace quadcrl::workers

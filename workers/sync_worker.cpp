@@ -3,7 +3,6 @@
 #include <algorithm>
 
 #include "shm/sync_group.hpp"
-#include "workers/async_worker.hpp"
 #include "workers/worker_process.hpp"
 
 namespace quadcrl::workers {
@@ -25,14 +24,6 @@ bool group_agrees_to_stop(shm::ParameterStore& store, shm::SyncGroup& group, std
   return votes > 0;
 }
 
-// One part of the job's batch per worker (whole episodes each, so the group's batch is at
-// least the job's).
-TrainerConfig part_config(const TrainerConfig& job, int worker, int workers) {
-  TrainerConfig c = worker_config(job, worker);
-  c.batch_steps = (job.batch_steps + workers - 1) / workers;
-  return c;
-}
-
 }  // namespace
 
 std::int64_t sync_buffer_size(std::int64_t theta_count, std::int64_t phi_count, int observation_size) {
@@ -45,7 +36,7 @@ int run_sync_worker(const std::string& job_id, const shm::StoreLayout& layout, c
                     std::int64_t max_steps) {
   return run_worker_process(job_id, layout, worker, [&](shm::ParameterStore& store, shm::WorkerSlot& slot) {
     shm::SyncGroup group(store, worker);
-    SerialTrainer trainer(part_config(job, worker, layout.worker_count), std::nullopt, &group);
+    SerialTrainer trainer(worker_config(job, worker, layout.worker_count), std::nullopt, &group);
     load_shared(store, trainer);  // the job's start (or, respawned, the last published state)
     slot.state.store(shm::WorkerState::kRunning);
     for (;;) {

@@ -63,7 +63,7 @@ double EvalLog::evaluate(const policy::Checkpoint& checkpoint, const std::string
 }
 
 RunResult run_training(SerialTrainer& trainer, const RunBudget& budget, const std::filesystem::path& out_dir,
-                       const std::atomic<bool>& stop, const std::function<void(const UpdateReport&)>& on_update) {
+                       RunSignals& signals, const std::function<void(const UpdateReport&)>& on_update) {
   std::filesystem::create_directories(out_dir);
   MetricsLog metrics(out_dir / "metrics.csv");
   std::optional<EvalLog> evals;
@@ -75,18 +75,19 @@ RunResult run_training(SerialTrainer& trainer, const RunBudget& budget, const st
     return budget.max_seconds > 0 &&
            std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() >= budget.max_seconds;
   };
-  while (trainer.counters().env_steps < budget.max_steps && !out_of_time() && !stop.load()) {
+  while (trainer.counters().env_steps < budget.max_steps && !out_of_time() && !signals.stop.load()) {
     const UpdateReport report = trainer.iterate();
     metrics.append(report);
     result.last_mean_return = report.mean_return;
-    if (budget.checkpoint_every > 0 && report.counters.updates % budget.checkpoint_every == 0)
+    if ((budget.checkpoint_every > 0 && report.counters.updates % budget.checkpoint_every == 0) ||
+        signals.checkpoint_now.exchange(false))
       policy::save_checkpoint(result.checkpoint, trainer.checkpoint());
     if (evals && report.counters.updates % budget.eval_every == 0)
       evals->evaluate(trainer.checkpoint(), trainer.config().task, trainer.config().env);
     if (on_update) on_update(report);
   }
   if (evals) result.best_eval_return = evals->best();
-  result.stopped = stop.load();
+  result.stopped = signals.stop.load();
   policy::save_checkpoint(result.checkpoint, trainer.checkpoint());
   result.counters = trainer.counters();
   return result;

@@ -14,6 +14,13 @@
 
 namespace quadcrl::workers {
 
+// Raised from outside (a signal handler, the daemon) and read between updates: `stop` ends
+// the run with a final checkpoint; `checkpoint_now` writes one and is cleared.
+struct RunSignals {
+  std::atomic<bool> stop{false};
+  std::atomic<bool> checkpoint_now{false};
+};
+
 struct RunBudget {
   std::int64_t max_steps = 1'000'000;  // env steps, counted across resumes
   double max_seconds = 0.0;            // wall-clock of this run; 0 = no limit
@@ -69,6 +76,6 @@ class EvalLog {
 // evaluating, DIR/eval.csv and DIR/best.qcrl. Throws
 // std::system_error when DIR or its files cannot be written.
 RunResult run_training(SerialTrainer& trainer, const RunBudget& budget, const std::filesystem::path& out_dir,
-                       const std::atomic<bool>& stop, const std::function<void(const UpdateReport&)>& on_update);
+                       RunSignals& signals, const std::function<void(const UpdateReport&)>& on_update);
 
 }  // namespace quadcrl::workers

@@ -13,6 +13,14 @@ std::int64_t monotonic_ns() {
   return static_cast<std::int64_t>(t.tv_sec) * 1'000'000'000 + t.tv_nsec;
 }
 
+TrainerConfig worker_config(const TrainerConfig& job, int worker, int workers) {
+  TrainerConfig c = job;
+  c.seed = job.seed + static_cast<std::uint64_t>(worker) * 1'000'003ULL;
+  c.batch_steps = (job.batch_steps + workers - 1) / workers;
+  c.envs = (job.envs + workers - 1) / workers;
+  return c;
+}
+
 int run_worker_process(const std::string& job_id, const shm::StoreLayout& layout, int worker,
                        const std::function<void(shm::ParameterStore&, shm::WorkerSlot&)>& loop) {
   shm::ParameterStore store = shm::ParameterStore::attach(job_id, layout);

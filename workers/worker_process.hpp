@@ -14,6 +14,11 @@ namespace quadcrl::workers {
 
 std::int64_t monotonic_ns();
 
+// Worker `worker` of `workers`: its 1/N share of the job's batch and environments (rounded
+// up; whole episodes each), and its own seed, job seed + worker · 1,000,003 (environments
+// and exploration).
+TrainerConfig worker_config(const TrainerConfig& job, int worker, int workers);
+
 // Attaches, marks the slot starting, runs `loop(store, slot)` (which sets kRunning once it
 // is ready) and marks it stopped. Returns the process exit code: 0 after a clean stop, 1
 // after an error (its text is in the worker slot).

@@ -17,8 +17,12 @@
 #include <nlohmann/json.hpp>
 
 #include "policy/checkpoint.hpp"
+#include "test/daemon/process_helpers.hpp"
 
 namespace {
+
+using quadcrl::test::children_of;
+using quadcrl::test::file_text;
 
 const std::string kQuadcrl = std::string(QUADCRL_BINARY_DIR) + "/daemon/quadcrl";
 
@@ -140,30 +144,6 @@ bool wait_for_rows(const std::filesystem::path& dir, int rows) {
     if (std::chrono::steady_clock::now() > deadline) return false;
     else std::this_thread::sleep_for(std::chrono::milliseconds(20));
   return true;
-}
-
-std::vector<pid_t> children_of(pid_t parent) {
-  std::vector<pid_t> out;
-  for (const auto& entry : std::filesystem::directory_iterator("/proc")) {
-    const std::string name = entry.path().filename();
-    if (name.find_first_not_of("0123456789") != std::string::npos) continue;
-    std::ifstream stat(entry.path() / "stat");
-    std::string line;
-    std::getline(stat, line);
-    const auto close = line.rfind(')');
-    if (close == std::string::npos) continue;
-    std::istringstream fields(line.substr(close + 2));
-    std::string state;
-    pid_t ppid = 0;
-    fields >> state >> ppid;
-    if (ppid == parent) out.push_back(std::stoi(name));
-  }
-  return out;
-}
-
-std::string file_text(const std::filesystem::path& p) {
-  std::ifstream in(p);
-  return std::string(std::istreambuf_iterator<char>(in), {});
 }
 
 // Starts a cart-pole job of 2 workers in `mode` (async or sync) in `dir` and waits for its

@@ -20,9 +20,9 @@ TEST(AsyncTrainingLearning, TwoWorkersBalanceTheCartPole) {
   job.budget = {80'000, 0.0, 10, 2, 5};
   job.job_id = "test-async-" + std::to_string(::getpid());
   const auto dir = std::filesystem::temp_directory_path() / job.job_id;
-  std::atomic<bool> stop{false};
+  RunSignals signals;
   std::vector<std::string> log;
-  const RunResult r = run_worker_training(job, std::nullopt, dir, stop, nullptr, [&](const std::string& line) { log.push_back(line); });
+  const RunResult r = run_worker_training(job, std::nullopt, dir, signals, nullptr, [&](const std::string& line) { log.push_back(line); });
   EXPECT_GE(r.counters.env_steps, 80'000);
   EXPECT_GT(r.best_eval_return, 500.0);
   EXPECT_TRUE(log.empty()) << log.front();

@@ -1,0 +1,44 @@
+// The client side of quadcrld: `quadcrl submit | status | list | watch | cancel | checkpoint |
+// shutdown`, and the connection `quadcrl eval --job` uses. Every command takes --socket and
+// --json (the daemon's replies as JSON lines).
+//
+// Exit codes: 0 success; 1 the daemon cannot be reached, or the watched job failed or was
+// cancelled; 2 bad input — options, or a request the daemon refused (bad_field, not_found,
+// invalid_state, ...), with its message on stderr.
+#pragma once
+
+#include <string>
+
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+namespace quadcrl::daemon {
+
+// A request the daemon answered with {"ok": false}: an std::invalid_argument (exit code 2).
+struct DaemonRefusal : std::invalid_argument {
+  DaemonRefusal(const std::string& code, const std::string& message) : std::invalid_argument(message + " [" + code + "]"), code(code) {}
+  std::string code;
+};
+
+class DaemonConnection {
+ public:
+  // Throws std::runtime_error naming the socket when no daemon answers there.
+  explicit DaemonConnection(const std::string& socket_path);
+  ~DaemonConnection();
+  DaemonConnection(const DaemonConnection&) = delete;
+  DaemonConnection& operator=(const DaemonConnection&) = delete;
+
+  // Sends one request ("v" is added) and returns the reply; throws DaemonRefusal.
+  nlohmann::json request(nlohmann::json request);
+  // The next line the daemon sends (after watch); throws DaemonRefusal or std::runtime_error
+  // when the daemon closes the connection.
+  nlohmann::json next();
+
+ private:
+  int fd_ = -1;
+  std::string socket_path_, buffer_;
+};
+
+void add_client_commands(CLI::App& app);
+
+}  // namespace quadcrl::daemon

@@ -1,0 +1,24 @@
+// The process that runs one job for quadcrld: forked by the daemon, it writes everything into
+// the job's folder (checkpoint.qcrl, metrics.csv, eval.csv, best.qcrl, log) and forks the
+// job's workers itself, so the daemon's event loop never blocks on training. It dies with
+// the daemon (PR_SET_PDEATHSIG: SIGTERM, then a final checkpoint), resumes from the folder's
+// checkpoint when there is one, and answers SIGTERM (stop, with a checkpoint) and SIGUSR1
+// (checkpoint now).
+#pragma once
+
+#include <filesystem>
+#include <string>
+
+#include "daemon/training_job.hpp"
+
+namespace quadcrl::daemon {
+
+inline constexpr int kRunnerFinished = 0;  // the budget is spent
+inline constexpr int kRunnerFailed = 1;    // the reason is in DIR/error.txt and DIR/log
+inline constexpr int kRunnerStopped = 3;   // stopped on request after a final checkpoint
+
+// Called in the child right after fork(); never returns. `run_id` names the job's
+// shared-memory segment for this start.
+[[noreturn]] void run_job_process(const JobSpec& spec, const std::filesystem::path& dir, const std::string& run_id);
+
+}  // namespace quadcrl::daemon

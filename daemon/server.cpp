@@ -1,0 +1,642 @@
+#include "daemon/server.hpp"
+
+#include <fcntl.h>
+#include <grp.h>
+#include <poll.h>
+#include <signal.h>
+#include <sys/signalfd.h>
+#include <sys/socket.h>
+#include <sys/stat.h>
+#include <sys/un.h>
+#include <sys/wait.h>
+#include <systemd/sd-daemon.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstring>
+#include <fstream>
+#include <sstream>
+#include <system_error>
+#include <thread>
+#include <vector>
+
+#include "daemon/job_process.hpp"
+#include "policy/atomic_file.hpp"
+#include "policy/checkpoint.hpp"
+#include "shm/process_identity.hpp"
+
+namespace quadcrl::daemon {
+
+namespace {
+
+constexpr std::size_t kMaxOutputBytes = 4 << 20;  // a client reading slower than this is dropped
+constexpr int kTickMs = 200;
+constexpr double kStopTimeoutS = 120.0;
+
+double now_unix() { return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count(); }
+double monotonic_s() { return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count(); }
+
+[[noreturn]] void throw_errno(const std::string& what) { throw std::system_error(errno, std::generic_category(), what); }
+
+sockaddr_un socket_address(const std::string& path) {
+  sockaddr_un a{};
+  a.sun_family = AF_UNIX;
+  if (path.empty() || path.size() >= sizeof a.sun_path) throw std::invalid_argument("socket path '" + path + "' is empty or too long");
+  path.copy(a.sun_path, path.size());
+  return a;
+}
+
+// A socket file left by a daemon that died is replaced; one that answers is refused.
+void remove_stale_socket(const std::string& path) {
+  struct stat st {};
+  if (::lstat(path.c_str(), &st) != 0) return;
+  if (!S_ISSOCK(st.st_mode)) throw std::runtime_error(path + " exists and is not a socket");
+  const int probe = ::socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);
+  const sockaddr_un a = socket_address(path);
+  const bool answered = ::connect(probe, reinterpret_cast<const sockaddr*>(&a), sizeof a) == 0;
+  ::close(probe);
+  if (answered) throw std::runtime_error("another quadcrld is listening on " + path);
+  ::unlink(path.c_str());
+}
+
+int create_listen_socket(const std::string& path) {
+  const sockaddr_un a = socket_address(path);
+  std::filesystem::create_directories(std::filesystem::path(path).parent_path());
+  remove_stale_socket(path);
+  const int fd = ::socket(AF_UNIX, SOCK_STREAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0);
+  if (fd < 0) throw_errno("socket");
+  const mode_t old_mask = ::umask(0117);  // created 0660, no window with wider permissions
+  const int bound = ::bind(fd, reinterpret_cast<const sockaddr*>(&a), sizeof a);
+  ::umask(old_mask);
+  if (bound != 0 || ::listen(fd, 64) != 0) {
+    const int e = errno;
+    ::close(fd);
+    throw std::system_error(e, std::generic_category(), "listen on " + path);
+  }
+  return fd;
+}
+
+int create_signal_fd() {
+  sigset_t set;
+  sigemptyset(&set);
+  for (int s : {SIGCHLD, SIGTERM, SIGINT, SIGHUP}) sigaddset(&set, s);
+  if (sigprocmask(SIG_BLOCK, &set, nullptr) != 0) throw_errno("sigprocmask");
+  const int fd = ::signalfd(-1, &set, SFD_NONBLOCK | SFD_CLOEXEC);
+  if (fd < 0) throw_errno("signalfd");
+  return fd;
+}
+
+int job_workers(const JobSpec& s) { return s.mode == "serial" ? 1 : s.workers; }
+
+std::string read_small_file(const std::filesystem::path& p, std::size_t limit = 4096) {
+  std::ifstream in(p);
+  std::string s(limit, '\0');
+  in.read(s.data(), static_cast<std::streamsize>(limit));
+  s.resize(static_cast<std::size_t>(in.gcount()));
+  return s;
+}
+
+// The last `rows` lines of a CSV file (at most 4 MiB of it), header excluded.
+std::vector<std::string> last_lines(const std::filesystem::path& p, int rows) {
+  std::ifstream in(p, std::ios::binary);
+  if (!in) return {};
+  in.seekg(0, std::ios::end);
+  const std::streamoff size = in.tellg();
+  const std::streamoff start = std::max<std::streamoff>(0, size - std::min<std::streamoff>(4 << 20, (rows + 2) * 256));
+  in.seekg(start);
+  std::vector<std::string> lines;
+  std::string line;
+  if (start > 0) std::getline(in, line);  // a partial line
+  else std::getline(in, line);            // the header
+  while (std::getline(in, line))
+    if (!line.empty()) lines.push_back(line);
+  if (lines.size() > static_cast<std::size_t>(rows)) lines.erase(lines.begin(), lines.end() - rows);
+  return lines;
+}
+
+std::vector<double> csv_numbers(const std::string& line) {
+  std::vector<double> out;
+  std::istringstream s(line);
+  for (std::string field; std::getline(s, field, ',');) out.push_back(std::strtod(field.c_str(), nullptr));
+  return out;
+}
+
+nlohmann::json progress_of(const JobRecord& j) {
+  return {{"job", j.id},          {"state", to_string(j.state)},   {"env_steps", j.env_steps},
+          {"max_steps", j.spec.max_steps}, {"max_seconds", j.spec.max_seconds}, {"updates", j.updates},
+          {"wall_s", j.wall_s},   {"mean_return", j.mean_return},  {"steps_per_s", j.steps_per_s}};
+}
+
+}  // namespace
+
+void DaemonConfig::validate() const {
+  if (max_jobs < 1 || max_jobs > 1024) throw std::invalid_argument("max-jobs must be in [1, 1024]");
+  if (max_workers < 0 || max_workers > 4096) throw std::invalid_argument("max-workers must be in [0, 4096]");
+  if (!(checkpoint_seconds >= 0 && checkpoint_seconds <= 1e6)) throw std::invalid_argument("checkpoint-seconds must be in [0, 10^6]");
+  if (max_clients < 1 || max_clients > 10000) throw std::invalid_argument("max-clients must be in [1, 10000]");
+  if (!(idle_timeout_s > 0 && idle_timeout_s <= 1e6)) throw std::invalid_argument("idle-timeout must be in (0, 10^6] s");
+  parse_log_level(log_level);
+  if (state_dir.empty()) throw std::invalid_argument("no state directory (--state-dir, or STATE_DIRECTORY from systemd)");
+}
+
+struct Server::Client {
+  int fd = -1;
+  uid_t uid = 0;
+  std::string in, out;
+  double last_active = 0;
+  std::string watching;  // job id, or empty
+  bool close_after_flush = false;
+};
+
+struct Server::RunningJob {
+  pid_t pid = 0;
+  std::streamoff metrics_offset = 0;
+  bool cancel = false;     // stop it and mark it cancelled
+  bool interrupt = false;  // stop it and resume it later (daemon shutdown)
+};
+
+Server::Server(const DaemonConfig& config, Log& log, int listen_fd, std::function<DaemonConfig()> reload)
+    : config_((config.validate(), config)),
+      log_(log),
+      reload_(std::move(reload)),
+      state_dir_(config.state_dir),
+      table_((std::filesystem::create_directories(state_dir_ / "jobs"), state_dir_ / "jobs.json")) {
+  if (config_.max_workers == 0) config_.max_workers = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  if (!config_.group.empty()) {
+    const group* g = ::getgrnam(config_.group.c_str());
+    if (!g) throw std::invalid_argument("group '" + config_.group + "' does not exist");
+    allowed_gid_ = g->gr_gid;
+  }
+  signal_fd_ = create_signal_fd();
+  last_checkpoint_request_ = monotonic_s();
+  ::signal(SIGPIPE, SIG_IGN);
+  recover_jobs();
+  if (listen_fd >= 0) {
+    listen_fd_ = listen_fd;
+    ::fcntl(listen_fd_, F_SETFL, ::fcntl(listen_fd_, F_GETFL) | O_NONBLOCK);
+  } else {
+    listen_fd_ = create_listen_socket(config_.socket_path);
+    own_socket_ = true;
+  }
+  log_.info("listening on " + (own_socket_ ? config_.socket_path : std::string("the socket passed by systemd")) +
+            "; state in " + state_dir_.string() + "; up to " + std::to_string(config_.max_jobs) + " jobs and " +
+            std::to_string(config_.max_workers) + " workers");
+}
+
+Server::~Server() {
+  for (auto& [fd, c] : clients_) ::close(fd);
+  if (listen_fd_ >= 0) ::close(listen_fd_);
+  if (own_socket_) ::unlink(config_.socket_path.c_str());
+  if (signal_fd_ >= 0) ::close(signal_fd_);
+}
+
+void Server::reconfigure(const DaemonConfig& c) {
+  c.validate();
+  config_.max_jobs = c.max_jobs;
+  config_.max_workers = c.max_workers == 0 ? static_cast<int>(std::max(1u, std::thread::hardware_concurrency())) : c.max_workers;
+  config_.checkpoint_seconds = c.checkpoint_seconds;
+  config_.max_clients = c.max_clients;
+  config_.idle_timeout_s = c.idle_timeout_s;
+  log_.info("configuration reloaded: up to " + std::to_string(config_.max_jobs) + " jobs and " +
+            std::to_string(config_.max_workers) + " workers");
+}
+
+void Server::run() {
+  start_queued_jobs();
+  sd_notify(0, "READY=1\nSTATUS=serving");
+  while (!stopping_) {
+    std::vector<pollfd> fds{{signal_fd_, POLLIN, 0}, {listen_fd_, POLLIN, 0}};
+    for (auto& [fd, c] : clients_) fds.push_back({fd, static_cast<short>(POLLIN | (c->out.empty() ? 0 : POLLOUT)), 0});
+    if (::poll(fds.data(), fds.size(), kTickMs) < 0 && errno != EINTR) throw_errno("poll");
+    if (fds[0].revents) handle_signals();
+    if (fds[1].revents & POLLIN) accept_clients();
+    for (std::size_t k = 2; k < fds.size(); ++k) {
+      const auto it = clients_.find(fds[k].fd);
+      if (it == clients_.end()) continue;
+      Client& c = *it->second;
+      if (fds[k].revents & (POLLIN | POLLHUP | POLLERR)) read_client(c);
+      if (clients_.count(fds[k].fd) && (fds[k].revents & POLLOUT)) write_client(c);
+    }
+    tick();
+  }
+  sd_notify(0, "STOPPING=1\nSTATUS=stopping: checkpointing the running jobs");
+  log_.info("stopping: no new requests; checkpointing and stopping " + std::to_string(running_.size()) + " running jobs");
+  shutdown_jobs();
+  log_.info("stopped");
+}
+
+void Server::accept_clients() {
+  for (;;) {
+    const int fd = ::accept4(listen_fd_, nullptr, nullptr, SOCK_NONBLOCK | SOCK_CLOEXEC);
+    if (fd < 0) return;  // EAGAIN: no more
+    uid_t uid = 0;
+    if (!peer_allowed(fd, uid)) {
+      log_.warning("refused a client of uid " + std::to_string(uid) + " (not the daemon's user, root or the allowed group)");
+      const std::string line = error_line("forbidden", "this user may not use quadcrld");
+      [[maybe_unused]] const ssize_t n = ::send(fd, line.data(), line.size(), MSG_NOSIGNAL);
+      ::close(fd);
+      continue;
+    }
+    if (static_cast<int>(clients_.size()) >= config_.max_clients) {
+      const std::string line = error_line("busy", "too many clients; try again later");
+      [[maybe_unused]] const ssize_t n = ::send(fd, line.data(), line.size(), MSG_NOSIGNAL);
+      ::close(fd);
+      continue;
+    }
+    auto c = std::make_unique<Client>();
+    c->fd = fd;
+    c->uid = uid;
+    c->last_active = monotonic_s();
+    clients_[fd] = std::move(c);
+  }
+}
+
+bool Server::peer_allowed(int fd, uid_t& uid) const {
+  ucred peer{};
+  socklen_t size = sizeof peer;
+  if (::getsockopt(fd, SOL_SOCKET, SO_PEERCRED, &peer, &size) != 0) return false;
+  uid = peer.uid;
+  return peer.uid == ::geteuid() || peer.uid == 0 || (allowed_gid_ != static_cast<gid_t>(-1) && peer.gid == allowed_gid_);
+}
+
+void Server::read_client(Client& c) {
+  char buffer[16384];
+  for (;;) {
+    const ssize_t n = ::recv(c.fd, buffer, sizeof buffer, 0);
+    if (n == 0 || (n < 0 && errno != EAGAIN && errno != EINTR)) {
+      ::close(c.fd);
+      clients_.erase(c.fd);
+      return;
+    }
+    if (n < 0) break;
+    if (c.close_after_flush) continue;  // discard what follows a refused line
+    c.in.append(buffer, static_cast<std::size_t>(n));
+    c.last_active = monotonic_s();
+    for (std::size_t end; !c.close_after_flush && (end = c.in.find('\n')) != std::string::npos;) {
+      const std::string line = c.in.substr(0, end);
+      c.in.erase(0, end + 1);
+      handle_line(c, line);
+    }
+    if (c.in.size() > kMaxLineBytes) {
+      send(c, error_line("line_too_long", "a request line is at most 65536 bytes; closing the connection"));
+      c.in.clear();
+      c.close_after_flush = true;
+    }
+  }
+  write_client(c);
+}
+
+void Server::write_client(Client& c) {
+  while (!c.out.empty()) {
+    const ssize_t n = ::send(c.fd, c.out.data(), c.out.size(), MSG_NOSIGNAL);
+    if (n < 0 && (errno == EAGAIN || errno == EINTR)) return;
+    if (n <= 0) break;
+    c.out.erase(0, static_cast<std::size_t>(n));
+  }
+  if (c.out.empty() && !c.close_after_flush) return;
+  ::close(c.fd);
+  clients_.erase(c.fd);
+}
+
+void Server::send(Client& c, const std::string& line) {
+  if (c.out.size() + line.size() > kMaxOutputBytes) {
+    log_.warning("dropped a client that reads too slowly (" + std::to_string(c.out.size()) + " bytes unread)");
+    c.out.clear();
+    c.close_after_flush = true;
+    return;
+  }
+  c.out += line;
+}
+
+void Server::handle_line(Client& c, const std::string& line) {
+  if (line.find_first_not_of(" \t\r") == std::string::npos) return;
+  try {
+    const Request r = parse_request(line);
+    const nlohmann::json reply = handle(c, r);
+    if (!reply.is_null()) send(c, ok_line(reply));
+  } catch (const ProtocolError& e) {
+    send(c, error_line(e.code, e.what()));
+  } catch (const std::exception& e) {
+    log_.error(std::string("request failed: ") + e.what());
+    send(c, error_line("internal", e.what()));
+  }
+}
+
+nlohmann::json Server::handle(Client& c, const Request& r) {
+  switch (r.command) {
+    case Command::kSubmit: return submit(r.spec);
+    case Command::kStatus: return r.job.empty() ? list() : status(r.job);
+    case Command::kList: return list();
+    case Command::kCancel: return cancel(r.job);
+    case Command::kWatch: watch(c, r.job); return nullptr;
+    case Command::kMetrics: return metrics(r.job, r.rows);
+    case Command::kCheckpoint: return checkpoint(r.job);
+    case Command::kShutdown:
+      log_.info("shutdown requested by a client (uid " + std::to_string(c.uid) + ")");
+      stopping_ = true;
+      return {{"stopping", true}};
+  }
+  throw ProtocolError("unknown_command", "unknown command");
+}
+
+JobRecord& Server::existing_job(const std::string& id) {
+  JobRecord* j = table_.find(id);
+  if (!j) throw ProtocolError("not_found", "no job " + id);
+  return *j;
+}
+
+std::filesystem::path Server::job_dir(const JobRecord& job) const { return state_dir_ / "jobs" / job.id; }
+
+nlohmann::json Server::submit(const JobSpec& spec) {
+  if (job_workers(spec) > config_.max_workers)
+    throw ProtocolError("bad_field", "spec.workers: " + std::to_string(spec.workers) + " exceeds this daemon's " +
+                                         std::to_string(config_.max_workers) + " workers");
+  if (!spec.resume.empty()) {
+    try {
+      const policy::Checkpoint c = policy::load_checkpoint(spec.resume);
+      if (c.task != spec.env.task) throw std::runtime_error("it was trained on '" + c.task + "'");
+    } catch (const std::exception& e) {
+      throw ProtocolError("bad_field", std::string("spec.resume: ") + e.what());
+    }
+  }
+  JobRecord& job = table_.add(spec, now_unix());
+  const std::string id = job.id;
+  try {
+    std::filesystem::create_directories(job_dir(job));
+    policy::write_file_atomically(job_dir(job) / "spec.json", to_json(spec).dump(1) + "\n");
+    table_.save();
+  } catch (const std::exception& e) {
+    table_.jobs().pop_back();
+    throw ProtocolError("io_error", std::string("could not record the job: ") + e.what());
+  }
+  log_.info("job " + id + " queued: " + spec.env.task + ", " + spec.mode + ", " + std::to_string(job_workers(spec)) +
+            " workers, " + std::to_string(spec.max_steps) + " steps");
+  start_queued_jobs();
+  return {{"job", id}, {"state", to_string(existing_job(id).state)}, {"dir", (state_dir_ / "jobs" / id).string()}};
+}
+
+nlohmann::json Server::status(const std::string& id) {
+  const JobRecord& j = existing_job(id);
+  nlohmann::json out = to_json(j);
+  out["dir"] = job_dir(j).string();
+  out["checkpoint"] = (job_dir(j) / "checkpoint.qcrl").string();
+  return {{"job", out}};
+}
+
+nlohmann::json Server::list() {
+  nlohmann::json jobs = nlohmann::json::array();
+  for (const JobRecord& j : table_.jobs()) {
+    nlohmann::json p = progress_of(j);
+    p["task"] = j.spec.env.task;
+    p["mode"] = j.spec.mode;
+    p["workers"] = job_workers(j.spec);
+    if (!j.error.empty()) p["error"] = j.error;
+    jobs.push_back(p);
+  }
+  return {{"jobs", jobs}};
+}
+
+nlohmann::json Server::cancel(const std::string& id) {
+  JobRecord& j = existing_job(id);
+  if (is_final(j.state)) throw ProtocolError("invalid_state", "job " + id + " is already " + to_string(j.state));
+  if (j.state == JobState::kQueued) {
+    j.state = JobState::kCancelled;
+    j.finished_unix = now_unix();
+    save_table();
+    notify_watchers(j, ok_line({{"event", "end"}, {"job", j.id}, {"state", to_string(j.state)}}));
+    log_.info("job " + id + " cancelled before it started");
+  } else {
+    RunningJob& r = *running_.at(id);
+    r.cancel = true;
+    ::kill(r.pid, SIGTERM);
+    log_.info("job " + id + " cancelled; its process checkpoints and stops");
+  }
+  return {{"job", id}, {"state", to_string(j.state)}};
+}
+
+nlohmann::json Server::metrics(const std::string& id, int rows) {
+  const JobRecord& j = existing_job(id);
+  nlohmann::json out = nlohmann::json::array();
+  for (const std::string& line : last_lines(job_dir(j) / "metrics.csv", rows)) out.push_back(csv_numbers(line));
+  nlohmann::json columns = nlohmann::json::array();
+  std::istringstream header(workers::kMetricsHeader);
+  for (std::string name; std::getline(header, name, ',');) columns.push_back(name);
+  return {{"job", id}, {"columns", columns}, {"rows", out}};
+}
+
+nlohmann::json Server::checkpoint(const std::string& id) {
+  const JobRecord& j = existing_job(id);
+  if (j.state != JobState::kRunning) throw ProtocolError("invalid_state", "job " + id + " is " + to_string(j.state) + ", not running");
+  ::kill(running_.at(id)->pid, SIGUSR1);
+  return {{"job", id}, {"requested", true}, {"checkpoint", (job_dir(j) / "checkpoint.qcrl").string()}};
+}
+
+void Server::watch(Client& c, const std::string& id) {
+  const JobRecord& j = existing_job(id);
+  nlohmann::json first = progress_of(j);
+  first["event"] = "watching";
+  send(c, ok_line(first));
+  if (is_final(j.state)) {
+    send(c, ok_line({{"event", "end"}, {"job", id}, {"state", to_string(j.state)}, {"error", j.error}}));
+    return;
+  }
+  c.watching = id;
+}
+
+void Server::notify_watchers(const JobRecord& job, const std::string& line) {
+  const bool end = is_final(job.state);
+  for (auto& [fd, c] : clients_) {
+    if (c->watching != job.id) continue;
+    send(*c, line);
+    if (end) c->watching.clear();
+  }
+}
+
+void Server::handle_signals() {
+  signalfd_siginfo info{};
+  while (::read(signal_fd_, &info, sizeof info) == static_cast<ssize_t>(sizeof info)) {
+    switch (info.ssi_signo) {
+      case SIGCHLD: reap_jobs(); break;
+      case SIGHUP: reload(); break;
+      default:
+        log_.info(std::string("received ") + strsignal(static_cast<int>(info.ssi_signo)));
+        stopping_ = true;
+    }
+  }
+}
+
+void Server::reload() {
+  try {
+    reconfigure(reload_());
+  } catch (const std::exception& e) {
+    log_.error(std::string("SIGHUP: the configuration was not reloaded: ") + e.what());
+  }
+}
+
+void Server::tick() {
+  reap_jobs();  // a SIGCHLD may be merged with another
+  for (auto& [id, running] : running_)
+    if (JobRecord* j = table_.find(id)) follow_metrics(*j, *running);
+  const double now = monotonic_s();
+  if (config_.checkpoint_seconds > 0 && now - last_checkpoint_request_ >= config_.checkpoint_seconds) {
+    for (auto& [id, running] : running_) ::kill(running->pid, SIGUSR1);
+    last_checkpoint_request_ = now;
+  }
+  std::vector<int> idle;
+  for (auto& [fd, c] : clients_)
+    if (c->watching.empty() && c->out.empty() && now - c->last_active > config_.idle_timeout_s) idle.push_back(fd);
+  for (int fd : idle) {
+    ::close(fd);
+    clients_.erase(fd);
+  }
+  start_queued_jobs();
+}
+
+void Server::follow_metrics(JobRecord& job, RunningJob& running) {
+  std::ifstream in(job_dir(job) / "metrics.csv", std::ios::binary);
+  if (!in) return;
+  in.seekg(running.metrics_offset);
+  std::string line;
+  while (std::getline(in, line) && !in.eof()) {  // only complete lines (ending in '\n')
+    running.metrics_offset = in.tellg();
+    if (line.rfind("wall_s", 0) == 0) continue;  // the header
+    const std::vector<double> v = csv_numbers(line);
+    if (v.size() < 9) continue;
+    job.wall_s = v[0];
+    job.env_steps = static_cast<std::int64_t>(v[1]);
+    job.updates = static_cast<std::int64_t>(v[2]);
+    job.mean_return = v[3];
+    job.steps_per_s = v[8];
+    nlohmann::json event = progress_of(job);
+    event["event"] = "progress";
+    notify_watchers(job, ok_line(event));
+  }
+}
+
+void Server::start_queued_jobs() {
+  if (stopping_) return;
+  int workers = 0;
+  for (const auto& [id, r] : running_) workers += job_workers(table_.find(id)->spec);
+  for (JobRecord& j : table_.jobs()) {
+    if (j.state != JobState::kQueued) continue;
+    if (static_cast<int>(running_.size()) >= config_.max_jobs || workers + job_workers(j.spec) > config_.max_workers) return;
+    start_job(j);
+    workers += job_workers(j.spec);
+  }
+}
+
+void Server::start_job(JobRecord& job) {
+  const std::filesystem::path dir = job_dir(job);
+  std::filesystem::create_directories(dir);
+  const std::string run_id = job.id + "-" + std::to_string(job.starts + 1);
+  const pid_t pid = ::fork();
+  if (pid < 0) {
+    log_.error("job " + job.id + ": fork failed: " + std::strerror(errno) + "; it stays queued");
+    return;
+  }
+  if (pid == 0) run_job_process(job.spec, dir, run_id);
+  auto running = std::make_unique<RunningJob>();
+  running->pid = pid;
+  running_[job.id] = std::move(running);
+  job.state = JobState::kRunning;
+  job.runner_pid = pid;
+  job.runner_start_ticks = shm::process_start_ticks(pid);
+  job.started_unix = now_unix();
+  ++job.starts;
+  job.error.clear();
+  save_table();
+  log_.info("job " + job.id + " started (process " + std::to_string(pid) + (job.starts > 1 ? ", resuming" : "") + ")");
+  sd_notify(0, ("STATUS=" + std::to_string(running_.size()) + " jobs running").c_str());
+}
+
+void Server::reap_jobs() {
+  int status = 0;
+  for (pid_t pid; (pid = ::waitpid(-1, &status, WNOHANG)) > 0;)
+    for (auto& [id, running] : running_)
+      if (running->pid == pid) {
+        finish_job(*table_.find(id), status);
+        break;
+      }
+}
+
+void Server::finish_job(JobRecord& job, int status) {
+  const std::unique_ptr<RunningJob> running = std::move(running_.at(job.id));
+  running_.erase(job.id);
+  follow_metrics(job, *running);
+  const bool exited = WIFEXITED(status);
+  const int code = exited ? WEXITSTATUS(status) : -1;
+  if (exited && code == kRunnerFinished) {
+    job.state = JobState::kDone;
+  } else if (running->cancel) {
+    job.state = JobState::kCancelled;
+  } else if (running->interrupt || (exited && code == kRunnerStopped)) {
+    job.state = JobState::kQueued;  // resumes from its checkpoint
+  } else {
+    job.state = JobState::kFailed;
+    const std::string reason = read_small_file(job_dir(job) / "error.txt");
+    job.error = !reason.empty() ? reason
+                : exited        ? "the job process exited with code " + std::to_string(code) + " (see its log)"
+                                : "the job process was killed by signal " + std::to_string(WTERMSIG(status));
+  }
+  if (is_final(job.state)) job.finished_unix = now_unix();
+  job.runner_pid = 0;
+  job.runner_start_ticks = 0;
+  save_table();
+  (job.state == JobState::kFailed ? log_.error("job " + job.id + " failed: " + job.error)
+                                  : log_.info("job " + job.id + " " + to_string(job.state)));
+  notify_watchers(job, ok_line({{"event", is_final(job.state) ? "end" : "interrupted"},
+                                {"job", job.id},
+                                {"state", to_string(job.state)},
+                                {"error", job.error},
+                                {"env_steps", job.env_steps},
+                                {"updates", job.updates},
+                                {"mean_return", job.mean_return}}));
+}
+
+void Server::recover_jobs() {
+  bool changed = false;
+  for (JobRecord& j : table_.jobs()) {
+    if (j.state != JobState::kRunning) continue;
+    if (shm::process_alive(j.runner_pid, j.runner_start_ticks)) {
+      // The previous daemon's job process, still finishing (it got SIGTERM when that daemon died).
+      log_.info("job " + j.id + ": waiting for the previous daemon's process " + std::to_string(j.runner_pid) + " to stop");
+      ::kill(j.runner_pid, SIGTERM);
+      const double deadline = monotonic_s() + kStopTimeoutS;
+      while (shm::process_alive(j.runner_pid, j.runner_start_ticks) && monotonic_s() < deadline)
+        std::this_thread::sleep_for(std::chrono::milliseconds(50));
+      if (shm::process_alive(j.runner_pid, j.runner_start_ticks)) ::kill(j.runner_pid, SIGKILL);
+    }
+    j.state = JobState::kQueued;
+    j.runner_pid = 0;
+    changed = true;
+    log_.info("job " + j.id + " was running when the previous daemon stopped; it resumes from its last checkpoint");
+  }
+  if (changed) table_.save();
+}
+
+void Server::shutdown_jobs() {
+  for (auto& [id, r] : running_) {
+    r->interrupt = true;
+    ::kill(r->pid, SIGTERM);
+  }
+  const double deadline = monotonic_s() + kStopTimeoutS;
+  while (!running_.empty()) {
+    reap_jobs();
+    if (running_.empty()) break;
+    if (monotonic_s() > deadline) {
+      for (auto& [id, r] : running_) ::kill(r->pid, SIGKILL);
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+}
+
+void Server::save_table() {
+  try {
+    table_.save();
+  } catch (const std::exception& e) {
+    // Kept in memory; the next change tries again. The previous file stays intact.
+    log_.error(std::string("could not save the job table: ") + e.what());
+  }
+}
+
+}  // namespace quadcrl::daemon

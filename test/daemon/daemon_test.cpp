@@ -1,0 +1,364 @@
+// quadcrld end to end, with the real daemon and job processes on a private socket and state
+// directory: jobs run and finish, hostile input is refused without harm, many clients are
+// served at once, killed workers and a killed daemon are recovered from, strangers are
+// refused, and the systemd units verify.
+#include <poll.h>
+#include <signal.h>
+#include <sys/socket.h>
+#include <sys/stat.h>
+#include <sys/un.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <random>
+#include <sstream>
+#include <thread>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "policy/checkpoint.hpp"
+#include "test/daemon/process_helpers.hpp"
+
+namespace {
+
+using quadcrl::test::children_of;
+using quadcrl::test::file_text;
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+using Clock = std::chrono::steady_clock;
+
+const std::string kQuadcrld = std::string(QUADCRL_BINARY_DIR) + "/daemon/quadcrld";
+
+class Connection {
+ public:
+  explicit Connection(const std::string& socket) {
+    sockaddr_un a{};
+    a.sun_family = AF_UNIX;
+    socket.copy(a.sun_path, sizeof a.sun_path - 1);
+    fd_ = ::socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);
+    connected_ = ::connect(fd_, reinterpret_cast<const sockaddr*>(&a), sizeof a) == 0;
+  }
+  ~Connection() { ::close(fd_); }
+  bool connected() const { return connected_; }
+
+  bool send_raw(const std::string& bytes) {
+    for (std::size_t sent = 0; sent < bytes.size();) {
+      const ssize_t n = ::send(fd_, bytes.data() + sent, bytes.size() - sent, MSG_NOSIGNAL);
+      if (n <= 0) return false;
+      sent += static_cast<std::size_t>(n);
+    }
+    return true;
+  }
+
+  // The next line as JSON; a null json if the daemon closed the connection or was silent.
+  json reply(double timeout_s = 30) {
+    const auto deadline = Clock::now() + std::chrono::duration<double>(timeout_s);
+    std::size_t end;
+    while ((end = buffer_.find('\n')) == std::string::npos) {
+      pollfd p{fd_, POLLIN, 0};
+      if (Clock::now() > deadline || ::poll(&p, 1, 100) < 0) return nullptr;
+      if (!(p.revents & (POLLIN | POLLHUP))) continue;
+      char chunk[65536];
+      const ssize_t n = ::recv(fd_, chunk, sizeof chunk, 0);
+      if (n <= 0) return nullptr;
+      buffer_.append(chunk, static_cast<std::size_t>(n));
+    }
+    const std::string line = buffer_.substr(0, end);
+    buffer_.erase(0, end + 1);
+    return json::parse(line);
+  }
+
+  json request(json r) {
+    r["v"] = 1;
+    return send_raw(r.dump() + "\n") ? reply() : json(nullptr);
+  }
+
+ private:
+  int fd_ = -1;
+  bool connected_ = false;
+  std::string buffer_;
+};
+
+class Daemon {
+ public:
+  explicit Daemon(const fs::path& dir) : dir_(dir) { start(); }
+  ~Daemon() {
+    if (pid_ > 0) stop();
+  }
+
+  void start() {
+    fs::create_directories(dir_);
+    pid_ = ::fork();
+    if (pid_ == 0) {
+      std::freopen((dir_ / "daemon.log").c_str(), "a", stderr);
+      ::execl(kQuadcrld.c_str(), kQuadcrld.c_str(), "--socket", socket().c_str(), "--state-dir", (dir_ / "state").c_str(),
+              "--max-workers", "4", nullptr);
+      ::_exit(127);
+    }
+    const auto deadline = Clock::now() + std::chrono::seconds(20);
+    while (!Connection(socket()).connected() && Clock::now() < deadline)
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  int stop() {
+    ::kill(pid_, SIGTERM);
+    return wait();
+  }
+  void kill9() {
+    ::kill(pid_, SIGKILL);
+    wait();
+  }
+  int wait() {
+    int status = 0;
+    ::waitpid(pid_, &status, 0);
+    pid_ = 0;
+    return status;
+  }
+  std::string socket() const { return (dir_ / "sock").string(); }
+  fs::path job_dir(const std::string& job) const { return dir_ / "state" / "jobs" / job; }
+  std::string log() const {
+    std::ifstream in(dir_ / "daemon.log");
+    return std::string(std::istreambuf_iterator<char>(in), {});
+  }
+
+ private:
+  fs::path dir_;
+  pid_t pid_ = 0;
+};
+
+fs::path fresh_dir(const std::string& name) {
+  const fs::path dir = fs::temp_directory_path() / ("qd_" + name + "_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  return dir;
+}
+
+json cartpole_job(const std::string& mode, std::int64_t max_steps) {
+  return {{"task", "cartpole"}, {"mode", mode},         {"workers", 2},
+          {"policy", "mlp"},    {"batch_steps", 2000}, {"max_steps", max_steps},
+          {"checkpoint_every", 2}};
+}
+
+std::string submit(Connection& c, const json& spec) {
+  const json r = c.request({{"cmd", "submit"}, {"spec", spec}});
+  EXPECT_TRUE(r.value("ok", false)) << r.dump();
+  return r.value("job", "");
+}
+
+json job_status(const std::string& socket, const std::string& job) {
+  Connection c(socket);
+  return c.request({{"cmd", "status"}, {"job", job}})["job"];
+}
+
+bool wait_for_updates(const std::string& socket, const std::string& job, int updates) {
+  const auto deadline = Clock::now() + std::chrono::seconds(60);
+  while (job_status(socket, job).value("updates", 0) < updates)
+    if (Clock::now() > deadline) return false;
+    else std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  return true;
+}
+
+// Watches `job` to its end event; returns it.
+json watch_to_end(const std::string& socket, const std::string& job) {
+  Connection c(socket);
+  json event = c.request({{"cmd", "watch"}, {"job", job}});
+  while (!event.is_null() && event.value("event", "") != "end") event = c.reply(120);
+  return event;
+}
+
+TEST(Daemon, RunsASubmittedJobLikeTrain) {
+  const fs::path dir = fresh_dir("run");
+  Daemon daemon(dir);
+  Connection c(daemon.socket());
+  const std::string job = submit(c, cartpole_job("async", 40'000));
+  const json end = watch_to_end(daemon.socket(), job);
+  EXPECT_EQ(end.value("state", ""), "done") << end.dump() << daemon.log();
+  std::ifstream metrics(daemon.job_dir(job) / "metrics.csv");
+  std::string header;
+  std::getline(metrics, header);
+  EXPECT_EQ(header, "wall_s,env_steps,updates,mean_return,mean_episode_s,kl,entropy,value_loss,steps_per_s");
+  EXPECT_GE(quadcrl::policy::load_checkpoint(daemon.job_dir(job) / "checkpoint.qcrl").counters.env_steps, 40'000);
+  const json rows = c.request({{"cmd", "metrics"}, {"job", job}, {"rows", 3}});
+  EXPECT_EQ(rows["rows"].size(), 3u);
+  EXPECT_EQ(rows["columns"][1], "env_steps");
+  EXPECT_EQ(c.request({{"cmd", "cancel"}, {"job", job}})["error"]["code"], "invalid_state");
+  EXPECT_EQ(daemon.stop(), 0);
+  fs::remove_all(dir);
+}
+
+// Requests that must all be refused, built from a seed.
+std::vector<std::string> hostile_requests(int n) {
+  std::mt19937_64 rng(42);
+  auto pick = [&](int k) { return static_cast<int>(rng() % static_cast<std::uint64_t>(k)); };
+  const std::vector<std::string> fields = {"workers", "batch_steps", "max_steps", "seed", "max_kl", "task", "mode", "wind", "resume"};
+  const std::vector<std::string> bad_values = {"-1", "0", "2.5", "1e400", "-1e400", "\"7\"", "null", "[]", "{}", "true",
+                                               "99999999999999999999999", "\"../../etc\"", "\"/a/../b\"", "[1,2]", "\"\""};
+  std::vector<std::string> out;
+  for (int i = 0; i < n; ++i) {
+    switch (i % 8) {
+      case 0: {  // broken JSON
+        std::string s = "{\"v\":1,\"cmd\":\"";
+        for (int k = pick(40); k > 0; --k) s.push_back(static_cast<char>(32 + pick(95)));
+        out.push_back(s);
+        break;
+      }
+      case 1: out.push_back(std::to_string(rng()) + "," + std::to_string(pick(100))); break;  // not an object
+      case 2: out.push_back(R"({"v":)" + std::to_string(2 + pick(1000)) + R"(,"cmd":"list"})"); break;
+      case 3: out.push_back(R"({"v":1,"cmd":"x)" + std::to_string(rng()) + "\"}"); break;
+      case 4: {
+        const std::string value = bad_values[pick(static_cast<int>(bad_values.size()))];
+        const std::string field = fields[pick(static_cast<int>(fields.size()))];
+        // Skip the few (field, value) pairs that are valid ("0" for a seed, "\"\"" for resume).
+        if ((field == "seed" && value == "0") || (field == "resume" && value == "\"\"")) { --i; continue; }
+        out.push_back(R"({"v":1,"cmd":"submit","spec":{")" + field + "\":" + value + "}}");
+        break;
+      }
+      case 5: out.push_back(R"({"v":1,"cmd":"status","job":"job-1/../../)" + std::to_string(pick(1000)) + "\"}"); break;
+      case 6: out.push_back(R"({"v":1,"cmd":"submit","spec":{"f)" + std::to_string(rng()) + "\":1}}"); break;
+      case 7: out.push_back(R"({"v":1,"cmd":"watch","job":"job-)" + std::to_string(1000 + pick(1000)) + "\"}"); break;
+    }
+  }
+  return out;
+}
+
+TEST(Daemon, RefusesAThousandHostileRequestsAndStaysUp) {
+  const fs::path dir = fresh_dir("hostile");
+  Daemon daemon(dir);
+  Connection c(daemon.socket());
+  int refused = 0;
+  for (const std::string& line : hostile_requests(1000)) {
+    ASSERT_TRUE(c.send_raw(line + "\n"));
+    const json r = c.reply();
+    ASSERT_FALSE(r.is_null()) << line;
+    EXPECT_FALSE(r.value("ok", true)) << line;
+    EXPECT_FALSE(r["error"].value("code", "").empty()) << line;
+    EXPECT_FALSE(r["error"].value("message", "").empty()) << line;
+    refused += !r.value("ok", true);
+  }
+  EXPECT_EQ(refused, 1000);
+  {  // 10 MiB without a newline: refused, and only that connection is closed
+    Connection big(daemon.socket());
+    big.send_raw(std::string(10 << 20, 'a'));
+    const json r = big.reply();
+    EXPECT_EQ(r["error"]["code"], "line_too_long");
+    EXPECT_TRUE(big.reply(2).is_null());
+  }
+  EXPECT_EQ(c.request({{"cmd", "list"}})["jobs"].size(), 0u);  // still up; nothing was queued
+  EXPECT_EQ(daemon.stop(), 0);
+  fs::remove_all(dir);
+}
+
+TEST(Daemon, ServesFiftyConcurrentClientsDuringAJob) {
+  const fs::path dir = fresh_dir("clients");
+  Daemon daemon(dir);
+  Connection c(daemon.socket());
+  const std::string job = submit(c, cartpole_job("async", 100'000'000));
+  ASSERT_TRUE(wait_for_updates(daemon.socket(), job, 1));
+  std::atomic<int> served{0};
+  std::vector<std::thread> clients;
+  for (int k = 0; k < 50; ++k)
+    clients.emplace_back([&] {
+      Connection mine(daemon.socket());
+      const json status = mine.request({{"cmd", "status"}, {"job", job}});
+      const json watching = mine.request({{"cmd", "watch"}, {"job", job}});
+      const json progress = mine.reply(60);
+      if (status["job"]["state"] == "running" && watching["event"] == "watching" && progress["event"] == "progress") ++served;
+    });
+  for (std::thread& t : clients) t.join();
+  EXPECT_EQ(served.load(), 50);
+  EXPECT_EQ(c.request({{"cmd", "cancel"}, {"job", job}})["state"], "running");
+  EXPECT_EQ(watch_to_end(daemon.socket(), job)["state"], "cancelled");
+  EXPECT_EQ(daemon.stop(), 0);
+  fs::remove_all(dir);
+}
+
+TEST(Daemon, KilledWorkerIsRespawnedAndTheJobCompletes) {
+  const fs::path dir = fresh_dir("worker");
+  Daemon daemon(dir);
+  Connection c(daemon.socket());
+  const std::string job = submit(c, cartpole_job("sync", 80'000));
+  ASSERT_TRUE(wait_for_updates(daemon.socket(), job, 2));
+  const pid_t runner = job_status(daemon.socket(), job)["runner_pid"];
+  const std::vector<pid_t> workers = children_of(runner);
+  ASSERT_EQ(workers.size(), 2u);
+  ASSERT_EQ(::kill(workers[1], SIGKILL), 0);
+  EXPECT_EQ(watch_to_end(daemon.socket(), job)["state"], "done") << file_text(daemon.job_dir(job) / "log");
+  EXPECT_NE(file_text(daemon.job_dir(job) / "log").find("killed by signal 9; respawning"), std::string::npos);
+  EXPECT_EQ(daemon.stop(), 0);
+  fs::remove_all(dir);
+}
+
+TEST(Daemon, KilledDaemonRestartsAndTheJobResumesFromItsCheckpoint) {
+  const fs::path dir = fresh_dir("crash");
+  auto daemon = std::make_unique<Daemon>(dir);
+  std::string job;
+  {
+    Connection c(daemon->socket());
+    job = submit(c, cartpole_job("async", 120'000));
+  }
+  ASSERT_TRUE(wait_for_updates(daemon->socket(), job, 4));
+  const pid_t runner = job_status(daemon->socket(), job)["runner_pid"];
+  daemon->kill9();
+  // The job process dies with the daemon (after its final checkpoint).
+  const auto deadline = Clock::now() + std::chrono::seconds(60);
+  while (::kill(runner, 0) == 0 && Clock::now() < deadline) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  ASSERT_NE(::kill(runner, 0), 0) << "the job process outlived its daemon";
+  const quadcrl::policy::Checkpoint saved = quadcrl::policy::load_checkpoint(daemon->job_dir(job) / "checkpoint.qcrl");
+  ASSERT_GT(saved.counters.updates, 0);
+  char crc[16];
+  std::snprintf(crc, sizeof crc, "%08x", quadcrl::policy::parameters_crc(saved.theta));
+
+  daemon->start();
+  const json end = watch_to_end(daemon->socket(), job);
+  EXPECT_EQ(end.value("state", ""), "done") << daemon->log();
+  const std::string log = file_text(daemon->job_dir(job) / "log");
+  EXPECT_NE(log.find(std::string("theta crc32 ") + crc), std::string::npos) << log;
+  const json status = job_status(daemon->socket(), job);
+  EXPECT_EQ(status["starts"], 2);
+  EXPECT_GE(quadcrl::policy::load_checkpoint(daemon->job_dir(job) / "checkpoint.qcrl").counters.env_steps, 120'000);
+  EXPECT_EQ(daemon->stop(), 0);
+  fs::remove_all(dir);
+}
+
+TEST(Daemon, RefusesAClientOfAnotherUser) {
+  if (::geteuid() != 0) GTEST_SKIP() << "switching uid needs root";
+  const fs::path dir = fresh_dir("uid");
+  Daemon daemon(dir);
+  ::chmod(daemon.socket().c_str(), 0666);  // let the stranger reach the credentials check
+  ::chmod(dir.c_str(), 0755);
+  const pid_t child = ::fork();
+  if (child == 0) {
+    if (::setgid(65534) != 0 || ::setuid(65534) != 0) ::_exit(3);
+    Connection c(daemon.socket());
+    const json r = c.reply(10);
+    ::_exit(!r.is_null() && r["error"]["code"] == "forbidden" && c.reply(2).is_null() ? 0 : 1);
+  }
+  int status = 0;
+  ::waitpid(child, &status, 0);
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << daemon.log();
+  EXPECT_NE(daemon.log().find("refused a client of uid 65534"), std::string::npos);
+  EXPECT_EQ(daemon.stop(), 0);
+  fs::remove_all(dir);
+}
+
+TEST(Daemon, SystemdUnitsVerify) {
+  if (!fs::exists("/usr/bin/systemd-analyze")) GTEST_SKIP() << "no systemd-analyze here";
+  const fs::path dir = fresh_dir("units");
+  fs::create_directories(dir);
+  const fs::path source = fs::path(QUADCRL_SOURCE_DIR) / "daemon" / "systemd";
+  std::string service = file_text(source / "quadcrld.service");
+  service.replace(service.find("/usr/local/bin/quadcrld"), std::strlen("/usr/local/bin/quadcrld"), kQuadcrld);
+  std::ofstream(dir / "quadcrld.service") << service;
+  fs::copy_file(source / "quadcrld.socket", dir / "quadcrld.socket");
+  const std::string command = "systemd-analyze verify " + (dir / "quadcrld.service").string() + " " +
+                              (dir / "quadcrld.socket").string() + " > " + (dir / "out").string() + " 2>&1";
+  EXPECT_EQ(std::system(command.c_str()), 0) << file_text(dir / "out");
+  fs::remove_all(dir);
+}
+
+}  // namespace
