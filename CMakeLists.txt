@@ -33,6 +33,12 @@ find_package(CLI11 REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(ODE REQUIRED IMPORTED_TARGET ode>=0.16)
 
+option(QUADCRL_FUZZ "Build only the libFuzzer target of quadcrld's request parser (clang)" OFF)
+if(QUADCRL_FUZZ)
+  add_subdirectory(test/fuzz)
+  return()
+endif()
+
 add_subdirectory(sim)
 add_subdirectory(policy)
 add_subdirectory(shm)

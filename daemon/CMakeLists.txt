@@ -7,6 +7,7 @@ add_library(quadcrl_client
   env_options.cpp
   eval_command.cpp
   fly_command.cpp
+  job_spec.cpp
   plot.cpp
   progress.cpp
   protocol.cpp

@@ -8,7 +8,6 @@
 #include <csignal>
 #include <cstdio>
 
-#include "policy/atomic_file.hpp"
 #include "policy/checkpoint.hpp"
 
 namespace quadcrl::daemon {
@@ -35,9 +34,9 @@ void install_handlers() {
   signal(SIGPIPE, SIG_IGN);
 }
 
-// stdout and stderr into DIR/log; nothing else of the daemon's stays open.
+// stdout and stderr into DIR/log; nothing else of the daemon's stays open but the report pipe.
 void redirect_output(const std::filesystem::path& dir) {
-  ::close_range(3, ~0U, 0);
+  ::close_range(kReportFd + 1, ~0U, 0);
   const int log = ::open((dir / "log").c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0640);
   const int null = ::open("/dev/null", O_RDONLY | O_CLOEXEC);
   if (log < 0 || null < 0) ::_exit(kRunnerFailed);
@@ -78,11 +77,8 @@ void run_job_process(const JobSpec& job_spec, const std::filesystem::path& dir, 
     code = r.stopped ? kRunnerStopped : kRunnerFinished;
   } catch (const std::exception& e) {
     std::printf("error: %s\n", e.what());
-    try {
-      policy::write_file_atomically(dir / "error.txt", e.what());
-    } catch (const std::exception&) {
-      // The disk may be what failed; the log line above is all there is.
-    }
+    const std::string reason = std::string(e.what()).substr(0, 4000);
+    [[maybe_unused]] const ssize_t n = ::write(kReportFd, reason.data(), reason.size());
   }
   std::fflush(stdout);
   ::_exit(code);

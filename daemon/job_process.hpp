@@ -14,11 +14,15 @@
 namespace quadcrl::daemon {
 
 inline constexpr int kRunnerFinished = 0;  // the budget is spent
-inline constexpr int kRunnerFailed = 1;    // the reason is in DIR/error.txt and DIR/log
+inline constexpr int kRunnerFailed = 1;    // the reason is on the report pipe and in DIR/log
 inline constexpr int kRunnerStopped = 3;   // stopped on request after a final checkpoint
 
-// Called in the child right after fork(); never returns. `run_id` names the job's
-// shared-memory segment for this start.
+// The daemon's end of a pipe the job process reports its failure on — not through the job
+// folder, whose disk may be the thing that failed.
+inline constexpr int kReportFd = 3;
+
+// Called in the child right after fork(), with the report pipe's write end on kReportFd;
+// never returns. `run_id` names the job's shared-memory segment for this start.
 [[noreturn]] void run_job_process(const JobSpec& spec, const std::filesystem::path& dir, const std::string& run_id);
 
 }  // namespace quadcrl::daemon

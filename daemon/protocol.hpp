@@ -12,7 +12,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "daemon/training_job.hpp"
+#include "daemon/job_spec.hpp"
 
 namespace quadcrl::daemon {
 

@@ -88,13 +88,6 @@ int create_signal_fd() {
 
 int job_workers(const JobSpec& s) { return s.mode == "serial" ? 1 : s.workers; }
 
-std::string read_small_file(const std::filesystem::path& p, std::size_t limit = 4096) {
-  std::ifstream in(p);
-  std::string s(limit, '\0');
-  in.read(s.data(), static_cast<std::streamsize>(limit));
-  s.resize(static_cast<std::size_t>(in.gcount()));
-  return s;
-}
 
 // The last `rows` lines of a CSV file (at most 4 MiB of it), header excluded.
 std::vector<std::string> last_lines(const std::filesystem::path& p, int rows) {
@@ -150,6 +143,7 @@ struct Server::Client {
 
 struct Server::RunningJob {
   pid_t pid = 0;
+  int report_fd = -1;  // the read end of the job process's report pipe
   std::streamoff metrics_offset = 0;
   bool cancel = false;     // stop it and mark it cancelled
   bool interrupt = false;  // stop it and resume it later (daemon shutdown)
@@ -529,14 +523,26 @@ void Server::start_job(JobRecord& job) {
   const std::filesystem::path dir = job_dir(job);
   std::filesystem::create_directories(dir);
   const std::string run_id = job.id + "-" + std::to_string(job.starts + 1);
+  int report[2];
+  if (::pipe2(report, O_CLOEXEC | O_NONBLOCK) != 0) {
+    log_.error("job " + job.id + ": pipe failed: " + std::strerror(errno) + "; it stays queued");
+    return;
+  }
   const pid_t pid = ::fork();
   if (pid < 0) {
     log_.error("job " + job.id + ": fork failed: " + std::strerror(errno) + "; it stays queued");
+    ::close(report[0]);
+    ::close(report[1]);
     return;
   }
-  if (pid == 0) run_job_process(job.spec, dir, run_id);
+  if (pid == 0) {
+    ::dup2(report[1], kReportFd);  // dup2 clears FD_CLOEXEC
+    run_job_process(job.spec, dir, run_id);
+  }
+  ::close(report[1]);
   auto running = std::make_unique<RunningJob>();
   running->pid = pid;
+  running->report_fd = report[0];
   running_[job.id] = std::move(running);
   job.state = JobState::kRunning;
   job.runner_pid = pid;
@@ -563,6 +569,9 @@ void Server::finish_job(JobRecord& job, int status) {
   const std::unique_ptr<RunningJob> running = std::move(running_.at(job.id));
   running_.erase(job.id);
   follow_metrics(job, *running);
+  char reason[4096];
+  const ssize_t reason_size = ::read(running->report_fd, reason, sizeof reason);
+  ::close(running->report_fd);
   const bool exited = WIFEXITED(status);
   const int code = exited ? WEXITSTATUS(status) : -1;
   if (exited && code == kRunnerFinished) {
@@ -573,8 +582,7 @@ void Server::finish_job(JobRecord& job, int status) {
     job.state = JobState::kQueued;  // resumes from its checkpoint
   } else {
     job.state = JobState::kFailed;
-    const std::string reason = read_small_file(job_dir(job) / "error.txt");
-    job.error = !reason.empty() ? reason
+    job.error = reason_size > 0 ? std::string(reason, static_cast<std::size_t>(reason_size))
                 : exited        ? "the job process exited with code " + std::to_string(code) + " (see its log)"
                                 : "the job process was killed by signal " + std::to_string(WTERMSIG(status));
   }

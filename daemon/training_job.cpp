@@ -1,6 +1,5 @@
 #include "daemon/training_job.hpp"
 
-#include "daemon/spec_fields.hpp"
 #include "policy/checkpoint.hpp"
 
 namespace quadcrl::daemon {
@@ -24,32 +23,13 @@ workers::TrainerConfig trainer_config(const JobSpec& s) {
 
 }  // namespace
 
-void add_job_options(CLI::App& command, JobSpec& spec) {
-  CliFields fields(command);
-  visit_job_fields(spec, fields);
-}
-
-nlohmann::json to_json(const JobSpec& spec) {
-  nlohmann::json out = nlohmann::json::object();
-  JsonWriter writer(out);
-  visit_job_fields(spec, writer);
-  return out;
-}
-
-JobSpec job_spec_from_json(const nlohmann::json& json) {
-  JobSpec spec;
-  JsonReader reader(json);
-  visit_job_fields(spec, reader);
-  reader.finish();
-  return spec;
-}
-
 workers::RunResult run_training_job(const JobSpec& spec, const std::filesystem::path& out_dir, workers::RunSignals& signals,
                                     const JobCallbacks& callbacks, const std::string& job_id) {
   const workers::TrainerConfig config = trainer_config(spec);
   std::optional<policy::Checkpoint> resume;
   if (!spec.resume.empty()) resume = policy::load_checkpoint(spec.resume);
-  const workers::RunBudget budget{spec.max_steps, spec.max_seconds, spec.checkpoint_every, spec.eval_every, spec.eval_episodes};
+  const workers::RunBudget budget{spec.max_steps,  spec.max_seconds, spec.checkpoint_every, spec.keep_checkpoints,
+                                  spec.eval_every, spec.eval_episodes};
   if (spec.mode == "serial") {
     workers::SerialTrainer trainer(config, std::move(resume));
     return workers::run_training(trainer, budget, out_dir, signals, callbacks.on_update);

@@ -191,8 +191,22 @@ Checkpoint parse_checkpoint(const std::string& bytes) {
   return c;
 }
 
-void save_checkpoint(const std::filesystem::path& path, const Checkpoint& checkpoint) {
-  write_file_atomically(path, serialize_checkpoint(checkpoint));
+std::filesystem::path older_checkpoint(const std::filesystem::path& path, int k) {
+  std::filesystem::path older = path;
+  older.replace_extension(std::to_string(k) + path.extension().string());
+  return older;
+}
+
+void save_checkpoint(const std::filesystem::path& path, const Checkpoint& checkpoint, int keep) {
+  const std::string bytes = serialize_checkpoint(checkpoint);
+  if (keep > 1 && std::filesystem::exists(path)) {
+    for (int k = keep - 1; k >= 2; --k)
+      if (std::filesystem::exists(older_checkpoint(path, k - 1)))
+        std::filesystem::rename(older_checkpoint(path, k - 1), older_checkpoint(path, k));
+    std::filesystem::remove(older_checkpoint(path, 1));
+    std::filesystem::create_hard_link(path, older_checkpoint(path, 1));
+  }
+  write_file_atomically(path, bytes);
 }
 
 Checkpoint load_checkpoint(const std::filesystem::path& path) {

@@ -98,7 +98,7 @@ class Supervisor {
       }
       if (dropped > 0) log_("metrics: " + std::to_string(dropped) + " records were overwritten before they were read");
       if ((updates >= 0 && updates >= next_checkpoint) || signals.checkpoint_now.exchange(false)) {
-        if (const auto now = snapshot()) policy::save_checkpoint(result.checkpoint, *now);
+        if (const auto now = snapshot()) policy::save_checkpoint(result.checkpoint, *now, config_.budget.keep_checkpoints);
         next_checkpoint = next_multiple(std::max(updates, next_checkpoint - 1), config_.budget.checkpoint_every);
       }
       if (evals && updates >= next_eval) {
@@ -126,7 +126,7 @@ class Supervisor {
     if (!last)
       throw std::runtime_error("the workers' last published state is incomplete (its writer died); " +
                                result.checkpoint.string() + " holds the last complete one");
-    policy::save_checkpoint(result.checkpoint, *last);
+    policy::save_checkpoint(result.checkpoint, *last, config_.budget.keep_checkpoints);
     result.counters = last->counters;
     result.stopped = signals.stop.load();
     return result;

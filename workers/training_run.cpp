@@ -81,14 +81,14 @@ RunResult run_training(SerialTrainer& trainer, const RunBudget& budget, const st
     result.last_mean_return = report.mean_return;
     if ((budget.checkpoint_every > 0 && report.counters.updates % budget.checkpoint_every == 0) ||
         signals.checkpoint_now.exchange(false))
-      policy::save_checkpoint(result.checkpoint, trainer.checkpoint());
+      policy::save_checkpoint(result.checkpoint, trainer.checkpoint(), budget.keep_checkpoints);
     if (evals && report.counters.updates % budget.eval_every == 0)
       evals->evaluate(trainer.checkpoint(), trainer.config().task, trainer.config().env);
     if (on_update) on_update(report);
   }
   if (evals) result.best_eval_return = evals->best();
   result.stopped = signals.stop.load();
-  policy::save_checkpoint(result.checkpoint, trainer.checkpoint());
+  policy::save_checkpoint(result.checkpoint, trainer.checkpoint(), budget.keep_checkpoints);
   result.counters = trainer.counters();
   return result;
 }

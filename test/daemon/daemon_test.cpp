@@ -2,6 +2,7 @@
 // directory: jobs run and finish, hostile input is refused without harm, many clients are
 // served at once, killed workers and a killed daemon are recovered from, strangers are
 // refused, and the systemd units verify.
+#include <fcntl.h>
 #include <poll.h>
 #include <signal.h>
 #include <sys/socket.h>
@@ -322,6 +323,39 @@ TEST(Daemon, KilledDaemonRestartsAndTheJobResumesFromItsCheckpoint) {
   EXPECT_EQ(status["starts"], 2);
   EXPECT_GE(quadcrl::policy::load_checkpoint(daemon->job_dir(job) / "checkpoint.qcrl").counters.env_steps, 120'000);
   EXPECT_EQ(daemon->stop(), 0);
+  fs::remove_all(dir);
+}
+
+TEST(Daemon, FullDiskFailsTheJobClearlyAndKeepsTheLastCheckpoint) {
+  const fs::path dir = fresh_dir("disk");
+  const fs::path state = dir / "state";
+  fs::create_directories(state);
+  if (std::system(("mount -t tmpfs -o size=4m tmpfs " + state.string() + " 2>/dev/null").c_str()) != 0)
+    GTEST_SKIP() << "cannot mount a small tmpfs here";
+  {
+    Daemon daemon(dir);
+    Connection c(daemon.socket());
+    const std::string job = submit(c, cartpole_job("async", 100'000'000));
+    ASSERT_TRUE(wait_for_updates(daemon.socket(), job, 4));
+    {  // fill the disk to the last page (a short write, then ENOSPC)
+      const int filler = ::open((state / "filler").c_str(), O_WRONLY | O_CREAT | O_CLOEXEC, 0600);
+      const std::string block(1 << 16, 'x');
+      while (::write(filler, block.data(), block.size()) > 0) {
+      }
+      ::close(filler);
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));  // a write begun before the disk filled lands
+    const fs::path checkpoint = daemon.job_dir(job) / "checkpoint.qcrl";
+    const std::uint32_t before = quadcrl::policy::parameters_crc(quadcrl::policy::load_checkpoint(checkpoint).theta);
+    const json end = watch_to_end(daemon.socket(), job);
+    EXPECT_EQ(end.value("state", ""), "failed");
+    EXPECT_NE(end.value("error", "").find("No space left on device"), std::string::npos) << end.dump();
+    EXPECT_NE(daemon.log().find("No space left on device"), std::string::npos) << daemon.log();
+    EXPECT_EQ(quadcrl::policy::parameters_crc(quadcrl::policy::load_checkpoint(checkpoint).theta), before);
+    EXPECT_EQ(job_status(daemon.socket(), job)["state"], "failed");  // the daemon is still up
+    EXPECT_EQ(daemon.stop(), 0);
+  }
+  std::system(("umount " + state.string()).c_str());
   fs::remove_all(dir);
 }
 

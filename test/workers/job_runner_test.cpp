@@ -17,7 +17,7 @@ TEST(AsyncTrainingLearning, TwoWorkersBalanceTheCartPole) {
   job.trainer.network = policy::Trunk::kMlp;
   job.trainer.batch_steps = 2000;
   job.workers = 2;
-  job.budget = {80'000, 0.0, 10, 2, 5};
+  job.budget = {80'000, 0.0, 10, 1, 2, 5};
   job.job_id = "test-async-" + std::to_string(::getpid());
   const auto dir = std::filesystem::temp_directory_path() / job.job_id;
   RunSignals signals;
