@@ -19,10 +19,9 @@ workers::RunSignals g_signals;
 extern "C" void on_stop(int) { g_signals.stop.store(true); }
 extern "C" void on_checkpoint(int) { g_signals.checkpoint_now.store(true); }
 
+// The daemon forks with SIGTERM, SIGUSR1 and others blocked: the handlers are in place
+// before they are unblocked, so a signal sent right after the fork is not lost or fatal.
 void install_handlers() {
-  sigset_t all;
-  sigfillset(&all);
-  sigprocmask(SIG_UNBLOCK, &all, nullptr);  // the daemon blocks the signals it reads by signalfd
   struct sigaction action {};
   sigemptyset(&action.sa_mask);
   action.sa_handler = on_stop;
@@ -32,6 +31,10 @@ void install_handlers() {
   sigaction(SIGUSR1, &action, nullptr);
   signal(SIGHUP, SIG_IGN);
   signal(SIGPIPE, SIG_IGN);
+  signal(SIGCHLD, SIG_DFL);
+  sigset_t all;
+  sigfillset(&all);
+  sigprocmask(SIG_UNBLOCK, &all, nullptr);
 }
 
 // stdout and stderr into DIR/log; nothing else of the daemon's stays open but the report pipe.

@@ -80,7 +80,11 @@ int create_signal_fd() {
   sigset_t set;
   sigemptyset(&set);
   for (int s : {SIGCHLD, SIGTERM, SIGINT, SIGHUP}) sigaddset(&set, s);
-  if (sigprocmask(SIG_BLOCK, &set, nullptr) != 0) throw_errno("sigprocmask");
+  // SIGUSR1 is blocked too (and never read): job processes inherit the mask, so a checkpoint
+  // request that reaches one before its handler is installed waits instead of killing it.
+  sigset_t blocked = set;
+  sigaddset(&blocked, SIGUSR1);
+  if (sigprocmask(SIG_BLOCK, &blocked, nullptr) != 0) throw_errno("sigprocmask");
   const int fd = ::signalfd(-1, &set, SFD_NONBLOCK | SFD_CLOEXEC);
   if (fd < 0) throw_errno("signalfd");
   return fd;

@@ -16,6 +16,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <memory>
 #include <random>
 #include <sstream>
 #include <thread>
@@ -89,18 +90,24 @@ class Connection {
 
 class Daemon {
  public:
-  explicit Daemon(const fs::path& dir) : dir_(dir) { start(); }
+  explicit Daemon(const fs::path& dir, std::vector<std::string> options = {}) : dir_(dir), options_(std::move(options)) {
+    start();
+  }
   ~Daemon() {
     if (pid_ > 0) stop();
   }
 
   void start() {
     fs::create_directories(dir_);
+    std::vector<std::string> args = {kQuadcrld, "--socket", socket(), "--state-dir", (dir_ / "state").string(), "--max-workers", "4"};
+    args.insert(args.end(), options_.begin(), options_.end());
     pid_ = ::fork();
     if (pid_ == 0) {
       std::freopen((dir_ / "daemon.log").c_str(), "a", stderr);
-      ::execl(kQuadcrld.c_str(), kQuadcrld.c_str(), "--socket", socket().c_str(), "--state-dir", (dir_ / "state").c_str(),
-              "--max-workers", "4", nullptr);
+      std::vector<char*> argv;
+      for (std::string& a : args) argv.push_back(a.data());
+      argv.push_back(nullptr);
+      ::execv(kQuadcrld.c_str(), argv.data());
       ::_exit(127);
     }
     const auto deadline = Clock::now() + std::chrono::seconds(20);
@@ -111,6 +118,7 @@ class Daemon {
     ::kill(pid_, SIGTERM);
     return wait();
   }
+  void signal(int sig) { ::kill(pid_, sig); }
   void kill9() {
     ::kill(pid_, SIGKILL);
     wait();
@@ -130,6 +138,7 @@ class Daemon {
 
  private:
   fs::path dir_;
+  std::vector<std::string> options_;
   pid_t pid_ = 0;
 };
 
@@ -335,7 +344,10 @@ TEST(Daemon, FullDiskFailsTheJobClearlyAndKeepsTheLastCheckpoint) {
   {
     Daemon daemon(dir);
     Connection c(daemon.socket());
-    const std::string job = submit(c, cartpole_job("async", 100'000'000));
+    // One checkpoint kept: with more, rotating out the oldest frees the room for the next.
+    json spec = cartpole_job("async", 100'000'000);
+    spec["keep_checkpoints"] = 1;
+    const std::string job = submit(c, spec);
     ASSERT_TRUE(wait_for_updates(daemon.socket(), job, 4));
     {  // fill the disk to the last page (a short write, then ENOSPC)
       const int filler = ::open((state / "filler").c_str(), O_WRONLY | O_CREAT | O_CLOEXEC, 0600);
@@ -349,13 +361,164 @@ TEST(Daemon, FullDiskFailsTheJobClearlyAndKeepsTheLastCheckpoint) {
     const std::uint32_t before = quadcrl::policy::parameters_crc(quadcrl::policy::load_checkpoint(checkpoint).theta);
     const json end = watch_to_end(daemon.socket(), job);
     EXPECT_EQ(end.value("state", ""), "failed");
+    EXPECT_NE(end.value("error", "").find("checkpoint.qcrl"), std::string::npos) << end.dump();
     EXPECT_NE(end.value("error", "").find("No space left on device"), std::string::npos) << end.dump();
     EXPECT_NE(daemon.log().find("No space left on device"), std::string::npos) << daemon.log();
     EXPECT_EQ(quadcrl::policy::parameters_crc(quadcrl::policy::load_checkpoint(checkpoint).theta), before);
+    for (const auto& entry : fs::directory_iterator(daemon.job_dir(job)))
+      EXPECT_EQ(entry.path().string().find(".tmp."), std::string::npos) << "left behind: " << entry.path();
     EXPECT_EQ(job_status(daemon.socket(), job)["state"], "failed");  // the daemon is still up
     EXPECT_EQ(daemon.stop(), 0);
   }
   std::system(("umount " + state.string()).c_str());
+  fs::remove_all(dir);
+}
+
+TEST(Daemon, SigtermCheckpointsRunningJobsThatResumeAtTheNextStart) {
+  const fs::path dir = fresh_dir("term");
+  Daemon daemon(dir);
+  std::string job;
+  {
+    Connection c(daemon.socket());
+    job = submit(c, cartpole_job("sync", 120'000));
+  }
+  ASSERT_TRUE(wait_for_updates(daemon.socket(), job, 2));
+  EXPECT_EQ(daemon.stop(), 0);
+  const json table = json::parse(file_text(dir / "state" / "jobs.json"));
+  EXPECT_EQ(table["jobs"][0]["state"], "queued") << table.dump();
+  for (const auto& entry : fs::directory_iterator("/dev/shm"))
+    EXPECT_EQ(entry.path().filename().string().find("quadcrl." + job), std::string::npos) << entry.path();
+  const auto saved = quadcrl::policy::load_checkpoint(daemon.job_dir(job) / "checkpoint.qcrl");
+  EXPECT_GE(saved.counters.updates, 2);
+  daemon.start();
+  EXPECT_EQ(watch_to_end(daemon.socket(), job)["state"], "done") << daemon.log();
+  EXPECT_EQ(job_status(daemon.socket(), job)["starts"], 2);
+  EXPECT_EQ(daemon.stop(), 0);
+  fs::remove_all(dir);
+}
+
+TEST(Daemon, CutsOffExcessIdleAndSlowClients) {
+  const fs::path dir = fresh_dir("limits");
+  Daemon daemon(dir, {"--max-clients", "3", "--idle-timeout", "1"});
+  std::vector<std::unique_ptr<Connection>> idle;
+  for (int k = 0; k < 3; ++k) {
+    idle.push_back(std::make_unique<Connection>(daemon.socket()));
+    ASSERT_TRUE(idle.back()->request({{"cmd", "list"}}).value("ok", false));
+  }
+  Connection excess(daemon.socket());
+  EXPECT_EQ(excess.reply(5)["error"]["code"], "busy");
+  EXPECT_TRUE(excess.reply(2).is_null());  // and closed
+  std::this_thread::sleep_for(std::chrono::milliseconds(1800));
+  for (auto& c : idle) EXPECT_TRUE(c->reply(2).is_null()) << "an idle client was not closed";
+  {  // a client that sends requests but never reads its replies
+    Connection slow(daemon.socket());
+    std::string burst;
+    for (int k = 0; k < 2000; ++k) burst += R"({"v":1,"cmd":"status","job":"job-999999999999999999999"})" "\n";
+    for (int k = 0; k < 40 && slow.send_raw(burst); ++k) {
+    }
+    const auto deadline = Clock::now() + std::chrono::seconds(20);
+    while (daemon.log().find("reads too slowly") == std::string::npos && Clock::now() < deadline)
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  EXPECT_NE(daemon.log().find("dropped a client that reads too slowly"), std::string::npos) << daemon.log();
+  Connection after(daemon.socket());
+  EXPECT_TRUE(after.request({{"cmd", "list"}}).value("ok", false));
+  EXPECT_EQ(daemon.stop(), 0);
+  fs::remove_all(dir);
+}
+
+TEST(Daemon, SighupReloadsTheConfigFile) {
+  const fs::path dir = fresh_dir("hup");
+  fs::create_directories(dir);
+  std::ofstream(dir / "quadcrld.conf") << "max-jobs = 1\n";
+  Daemon daemon(dir, {"--config", (dir / "quadcrld.conf").string()});
+  Connection c(daemon.socket());
+  const std::string first = submit(c, cartpole_job("serial", 100'000'000));
+  const std::string second = submit(c, cartpole_job("serial", 100'000'000));
+  EXPECT_EQ(job_status(daemon.socket(), second)["state"], "queued");
+  std::ofstream(dir / "quadcrld.conf") << "max-jobs = 2\n";
+  daemon.signal(SIGHUP);
+  const auto deadline = Clock::now() + std::chrono::seconds(10);
+  while (job_status(daemon.socket(), second)["state"] != "running" && Clock::now() < deadline)
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  EXPECT_EQ(job_status(daemon.socket(), second)["state"], "running") << daemon.log();
+  EXPECT_NE(daemon.log().find("configuration reloaded"), std::string::npos);
+  for (const std::string& job : {first, second}) c.request({{"cmd", "cancel"}, {"job", job}});
+  EXPECT_EQ(daemon.stop(), 0);
+  fs::remove_all(dir);
+}
+
+TEST(Daemon, SubmittedJobTrainsExactlyAsTrainDoes) {
+  const fs::path dir = fresh_dir("same");
+  Daemon daemon(dir);
+  json spec = cartpole_job("serial", 12'000);
+  spec["seed"] = 3;
+  Connection c(daemon.socket());
+  const std::string job = submit(c, spec);
+  ASSERT_EQ(watch_to_end(daemon.socket(), job)["state"], "done");
+  const std::string train = std::string(QUADCRL_BINARY_DIR) + "/daemon/quadcrl train --task cartpole --mode serial --policy mlp "
+                            "--batch-steps 2000 --max-steps 12000 --checkpoint-every 2 --seed 3 --out " + (dir / "train").string() +
+                            " > /dev/null 2>&1";
+  ASSERT_EQ(std::system(train.c_str()), 0);
+  // Identical but for the wall-clock columns (wall_s, steps_per_s): serial training is
+  // deterministic for a seed.
+  auto learning_columns = [](const fs::path& csv) {
+    std::vector<std::string> rows;
+    std::istringstream in(file_text(csv));
+    for (std::string line; std::getline(in, line);) rows.push_back(line.substr(line.find(',') + 1, line.rfind(',') - line.find(',')));
+    return rows;
+  };
+  const auto daemon_rows = learning_columns(daemon.job_dir(job) / "metrics.csv");
+  EXPECT_GE(daemon_rows.size(), 4u);
+  EXPECT_EQ(daemon_rows, learning_columns(dir / "train" / "metrics.csv"));
+  EXPECT_EQ(daemon.stop(), 0);
+  fs::remove_all(dir);
+}
+
+TEST(Daemon, TakesASocketFromSystemdAndNotifiesIt) {
+  const fs::path dir = fresh_dir("systemd");
+  fs::create_directories(dir);
+  const std::string socket_path = (dir / "activated.sock").string(), notify_path = (dir / "notify").string();
+  sockaddr_un a{};
+  a.sun_family = AF_UNIX;
+  socket_path.copy(a.sun_path, sizeof a.sun_path - 1);
+  const int listener = ::socket(AF_UNIX, SOCK_STREAM, 0);
+  ASSERT_EQ(::bind(listener, reinterpret_cast<sockaddr*>(&a), sizeof a), 0);
+  ASSERT_EQ(::listen(listener, 8), 0);
+  sockaddr_un n{};
+  n.sun_family = AF_UNIX;
+  notify_path.copy(n.sun_path, sizeof n.sun_path - 1);
+  const int notify = ::socket(AF_UNIX, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+  ASSERT_EQ(::bind(notify, reinterpret_cast<sockaddr*>(&n), sizeof n), 0);
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    ::dup2(listener, 3);
+    ::setenv("LISTEN_FDS", "1", 1);
+    ::setenv("LISTEN_PID", std::to_string(::getpid()).c_str(), 1);
+    ::setenv("NOTIFY_SOCKET", notify_path.c_str(), 1);
+    std::freopen((dir / "daemon.log").c_str(), "a", stderr);
+    ::execl(kQuadcrld.c_str(), kQuadcrld.c_str(), "--state-dir", (dir / "state").c_str(), "--socket",
+            (dir / "unused.sock").c_str(), nullptr);
+    ::_exit(127);
+  }
+  ::close(listener);
+  auto next_notification = [&] {
+    pollfd p{notify, POLLIN, 0};
+    if (::poll(&p, 1, 20'000) <= 0) return std::string();
+    char message[512];
+    const ssize_t size = ::recv(notify, message, sizeof message, 0);
+    return std::string(message, static_cast<std::size_t>(std::max<ssize_t>(size, 0)));
+  };
+  EXPECT_NE(next_notification().find("READY=1"), std::string::npos);
+  Connection c(socket_path);
+  EXPECT_TRUE(c.request({{"cmd", "list"}}).value("ok", false));
+  EXPECT_FALSE(fs::exists(dir / "unused.sock"));
+  ::kill(pid, SIGTERM);
+  EXPECT_NE(next_notification().find("STOPPING=1"), std::string::npos);
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << file_text(dir / "daemon.log");
+  ::close(notify);
   fs::remove_all(dir);
 }
 

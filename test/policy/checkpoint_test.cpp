@@ -50,6 +50,24 @@ TEST(Checkpoint, RoundTripIsExact) {
   EXPECT_EQ(back.counters, c.counters);
 }
 
+TEST(Checkpoint, KeepsTheLastVersionsNewestFirst) {
+  const auto dir = std::filesystem::temp_directory_path() / ("quadcrl_keep_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  const auto path = dir / "checkpoint.qcrl";
+  Checkpoint c = sample();
+  for (int updates = 1; updates <= 5; ++updates) {
+    c.counters.updates = updates;
+    save_checkpoint(path, c, 3);
+  }
+  EXPECT_EQ(older_checkpoint(path, 2), dir / "checkpoint.2.qcrl");
+  EXPECT_EQ(load_checkpoint(path).counters.updates, 5);
+  EXPECT_EQ(load_checkpoint(older_checkpoint(path, 1)).counters.updates, 4);
+  EXPECT_EQ(load_checkpoint(older_checkpoint(path, 2)).counters.updates, 3);
+  EXPECT_FALSE(std::filesystem::exists(older_checkpoint(path, 3)));
+  EXPECT_EQ(std::distance(std::filesystem::directory_iterator(dir), {}), 3);
+  std::filesystem::remove_all(dir);
+}
+
 TEST(Checkpoint, EveryFlippedByteIsDetected) {
   const std::string bytes = serialize_checkpoint(sample());
   // A sample of positions across header, parameters and trailer.
