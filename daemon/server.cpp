@@ -526,7 +526,9 @@ void Server::start_queued_jobs() {
 void Server::start_job(JobRecord& job) {
   const std::filesystem::path dir = job_dir(job);
   std::filesystem::create_directories(dir);
-  const std::string run_id = job.id + "-" + std::to_string(job.starts + 1);
+  // Names the job's shared-memory segment: unique across daemons on one machine and across
+  // the job's starts.
+  const std::string run_id = "d" + std::to_string(::getpid()) + "-" + job.id + "-" + std::to_string(job.starts + 1);
   int report[2];
   if (::pipe2(report, O_CLOEXEC | O_NONBLOCK) != 0) {
     log_.error("job " + job.id + ": pipe failed: " + std::strerror(errno) + "; it stays queued");

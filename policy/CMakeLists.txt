@@ -6,6 +6,9 @@ add_library(quadcrl_policy
   network.cpp
   observation_normalizer.cpp
   reducer.cpp
+  soiam/associative_memory.cpp
+  soiam/memory_file.cpp
+  soiam/soinn.cpp
   trpo.cpp
   value_function.cpp
 )

@@ -5,9 +5,8 @@
 #include <sstream>
 #include <stdexcept>
 
-#include <boost/crc.hpp>
-
 #include "policy/atomic_file.hpp"
+#include "policy/binary_io.hpp"
 
 namespace quadcrl::policy {
 
@@ -16,78 +15,6 @@ namespace {
 constexpr char kMagic[8] = {'Q', 'C', 'R', 'L', 'C', 'K', 'P', 'T'};
 constexpr std::size_t kMaxTaskName = 256;
 constexpr std::int64_t kMaxParameters = std::int64_t{1} << 28;
-
-std::uint32_t crc32(const char* data, std::size_t n) {
-  boost::crc_32_type crc;
-  crc.process_bytes(data, n);
-  return crc.checksum();
-}
-
-class Writer {
- public:
-  template <class T>
-  void put(const T& v) {
-    static_assert(std::is_trivially_copyable_v<T>);
-    out_.append(reinterpret_cast<const char*>(&v), sizeof v);
-  }
-  void put_string(const std::string& s) {
-    put(static_cast<std::uint32_t>(s.size()));
-    out_.append(s);
-  }
-  void put_floats(const std::vector<float>& v) {
-    put(static_cast<std::int64_t>(v.size()));
-    out_.append(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(float));
-  }
-  void put_doubles(const Eigen::VectorXd& v) {
-    put(static_cast<std::int64_t>(v.size()));
-    out_.append(reinterpret_cast<const char*>(v.data()), static_cast<std::size_t>(v.size()) * sizeof(double));
-  }
-  std::string& bytes() { return out_; }
-
- private:
-  std::string out_;
-};
-
-class Reader {
- public:
-  Reader(const std::string& bytes, std::size_t end) : bytes_(bytes), end_(end) {}
-  template <class T>
-  T get() {
-    T v;
-    std::memcpy(&v, take(sizeof v), sizeof v);
-    return v;
-  }
-  std::string get_string() {
-    const auto n = get<std::uint32_t>();
-    if (n > kMaxTaskName) throw std::runtime_error("task name too long");
-    return std::string(take(n), n);
-  }
-  std::vector<float> get_floats() {
-    const std::int64_t n = get<std::int64_t>();
-    if (n < 0 || n > kMaxParameters) throw std::runtime_error("implausible parameter count");
-    std::vector<float> v(static_cast<std::size_t>(n));
-    std::memcpy(v.data(), take(v.size() * sizeof(float)), v.size() * sizeof(float));
-    return v;
-  }
-  Eigen::VectorXd get_doubles() {
-    const std::int64_t n = get<std::int64_t>();
-    if (n < 0 || n > 4096) throw std::runtime_error("implausible normaliser size");
-    Eigen::VectorXd v(n);
-    std::memcpy(v.data(), take(static_cast<std::size_t>(n) * sizeof(double)), static_cast<std::size_t>(n) * sizeof(double));
-    return v;
-  }
-  bool done() const { return at_ == end_; }
-
- private:
-  const char* take(std::size_t n) {
-    if (n > end_ - at_) throw std::runtime_error("truncated");
-    const char* p = bytes_.data() + at_;
-    at_ += n;
-    return p;
-  }
-  const std::string& bytes_;
-  std::size_t end_, at_ = 0;
-};
 
 void put_network(Writer& w, const NetworkSpec& s) {
   w.put(static_cast<std::int32_t>(s.trunk));
@@ -158,7 +85,7 @@ Checkpoint parse_checkpoint(const std::string& bytes) {
   r.get<std::uint64_t>();  // magic
   r.get<std::uint32_t>();  // version
   Checkpoint c;
-  c.task = r.get_string();
+  c.task = r.get_string(kMaxTaskName);
   const NetworkSpec policy_net = get_network(r);
   c.policy.trunk = policy_net.trunk;
   c.policy.observation_size = policy_net.input_size;
@@ -174,10 +101,10 @@ Checkpoint parse_checkpoint(const std::string& bytes) {
   c.policy.validate();
   if (!(c.policy.network() == policy_net)) throw std::runtime_error("policy head does not match its network");
   c.value = get_network(r);
-  c.theta = r.get_floats();
-  c.phi = r.get_floats();
+  c.theta = r.get_floats(kMaxParameters);
+  c.phi = r.get_floats(kMaxParameters);
   const auto count = r.get<double>();
-  const Eigen::VectorXd mean = r.get_doubles(), m2 = r.get_doubles();
+  const Eigen::VectorXd mean = r.get_doubles(4096), m2 = r.get_doubles(4096);
   c.normalizer.restore(count, mean, m2);
   c.counters.env_steps = r.get<std::int64_t>();
   c.counters.updates = r.get<std::int64_t>();

@@ -49,10 +49,12 @@ endif()
 
 set(QUADCRL_TEST_LIBS quadcrl_policy)
 quadcrl_test(policy_test
+  policy/associative_memory_test.cpp
   policy/checkpoint_test.cpp
   policy/gae_test.cpp
   policy/gaussian_policy_test.cpp
   policy/network_test.cpp
+  policy/soinn_test.cpp
   policy/trpo_test.cpp
   policy/value_function_test.cpp
 )

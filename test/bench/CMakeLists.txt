@@ -5,3 +5,6 @@ target_link_libraries(bench_sim PRIVATE quadcrl_sim PkgConfig::ODE benchmark::be
 add_executable(bench_policy bench_policy.cpp)
 target_link_libraries(bench_policy PRIVATE quadcrl_workers benchmark::benchmark)
 target_compile_options(bench_policy PRIVATE ${QUADCRL_EIGEN_WARNING_FLAGS})
+
+add_executable(bench_soiam bench_soiam.cpp)
+target_link_libraries(bench_soiam PRIVATE quadcrl_policy benchmark::benchmark)

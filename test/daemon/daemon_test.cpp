@@ -165,12 +165,16 @@ json job_status(const std::string& socket, const std::string& job) {
   return c.request({{"cmd", "status"}, {"job", job}})["job"];
 }
 
-bool wait_for_updates(const std::string& socket, const std::string& job, int updates) {
-  const auto deadline = Clock::now() + std::chrono::seconds(60);
-  while (job_status(socket, job).value("updates", 0) < updates)
-    if (Clock::now() > deadline) return false;
-    else std::this_thread::sleep_for(std::chrono::milliseconds(50));
-  return true;
+// Waits until `job` has made `updates` updates; fails (with the job's record) if it ends first.
+testing::AssertionResult wait_for_updates(const std::string& socket, const std::string& job, int updates) {
+  const auto deadline = Clock::now() + std::chrono::seconds(120);
+  for (json status = job_status(socket, job); status.value("updates", 0) < updates; status = job_status(socket, job)) {
+    const std::string state = status.value("state", "");
+    if (Clock::now() > deadline || (state != "queued" && state != "running"))
+      return testing::AssertionFailure() << "job " << job << " did not reach " << updates << " updates: " << status.dump();
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  return testing::AssertionSuccess();
 }
 
 // Watches `job` to its end event; returns it.
@@ -199,6 +203,21 @@ TEST(Daemon, RunsASubmittedJobLikeTrain) {
   EXPECT_EQ(c.request({{"cmd", "cancel"}, {"job", job}})["error"]["code"], "invalid_state");
   EXPECT_EQ(daemon.stop(), 0);
   fs::remove_all(dir);
+}
+
+TEST(Daemon, TwoDaemonsRunTheirJobsSideBySide) {
+  // Both name their first job job-1: their shared-memory segments must not collide.
+  const fs::path a_dir = fresh_dir("side_a"), b_dir = fresh_dir("side_b");
+  Daemon a(a_dir), b(b_dir);
+  Connection ca(a.socket()), cb(b.socket());
+  const std::string ja = submit(ca, cartpole_job("async", 30'000)), jb = submit(cb, cartpole_job("sync", 30'000));
+  EXPECT_EQ(ja, jb);
+  EXPECT_EQ(watch_to_end(a.socket(), ja)["state"], "done") << file_text(a.job_dir(ja) / "log");
+  EXPECT_EQ(watch_to_end(b.socket(), jb)["state"], "done") << file_text(b.job_dir(jb) / "log");
+  EXPECT_EQ(a.stop(), 0);
+  EXPECT_EQ(b.stop(), 0);
+  fs::remove_all(a_dir);
+  fs::remove_all(b_dir);
 }
 
 // Requests that must all be refused, built from a seed.
@@ -386,8 +405,8 @@ TEST(Daemon, SigtermCheckpointsRunningJobsThatResumeAtTheNextStart) {
   EXPECT_EQ(daemon.stop(), 0);
   const json table = json::parse(file_text(dir / "state" / "jobs.json"));
   EXPECT_EQ(table["jobs"][0]["state"], "queued") << table.dump();
-  for (const auto& entry : fs::directory_iterator("/dev/shm"))
-    EXPECT_EQ(entry.path().filename().string().find("quadcrl." + job), std::string::npos) << entry.path();
+  for (const auto& entry : fs::directory_iterator("/dev/shm"))  // quadcrl.d<daemon pid>-<job>-<start>
+    EXPECT_EQ(entry.path().filename().string().find("-" + job + "-"), std::string::npos) << entry.path();
   const auto saved = quadcrl::policy::load_checkpoint(daemon.job_dir(job) / "checkpoint.qcrl");
   EXPECT_GE(saved.counters.updates, 2);
   daemon.start();

@@ -1,0 +1,92 @@
+// Little-endian binary files of quadcrl (checkpoints, SOIAM memories): a Writer that appends
+// fields, a bounds-checked Reader that refuses truncated input and implausible sizes, and
+// the CRC-32 every file ends with. Header-only.
+#pragma once
+
+#include <cstdint>
+#include <cstring>
+#include <stdexcept>
+#include <string>
+#include <type_traits>
+#include <vector>
+
+#include <Eigen/Core>
+#include <boost/crc.hpp>
+
+namespace quadcrl::policy {
+
+inline std::uint32_t crc32(const char* data, std::size_t n) {
+  boost::crc_32_type crc;
+  crc.process_bytes(data, n);
+  return crc.checksum();
+}
+
+class Writer {
+ public:
+  template <class T>
+  void put(const T& v) {
+    static_assert(std::is_trivially_copyable_v<T>);
+    out_.append(reinterpret_cast<const char*>(&v), sizeof v);
+  }
+  void put_string(const std::string& s) {
+    put(static_cast<std::uint32_t>(s.size()));
+    out_.append(s);
+  }
+  void put_floats(const std::vector<float>& v) {
+    put(static_cast<std::int64_t>(v.size()));
+    out_.append(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(float));
+  }
+  void put_doubles(const Eigen::VectorXd& v) {
+    put(static_cast<std::int64_t>(v.size()));
+    out_.append(reinterpret_cast<const char*>(v.data()), static_cast<std::size_t>(v.size()) * sizeof(double));
+  }
+  std::string& bytes() { return out_; }
+
+ private:
+  std::string out_;
+};
+
+// Reads the first `end` bytes; throws std::runtime_error on truncation or a size above the
+// given bound.
+class Reader {
+ public:
+  Reader(const std::string& bytes, std::size_t end) : bytes_(bytes), end_(end) {}
+  template <class T>
+  T get() {
+    T v;
+    std::memcpy(&v, take(sizeof v), sizeof v);
+    return v;
+  }
+  std::string get_string(std::uint32_t max_size) {
+    const auto n = get<std::uint32_t>();
+    if (n > max_size) throw std::runtime_error("a name is too long");
+    return std::string(take(n), n);
+  }
+  std::vector<float> get_floats(std::int64_t max_count) {
+    const std::int64_t n = get<std::int64_t>();
+    if (n < 0 || n > max_count) throw std::runtime_error("implausible array size");
+    std::vector<float> v(static_cast<std::size_t>(n));
+    std::memcpy(v.data(), take(v.size() * sizeof(float)), v.size() * sizeof(float));
+    return v;
+  }
+  Eigen::VectorXd get_doubles(std::int64_t max_count) {
+    const std::int64_t n = get<std::int64_t>();
+    if (n < 0 || n > max_count) throw std::runtime_error("implausible array size");
+    Eigen::VectorXd v(n);
+    std::memcpy(v.data(), take(static_cast<std::size_t>(n) * sizeof(double)), static_cast<std::size_t>(n) * sizeof(double));
+    return v;
+  }
+  bool done() const { return at_ == end_; }
+
+ private:
+  const char* take(std::size_t n) {
+    if (n > end_ - at_) throw std::runtime_error("truncated");
+    const char* p = bytes_.data() + at_;
+    at_ += n;
+    return p;
+  }
+  const std::string& bytes_;
+  std::size_t end_, at_ = 0;
+};
+
+}  // namespace quadcrl::policy
