@@ -7,6 +7,7 @@ add_library(quadcrl_policy
   observation_normalizer.cpp
   reducer.cpp
   soiam/associative_memory.cpp
+  soiam/data_pool.cpp
   soiam/memory_file.cpp
   soiam/soinn.cpp
   trpo.cpp

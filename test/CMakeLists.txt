@@ -51,6 +51,7 @@ set(QUADCRL_TEST_LIBS quadcrl_policy)
 quadcrl_test(policy_test
   policy/associative_memory_test.cpp
   policy/checkpoint_test.cpp
+  policy/data_pool_test.cpp
   policy/gae_test.cpp
   policy/gaussian_policy_test.cpp
   policy/network_test.cpp

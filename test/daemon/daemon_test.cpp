@@ -119,6 +119,7 @@ class Daemon {
     return wait();
   }
   void signal(int sig) { ::kill(pid_, sig); }
+  pid_t pid() const { return pid_; }
   void kill9() {
     ::kill(pid_, SIGKILL);
     wait();
@@ -218,6 +219,40 @@ TEST(Daemon, TwoDaemonsRunTheirJobsSideBySide) {
   EXPECT_EQ(b.stop(), 0);
   fs::remove_all(a_dir);
   fs::remove_all(b_dir);
+}
+
+TEST(Daemon, ClientCommandsDriveIt) {
+  const fs::path dir = fresh_dir("client");
+  Daemon daemon(dir);
+  const std::string q = std::string(QUADCRL_BINARY_DIR) + "/daemon/quadcrl";
+  const std::string socket = " --socket " + daemon.socket();
+  auto run = [&](const std::string& args, std::string* out = nullptr) {
+    const std::string file = (dir / "out").string();
+    const int status = std::system((q + " " + args + " > " + file + " 2>&1").c_str());
+    if (out) *out = file_text(file);
+    return WEXITSTATUS(status);
+  };
+  std::string out;
+  ASSERT_EQ(run("submit --task cartpole --policy mlp --mode async --workers 2 --batch-steps 2000 --max-steps 20000 --watch"
+                " --json" + socket, &out), 0) << out;
+  EXPECT_NE(out.find("\"event\":\"end\""), std::string::npos) << out;
+  EXPECT_NE(out.find("\"state\":\"done\""), std::string::npos) << out;
+  ASSERT_EQ(run("status job-1 --json" + socket, &out), 0) << out;
+  EXPECT_EQ(json::parse(out)["job"]["state"], "done");
+  ASSERT_EQ(run("list" + socket, &out), 0);
+  EXPECT_NE(out.find("job-1"), std::string::npos) << out;
+  ASSERT_EQ(run("eval --job job-1 --episodes 2 --json" + socket, &out), 0) << out;
+  EXPECT_TRUE(json::parse(out).contains("mean_return")) << out;
+  EXPECT_EQ(run("cancel job-1" + socket, &out), 2) << out;  // already done: refused
+  EXPECT_NE(out.find("invalid_state"), std::string::npos) << out;
+  EXPECT_EQ(run("watch job-77" + socket, &out), 2) << out;
+  EXPECT_NE(out.find("not_found"), std::string::npos) << out;
+  EXPECT_EQ(run("submit --workers 0" + socket), 2);                               // refused by the client
+  EXPECT_EQ(run("list --socket " + (dir / "nobody.sock").string(), &out), 1);  // no daemon there
+  EXPECT_NE(out.find("cannot reach quadcrld"), std::string::npos) << out;
+  EXPECT_EQ(run("shutdown" + socket), 0);
+  EXPECT_EQ(daemon.wait(), 0);
+  fs::remove_all(dir);
 }
 
 // Requests that must all be refused, built from a seed.
@@ -402,11 +437,12 @@ TEST(Daemon, SigtermCheckpointsRunningJobsThatResumeAtTheNextStart) {
     job = submit(c, cartpole_job("sync", 120'000));
   }
   ASSERT_TRUE(wait_for_updates(daemon.socket(), job, 2));
+  const std::string segment = "quadcrl.d" + std::to_string(daemon.pid()) + "-";  // + <job>-<start>
   EXPECT_EQ(daemon.stop(), 0);
   const json table = json::parse(file_text(dir / "state" / "jobs.json"));
   EXPECT_EQ(table["jobs"][0]["state"], "queued") << table.dump();
-  for (const auto& entry : fs::directory_iterator("/dev/shm"))  // quadcrl.d<daemon pid>-<job>-<start>
-    EXPECT_EQ(entry.path().filename().string().find("-" + job + "-"), std::string::npos) << entry.path();
+  for (const auto& entry : fs::directory_iterator("/dev/shm"))
+    EXPECT_NE(entry.path().filename().string().rfind(segment, 0), 0u) << "left behind: " << entry.path();
   const auto saved = quadcrl::policy::load_checkpoint(daemon.job_dir(job) / "checkpoint.qcrl");
   EXPECT_GE(saved.counters.updates, 2);
   daemon.start();

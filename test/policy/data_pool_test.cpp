@@ -1,0 +1,59 @@
+// The data pool's manager: coarse or fine set by the position error, the fine set's command
+// range, and a pool saved and loaded through the memory file.
+#include "policy/soiam/data_pool.hpp"
+
+#include <gtest/gtest.h>
+
+namespace quadcrl::policy::soiam {
+namespace {
+
+Window window_at(float ex, float ez, float command) {
+  Window w;
+  for (int t = 0; t < kWindow; ++t) w[t] = {ex, 0.5f * ex, ez, command, -command, 0.5f * command};
+  return w;
+}
+
+TEST(DataPool, RecallsTheNewestCommandOfTheNearestWindow) {
+  DataPool pool({});
+  Recalled r;
+  EXPECT_FALSE(pool.recall(window_at(1, 1, 0), r));  // nothing learned yet
+  Window w = window_at(1.0f, 0.8f, 0.6f);
+  w[kWindow - 1].roll = 0.9f;  // the newest command differs from the older ones
+  pool.learn(w);
+  ASSERT_TRUE(pool.recall(w, r));
+  EXPECT_FLOAT_EQ(r.roll, 0.9f);
+  EXPECT_FLOAT_EQ(r.pitch, -0.6f);
+  EXPECT_FLOAT_EQ(r.vertical, 0.3f);
+  EXPECT_FALSE(r.fine_xy);
+}
+
+TEST(DataPool, ManagerPicksTheFineSetNearTheTarget) {
+  DataPool pool({});
+  pool.learn(window_at(1.0f, 1.0f, 0.8f));                    // coarse
+  EXPECT_FALSE(pool.learn(window_at(0.1f, 0.1f, 0.5f), Set::kFine));  // 0.5 > 0.34: refused
+  Recalled r;
+  ASSERT_TRUE(pool.recall(window_at(0.1f, 0.1f, 0), r));
+  EXPECT_FALSE(r.fine_xy);  // the fine set is empty: coarse answers
+  EXPECT_FLOAT_EQ(r.roll, 0.8f);
+  EXPECT_TRUE(pool.learn(window_at(0.1f, 0.1f, 0.2f), Set::kFine));
+  ASSERT_TRUE(pool.recall(window_at(0.1f, 0.1f, 0), r));
+  EXPECT_TRUE(r.fine_xy);
+  EXPECT_TRUE(r.fine_z);
+  EXPECT_FLOAT_EQ(r.roll, 0.2f);
+  ASSERT_TRUE(pool.recall(window_at(0.5f, 0.1f, 0), r));  // 0.56 m horizontally: coarse
+  EXPECT_FALSE(r.fine_xy);
+  EXPECT_TRUE(r.fine_z);
+}
+
+TEST(DataPool, SurvivesTheMemoryFileAndRefusesAForeignOne) {
+  DataPool pool({});
+  for (int k = 0; k < 50; ++k) pool.learn(window_at(0.04f * k - 1, 0.02f * k, 0.01f * k));
+  const DataPool back({}, parse_memories(serialize_memories(pool.memories())));
+  EXPECT_EQ(serialize_memories(back.memories()), serialize_memories(pool.memories()));
+  NamedMemories foreign;
+  foreign.emplace_back("xy", AssociativeMemory({6, 6, 0.5, 0.2}, {}));
+  EXPECT_THROW(DataPool({}, std::move(foreign)), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace quadcrl::policy::soiam
