@@ -5,6 +5,9 @@
 
 #include <cstdint>
 #include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
 #include <stdexcept>
 #include <string>
 #include <type_traits>
@@ -19,6 +22,21 @@ inline std::uint32_t crc32(const char* data, std::size_t n) {
   boost::crc_32_type crc;
   crc.process_bytes(data, n);
   return crc.checksum();
+}
+
+// Reads a whole file and parses it; throws std::runtime_error "<kind> <path>: <problem>"
+// when it cannot be opened or `parse` throws.
+template <class Parse>
+auto load_binary_file(const std::filesystem::path& path, const std::string& kind, Parse parse) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw std::runtime_error(kind + " " + path.string() + ": cannot open (missing or unreadable)");
+  std::ostringstream bytes;
+  bytes << in.rdbuf();
+  try {
+    return parse(bytes.str());
+  } catch (const std::exception& e) {
+    throw std::runtime_error(kind + " " + path.string() + ": " + e.what());
+  }
 }
 
 class Writer {

@@ -1,8 +1,6 @@
 #include "policy/checkpoint.hpp"
 
 #include <cstring>
-#include <fstream>
-#include <sstream>
 #include <stdexcept>
 
 #include "policy/atomic_file.hpp"
@@ -137,15 +135,7 @@ void save_checkpoint(const std::filesystem::path& path, const Checkpoint& checkp
 }
 
 Checkpoint load_checkpoint(const std::filesystem::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw std::runtime_error("checkpoint " + path.string() + ": cannot open (missing or unreadable)");
-  std::ostringstream bytes;
-  bytes << in.rdbuf();
-  try {
-    return parse_checkpoint(bytes.str());
-  } catch (const std::exception& e) {
-    throw std::runtime_error("checkpoint " + path.string() + ": " + e.what());
-  }
+  return load_binary_file(path, "checkpoint", parse_checkpoint);
 }
 
 }  // namespace quadcrl::policy

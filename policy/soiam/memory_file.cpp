@@ -1,8 +1,6 @@
 #include "policy/soiam/memory_file.hpp"
 
 #include <cstring>
-#include <fstream>
-#include <sstream>
 #include <stdexcept>
 
 #include "policy/atomic_file.hpp"
@@ -117,15 +115,7 @@ void save_memory_file(const std::filesystem::path& path, const NamedMemories& me
 }
 
 NamedMemories load_memory_file(const std::filesystem::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw std::runtime_error("memory file " + path.string() + ": cannot open (missing or unreadable)");
-  std::ostringstream bytes;
-  bytes << in.rdbuf();
-  try {
-    return parse_memories(bytes.str());
-  } catch (const std::exception& e) {
-    throw std::runtime_error("memory file " + path.string() + ": " + e.what());
-  }
+  return load_binary_file(path, "memory file", parse_memories);
 }
 
 }  // namespace quadcrl::policy::soiam
