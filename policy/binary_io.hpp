@@ -107,4 +107,23 @@ class Reader {
   std::size_t end_, at_ = 0;
 };
 
+// Every quadcrl binary file is framed alike: an 8-byte magic, a u32 format version, the body,
+// and a CRC-32 of everything before it. check_frame() verifies the frame (a foreign file,
+// another version, damage) and returns a Reader positioned at the body.
+inline Reader check_frame(const std::string& bytes, const char (&magic)[8], std::uint32_t version, const std::string& kind) {
+  if (bytes.size() < sizeof magic + 2 * sizeof(std::uint32_t) || std::memcmp(bytes.data(), magic, sizeof magic) != 0)
+    throw std::runtime_error("not a " + kind + " (bad magic)");
+  std::uint32_t stored_version, stored_crc;
+  std::memcpy(&stored_version, bytes.data() + sizeof magic, sizeof stored_version);
+  if (stored_version != version)
+    throw std::runtime_error(kind + " format version " + std::to_string(stored_version) + ", this build reads version " +
+                             std::to_string(version));
+  const std::size_t body = bytes.size() - sizeof stored_crc;
+  std::memcpy(&stored_crc, bytes.data() + body, sizeof stored_crc);
+  if (crc32(bytes.data(), body) != stored_crc) throw std::runtime_error("damaged (CRC-32 mismatch)");
+  Reader r(bytes, body);
+  for (std::size_t k = 0; k < sizeof magic + sizeof version; ++k) r.get<char>();
+  return r;
+}
+
 }  // namespace quadcrl::policy

@@ -1,6 +1,5 @@
 #include "policy/checkpoint.hpp"
 
-#include <cstring>
 #include <stdexcept>
 
 #include "policy/atomic_file.hpp"
@@ -67,21 +66,7 @@ std::string serialize_checkpoint(const Checkpoint& c) {
 }
 
 Checkpoint parse_checkpoint(const std::string& bytes) {
-  if (bytes.size() < sizeof kMagic + 8 || std::memcmp(bytes.data(), kMagic, sizeof kMagic) != 0)
-    throw std::runtime_error("not a quadcrl checkpoint (bad magic)");
-  const std::size_t body = bytes.size() - sizeof(std::uint32_t);
-  std::uint32_t stored_crc;
-  std::memcpy(&stored_crc, bytes.data() + body, sizeof stored_crc);
-  std::uint32_t version;
-  std::memcpy(&version, bytes.data() + sizeof kMagic, sizeof version);
-  if (version != kCheckpointVersion)
-    throw std::runtime_error("checkpoint format version " + std::to_string(version) + ", this build reads version " +
-                             std::to_string(kCheckpointVersion));
-  if (crc32(bytes.data(), body) != stored_crc) throw std::runtime_error("damaged (CRC-32 mismatch)");
-
-  Reader r(bytes, body);
-  r.get<std::uint64_t>();  // magic
-  r.get<std::uint32_t>();  // version
+  Reader r = check_frame(bytes, kMagic, kCheckpointVersion, "quadcrl checkpoint");
   Checkpoint c;
   c.task = r.get_string(kMaxTaskName);
   const NetworkSpec policy_net = get_network(r);

@@ -1,6 +1,5 @@
 #include "policy/soiam/memory_file.hpp"
 
-#include <cstring>
 #include <stdexcept>
 
 #include "policy/atomic_file.hpp"
@@ -83,17 +82,7 @@ std::string serialize_memories(const NamedMemories& memories) {
 }
 
 NamedMemories parse_memories(const std::string& bytes) {
-  if (bytes.size() < sizeof kMagic + 12 || std::memcmp(bytes.data(), kMagic, sizeof kMagic) != 0)
-    throw std::runtime_error("not a SOIAM memory file");
-  const std::size_t body = bytes.size() - sizeof(std::uint32_t);
-  std::uint32_t stored_crc;
-  std::memcpy(&stored_crc, bytes.data() + body, sizeof stored_crc);
-  if (crc32(bytes.data(), body) != stored_crc) throw std::runtime_error("damaged (CRC-32 mismatch)");
-  Reader r(bytes, body);
-  for (std::size_t k = 0; k < sizeof kMagic; ++k) r.get<char>();
-  const auto version = r.get<std::uint32_t>();
-  if (version != kMemoryFileVersion)
-    throw std::runtime_error("format version " + std::to_string(version) + ", this build reads " + std::to_string(kMemoryFileVersion));
+  Reader r = check_frame(bytes, kMagic, kMemoryFileVersion, "SOIAM memory file");
   const auto count = r.get<std::uint32_t>();
   if (count > 64) throw std::runtime_error("implausible memory count");
   NamedMemories out;
