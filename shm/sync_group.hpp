@@ -35,8 +35,6 @@ class SyncGroup final : public policy::Reducer {
   void barrier();
   void sum(std::span<double> values) override;
 
-  int worker() const { return worker_; }
-  int size() const { return size_; }
   bool leader() const;
 
  private:
