@@ -1,16 +1,25 @@
-// The data pool of thesis §3.3.2 (Fig. 3.2): four associative memories — coarse XY and Z,
-// learned incrementally from demonstrations over the full command range, and fine XY′ and
-// Z′, learned only from finely tuned commands (|command| ≤ 0.34) and not part of the
+// The data pool of thesis §3.3.2 (Fig. 3.2): coarse XY and Z memories, learned
+// incrementally from demonstrations over the full command range, and fine XY′ and Z′
+// memories, learned only from finely tuned commands (|command| ≤ 0.34) and not part of the
 // incremental cycle — and the associative data manager that recalls from the fine set when
 // the position error is below 0.3 m and from the coarse set otherwise (per plane: XY by the
 // horizontal error, Z by the vertical one; a still empty fine memory falls back to coarse).
 //
-// Keys are windows of ω = 3 successive position errors (m, oldest first); values the
-// matching windows of AR.Drone commands ([roll, pitch] for XY, [vertical speed] for Z, each in
-// [−1, 1]); recall returns the newest command of the window. Not thread-safe.
+// Each plane's memory holds one SOIAM per axis — x (answering pitch), y (roll), z (vertical
+// speed) — all learned from the same demonstrations. One joint XY network, as the thesis
+// draws it, needs a 6-D key, and its nearest nodes were measured to land ~0.1 m apart along
+// an axis (a staircase of commands, 15 m·s of 180-s absement against 8 m·s per axis; see
+// docs/results.md); per axis the key is 3-D and the staircase fine.
+//
+// Keys are windows of ω = 3 successive positions (m, oldest first), encoded as the newest
+// position and the two steps between them (each group with its own scale, §3.3.1); values
+// the matching windows of AR.Drone commands in [−1, 1]; recall returns the newest command of
+// the window. Not thread-safe.
 #pragma once
 
 #include <array>
+#include <span>
+#include <string>
 
 #include "policy/soiam/memory_file.hpp"
 
@@ -22,12 +31,15 @@ struct PoolConfig {
   SoinnConfig soinn;
   double fine_radius_m = 0.3;   // the manager's switch
   double fine_command = 0.34;   // the fine sets' command range
-  double position_scale_m = 0.5;  // key group scale
+  double position_scale_m = 0.5;  // key group scale: positions
+  double step_scale_m = 0.025;    // … and the steps between successive positions (0.5 m/s at 20 Hz)
   double command_scale = 0.2;     // value group scale
+  int neighbours = 1;             // recall: the k nearest nodes, weighted by inverse distance
   void validate() const;
 };
 
-// One time step: position error (target − position, m) and the pilot's command.
+// One time step: the position relative to the target (position − target, m; z is the
+// altitude above the target altitude) and the pilot's AR.Drone command.
 struct Sample {
   float ex = 0, ey = 0, ez = 0;
   float roll = 0, pitch = 0, vertical = 0;
@@ -36,32 +48,47 @@ using Window = std::array<Sample, kWindow>;  // oldest first
 
 struct Recalled {
   float roll = 0, pitch = 0, vertical = 0;
-  bool fine_xy = false, fine_z = false;  // which set answered
+  bool fine_xy = false, fine_z = false;  // which set answered (an axis with nothing learned answers 0)
 };
 
 enum class Set { kCoarse, kFine };
+// XY and Z demonstrations are collected and learned separately (thesis §3.4.1 step 3).
+enum class Planes { kXy, kZ, kBoth };
+const char* planes_name(Planes planes);                 // "xy" | "z" | "both"
+Planes parse_planes(const std::string& name);           // throws std::invalid_argument
+
+struct DemonstrationLearned {
+  int windows = 0;  // learned into the coarse set
+  int fine = 0;     // of them, also into the fine set
+};
 
 class DataPool {
  public:
   explicit DataPool(const PoolConfig& config);
-  // From a memory file's four networks ("xy", "z", "xy_fine", "z_fine").
+  // From a memory file's six memories ("x", "y", "z", "x_fine", "y_fine", "z_fine").
   DataPool(const PoolConfig& config, NamedMemories memories);
 
   // Learns one window into the coarse set, or into the fine set (only windows whose every
   // command is within the fine range are accepted there; returns whether it was learned).
-  bool learn(const Window& window, Set set = Set::kCoarse);
-  // The command for the current window; false until the coarse memories hold something.
+  bool learn(const Window& window, Set set = Set::kCoarse, Planes planes = Planes::kBoth);
+  // Learns every window of a demonstration (successive samples of one flight) into the
+  // coarse set, and into the fine set those whose newest position error is within the
+  // fine radius and whose commands are all within the fine range.
+  DemonstrationLearned learn_demonstration(std::span<const Sample> samples, Planes planes);
+  // The command for the current window; false while no coarse memory holds anything.
   bool recall(const Window& window, Recalled& out) const;
 
   const NamedMemories& memories() const { return memories_; }
   const PoolConfig& config() const { return config_; }
 
  private:
+  bool within_fine_commands(const Window& window) const;
+  double step_weight() const { return config_.position_scale_m / config_.step_scale_m; }
   AssociativeMemory& memory(int index) { return memories_[index].second; }
   const AssociativeMemory& memory(int index) const { return memories_[index].second; }
 
   PoolConfig config_;
-  NamedMemories memories_;  // xy, z, xy_fine, z_fine
+  NamedMemories memories_;  // x, y, z, x_fine, y_fine, z_fine
 };
 
 }  // namespace quadcrl::policy::soiam

@@ -1,6 +1,7 @@
 // SOIAM speed on one core (targets of the SOIAM issue: recall ≤ 5 µs at 4,000 nodes,
-// learning ≥ 100,000 inputs/s at 500 nodes), for the XY network's shape: a key of 3 × 2
-// position errors and a value of 3 × 2 commands.
+// learning ≥ 100,000 inputs/s at 500 nodes): one memory of a joint XY network's shape (a
+// key of 3 × 2 positions, a value of 3 × 2 commands: the larger of the shapes), and the
+// whole data pool's recall (three axis memories of 3 + 3 floats per node) as flight uses it.
 //   build/release/test/bench/bench_soiam --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 #include <cmath>
 #include <random>
@@ -9,6 +10,7 @@
 #include <benchmark/benchmark.h>
 
 #include "policy/soiam/associative_memory.hpp"
+#include "policy/soiam/data_pool.hpp"
 
 namespace {
 
@@ -42,6 +44,33 @@ void BM_SoiamRecall(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_SoiamRecall)->Args({500, 1})->Args({4000, 1})->Args({4000, 4})->Unit(benchmark::kMicrosecond);
+
+// The command for one window from a pool whose six memories hold `nodes` nodes each.
+void BM_DataPoolRecall(benchmark::State& state) {
+  using namespace quadcrl::policy::soiam;
+  std::mt19937_64 rng(4);
+  std::uniform_real_distribution<float> u(-1.0f, 1.0f);
+  NamedMemories memories;
+  for (const char* name : {"x", "y", "z", "x_fine", "y_fine", "z_fine"}) {
+    AssociativeMemory m({kWindow, kWindow, 0.5, 0.2}, {});
+    std::vector<float> w(2 * kWindow);
+    for (int n = 0; n < state.range(0); ++n) {
+      for (float& x : w) x = u(rng);
+      m.network().add_node(w, 1.0);
+    }
+    memories.emplace_back(name, std::move(m));
+  }
+  const DataPool pool({}, std::move(memories));
+  Window window;
+  Recalled out;
+  for (auto _ : state) {
+    const float ex = u(rng), ey = u(rng), ez = u(rng);
+    for (int t = 0; t < kWindow; ++t) window[t] = {ex + 0.01f * t, ey - 0.01f * t, ez, 0, 0, 0};
+    pool.recall(window, out);
+    benchmark::DoNotOptimize(out);
+  }
+}
+BENCHMARK(BM_DataPoolRecall)->Arg(4000)->Unit(benchmark::kMicrosecond);
 
 // Learning at about `nodes` nodes: grown from a demonstration-like stream (windows of a
 // slowly moving 2-D error, commands a smooth function of them), then fed inputs near existing

@@ -51,7 +51,7 @@ TEST(DataPool, SurvivesTheMemoryFileAndRefusesAForeignOne) {
   const DataPool back({}, parse_memories(serialize_memories(pool.memories())));
   EXPECT_EQ(serialize_memories(back.memories()), serialize_memories(pool.memories()));
   NamedMemories foreign;
-  foreign.emplace_back("xy", AssociativeMemory({6, 6, 0.5, 0.2}, {}));
+  foreign.emplace_back("x", AssociativeMemory({6, 6, 0.5, 0.2}, {}));
   EXPECT_THROW(DataPool({}, std::move(foreign)), std::invalid_argument);
 }
 
