@@ -2,6 +2,8 @@
 // range, and a pool saved and loaded through the memory file.
 #include "policy/soiam/data_pool.hpp"
 
+#include <vector>
+
 #include <gtest/gtest.h>
 
 namespace quadcrl::policy::soiam {
@@ -53,6 +55,45 @@ TEST(DataPool, SurvivesTheMemoryFileAndRefusesAForeignOne) {
   NamedMemories foreign;
   foreign.emplace_back("x", AssociativeMemory({6, 6, 0.5, 0.2}, {}));
   EXPECT_THROW(DataPool({}, std::move(foreign)), std::invalid_argument);
+}
+
+TEST(DataPool, TellsMovingTowardsFromMovingAwayAtTheSamePosition) {
+  DataPool pool({});
+  Window towards, away;  // both end 0.5 m north of the target
+  for (int t = 0; t < kWindow; ++t) {
+    towards[t] = {0.5f + 0.02f * (kWindow - 1 - t), 0, 0, 0, -0.1f, 0};  // closing in: brake gently
+    away[t] = {0.5f - 0.02f * (kWindow - 1 - t), 0, 0, 0, 0.6f, 0};     // drifting off: pitch up hard
+  }
+  pool.learn(towards);
+  pool.learn(away);
+  Recalled r;
+  ASSERT_TRUE(pool.recall(towards, r));
+  EXPECT_FLOAT_EQ(r.pitch, -0.1f);
+  ASSERT_TRUE(pool.recall(away, r));
+  EXPECT_FLOAT_EQ(r.pitch, 0.6f);
+}
+
+TEST(DataPool, ADemonstrationTeachesOnlyItsPlaneAndFillsTheFineSetNearTheTarget) {
+  DataPool pool({});
+  std::vector<Sample> xy;  // 1.05 m north closing in to 0.15 m, commands shrinking with the error
+  for (int k = 0; k < 10; ++k) {
+    const float e = 1.05f - 0.1f * k;
+    xy.push_back({e, 0, 0, 0, 0.5f * e, 0});
+  }
+  const DemonstrationLearned l = pool.learn_demonstration(xy, Planes::kXy);
+  EXPECT_EQ(l.windows, 8);
+  EXPECT_EQ(l.fine, 2);  // the windows ending at 0.25 and 0.15 m (within 0.3 m, commands ≤ 0.34)
+  const auto& m = pool.memories();
+  EXPECT_EQ(m[0].first, "x");
+  EXPECT_EQ(m[0].second.network().inputs_seen(), 8);
+  EXPECT_EQ(m[1].second.network().inputs_seen(), 8);  // y learns the same windows
+  EXPECT_EQ(m[2].second.network().inputs_seen(), 0);  // z does not
+  EXPECT_EQ(m[3].second.network().inputs_seen(), 2);  // x_fine
+  Recalled r;
+  ASSERT_TRUE(pool.recall(window_at(0.15f, 0.0f, 0), r));
+  EXPECT_EQ(r.vertical, 0.0f);  // nothing learned on z: it answers 0
+  EXPECT_THROW(parse_planes("up"), std::invalid_argument);
+  EXPECT_EQ(parse_planes(planes_name(Planes::kZ)), Planes::kZ);
 }
 
 }  // namespace
