@@ -164,7 +164,8 @@ void add_job_commands(CLI::App& app) {
 
 }  // namespace
 
-DaemonConnection::DaemonConnection(const std::string& socket_path) : socket_path_(socket_path) {
+DaemonConnection::DaemonConnection(const std::string& socket_path, std::string daemon, const std::string& socket_variable)
+    : socket_path_(socket_path), daemon_(std::move(daemon)) {
   sockaddr_un a{};
   a.sun_family = AF_UNIX;
   if (socket_path.empty() || socket_path.size() >= sizeof a.sun_path)
@@ -172,8 +173,8 @@ DaemonConnection::DaemonConnection(const std::string& socket_path) : socket_path
   socket_path.copy(a.sun_path, socket_path.size());
   fd_ = ::socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);
   if (fd_ < 0 || ::connect(fd_, reinterpret_cast<const sockaddr*>(&a), sizeof a) != 0)
-    throw std::runtime_error("cannot reach quadcrld at " + socket_path + ": " + std::strerror(errno) +
-                             " (is it running? --socket or QUADCRL_SOCKET name another socket)");
+    throw std::runtime_error("cannot reach " + daemon_ + " at " + socket_path + ": " + std::strerror(errno) +
+                             " (is it running? --socket or " + socket_variable + " name another socket)");
 }
 
 DaemonConnection::~DaemonConnection() {
@@ -182,10 +183,13 @@ DaemonConnection::~DaemonConnection() {
 
 nlohmann::json DaemonConnection::request(nlohmann::json r) {
   r["v"] = kProtocolVersion;
-  const std::string line = r.dump() + "\n";
+  return request_line(r.dump() + "\n");
+}
+
+nlohmann::json DaemonConnection::request_line(std::string_view line) {
   for (std::size_t sent = 0; sent < line.size();) {
     const ssize_t n = ::send(fd_, line.data() + sent, line.size() - sent, MSG_NOSIGNAL);
-    if (n <= 0) throw std::runtime_error("quadcrld at " + socket_path_ + " closed the connection");
+    if (n <= 0) throw std::runtime_error(daemon_ + " at " + socket_path_ + " closed the connection");
     sent += static_cast<std::size_t>(n);
   }
   return next();
@@ -196,13 +200,13 @@ nlohmann::json DaemonConnection::next() {
   while ((end = buffer_.find('\n')) == std::string::npos) {
     char chunk[65536];
     const ssize_t n = ::recv(fd_, chunk, sizeof chunk, 0);
-    if (n <= 0) throw std::runtime_error("quadcrld at " + socket_path_ + " closed the connection");
+    if (n <= 0) throw std::runtime_error(daemon_ + " at " + socket_path_ + " closed the connection");
     buffer_.append(chunk, static_cast<std::size_t>(n));
-    if (buffer_.size() > 16 * kMaxLineBytes) throw std::runtime_error("quadcrld sent an over-long line");
+    if (buffer_.size() > 16 * kMaxLineBytes) throw std::runtime_error(daemon_ + " sent an over-long line");
   }
-  const nlohmann::json reply = nlohmann::json::parse(buffer_.substr(0, end), nullptr, false);
+  const nlohmann::json reply = nlohmann::json::parse(std::string_view(buffer_).substr(0, end), nullptr, false);
   buffer_.erase(0, end + 1);
-  if (reply.is_discarded() || !reply.is_object()) throw std::runtime_error("quadcrld sent a line that is not a JSON object");
+  if (reply.is_discarded() || !reply.is_object()) throw std::runtime_error(daemon_ + " sent a line that is not a JSON object");
   if (!reply.value("ok", false)) {
     const nlohmann::json error = reply.value("error", nlohmann::json::object());
     throw DaemonRefusal(error.value("code", "unknown"), error.value("message", "refused"));

@@ -8,6 +8,7 @@
 #pragma once
 
 #include <string>
+#include <string_view>
 
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
@@ -20,23 +21,28 @@ struct DaemonRefusal : std::invalid_argument {
   std::string code;
 };
 
+// One connection to quadcrld or soiamd. Not thread-safe.
 class DaemonConnection {
  public:
-  // Throws std::runtime_error naming the socket when no daemon answers there.
-  explicit DaemonConnection(const std::string& socket_path);
+  // Throws std::runtime_error naming the daemon and the socket when nothing answers there
+  // (`socket_variable`: the environment variable that names another socket).
+  explicit DaemonConnection(const std::string& socket_path, std::string daemon = "quadcrld",
+                            const std::string& socket_variable = "QUADCRL_SOCKET");
   ~DaemonConnection();
   DaemonConnection(const DaemonConnection&) = delete;
   DaemonConnection& operator=(const DaemonConnection&) = delete;
 
   // Sends one request ("v" is added) and returns the reply; throws DaemonRefusal.
   nlohmann::json request(nlohmann::json request);
+  // Sends one ready request line (newline included) and returns the reply; throws DaemonRefusal.
+  nlohmann::json request_line(std::string_view line);
   // The next line the daemon sends (after watch); throws DaemonRefusal or std::runtime_error
   // when the daemon closes the connection.
   nlohmann::json next();
 
  private:
   int fd_ = -1;
-  std::string socket_path_, buffer_;
+  std::string socket_path_, daemon_, buffer_;
 };
 
 void add_client_commands(CLI::App& app);

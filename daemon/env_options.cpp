@@ -14,6 +14,11 @@ sim::EnvOptions EnvCliOptions::to_env_options() const {
     o.start_x_m = start_m[0];
     o.start_y_m = start_m[1];
   }
+  o.altitude_m = altitude_m;
+  o.sensing.position_sigma_m = estimate_error_m;
+  o.sensing.position_smoothing_s = estimate_smoothing_s;
+  o.sensing.velocity_sigma_mps = velocity_noise_mps;
+  o.sensing.latency_s = latency_s;
   o.physics = sim::parse_physics_backend(physics);
   return o;
 }

@@ -21,6 +21,10 @@ struct EnvCliOptions {
   double gusts_n = 0.0;
   double actuator_noise = 0.0;
   std::vector<double> start_m;  // X,Y
+  double altitude_m = 5.1;  double estimate_error_m = 0.0;  // sim::SensingConfig
+  double estimate_smoothing_s = 0.0;
+  double velocity_noise_mps = 0.0;
+  double latency_s = 0.0;
   std::string physics = "ode";
 
   sim::EnvOptions to_env_options() const;
@@ -34,10 +38,16 @@ void visit_env_fields(Options& o, Visitor& v, const std::vector<std::string>& ta
   v.number("gusts", o.gusts_n, 0.0, 100.0, "Gust force σ per horizontal axis (N, Ornstein-Uhlenbeck, τ = 1 s)");
   v.number("actuator_noise", o.actuator_noise, 0.0, 0.99, "Relative σ of the motor commands");
   v.numbers("start", o.start_m, 2, -100.0, 100.0, "Start position X,Y (m) relative to the target");
+  v.number("altitude", o.altitude_m, 0.2, 100.0, "Target altitude above the ground (m); the quadcopter starts there");
+  v.number("estimate_error", o.estimate_error_m, 0.0, 10.0, "σ of the position estimate's slowly wandering error (m; OU, τ = 1 s)");
+  v.number("estimate_smoothing", o.estimate_smoothing_s, 0.0, 10.0, "Low-pass time constant of that error (s; an EKF's smoothing)");
+  v.number("velocity_noise", o.velocity_noise_mps, 0.0, 10.0, "σ of white noise on the velocity estimate (m/s)");
+  v.number("latency", o.latency_s, 0.0, 2.0, "Age of the state estimate when the command goes out (s)");
   v.choice("physics", o.physics, {"ode", "cvode"}, "Physics (cvode: the reference model; hover only)");
 }
 
-// Adds --task (one of `tasks`), --seconds, --wind, --gusts, --actuator-noise, --start, --physics.
+// Adds --task (one of `tasks`), --seconds, --wind, --gusts, --actuator-noise, --start, --altitude,
+// --estimate-error, --estimate-smoothing, --velocity-noise, --latency, --physics.
 void add_env_options(CLI::App& command, EnvCliOptions& options, const std::vector<std::string>& tasks);
 
 }  // namespace quadcrl::daemon

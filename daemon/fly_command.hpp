@@ -15,7 +15,11 @@ namespace quadcrl::daemon {
 
 struct FlyOptions {
   EnvCliOptions env;
-  std::string controller = "pid";  // none | pid | onboard | policy:CHECKPOINT
+  std::string controller = "pid";  // none | pid | onboard | policy:CHECKPOINT | soiam | soiam:MEMORY | pilot
+  bool learn_online = false;       // soiam: the scripted pilot teaches while flying
+  std::string soiam_socket;
+  std::string save_memory;         // soiam:MEMORY with learn_online: the adapted memory
+  std::string waypoints;           // CSV file
   std::uint64_t seed = 1;
   bool json = false;
   std::string trajectory_csv;

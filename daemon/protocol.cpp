@@ -50,6 +50,14 @@ void refuse_unknown_fields(const nlohmann::json& request, Command command) {
   }
 }
 
+std::string socket_path_of(const char* variable, const std::string& daemon) {
+  if (const char* s = std::getenv(variable); s && *s) return s;
+  if (const char* d = std::getenv("RUNTIME_DIRECTORY"); d && *d) return std::string(d) + "/" + daemon + ".sock";
+  if (::geteuid() == 0) return "/run/" + daemon + "/" + daemon + ".sock";
+  if (const char* x = std::getenv("XDG_RUNTIME_DIR"); x && *x) return std::string(x) + "/" + daemon + ".sock";
+  return "/tmp/" + daemon + "-" + std::to_string(::geteuid()) + ".sock";
+}
+
 }  // namespace
 
 bool is_job_id(std::string_view id) {
@@ -57,12 +65,17 @@ bool is_job_id(std::string_view id) {
          id.find_first_not_of("abcdefghijklmnopqrstuvwxyz0123456789-") == std::string_view::npos;
 }
 
-Request parse_request(std::string_view line) {
-  if (line.size() > kMaxLineBytes) throw ProtocolError("line_too_long", "a request line is at most 65536 bytes");
-  const nlohmann::json request = nlohmann::json::parse(line, nullptr, false);
+nlohmann::json parse_request_object(std::string_view line, std::size_t max_bytes) {
+  if (line.size() > max_bytes) throw ProtocolError("line_too_long", "a request line is at most " + std::to_string(max_bytes) + " bytes");
+  nlohmann::json request = nlohmann::json::parse(line, nullptr, false);
   if (request.is_discarded()) throw ProtocolError("bad_json", "the request is not valid JSON");
   if (!request.is_object()) throw ProtocolError("bad_request", "the request must be a JSON object");
   check_version(request);
+  return request;
+}
+
+Request parse_request(std::string_view line) {
+  const nlohmann::json request = parse_request_object(line, kMaxLineBytes);
   Request r;
   r.command = parse_command(request);
   refuse_unknown_fields(request, r.command);
@@ -96,12 +109,16 @@ Request parse_request(std::string_view line) {
   return r;
 }
 
-std::string default_socket_path() {
-  if (const char* s = std::getenv("QUADCRL_SOCKET"); s && *s) return s;
-  if (const char* d = std::getenv("RUNTIME_DIRECTORY"); d && *d) return std::string(d) + "/quadcrld.sock";
-  if (::geteuid() == 0) return "/run/quadcrld/quadcrld.sock";
-  if (const char* x = std::getenv("XDG_RUNTIME_DIR"); x && *x) return std::string(x) + "/quadcrld.sock";
-  return "/tmp/quadcrld-" + std::to_string(::geteuid()) + ".sock";
+std::string default_socket_path() { return socket_path_of("QUADCRL_SOCKET", "quadcrld"); }
+
+std::string default_soiam_socket_path() { return socket_path_of("SOIAMD_SOCKET", "soiamd"); }
+
+std::string default_state_dir(const std::string& daemon) {
+  if (const char* d = std::getenv("STATE_DIRECTORY"); d && *d) return d;
+  if (::geteuid() == 0) return "/var/lib/" + daemon;
+  if (const char* x = std::getenv("XDG_STATE_HOME"); x && *x) return std::string(x) + "/" + daemon;
+  if (const char* h = std::getenv("HOME"); h && *h) return std::string(h) + "/.local/state/" + daemon;
+  return "";
 }
 
 std::string ok_line(nlohmann::json body) {

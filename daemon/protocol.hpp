@@ -36,6 +36,10 @@ struct Request {
 
 // Throws ProtocolError: bad_json, bad_request, unsupported_version, unknown_command, bad_field.
 Request parse_request(std::string_view line);
+// What every request of quadcrld and soiamd is: a line of at most `max_bytes` holding a JSON
+// object with "v": 1. Throws ProtocolError: line_too_long, bad_json, bad_request,
+// unsupported_version.
+nlohmann::json parse_request_object(std::string_view line, std::size_t max_bytes);
 
 bool is_job_id(std::string_view id);
 
@@ -43,6 +47,13 @@ bool is_job_id(std::string_view id);
 // (systemd), else /run/quadcrld/quadcrld.sock for root and $XDG_RUNTIME_DIR/quadcrld.sock
 // (or /tmp/quadcrld-<uid>.sock) for anyone else.
 std::string default_socket_path();  // "job-" and 1–32 characters of [a-z0-9-]
+// The same for soiamd: $SOIAMD_SOCKET, else $RUNTIME_DIRECTORY/soiamd.sock, else
+// /run/soiamd/soiamd.sock for root and $XDG_RUNTIME_DIR/soiamd.sock (or
+// /tmp/soiamd-<uid>.sock) for anyone else.
+std::string default_soiam_socket_path();
+// A daemon's state directory: $STATE_DIRECTORY (systemd), else /var/lib/<daemon> for root,
+// $XDG_STATE_HOME/<daemon> or ~/.local/state/<daemon> for anyone else; empty without HOME.
+std::string default_state_dir(const std::string& daemon);
 
 // One reply line each, newline included.
 std::string ok_line(nlohmann::json body = nlohmann::json::object());

@@ -11,8 +11,11 @@
 #include <CLI/CLI.hpp>
 
 #include "daemon/client_commands.hpp"
+#include "daemon/demo_command.hpp"
 #include "daemon/eval_command.hpp"
 #include "daemon/fly_command.hpp"
+#include "daemon/soiam_client.hpp"
+#include "daemon/soiam_learn_command.hpp"
 #include "daemon/train_command.hpp"
 
 int main(int argc, char** argv) {
@@ -22,6 +25,8 @@ int main(int argc, char** argv) {
   quadcrl::daemon::add_train_command(app);
   quadcrl::daemon::add_eval_command(app);
   quadcrl::daemon::add_client_commands(app);
+  quadcrl::daemon::add_soiam_learn_command(quadcrl::daemon::add_soiam_commands(app));
+  quadcrl::daemon::add_demo_command(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::RuntimeError& e) {  // a command's own exit code (watch: the job failed)

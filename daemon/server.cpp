@@ -1,13 +1,9 @@
 #include "daemon/server.hpp"
 
 #include <fcntl.h>
-#include <grp.h>
 #include <poll.h>
 #include <signal.h>
 #include <sys/signalfd.h>
-#include <sys/socket.h>
-#include <sys/stat.h>
-#include <sys/un.h>
 #include <sys/wait.h>
 #include <systemd/sd-daemon.h>
 #include <unistd.h>
@@ -29,66 +25,10 @@ namespace quadcrl::daemon {
 
 namespace {
 
-constexpr std::size_t kMaxOutputBytes = 4 << 20;  // a client reading slower than this is dropped
 constexpr int kTickMs = 200;
 constexpr double kStopTimeoutS = 120.0;
 
 double now_unix() { return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count(); }
-double monotonic_s() { return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count(); }
-
-[[noreturn]] void throw_errno(const std::string& what) { throw std::system_error(errno, std::generic_category(), what); }
-
-sockaddr_un socket_address(const std::string& path) {
-  sockaddr_un a{};
-  a.sun_family = AF_UNIX;
-  if (path.empty() || path.size() >= sizeof a.sun_path) throw std::invalid_argument("socket path '" + path + "' is empty or too long");
-  path.copy(a.sun_path, path.size());
-  return a;
-}
-
-// A socket file left by a daemon that died is replaced; one that answers is refused.
-void remove_stale_socket(const std::string& path) {
-  struct stat st {};
-  if (::lstat(path.c_str(), &st) != 0) return;
-  if (!S_ISSOCK(st.st_mode)) throw std::runtime_error(path + " exists and is not a socket");
-  const int probe = ::socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);
-  const sockaddr_un a = socket_address(path);
-  const bool answered = ::connect(probe, reinterpret_cast<const sockaddr*>(&a), sizeof a) == 0;
-  ::close(probe);
-  if (answered) throw std::runtime_error("another quadcrld is listening on " + path);
-  ::unlink(path.c_str());
-}
-
-int create_listen_socket(const std::string& path) {
-  const sockaddr_un a = socket_address(path);
-  std::filesystem::create_directories(std::filesystem::path(path).parent_path());
-  remove_stale_socket(path);
-  const int fd = ::socket(AF_UNIX, SOCK_STREAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0);
-  if (fd < 0) throw_errno("socket");
-  const mode_t old_mask = ::umask(0117);  // created 0660, no window with wider permissions
-  const int bound = ::bind(fd, reinterpret_cast<const sockaddr*>(&a), sizeof a);
-  ::umask(old_mask);
-  if (bound != 0 || ::listen(fd, 64) != 0) {
-    const int e = errno;
-    ::close(fd);
-    throw std::system_error(e, std::generic_category(), "listen on " + path);
-  }
-  return fd;
-}
-
-int create_signal_fd() {
-  sigset_t set;
-  sigemptyset(&set);
-  for (int s : {SIGCHLD, SIGTERM, SIGINT, SIGHUP}) sigaddset(&set, s);
-  // SIGUSR1 is blocked too (and never read): job processes inherit the mask, so a checkpoint
-  // request that reaches one before its handler is installed waits instead of killing it.
-  sigset_t blocked = set;
-  sigaddset(&blocked, SIGUSR1);
-  if (sigprocmask(SIG_BLOCK, &blocked, nullptr) != 0) throw_errno("sigprocmask");
-  const int fd = ::signalfd(-1, &set, SFD_NONBLOCK | SFD_CLOEXEC);
-  if (fd < 0) throw_errno("signalfd");
-  return fd;
-}
 
 int job_workers(const JobSpec& s) { return s.mode == "serial" ? 1 : s.workers; }
 
@@ -136,15 +76,6 @@ void DaemonConfig::validate() const {
   if (state_dir.empty()) throw std::invalid_argument("no state directory (--state-dir, or STATE_DIRECTORY from systemd)");
 }
 
-struct Server::Client {
-  int fd = -1;
-  uid_t uid = 0;
-  std::string in, out;
-  double last_active = 0;
-  std::string watching;  // job id, or empty
-  bool close_after_flush = false;
-};
-
 struct Server::RunningJob {
   pid_t pid = 0;
   int report_fd = -1;  // the read end of the job process's report pipe
@@ -160,31 +91,20 @@ Server::Server(const DaemonConfig& config, Log& log, int listen_fd, std::functio
       state_dir_(config.state_dir),
       table_((std::filesystem::create_directories(state_dir_ / "jobs"), state_dir_ / "jobs.json")) {
   if (config_.max_workers == 0) config_.max_workers = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-  if (!config_.group.empty()) {
-    const group* g = ::getgrnam(config_.group.c_str());
-    if (!g) throw std::invalid_argument("group '" + config_.group + "' does not exist");
-    allowed_gid_ = g->gr_gid;
-  }
-  signal_fd_ = create_signal_fd();
+  // SIGUSR1 is blocked too (and never read): job processes inherit the mask, so a checkpoint
+  // request that reaches one before its handler is installed waits instead of killing it.
+  signal_fd_ = create_signal_fd({SIGCHLD, SIGTERM, SIGINT, SIGHUP}, {SIGUSR1});
   last_checkpoint_request_ = monotonic_s();
-  ::signal(SIGPIPE, SIG_IGN);
   recover_jobs();
-  if (listen_fd >= 0) {
-    listen_fd_ = listen_fd;
-    ::fcntl(listen_fd_, F_SETFL, ::fcntl(listen_fd_, F_GETFL) | O_NONBLOCK);
-  } else {
-    listen_fd_ = create_listen_socket(config_.socket_path);
-    own_socket_ = true;
-  }
-  log_.info("listening on " + (own_socket_ ? config_.socket_path : std::string("the socket passed by systemd")) +
+  const LineServerConfig lines{"quadcrld", config_.socket_path, config_.group, config_.max_clients, config_.idle_timeout_s, kMaxLineBytes};
+  lines_ = std::make_unique<LineServer>(lines, log_, listen_fd, [this](Client& c, const std::string& line) { return handle(c, line); });
+  log_.info("listening on " + (lines_->owns_socket_file() ? config_.socket_path : std::string("the socket passed by systemd")) +
             "; state in " + state_dir_.string() + "; up to " + std::to_string(config_.max_jobs) + " jobs and " +
             std::to_string(config_.max_workers) + " workers");
 }
 
 Server::~Server() {
-  for (auto& [fd, c] : clients_) ::close(fd);
-  if (listen_fd_ >= 0) ::close(listen_fd_);
-  if (own_socket_) ::unlink(config_.socket_path.c_str());
+  lines_.reset();
   if (signal_fd_ >= 0) ::close(signal_fd_);
 }
 
@@ -195,6 +115,7 @@ void Server::reconfigure(const DaemonConfig& c) {
   config_.checkpoint_seconds = c.checkpoint_seconds;
   config_.max_clients = c.max_clients;
   config_.idle_timeout_s = c.idle_timeout_s;
+  lines_->set_limits(c.max_clients, c.idle_timeout_s);
   log_.info("configuration reloaded: up to " + std::to_string(config_.max_jobs) + " jobs and " +
             std::to_string(config_.max_workers) + " workers");
 }
@@ -203,18 +124,9 @@ void Server::run() {
   start_queued_jobs();
   sd_notify(0, "READY=1\nSTATUS=serving");
   while (!stopping_) {
-    std::vector<pollfd> fds{{signal_fd_, POLLIN, 0}, {listen_fd_, POLLIN, 0}};
-    for (auto& [fd, c] : clients_) fds.push_back({fd, static_cast<short>(POLLIN | (c->out.empty() ? 0 : POLLOUT)), 0});
-    if (::poll(fds.data(), fds.size(), kTickMs) < 0 && errno != EINTR) throw_errno("poll");
-    if (fds[0].revents) handle_signals();
-    if (fds[1].revents & POLLIN) accept_clients();
-    for (std::size_t k = 2; k < fds.size(); ++k) {
-      const auto it = clients_.find(fds[k].fd);
-      if (it == clients_.end()) continue;
-      Client& c = *it->second;
-      if (fds[k].revents & (POLLIN | POLLHUP | POLLERR)) read_client(c);
-      if (clients_.count(fds[k].fd) && (fds[k].revents & POLLOUT)) write_client(c);
-    }
+    pollfd signals{signal_fd_, POLLIN, 0};
+    lines_->serve({&signals, 1}, kTickMs);
+    if (signals.revents) handle_signals();
     tick();
   }
   sd_notify(0, "STOPPING=1\nSTATUS=stopping: checkpointing the running jobs");
@@ -223,104 +135,8 @@ void Server::run() {
   log_.info("stopped");
 }
 
-void Server::accept_clients() {
-  for (;;) {
-    const int fd = ::accept4(listen_fd_, nullptr, nullptr, SOCK_NONBLOCK | SOCK_CLOEXEC);
-    if (fd < 0) return;  // EAGAIN: no more
-    uid_t uid = 0;
-    if (!peer_allowed(fd, uid)) {
-      log_.warning("refused a client of uid " + std::to_string(uid) + " (not the daemon's user, root or the allowed group)");
-      const std::string line = error_line("forbidden", "this user may not use quadcrld");
-      [[maybe_unused]] const ssize_t n = ::send(fd, line.data(), line.size(), MSG_NOSIGNAL);
-      ::close(fd);
-      continue;
-    }
-    if (static_cast<int>(clients_.size()) >= config_.max_clients) {
-      const std::string line = error_line("busy", "too many clients; try again later");
-      [[maybe_unused]] const ssize_t n = ::send(fd, line.data(), line.size(), MSG_NOSIGNAL);
-      ::close(fd);
-      continue;
-    }
-    auto c = std::make_unique<Client>();
-    c->fd = fd;
-    c->uid = uid;
-    c->last_active = monotonic_s();
-    clients_[fd] = std::move(c);
-  }
-}
-
-bool Server::peer_allowed(int fd, uid_t& uid) const {
-  ucred peer{};
-  socklen_t size = sizeof peer;
-  if (::getsockopt(fd, SOL_SOCKET, SO_PEERCRED, &peer, &size) != 0) return false;
-  uid = peer.uid;
-  return peer.uid == ::geteuid() || peer.uid == 0 || (allowed_gid_ != static_cast<gid_t>(-1) && peer.gid == allowed_gid_);
-}
-
-void Server::read_client(Client& c) {
-  char buffer[16384];
-  for (;;) {
-    const ssize_t n = ::recv(c.fd, buffer, sizeof buffer, 0);
-    if (n == 0 || (n < 0 && errno != EAGAIN && errno != EINTR)) {
-      ::close(c.fd);
-      clients_.erase(c.fd);
-      return;
-    }
-    if (n < 0) break;
-    if (c.close_after_flush) continue;  // discard what follows a refused line
-    c.in.append(buffer, static_cast<std::size_t>(n));
-    c.last_active = monotonic_s();
-    for (std::size_t end; !c.close_after_flush && (end = c.in.find('\n')) != std::string::npos;) {
-      const std::string line = c.in.substr(0, end);
-      c.in.erase(0, end + 1);
-      handle_line(c, line);
-    }
-    if (c.in.size() > kMaxLineBytes) {
-      send(c, error_line("line_too_long", "a request line is at most 65536 bytes; closing the connection"));
-      c.in.clear();
-      c.close_after_flush = true;
-    }
-  }
-  write_client(c);
-}
-
-void Server::write_client(Client& c) {
-  while (!c.out.empty()) {
-    const ssize_t n = ::send(c.fd, c.out.data(), c.out.size(), MSG_NOSIGNAL);
-    if (n < 0 && (errno == EAGAIN || errno == EINTR)) return;
-    if (n <= 0) break;
-    c.out.erase(0, static_cast<std::size_t>(n));
-  }
-  if (c.out.empty() && !c.close_after_flush) return;
-  ::close(c.fd);
-  clients_.erase(c.fd);
-}
-
-void Server::send(Client& c, const std::string& line) {
-  if (c.out.size() + line.size() > kMaxOutputBytes) {
-    log_.warning("dropped a client that reads too slowly (" + std::to_string(c.out.size()) + " bytes unread)");
-    c.out.clear();
-    c.close_after_flush = true;
-    return;
-  }
-  c.out += line;
-}
-
-void Server::handle_line(Client& c, const std::string& line) {
-  if (line.find_first_not_of(" \t\r") == std::string::npos) return;
-  try {
-    const Request r = parse_request(line);
-    const nlohmann::json reply = handle(c, r);
-    if (!reply.is_null()) send(c, ok_line(reply));
-  } catch (const ProtocolError& e) {
-    send(c, error_line(e.code, e.what()));
-  } catch (const std::exception& e) {
-    log_.error(std::string("request failed: ") + e.what());
-    send(c, error_line("internal", e.what()));
-  }
-}
-
-nlohmann::json Server::handle(Client& c, const Request& r) {
+nlohmann::json Server::handle(Client& c, const std::string& line) {
+  const Request r = parse_request(line);
   switch (r.command) {
     case Command::kSubmit: return submit(r.spec);
     case Command::kStatus: return r.job.empty() ? list() : status(r.job);
@@ -433,20 +249,20 @@ void Server::watch(Client& c, const std::string& id) {
   const JobRecord& j = existing_job(id);
   nlohmann::json first = progress_of(j);
   first["event"] = "watching";
-  send(c, ok_line(first));
+  lines_->send(c, ok_line(first));
   if (is_final(j.state)) {
-    send(c, ok_line({{"event", "end"}, {"job", id}, {"state", to_string(j.state)}, {"error", j.error}}));
+    lines_->send(c, ok_line({{"event", "end"}, {"job", id}, {"state", to_string(j.state)}, {"error", j.error}}));
     return;
   }
-  c.watching = id;
+  c.following = id;
 }
 
 void Server::notify_watchers(const JobRecord& job, const std::string& line) {
   const bool end = is_final(job.state);
-  for (auto& [fd, c] : clients_) {
-    if (c->watching != job.id) continue;
-    send(*c, line);
-    if (end) c->watching.clear();
+  for (auto& [fd, c] : lines_->clients()) {
+    if (c->following != job.id) continue;
+    lines_->send(*c, line);
+    if (end) c->following.clear();
   }
 }
 
@@ -479,13 +295,6 @@ void Server::tick() {
   if (config_.checkpoint_seconds > 0 && now - last_checkpoint_request_ >= config_.checkpoint_seconds) {
     for (auto& [id, running] : running_) ::kill(running->pid, SIGUSR1);
     last_checkpoint_request_ = now;
-  }
-  std::vector<int> idle;
-  for (auto& [fd, c] : clients_)
-    if (c->watching.empty() && c->out.empty() && now - c->last_active > config_.idle_timeout_s) idle.push_back(fd);
-  for (int fd : idle) {
-    ::close(fd);
-    clients_.erase(fd);
   }
   start_queued_jobs();
 }

@@ -1,5 +1,5 @@
-// quadcrld's server: one thread, one poll() loop over the control socket, its clients, a
-// signalfd (SIGCHLD, SIGTERM, SIGINT, SIGHUP) and a 200-ms tick. It owns the job table,
+// quadcrld's server: one thread, one poll() loop (daemon/line_server.hpp) over the control
+// socket, its clients, a signalfd (SIGCHLD, SIGTERM, SIGINT, SIGHUP) and a 200-ms tick. It owns the job table,
 // starts queued jobs as job processes (daemon/job_process.hpp) within the configured limits,
 // follows their metrics.csv for status and watch, and turns their exits into job states.
 // Nothing in the loop blocks: clients are non-blocking with bounded buffers.
@@ -15,6 +15,7 @@
 #include <string>
 
 #include "daemon/job_table.hpp"
+#include "daemon/line_server.hpp"
 #include "daemon/log.hpp"
 #include "daemon/protocol.hpp"
 
@@ -50,14 +51,10 @@ class Server {
   void reconfigure(const DaemonConfig& config);
 
  private:
-  struct Client;
+  using Client = LineServer::Client;
   struct RunningJob;
 
-  void accept_clients();
-  void read_client(Client& c);
-  void write_client(Client& c);
-  void handle_line(Client& c, const std::string& line);
-  nlohmann::json handle(Client& c, const Request& r);
+  nlohmann::json handle(Client& c, const std::string& line);
   nlohmann::json submit(const JobSpec& spec);
   nlohmann::json status(const std::string& id);
   nlohmann::json list();
@@ -65,7 +62,6 @@ class Server {
   nlohmann::json metrics(const std::string& id, int rows);
   nlohmann::json checkpoint(const std::string& id);
   void watch(Client& c, const std::string& id);
-  void send(Client& c, const std::string& line);
 
   void handle_signals();
   void reload();
@@ -81,19 +77,15 @@ class Server {
   void save_table();
   JobRecord& existing_job(const std::string& id);
   std::filesystem::path job_dir(const JobRecord& job) const;
-  bool peer_allowed(int fd, uid_t& uid) const;
 
   DaemonConfig config_;
   Log& log_;
   std::function<DaemonConfig()> reload_;
   std::filesystem::path state_dir_;
   JobTable table_;
-  int listen_fd_ = -1;
-  bool own_socket_ = false;
   int signal_fd_ = -1;
+  std::unique_ptr<LineServer> lines_;  // created after the jobs are recovered
   bool stopping_ = false;
-  gid_t allowed_gid_ = static_cast<gid_t>(-1);
-  std::map<int, std::unique_ptr<Client>> clients_;
   std::map<std::string, std::unique_ptr<RunningJob>> running_;  // by job id
   double last_checkpoint_request_ = 0;
 };

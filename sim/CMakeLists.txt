@@ -10,9 +10,13 @@ add_library(quadcrl_sim
   quad_task.cpp
   baseline_controllers.cpp
   cartpole.cpp
+  csv.cpp
   env_factory.cpp
   flight_metrics.cpp
   flight_runner.cpp
+  scripted_pilot.cpp
+  waypoints.cpp
+  joystick.cpp
 )
 target_include_directories(quadcrl_sim PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(quadcrl_sim

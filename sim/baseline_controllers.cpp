@@ -3,6 +3,9 @@
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
+#include <vector>
+
+#include "sim/csv.hpp"
 
 namespace quadcrl::sim {
 
@@ -49,11 +52,26 @@ void OnboardHover::act(std::span<const double> o, std::span<double> action) {
   }
 }
 
+PositionPidGains parse_pid_gains(const std::string& text) {
+  std::vector<double> v;
+  for (const std::string& field : split_fields(text)) {
+    v.push_back(parse_finite(field, "pid gain"));
+    if (v.back() < 0 || v.back() > 1000) throw std::invalid_argument("pid gains '" + text + "': each of KP,KI,KD must be in [0, 1000]");
+  }
+  if (v.size() != 3) throw std::invalid_argument("pid gains '" + text + "': expected KP,KI,KD");
+  PositionPidGains g;
+  g.kp_per_s2 = v[0];
+  g.ki_per_s3 = v[1];
+  g.kd_per_s = v[2];
+  return g;
+}
+
 std::unique_ptr<Controller> make_baseline_controller(const std::string& name, double control_period_s) {
   if (name == "none") return std::make_unique<NoController>();
   if (name == "pid") return std::make_unique<PositionPid>(control_period_s);
+  if (name.rfind("pid:", 0) == 0) return std::make_unique<PositionPid>(control_period_s, parse_pid_gains(name.substr(4)));
   if (name == "onboard") return std::make_unique<OnboardHover>(control_period_s);
-  throw std::invalid_argument("unknown controller '" + name + "' (expected none, pid or onboard)");
+  throw std::invalid_argument("unknown controller '" + name + "' (expected none, pid, pid:KP,KI,KD or onboard)");
 }
 
 }  // namespace quadcrl::sim

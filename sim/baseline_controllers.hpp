@@ -67,7 +67,9 @@ class OnboardHover final : public Controller {
   double integral_[2] = {0.0, 0.0};
 };
 
-// "none" | "pid" | "onboard"; throws std::invalid_argument listing them otherwise.
+// "KP,KI,KD"; throws std::invalid_argument unless three numbers in [0, 1000].
+PositionPidGains parse_pid_gains(const std::string& text);
+// "none" | "pid" | "pid:KP,KI,KD" | "onboard"; throws std::invalid_argument listing them otherwise.
 std::unique_ptr<Controller> make_baseline_controller(const std::string& name, double control_period_s);
 
 }  // namespace quadcrl::sim

@@ -17,9 +17,11 @@ TaskConfig quad_task_config(const std::string& task, const EnvOptions& o) {
   c.episode_s = o.episode_s;
   c.start_x_m = o.start_x_m;
   c.start_y_m = o.start_y_m;
+  c.controller.target_altitude_m = o.altitude_m;
   c.disturbance.wind_force_n = o.wind_force_n;
   c.disturbance.gust_sigma_n = o.gust_sigma_n;
   c.disturbance.actuator_noise = o.actuator_noise;
+  c.sensing = o.sensing;
   c.validate();
   return c;
 }

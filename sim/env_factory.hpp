@@ -15,8 +15,10 @@ struct EnvOptions {
   Eigen::Vector3d wind_force_n = Eigen::Vector3d::Zero();
   double gust_sigma_n = 0.0;
   double actuator_noise = 0.0;
+  SensingConfig sensing;    // quadcopter tasks: the state estimate the controller sees
   double episode_s = 40.0;  // quadcopter tasks
   double start_x_m = 0.0, start_y_m = 0.0;
+  double altitude_m = 5.1;  // quadcopter tasks: the target altitude above the ground
   PhysicsBackend physics = PhysicsBackend::kOde;
 };
 

@@ -47,13 +47,14 @@ double max_task_acceleration_mps2(const QuadParams& params) {
 }
 
 FlightController::FlightController(const QuadParams& params, const FlightControllerConfig& config)
-    : params_(params), config_(config), rotors_(params), heading_rad_(config.heading_rad) {
+    : params_(params), config_(config), rotors_(params), heading_rad_(config.heading_rad), target_altitude_m_(config.target_altitude_m) {
   params.validate();
   config.validate();
 }
 
 void FlightController::reset() {
   heading_rad_ = config_.heading_rad;
+  target_altitude_m_ = config_.target_altitude_m;
   altitude_integral_ = 0.0;
   filtered_roll_rad_ = 0.0;
   filtered_pitch_rad_ = 0.0;
@@ -62,7 +63,7 @@ void FlightController::reset() {
 RotorSpeeds FlightController::motor_commands(const QuadState& state, const AccelCommand& command, double dt_s) {
   const EulerAngles euler = euler_from_rotation(state.attitude.toRotationMatrix());
 
-  const double z_error = -config_.target_altitude_m - state.position_m.z();
+  const double z_error = -target_altitude_m_ - state.position_m.z();
   const PidGains& g = config_.altitude;
   altitude_integral_ = std::clamp(altitude_integral_ + z_error * dt_s, -g.integral_limit, g.integral_limit);
   const double az_des = g.kp * z_error + g.ki * altitude_integral_ - g.kd * state.velocity_mps.z();

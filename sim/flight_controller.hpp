@@ -73,6 +73,8 @@ class FlightController {
   void reset();
   // Changes the heading that interface (a) holds (a yaw step).
   void set_heading(double heading_rad) { heading_rad_ = heading_rad; }
+  // Changes the altitude that interface (a) holds (a waypoint); reset() restores the config's.
+  void set_target_altitude(double altitude_m) { target_altitude_m_ = altitude_m; }
 
   RotorSpeeds motor_commands(const QuadState& state, const AccelCommand& command, double dt_s);
   RotorSpeeds motor_commands(const QuadState& state, const DroneCommand& command, double dt_s);
@@ -88,6 +90,7 @@ class FlightController {
   const FlightControllerConfig config_;
   const RotorModel rotors_;
   double heading_rad_;
+  double target_altitude_m_;
   double altitude_integral_ = 0.0;
   double filtered_roll_rad_ = 0.0;
   double filtered_pitch_rad_ = 0.0;

@@ -4,6 +4,7 @@
 //   σ_x, σ_y   = standard deviation of the position.
 #pragma once
 
+#include <array>
 #include <optional>
 #include <vector>
 
@@ -14,7 +15,8 @@ struct TrajectorySample {
   double time_s = 0.0;
   double x_m = 0.0, y_m = 0.0, altitude_m = 0.0;
   double roll_rad = 0.0, pitch_rad = 0.0, yaw_rad = 0.0;
-  double ax_cmd_mps2 = 0.0, ay_cmd_mps2 = 0.0;
+  double target_x_m = 0.0, target_y_m = 0.0, target_altitude_m = 0.0;  // world frame
+  std::array<double, 4> action{};  // the controller's action (the task's first action_size)
   double reward = 0.0;
 };
 

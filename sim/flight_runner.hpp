@@ -4,19 +4,23 @@
 #pragma once
 
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include "sim/controller.hpp"
 #include "sim/flight_metrics.hpp"
 #include "sim/quad_task.hpp"
+#include "sim/waypoints.hpp"
 
 namespace quadcrl::sim {
 
 struct Flight {
+  std::vector<std::string> action_names;  // of TrajectorySample::action, as many as the task has
   std::vector<TrajectorySample> samples;
   FlightMetrics metrics;
 };
 
-Flight fly(QuadTask& task, Controller& controller, std::uint64_t seed);
+// With `waypoints` the target follows them (positions stay relative to the current target).
+Flight fly(QuadTask& task, Controller& controller, std::uint64_t seed, WaypointFollower* waypoints = nullptr);
 
 }  // namespace quadcrl::sim

@@ -23,11 +23,18 @@ bool finite_nonnegative(double v) { return std::isfinite(v) && v >= 0.0; }
 EnvSpec make_spec(const TaskConfig& c) {
   EnvSpec spec;
   spec.name = task_name(c.kind);
-  spec.observation_size = c.kind == TaskKind::kHover ? 8 : 12;
-  spec.action_size = 2;
-  const double a_max = max_task_acceleration_mps2(c.quad);
-  spec.action_low = {-a_max, -a_max};
-  spec.action_high = {a_max, a_max};
+  const bool drone = c.command == CommandInterface::kDrone;
+  spec.observation_size = (c.kind == TaskKind::kHover ? 8 : 12) + (drone ? 3 : 0);
+  if (drone) {
+    spec.action_size = 4;
+    spec.action_low = {-1.0, -1.0, -1.0, -1.0};
+    spec.action_high = {1.0, 1.0, 1.0, 1.0};
+  } else {
+    spec.action_size = 2;
+    const double a_max = max_task_acceleration_mps2(c.quad);
+    spec.action_low = {-a_max, -a_max};
+    spec.action_high = {a_max, a_max};
+  }
   spec.control_period_s = 1.0 / c.control_rate_hz;
   spec.max_episode_steps = std::llround(c.episode_s * c.control_rate_hz);
   return spec;
@@ -87,6 +94,11 @@ void TaskConfig::validate() const {
   require(finite_nonnegative(crash_altitude_m), "crash_altitude_m must be finite and >= 0");
   require(max_tilt_rad > 0.0 && max_tilt_rad <= std::numbers::pi, "max_tilt_rad must be in (0, π]");
   require(std::isfinite(pole_min_top_height_m), "pole_min_top_height_m must be finite");
+  const SensingConfig& e = sensing;
+  require(finite_nonnegative(e.position_sigma_m) && finite_nonnegative(e.velocity_sigma_mps) && finite_nonnegative(e.position_smoothing_s) &&
+              std::isfinite(e.position_time_constant_s) && e.position_time_constant_s > 0.0,
+          "sensing: sigmas must be finite and >= 0, the time constant > 0");
+  require(finite_nonnegative(e.latency_s) && e.latency_s <= 2.0, "sensing.latency_s must be in [0, 2]");
   const InitialNoise& n = initial_noise;
   require(finite_nonnegative(n.position_m) && finite_nonnegative(n.velocity_mps) && finite_nonnegative(n.attitude_rad) &&
               finite_nonnegative(n.body_rate_radps) && finite_nonnegative(n.pole_tilt_rad),
@@ -106,7 +118,17 @@ QuadTask::QuadTask(const TaskConfig& config)
       ode_(dynamic_cast<OdeQuad*>(physics_.get())),
       controller_(config.quad, controller_config(config)),
       disturbance_(config.disturbance),
-      physics_dt_s_(1.0 / config.physics_rate_hz) {}
+      physics_dt_s_(1.0 / config.physics_rate_hz),
+      target_{config.target_x_m, config.target_y_m, config.controller.target_altitude_m},
+      latency_steps_(static_cast<int>(std::lround(config.sensing.latency_s * config.control_rate_hz))),
+      estimates_(static_cast<std::size_t>(latency_steps_ + 1) * spec_.observation_size) {}
+
+void QuadTask::set_target(double x_m, double y_m, double altitude_m) {
+  if (!std::isfinite(x_m) || !std::isfinite(y_m) || !std::isfinite(altitude_m) || altitude_m <= 0.0)
+    throw std::invalid_argument("QuadTask::set_target: the target must be finite and above the ground");
+  target_ = {x_m, y_m, altitude_m};
+  controller_.set_target_altitude(altitude_m);
+}
 
 void QuadTask::reset(std::uint64_t seed, std::span<double> observation) {
   if (static_cast<int>(observation.size()) != spec_.observation_size)
@@ -130,17 +152,27 @@ void QuadTask::reset(std::uint64_t seed, std::span<double> observation) {
   else physics_->reset(s);
 
   controller_.reset();
+  target_ = {config_.target_x_m, config_.target_y_m, config_.controller.target_altitude_m};
   elapsed_steps_ = 0;
   episode_diverged_ = false;
+  sensing_rng_.seed(seed ^ 0x73656e7365ULL);
+  for (int k = 0; k < 3; ++k) wander_m_[k] = config_.sensing.position_sigma_m * normal(sensing_rng_);
+  position_error_m_ = wander_m_;
+  estimates_taken_ = 0;
   write_observation(observation);
+  sense(observation, true);
 }
 
 StepResult QuadTask::step(std::span<const double> action, std::span<double> observation) {
   check_step_arguments(spec_, action, observation);
-  const AccelCommand command{std::clamp(action[0], spec_.action_low[0], spec_.action_high[0]),
-                             std::clamp(action[1], spec_.action_low[1], spec_.action_high[1])};
+  auto clipped = [&](int i) { return std::clamp(action[i], spec_.action_low[i], spec_.action_high[i]); };
+  const bool drone = config_.command == CommandInterface::kDrone;
+  const AccelCommand accel{clipped(0), clipped(1)};
+  const DroneCommand drone_command =
+      drone ? DroneCommand{clipped(0), clipped(1), clipped(2), clipped(3)} : DroneCommand{};
   for (int k = 0; k < config_.substeps_per_step() && !episode_diverged_; ++k) {
-    RotorSpeeds motors = controller_.motor_commands(physics_->state(), command, physics_dt_s_);
+    RotorSpeeds motors = drone ? controller_.motor_commands(physics_->state(), drone_command, physics_dt_s_)
+                               : controller_.motor_commands(physics_->state(), accel, physics_dt_s_);
     disturbance_.perturb(motors);
     physics_->step(motors, disturbance_.next_force(physics_dt_s_), physics_dt_s_);
     const QuadState& s = physics_->state();
@@ -157,6 +189,7 @@ StepResult QuadTask::step(std::span<const double> action, std::span<double> obse
   result.truncated = !result.terminated && elapsed_steps_ >= spec_.max_episode_steps;
   result.reward = reward(result.terminated);
   write_observation(observation);
+  sense(observation, true);
   return result;
 }
 
@@ -167,7 +200,7 @@ StepInfo QuadTask::classify() const {
   info.time_s = elapsed_steps_ * spec_.control_period_s;
   info.diverged = episode_diverged_;
   if (episode_diverged_) return info;
-  const double dx = s.position_m.x() - config_.target_x_m, dy = s.position_m.y() - config_.target_y_m;
+  const double dx = s.position_m.x() - target_.x_m, dy = s.position_m.y() - target_.y_m;
   info.left_area = std::abs(dx) > config_.area_half_width_m || std::abs(dy) > config_.area_half_width_m;
   // Tilt: angle between body z and world z.
   const double cos_tilt = (s.attitude * Eigen::Vector3d::UnitZ()).z();
@@ -182,31 +215,84 @@ double QuadTask::reward(bool terminal) const {
   const QuadState& s = physics_->state();
   const double speed2 = s.velocity_mps.head<2>().squaredNorm();
   if (hover) {
-    const double dx = s.position_m.x() - config_.target_x_m, dy = s.position_m.y() - config_.target_y_m;
+    const double dx = s.position_m.x() - target_.x_m, dy = s.position_m.y() - target_.y_m;
     return -(dx * dx + dy * dy + 0.01 * speed2);
   }
   const Eigen::Vector2d p = (ode_->pole_state().com_m - s.position_m).head<2>();
   return kPoleSurvivalBonus - (0.01 * p.squaredNorm() + 0.005 * speed2);
 }
 
+void QuadTask::observe(std::span<double> observation) {
+  if (static_cast<int>(observation.size()) != spec_.observation_size)
+    throw std::invalid_argument(spec_.name + ": observation buffer has the wrong size");
+  write_observation(observation);
+  sense(observation, false);
+}
+
+void QuadTask::sense(std::span<double> o, bool advance) {
+  const SensingConfig& c = config_.sensing;
+  if (!c.enabled()) return;
+  const bool drone = config_.command == CommandInterface::kDrone;
+  const std::size_t altitude = drone ? o.size() - 3 : 0;  // drone interface: altitude, climb rate
+  const std::size_t n = o.size(), slots = static_cast<std::size_t>(latency_steps_) + 1;
+  if (advance) {
+    std::normal_distribution<double> normal(0.0, 1.0);
+    if (estimates_taken_ > 0) {  // the OU error moves on by one control period, exactly
+      const double decay = std::exp(-spec_.control_period_s / c.position_time_constant_s);
+      const double smooth = 1 - std::exp(-spec_.control_period_s / c.position_smoothing_s);
+      for (int k = 0; k < 3; ++k) {
+        wander_m_[k] = decay * wander_m_[k] + c.position_sigma_m * std::sqrt(1 - decay * decay) * normal(sensing_rng_);
+        position_error_m_[k] += smooth * (wander_m_[k] - position_error_m_[k]);
+      }
+    }
+    double* e = &estimates_[(static_cast<std::size_t>(estimates_taken_) % slots) * n];
+    std::copy(o.begin(), o.end(), e);
+    e[0] += position_error_m_.x() + target_.x_m;
+    e[1] += position_error_m_.y() + target_.y_m;
+    e[4] += c.velocity_sigma_mps * normal(sensing_rng_);
+    e[5] += c.velocity_sigma_mps * normal(sensing_rng_);
+    if (drone) {
+      e[altitude] += position_error_m_.z() + target_.altitude_m;
+      e[altitude + 1] += c.velocity_sigma_mps * normal(sensing_rng_);
+    }
+    // Before the latency has passed, the first estimate is all there is.
+    if (estimates_taken_ == 0)
+      for (std::size_t slot = 1; slot < slots; ++slot) std::copy(e, e + n, &estimates_[slot * n]);
+    ++estimates_taken_;
+  }
+  // The oldest estimate in the ring is the one the latency lets through.
+  const double* old = &estimates_[(static_cast<std::size_t>(estimates_taken_) % slots) * n];
+  std::copy(old, old + n, o.begin());
+  o[0] -= target_.x_m;
+  o[1] -= target_.y_m;
+  if (drone) o[altitude] -= target_.altitude_m;
+}
+
 void QuadTask::write_observation(std::span<double> o) const {
   const QuadState& s = physics_->state();
   const EulerAngles e = euler_from_rotation(s.attitude.toRotationMatrix());
   const Eigen::Vector3d euler_rates = euler_rates_from_body_rates(e, s.body_rate_radps);
-  o[0] = s.position_m.x() - config_.target_x_m;
-  o[1] = s.position_m.y() - config_.target_y_m;
+  o[0] = s.position_m.x() - target_.x_m;
+  o[1] = s.position_m.y() - target_.y_m;
   o[2] = e.roll_rad;
   o[3] = e.pitch_rad;
   o[4] = s.velocity_mps.x();
   o[5] = s.velocity_mps.y();
   o[6] = euler_rates.x();
   o[7] = euler_rates.y();
-  if (config_.kind == TaskKind::kHover) return;
-  const PoleState p = ode_->pole_state();
-  o[8] = p.com_m.x() - s.position_m.x();
-  o[9] = p.com_m.y() - s.position_m.y();
-  o[10] = p.com_velocity_mps.x() - s.velocity_mps.x();
-  o[11] = p.com_velocity_mps.y() - s.velocity_mps.y();
+  std::size_t next = 8;
+  if (config_.kind != TaskKind::kHover) {
+    const PoleState p = ode_->pole_state();
+    o[8] = p.com_m.x() - s.position_m.x();
+    o[9] = p.com_m.y() - s.position_m.y();
+    o[10] = p.com_velocity_mps.x() - s.velocity_mps.x();
+    o[11] = p.com_velocity_mps.y() - s.velocity_mps.y();
+    next = 12;
+  }
+  if (config_.command != CommandInterface::kDrone) return;
+  o[next] = -s.position_m.z() - target_.altitude_m;
+  o[next + 1] = -s.velocity_mps.z();
+  o[next + 2] = wrap_angle(e.yaw_rad - config_.controller.heading_rad);
 }
 
 std::optional<PoleState> QuadTask::pole_state() const {

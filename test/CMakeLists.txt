@@ -18,9 +18,11 @@ set(QUADCRL_TEST_LIBS quadcrl_sim)
 quadcrl_test(sim_test
   allocation_counter.cpp
   sim/cartpole_test.cpp
+  sim/chapter3_sim_test.cpp
   sim/cvode_quad_test.cpp
   sim/disturbance_test.cpp
   sim/flight_metrics_test.cpp
+  sim/joystick_test.cpp
   sim/quad_physics_test.cpp
   sim/quad_state_test.cpp
   sim/quad_task_test.cpp
@@ -31,6 +33,7 @@ quadcrl_test(workers_test
   workers/job_runner_test.cpp
   workers/rollout_test.cpp
   workers/serial_trainer_test.cpp
+  workers/soiam_flight_test.cpp
   workers/sync_update_test.cpp
 )
 
@@ -39,9 +42,10 @@ quadcrl_test(client_test
   daemon/daemon_test.cpp
   daemon/fly_command_test.cpp
   daemon/protocol_test.cpp
+  daemon/soiamd_test.cpp
   daemon/train_command_test.cpp
 )
-add_dependencies(client_test quadcrl quadcrld)
+add_dependencies(client_test quadcrl quadcrld soiamd)
 
 if(QUADCRL_BUILD_BENCHMARKS)
   add_subdirectory(bench)

@@ -1,10 +1,13 @@
 add_library(quadcrl_workers
   async_worker.cpp
+  demo_recorder.cpp
+  demonstration.cpp
   evaluation.cpp
   job_runner.cpp
   policy_controller.cpp
   rollout.cpp
   serial_trainer.cpp
+  soiam_controller.cpp
   sync_worker.cpp
   training_run.cpp
   worker_process.cpp

@@ -1,7 +1,7 @@
 // quadcrld end to end, with the real daemon and job processes on a private socket and state
 // directory: jobs run and finish, hostile input is refused without harm, many clients are
 // served at once, killed workers and a killed daemon are recovered from, strangers are
-// refused, and the systemd units verify.
+// refused, and the systemd units (quadcrld's and soiamd's) verify.
 #include <fcntl.h>
 #include <poll.h>
 #include <signal.h>
@@ -30,6 +30,7 @@
 namespace {
 
 using quadcrl::test::children_of;
+using quadcrl::test::Connection;
 using quadcrl::test::file_text;
 
 namespace fs = std::filesystem;
@@ -38,109 +39,26 @@ using Clock = std::chrono::steady_clock;
 
 const std::string kQuadcrld = std::string(QUADCRL_BINARY_DIR) + "/daemon/quadcrld";
 
-class Connection {
- public:
-  explicit Connection(const std::string& socket) {
-    sockaddr_un a{};
-    a.sun_family = AF_UNIX;
-    socket.copy(a.sun_path, sizeof a.sun_path - 1);
-    fd_ = ::socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);
-    connected_ = ::connect(fd_, reinterpret_cast<const sockaddr*>(&a), sizeof a) == 0;
-  }
-  ~Connection() { ::close(fd_); }
-  bool connected() const { return connected_; }
-
-  bool send_raw(const std::string& bytes) {
-    for (std::size_t sent = 0; sent < bytes.size();) {
-      const ssize_t n = ::send(fd_, bytes.data() + sent, bytes.size() - sent, MSG_NOSIGNAL);
-      if (n <= 0) return false;
-      sent += static_cast<std::size_t>(n);
-    }
-    return true;
-  }
-
-  // The next line as JSON; a null json if the daemon closed the connection or was silent.
-  json reply(double timeout_s = 30) {
-    const auto deadline = Clock::now() + std::chrono::duration<double>(timeout_s);
-    std::size_t end;
-    while ((end = buffer_.find('\n')) == std::string::npos) {
-      pollfd p{fd_, POLLIN, 0};
-      if (Clock::now() > deadline || ::poll(&p, 1, 100) < 0) return nullptr;
-      if (!(p.revents & (POLLIN | POLLHUP))) continue;
-      char chunk[65536];
-      const ssize_t n = ::recv(fd_, chunk, sizeof chunk, 0);
-      if (n <= 0) return nullptr;
-      buffer_.append(chunk, static_cast<std::size_t>(n));
-    }
-    const std::string line = buffer_.substr(0, end);
-    buffer_.erase(0, end + 1);
-    return json::parse(line);
-  }
-
-  json request(json r) {
-    r["v"] = 1;
-    return send_raw(r.dump() + "\n") ? reply() : json(nullptr);
-  }
-
- private:
-  int fd_ = -1;
-  bool connected_ = false;
-  std::string buffer_;
-};
-
-class Daemon {
+class Daemon : public quadcrl::test::Process {
  public:
   explicit Daemon(const fs::path& dir, std::vector<std::string> options = {}) : dir_(dir), options_(std::move(options)) {
     start();
-  }
-  ~Daemon() {
-    if (pid_ > 0) stop();
   }
 
   void start() {
     fs::create_directories(dir_);
     std::vector<std::string> args = {kQuadcrld, "--socket", socket(), "--state-dir", (dir_ / "state").string(), "--max-workers", "4"};
     args.insert(args.end(), options_.begin(), options_.end());
-    pid_ = ::fork();
-    if (pid_ == 0) {
-      std::freopen((dir_ / "daemon.log").c_str(), "a", stderr);
-      std::vector<char*> argv;
-      for (std::string& a : args) argv.push_back(a.data());
-      argv.push_back(nullptr);
-      ::execv(kQuadcrld.c_str(), argv.data());
-      ::_exit(127);
-    }
-    const auto deadline = Clock::now() + std::chrono::seconds(20);
-    while (!Connection(socket()).connected() && Clock::now() < deadline)
-      std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  }
-  int stop() {
-    ::kill(pid_, SIGTERM);
-    return wait();
-  }
-  void signal(int sig) { ::kill(pid_, sig); }
-  pid_t pid() const { return pid_; }
-  void kill9() {
-    ::kill(pid_, SIGKILL);
-    wait();
-  }
-  int wait() {
-    int status = 0;
-    ::waitpid(pid_, &status, 0);
-    pid_ = 0;
-    return status;
+    Process::start(args, dir_ / "daemon.log");
+    quadcrl::test::wait_for_socket(socket(), 20);
   }
   std::string socket() const { return (dir_ / "sock").string(); }
   fs::path job_dir(const std::string& job) const { return dir_ / "state" / "jobs" / job; }
-  std::string log() const {
-    std::ifstream in(dir_ / "daemon.log");
-    return std::string(std::istreambuf_iterator<char>(in), {});
-  }
+  std::string log() const { return file_text(dir_ / "daemon.log"); }
 
  private:
   fs::path dir_;
   std::vector<std::string> options_;
-  pid_t pid_ = 0;
 };
 
 fs::path fresh_dir(const std::string& name) {
@@ -603,13 +521,16 @@ TEST(Daemon, SystemdUnitsVerify) {
   const fs::path dir = fresh_dir("units");
   fs::create_directories(dir);
   const fs::path source = fs::path(QUADCRL_SOURCE_DIR) / "daemon" / "systemd";
-  std::string service = file_text(source / "quadcrld.service");
-  service.replace(service.find("/usr/local/bin/quadcrld"), std::strlen("/usr/local/bin/quadcrld"), kQuadcrld);
-  std::ofstream(dir / "quadcrld.service") << service;
-  fs::copy_file(source / "quadcrld.socket", dir / "quadcrld.socket");
-  const std::string command = "systemd-analyze verify " + (dir / "quadcrld.service").string() + " " +
-                              (dir / "quadcrld.socket").string() + " > " + (dir / "out").string() + " 2>&1";
-  EXPECT_EQ(std::system(command.c_str()), 0) << file_text(dir / "out");
+  for (const std::string daemon : {"quadcrld", "soiamd"}) {
+    std::string service = file_text(source / (daemon + ".service"));
+    const std::string installed = "/usr/local/bin/" + daemon;
+    service.replace(service.find(installed), installed.size(), std::string(QUADCRL_BINARY_DIR) + "/daemon/" + daemon);
+    std::ofstream(dir / (daemon + ".service")) << service;
+    fs::copy_file(source / (daemon + ".socket"), dir / (daemon + ".socket"));
+    const std::string command = "systemd-analyze verify " + (dir / (daemon + ".service")).string() + " " +
+                                (dir / (daemon + ".socket")).string() + " > " + (dir / "out").string() + " 2>&1";
+    EXPECT_EQ(std::system(command.c_str()), 0) << daemon << ": " << file_text(dir / "out");
+  }
   fs::remove_all(dir);
 }
 

@@ -1,20 +1,135 @@
-// What the end-to-end tests of the binaries share: reading files and finding a process's
-// children (the workers of a job, to kill one).
+// What the end-to-end tests of the binaries share: a line-protocol connection, starting a
+// daemon, reading files and finding a process's children (the workers of a job, to kill one).
 #pragma once
 
+#include <poll.h>
+#include <signal.h>
+#include <sys/socket.h>
 #include <sys/types.h>
+#include <sys/un.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
+#include <chrono>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <thread>
 #include <vector>
+
+#include <nlohmann/json.hpp>
 
 namespace quadcrl::test {
 
 inline std::string file_text(const std::filesystem::path& p) {
   std::ifstream in(p);
   return std::string(std::istreambuf_iterator<char>(in), {});
+}
+
+class Connection {
+ public:
+  explicit Connection(const std::string& socket) {
+    sockaddr_un a{};
+    a.sun_family = AF_UNIX;
+    socket.copy(a.sun_path, sizeof a.sun_path - 1);
+    fd_ = ::socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);
+    connected_ = ::connect(fd_, reinterpret_cast<const sockaddr*>(&a), sizeof a) == 0;
+  }
+  ~Connection() { ::close(fd_); }
+  bool connected() const { return connected_; }
+
+  bool send_raw(const std::string& bytes) {
+    for (std::size_t sent = 0; sent < bytes.size();) {
+      const ssize_t n = ::send(fd_, bytes.data() + sent, bytes.size() - sent, MSG_NOSIGNAL);
+      if (n <= 0) return false;
+      sent += static_cast<std::size_t>(n);
+    }
+    return true;
+  }
+
+  // The next line as JSON; a null json if the daemon closed the connection or was silent.
+  nlohmann::json reply(double timeout_s = 30) {
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+    std::size_t end;
+    while ((end = buffer_.find('\n')) == std::string::npos) {
+      pollfd p{fd_, POLLIN, 0};
+      if (std::chrono::steady_clock::now() > deadline || ::poll(&p, 1, 100) < 0) return nullptr;
+      if (!(p.revents & (POLLIN | POLLHUP))) continue;
+      char chunk[65536];
+      const ssize_t n = ::recv(fd_, chunk, sizeof chunk, 0);
+      if (n <= 0) return nullptr;
+      buffer_.append(chunk, static_cast<std::size_t>(n));
+    }
+    const std::string line = buffer_.substr(0, end);
+    buffer_.erase(0, end + 1);
+    return nlohmann::json::parse(line);
+  }
+
+  nlohmann::json request(nlohmann::json r) {
+    r["v"] = 1;
+    return send_raw(r.dump() + "\n") ? reply() : nlohmann::json(nullptr);
+  }
+
+ private:
+  int fd_ = -1;
+  bool connected_ = false;
+  std::string buffer_;
+};
+
+// Starts a program (args[0]: its path) with stderr into `log`; returns its pid.
+inline pid_t spawn(std::vector<std::string> args, const std::filesystem::path& log) {
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    std::freopen(log.c_str(), "a", stderr);
+    std::vector<char*> argv;
+    for (std::string& a : args) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    ::execv(argv[0], argv.data());
+    ::_exit(127);
+  }
+  return pid;
+}
+
+// A started program; SIGTERM-ed and reaped when it goes out of scope.
+class Process {
+ public:
+  Process() = default;
+  Process(const Process&) = delete;
+  Process& operator=(const Process&) = delete;
+  ~Process() {
+    if (pid_ > 0) stop();
+  }
+  void start(std::vector<std::string> args, const std::filesystem::path& log) { pid_ = spawn(std::move(args), log); }
+  int stop() {
+    ::kill(pid_, SIGTERM);
+    return wait();
+  }
+  void signal(int sig) { ::kill(pid_, sig); }
+  pid_t pid() const { return pid_; }
+  void kill9() {
+    ::kill(pid_, SIGKILL);
+    wait();
+  }
+  int wait() {  // its wait status
+    int status = 0;
+    ::waitpid(pid_, &status, 0);
+    pid_ = 0;
+    return status;
+  }
+
+ private:
+  pid_t pid_ = 0;
+};
+
+// Waits until something accepts connections on `socket`; false after `seconds`.
+inline bool wait_for_socket(const std::string& socket, double seconds) {
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
+  while (!Connection(socket).connected())
+    if (std::chrono::steady_clock::now() > deadline) return false;
+    else std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  return true;
 }
 
 inline std::vector<pid_t> children_of(pid_t parent) {

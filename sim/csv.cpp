@@ -1,0 +1,42 @@
+#include "sim/csv.hpp"
+
+#include <cmath>
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
+#include <stdexcept>
+
+namespace quadcrl::sim {
+
+std::vector<std::string> split_fields(const std::string& line) {
+  std::vector<std::string> fields;
+  std::istringstream in(line);
+  for (std::string field; std::getline(in, field, ',');) fields.push_back(field);
+  return fields;
+}
+
+double parse_finite(const std::string& text, const std::string& name) {
+  char* end = nullptr;
+  const double v = std::strtod(text.c_str(), &end);
+  if (text.empty() || *end != '\0' || !std::isfinite(v)) throw std::invalid_argument(name + " '" + text + "' is not a finite number");
+  return v;
+}
+
+void read_csv_rows(const std::filesystem::path& path, const std::string& header, const std::string& what,
+                   const std::function<void(const std::string&)>& row) {
+  std::ifstream in(path);
+  if (!in) throw std::runtime_error("cannot read " + what + " " + path.string());
+  std::string line;
+  if (!std::getline(in, line) || line != header)
+    throw std::runtime_error(path.string() + " is not " + what + " (its first line must be '" + header + "')");
+  for (int number = 2; std::getline(in, line); ++number) {
+    if (line.empty()) continue;
+    try {
+      row(line);
+    } catch (const std::invalid_argument& e) {
+      throw std::runtime_error(path.string() + ":" + std::to_string(number) + ": " + e.what());
+    }
+  }
+}
+
+}  // namespace quadcrl::sim
