@@ -2,7 +2,11 @@
 
 #include <unistd.h>
 
+#include <cerrno>
 #include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <system_error>
 #include <map>
 #include <memory>
 
@@ -56,22 +60,37 @@ void run_demo_record(DemoOptions& o) {
     if (!p) p = std::make_unique<sim::ScriptedPilot>(period_s, pilot_plane(plane));
     return *p;
   };
-  // Redrawn on a terminal; in a log, a line per tenth.
+  // Every episode goes to <out>.partial as soon as it is flown (a crash or an unplugged
+  // pad loses at most the episode in flight); the whole file replaces <out> at the end.
+  const std::string partial = o.out + ".partial";
+  std::ofstream saved(partial, std::ios::trunc);
+  if (!saved) throw std::system_error(errno, std::generic_category(), "cannot write " + partial);
+  saved << workers::demonstration_csv_header();
+  // Progress: redrawn on a terminal; in a log, a line per tenth.
   const bool terminal = ::isatty(STDERR_FILENO) == 1;
   int tenths_shown = 0;
-  const auto progress = [&](double done_s) {
-    const bool last = done_s >= o.record.seconds;
+  const workers::EpisodeDone done = [&](const workers::DemoEpisode& e, double flown_s) {
+    saved << workers::demonstration_csv_rows(e) << std::flush;
+    if (!saved) throw std::system_error(errno, std::generic_category(), "cannot write " + partial);
+    const bool last = flown_s >= o.record.seconds - 1e-9;
     if (terminal) {
-      std::fprintf(stderr, "\rquadcrl demo: %6.0f / %.0f s flown%s", done_s, o.record.seconds, last ? "\n" : "");
-    } else if (const int tenths = static_cast<int>(10 * done_s / o.record.seconds); tenths > tenths_shown || last) {
+      std::fprintf(stderr, "\rquadcrl demo: %6.0f / %.0f s flown%s", flown_s, o.record.seconds, last ? "\n" : "");
+    } else if (const int tenths = static_cast<int>(10 * flown_s / o.record.seconds); tenths > tenths_shown || last) {
       tenths_shown = tenths;
-      std::fprintf(stderr, "quadcrl demo: %.0f / %.0f s flown\n", done_s, o.record.seconds);
+      std::fprintf(stderr, "quadcrl demo: %.0f / %.0f s flown\n", flown_s, o.record.seconds);
     }
   };
-  const auto episodes = workers::record_demonstration(config, pilot_for, o.record, progress);
+  std::vector<workers::DemoEpisode> episodes;
+  try {
+    episodes = workers::record_demonstration(config, pilot_for, o.record, done);
+  } catch (const std::exception& e) {
+    throw std::runtime_error(std::string(e.what()) + " (the episodes flown so far are in " + partial + ")");
+  }
   std::string csv = workers::demonstration_csv_header();
   for (const auto& e : episodes) csv += workers::demonstration_csv_rows(e);
   policy::write_file_atomically(o.out, csv);
+  saved.close();
+  std::filesystem::remove(partial);
   print_summary(episodes, o.out);
 }
 

@@ -81,9 +81,7 @@ namespace {
 const std::string kPolicyPrefix = "policy:", kSoiamPrefix = "soiam:";
 constexpr double kTeacherIntegralGain = 0.5;  // 1/s³
 
-bool starts_with(const std::string& s, const std::string& prefix) { return s.rfind(prefix, 0) == 0; }
-
-bool is_soiam(const std::string& controller) { return controller == "soiam" || starts_with(controller, kSoiamPrefix); }
+bool is_soiam(const std::string& controller) { return controller == "soiam" || controller.starts_with(kSoiamPrefix); }
 
 // SOIAM and the pilot fly the AR.Drone command interface; everything else the task's own.
 bool flies_drone_commands(const std::string& controller) { return is_soiam(controller) || controller == "pilot"; }
@@ -93,7 +91,7 @@ struct FlightSetup {
   std::unique_ptr<policy::soiam::DataPool> pool;  // soiam:MEMORY_FILE
   std::unique_ptr<workers::SoiamMemory> memory;
   std::unique_ptr<sim::Controller> controller;
-  const workers::SoiamController* soiam = nullptr;
+  workers::SoiamController* soiam = nullptr;
 };
 
 void make_soiam_controller(const FlyOptions& o, double period_s, FlightSetup& f) {
@@ -116,13 +114,15 @@ void make_soiam_controller(const FlyOptions& o, double period_s, FlightSetup& f)
 }
 
 FlightSetup make_controller(const FlyOptions& o, const sim::EnvSpec& spec) {
+  if (flies_drone_commands(o.controller) && o.env.task != "hover")
+    throw std::invalid_argument("--controller " + o.controller + " flies the hover task only");
   if (o.learn_online && !is_soiam(o.controller)) throw std::invalid_argument("--learn-online needs --controller soiam or soiam:MEMORY_FILE");
-  if (!o.save_memory.empty() && !(starts_with(o.controller, kSoiamPrefix) && o.learn_online))
+  if (!o.save_memory.empty() && !(o.controller.starts_with(kSoiamPrefix) && o.learn_online))
     throw std::invalid_argument("--save-memory needs --controller soiam:MEMORY_FILE and --learn-online");
   FlightSetup f;
   if (is_soiam(o.controller)) make_soiam_controller(o, spec.control_period_s, f);
   else if (o.controller == "pilot") f.controller = std::make_unique<sim::ScriptedPilot>(spec.control_period_s, sim::PilotPlane::kBoth);
-  else if (starts_with(o.controller, kPolicyPrefix))
+  else if (o.controller.starts_with(kPolicyPrefix))
     f.controller = std::make_unique<workers::PolicyController>(policy::load_checkpoint(o.controller.substr(kPolicyPrefix.size())), spec);
   else f.controller = sim::make_baseline_controller(o.controller, spec.control_period_s);
   return f;
@@ -142,6 +142,7 @@ int run_fly(const FlyOptions& o) {
   std::optional<sim::WaypointFollower> waypoints;
   if (!o.waypoints.empty()) waypoints.emplace(sim::load_waypoints(o.waypoints));
   const sim::Flight flight = sim::fly(task, *setup.controller, o.seed, waypoints ? &*waypoints : nullptr);
+  if (setup.soiam) setup.soiam->finish_flight();
   if (!o.save_memory.empty()) policy::soiam::save_memory_file(o.save_memory, setup.pool->memories());
 
   if (!o.trajectory_csv.empty()) policy::write_file_atomically(o.trajectory_csv, trajectory_csv(flight));

@@ -50,7 +50,7 @@ void remove_stale_socket(const std::string& path, const std::string& daemon) {
 
 int create_listen_socket(const std::string& path, const std::string& daemon) {
   const sockaddr_un a = socket_address(path);
-  std::filesystem::create_directories(std::filesystem::path(path).parent_path());
+  if (const std::filesystem::path dir = std::filesystem::path(path).parent_path(); !dir.empty()) std::filesystem::create_directories(dir);
   remove_stale_socket(path, daemon);
   const int fd = ::socket(AF_UNIX, SOCK_STREAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0);
   if (fd < 0) throw_errno("socket");
@@ -74,6 +74,7 @@ void send_and_close(int fd, const std::string& line) {
 }  // namespace
 
 double monotonic_s() { return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count(); }
+double now_unix() { return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count(); }
 
 void parse_daemon_command_line(CLI::App& app, int argc, char** argv) {
   try {
@@ -197,15 +198,23 @@ bool LineServer::peer_allowed(int fd, uid_t& uid) const {
   return peer.uid == ::geteuid() || peer.uid == 0 || (allowed_gid_ != static_cast<gid_t>(-1) && peer.gid == allowed_gid_);
 }
 
+// At most kReadsPerServe reads per client and serve(), so that one client that keeps sending
+// cannot starve the others, the signals and the daemon's ticks. On end of input the replies
+// already queued are still sent (a client may half-close after its last request).
 void LineServer::read_client(Client& c) {
+  constexpr int kReadsPerServe = 8;
   char buffer[16384];
-  for (;;) {
+  for (int reads = 0; reads < kReadsPerServe; ++reads) {
     const ssize_t n = ::recv(c.fd, buffer, sizeof buffer, 0);
-    if (n == 0 || (n < 0 && errno != EAGAIN && errno != EINTR)) {
+    if (n < 0 && (errno == EAGAIN || errno == EINTR)) break;
+    if (n < 0) {
       close_client(c.fd);
       return;
     }
-    if (n < 0) break;
+    if (n == 0) {
+      c.close_after_flush = true;
+      break;
+    }
     if (c.close_after_flush) continue;  // discard what follows a refused line
     const std::size_t searched = c.in.size();  // holds no newline: search only what arrived
     c.in.append(buffer, static_cast<std::size_t>(n));

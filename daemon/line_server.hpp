@@ -110,5 +110,6 @@ int run_daemon(const std::string& daemon, const Log& log, const std::function<in
 int socket_from_systemd();
 
 double monotonic_s();
+double now_unix();  // seconds since the epoch (wall clock)
 
 }  // namespace quadcrl::daemon

@@ -28,7 +28,6 @@ namespace {
 constexpr int kTickMs = 200;
 constexpr double kStopTimeoutS = 120.0;
 
-double now_unix() { return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count(); }
 
 int job_workers(const JobSpec& s) { return s.mode == "serial" ? 1 : s.workers; }
 

@@ -1,6 +1,7 @@
 // What the client's SOIAM commands share: a data pool from a memory file (or a new one with
 // the given SOINN parameters), its sizes as a table, and learning over soiamd in batches
-// that fit a request.
+// that fit a request. Calls to soiamd throw DaemonRefusal (refused) or std::runtime_error
+// (unreachable, connection lost). Not thread-safe.
 #pragma once
 
 #include <filesystem>

@@ -23,7 +23,6 @@ using policy::soiam::Window;
 
 constexpr int kTickMs = 200;
 
-double now_unix() { return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count(); }
 
 // The memory file's pool; throws std::runtime_error naming the file if it is damaged or of
 // another shape.
@@ -178,7 +177,7 @@ json SoiamServer::stats() const {
 
 void SoiamServer::save_memory() {
   const std::filesystem::path path = config_.memory_path;
-  std::filesystem::create_directories(path.parent_path());
+  if (path.has_parent_path()) std::filesystem::create_directories(path.parent_path());
   policy::soiam::save_memory_file(path, pool_->memories());
   unsaved_ = false;
   last_save_unix_ = now_unix();

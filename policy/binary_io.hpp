@@ -24,10 +24,18 @@ inline std::uint32_t crc32(const char* data, std::size_t n) {
   return crc.checksum();
 }
 
+inline constexpr std::uintmax_t kMaxBinaryFileBytes = std::uintmax_t{1} << 30;
+
 // Reads a whole file and parses it; throws std::runtime_error "<kind> <path>: <problem>"
-// when it cannot be opened or `parse` throws.
+// when it is not a regular file of at most 1 GiB (a FIFO would block the reader, a device
+// never end), cannot be opened, or `parse` throws.
 template <class Parse>
 auto load_binary_file(const std::filesystem::path& path, const std::string& kind, Parse parse) {
+  std::error_code error;
+  if (std::filesystem::exists(path, error) && !std::filesystem::is_regular_file(path, error))
+    throw std::runtime_error(kind + " " + path.string() + ": not a regular file");
+  if (const auto size = std::filesystem::file_size(path, error); !error && size > kMaxBinaryFileBytes)
+    throw std::runtime_error(kind + " " + path.string() + ": larger than 1 GiB");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw std::runtime_error(kind + " " + path.string() + ": cannot open (missing or unreadable)");
   std::ostringstream bytes;

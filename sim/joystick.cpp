@@ -48,7 +48,6 @@ void JoystickMapping::validate() const {
   require_index(pitch_axis, kJoystickMaxAxes, "pitch_axis");
   require_index(yaw_axis, kJoystickMaxAxes, "yaw_axis");
   require_index(vertical_axis, kJoystickMaxAxes, "vertical_axis");
-  require_index(takeover_button, kJoystickMaxButtons, "takeover_button");
   std::array axes{roll_axis, pitch_axis, yaw_axis, vertical_axis};
   std::sort(axes.begin(), axes.end());
   if (std::adjacent_find(axes.begin(), axes.end()) != axes.end())

@@ -38,10 +38,9 @@ struct JoystickMapping {
   bool invert_pitch = false;
   bool invert_vertical = true;
   double dead_zone = 0.15;  // fraction of full deflection, in [0, 1)
-  int takeover_button = 0;  // the pilot presses it to take over from the autopilot
 
-  // Throws std::invalid_argument naming the first bad field: axes and the button must be
-  // below kJoystickMaxAxes/kJoystickMaxButtons, the four axes distinct, dead_zone in [0, 1).
+  // Throws std::invalid_argument naming the first bad field: axes must be
+  // below kJoystickMaxAxes, the four axes distinct, dead_zone in [0, 1).
   void validate() const;
 };
 
@@ -77,7 +76,6 @@ class Joystick {
   DroneCommand command() const;
   // Whether button `n` is held; false for buttons never reported or out of range.
   bool button(int n) const;
-  bool takeover_pressed() const { return button(mapping_.takeover_button); }
   // Well-formed events applied so far, including the JS_EVENT_INIT burst and ignored numbers.
   std::int64_t events_read() const { return events_read_; }
   const JoystickMapping& mapping() const { return mapping_; }

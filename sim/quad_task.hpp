@@ -38,6 +38,11 @@ enum class TaskKind { kHover, kPole, kPoleFree };
 enum class PhysicsBackend { kOde, kCvode };
 enum class CommandInterface { kAcceleration, kDrone };
 
+// The hover task's observation with the drone interface: the 8 values of the hover task,
+// then the altitude above the target altitude (m), the climb rate (m/s) and the heading
+// error (rad). What the pilots and SOIAM read.
+inline constexpr int kDroneAltitude = 8, kDroneClimbRate = 9, kDroneHeading = 10, kDroneObservationSize = 11;
+
 // Parses "hover" | "pole" | "pole-free" and "ode" | "cvode"; throws std::invalid_argument
 // listing the valid names otherwise.
 TaskKind parse_task_kind(const std::string& name);

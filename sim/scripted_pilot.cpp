@@ -8,8 +8,7 @@ namespace quadcrl::sim {
 
 namespace {
 
-// The drone-interface hover observation (sim/quad_task.hpp).
-constexpr int kX = 0, kVx = 4, kAltitude = 8, kHeading = 10;
+constexpr int kX = 0, kVx = 4;  // the hover observation (sim/quad_task.hpp)
 constexpr double kGravity_mps2 = 9.81;
 
 void require(bool ok, const char* what) {
@@ -60,7 +59,7 @@ double ScriptedPilot::stick(double intended) {
 }
 
 void ScriptedPilot::act(std::span<const double> o, std::span<double> action) {
-  if (o.size() < static_cast<std::size_t>(kObserved) || action.size() != 4)
+  if (o.size() != static_cast<std::size_t>(kObserved) || action.size() != 4)
     throw std::invalid_argument("ScriptedPilot: needs the drone-interface observation (11 values) and 4 actions");
   Observation& now = seen_[steps_ % (kMaxDelaySteps + 1)];
   std::copy_n(o.begin(), kObserved, now.begin());
@@ -84,8 +83,8 @@ void ScriptedPilot::act(std::span<const double> o, std::span<double> action) {
   const bool xy = plane_ != PilotPlane::kZ, z = plane_ != PilotPlane::kXy;
   action[0] = xy ? stick(tilt_for(1)) : 0.0;    // roll > 0 flies towards +y
   action[1] = xy ? stick(-tilt_for(0)) : 0.0;   // pitch < 0 flies towards +x
-  action[2] = std::clamp(-config_.heading_gain * s[kHeading], -1.0, 1.0);  // the pilot's thumb holds the nose
-  action[3] = z ? stick(gain * -config_.altitude_gain_per_s * s[kAltitude] / config_.drone_max_vertical_speed_mps) : 0.0;
+  action[2] = std::clamp(-config_.heading_gain * s[kDroneHeading], -1.0, 1.0);  // the pilot's thumb holds the nose
+  action[3] = z ? stick(gain * -config_.altitude_gain_per_s * s[kDroneAltitude] / config_.drone_max_vertical_speed_mps) : 0.0;
 }
 
 }  // namespace quadcrl::sim

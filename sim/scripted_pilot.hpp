@@ -19,6 +19,7 @@
 #include <string>
 
 #include "sim/controller.hpp"
+#include "sim/quad_task.hpp"
 
 namespace quadcrl::sim {
 
@@ -57,7 +58,7 @@ class ScriptedPilot final : public Controller {
 
  private:
   static constexpr int kMaxDelaySteps = 64;
-  static constexpr int kObserved = 11;
+  static constexpr int kObserved = kDroneObservationSize;
   using Observation = std::array<double, kObserved>;
 
   double stick(double intended);  // the pad between intention and command

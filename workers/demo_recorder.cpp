@@ -1,5 +1,6 @@
 #include "workers/demo_recorder.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <numbers>
@@ -37,7 +38,8 @@ void random_start(sim::QuadTask& task, Planes plane, const RecordOptions& o, std
   task.set_target(t.x_m + dx, t.y_m + dy, t.altitude_m + dz);
 }
 
-DemoEpisode fly_episode(sim::QuadTask& task, sim::Controller& pilot, Planes plane, int episode, const RecordOptions& o) {
+DemoEpisode fly_episode(sim::QuadTask& task, sim::Controller& pilot, Planes plane, int episode, double seconds,
+                        const RecordOptions& o) {
   const sim::EnvSpec& spec = task.spec();
   std::vector<double> observation(spec.observation_size), action(spec.action_size, 0.0);
   const std::uint64_t seed = o.seed + static_cast<std::uint64_t>(episode);
@@ -47,14 +49,15 @@ DemoEpisode fly_episode(sim::QuadTask& task, sim::Controller& pilot, Planes plan
   task.observe(observation);
   pilot.reset(seed);
 
-  DemoEpisode e{episode, plane, {}, {}};
-  const auto steps = static_cast<std::int64_t>(std::llround(o.episode_s / spec.control_period_s));
+  DemoEpisode e{episode, plane, {}, {}, {}};
+  const auto steps = static_cast<std::int64_t>(std::llround(seconds / spec.control_period_s));
   auto next_tick = std::chrono::steady_clock::now();
   for (std::int64_t k = 0; k < steps; ++k) {
     pilot.act(observation, action);
     e.time_s.push_back(static_cast<double>(k) * spec.control_period_s);
-    e.samples.push_back({static_cast<float>(observation[0]), static_cast<float>(observation[1]), static_cast<float>(observation[8]),
+    e.samples.push_back({static_cast<float>(observation[0]), static_cast<float>(observation[1]), static_cast<float>(observation[sim::kDroneAltitude]),
                          static_cast<float>(action[0]), static_cast<float>(action[1]), static_cast<float>(action[3])});
+    e.yaw_rate.push_back(static_cast<float>(action[2]));
     const sim::StepResult r = task.step(action, observation);
     if (r.terminated) break;  // a crash ends the episode; what led to it stays recorded
     if (o.real_time) {
@@ -83,17 +86,19 @@ void RecordOptions::validate() const {
 }
 
 std::vector<DemoEpisode> record_demonstration(const sim::TaskConfig& config, const PilotFor& pilot, const RecordOptions& o,
-                                              const RecordProgress& progress) {
+                                              const EpisodeDone& done) {
   o.validate();
   if (config.kind != sim::TaskKind::kHover || config.command != sim::CommandInterface::kDrone)
     throw std::invalid_argument("demo: demonstrations are flown on the hover task through the AR.Drone command interface");
   sim::QuadTask task(config);
-  const int episodes = std::max(1, static_cast<int>(std::lround(o.seconds / o.episode_s)));
   std::vector<DemoEpisode> out;
-  for (int k = 0; k < episodes; ++k) {
+  double flown_s = 0;
+  for (int k = 0; o.seconds - flown_s > 1e-9; ++k) {
+    const double seconds = std::min(o.episode_s, o.seconds - flown_s);
     const Planes plane = episode_plane(o.planes, k);
-    out.push_back(fly_episode(task, pilot(plane), plane, k, o));
-    if (progress) progress((k + 1) * o.episode_s);
+    out.push_back(fly_episode(task, pilot(plane), plane, k, seconds, o));
+    flown_s += seconds;
+    if (done) done(out.back(), flown_s);
   }
   return out;
 }

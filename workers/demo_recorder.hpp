@@ -33,11 +33,12 @@ struct RecordOptions {
 
 // The pilot for an episode of the given plane (it is reset with the episode's seed).
 using PilotFor = std::function<sim::Controller&(policy::soiam::Planes)>;
-// Called after each episode with the seconds flown so far.
-using RecordProgress = std::function<void(double)>;
+// Called after each episode with it and the seconds flown so far (to save it at once).
+using EpisodeDone = std::function<void(const DemoEpisode&, double)>;
 
-// `config` must use CommandInterface::kDrone on the hover task.
+// `config` must use CommandInterface::kDrone on the hover task. The last episode is
+// shorter when `seconds` is not a whole number of episodes.
 std::vector<DemoEpisode> record_demonstration(const sim::TaskConfig& config, const PilotFor& pilot,
-                                              const RecordOptions& options, const RecordProgress& progress = {});
+                                              const RecordOptions& options, const EpisodeDone& done = {});
 
 }  // namespace quadcrl::workers

@@ -20,6 +20,7 @@ struct Row {
   Planes plane;
   double time_s;
   Sample sample;
+  float yaw_rate;
 };
 
 double field_number(const std::string& text, double low, double high, const char* name) {
@@ -43,7 +44,7 @@ Row parse_row(const std::string& line) {
   auto command = [&](int k, const char* name) { return static_cast<float>(field_number(f[k], -1, 1, name)); };
   r.sample = {position(3, "ex_m"), position(4, "ey_m"), position(5, "ez_m"),
               command(6, "roll"),  command(7, "pitch"), command(9, "vertical_speed")};
-  command(8, "yaw_rate");  // validated, not learned
+  r.yaw_rate = command(8, "yaw_rate");
   return r;
 }
 
@@ -57,7 +58,7 @@ std::string demonstration_csv_rows(const DemoEpisode& e) {
   for (std::size_t k = 0; k < e.samples.size(); ++k) {
     const Sample& s = e.samples[k];
     csv << e.episode << ',' << policy::soiam::planes_name(e.plane) << ',' << e.time_s[k] << ',' << s.ex << ',' << s.ey << ',' << s.ez << ','
-        << s.roll << ',' << s.pitch << ",0," << s.vertical << '\n';
+        << s.roll << ',' << s.pitch << ',' << e.yaw_rate[k] << ',' << s.vertical << '\n';
   }
   return csv.str();
 }
@@ -66,11 +67,12 @@ std::vector<DemoEpisode> load_demonstration(const std::filesystem::path& path) {
   std::vector<DemoEpisode> episodes;
   sim::read_csv_rows(path, kHeader, "a demonstration", [&](const std::string& line) {
     const Row r = parse_row(line);
-    if (episodes.empty() || episodes.back().episode != r.episode) episodes.push_back({r.episode, r.plane, {}, {}});
+    if (episodes.empty() || episodes.back().episode != r.episode) episodes.push_back({r.episode, r.plane, {}, {}, {}});
     DemoEpisode& e = episodes.back();
     if (e.plane != r.plane) throw std::invalid_argument("episode " + std::to_string(r.episode) + " mixes planes");
     e.time_s.push_back(r.time_s);
     e.samples.push_back(r.sample);
+    e.yaw_rate.push_back(r.yaw_rate);
   });
   if (episodes.empty()) throw std::runtime_error(path.string() + " holds no samples");
   return episodes;

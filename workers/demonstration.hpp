@@ -19,6 +19,7 @@ struct DemoEpisode {
   policy::soiam::Planes plane = policy::soiam::Planes::kBoth;
   std::vector<double> time_s;
   std::vector<policy::soiam::Sample> samples;
+  std::vector<float> yaw_rate;  // the pilot's yaw-rate command per sample (recorded, not learned)
 };
 
 std::string demonstration_csv_header();

@@ -1,5 +1,7 @@
 #include "workers/soiam_controller.hpp"
 
+#include "sim/quad_task.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
@@ -11,8 +13,13 @@ namespace {
 using policy::soiam::kWindow;
 using policy::soiam::Sample;
 
-constexpr int kX = 0, kY = 1, kAltitude = 8, kHeading = 10;  // drone-interface hover observation
+constexpr int kX = 0, kY = 1;  // the hover observation (sim/quad_task.hpp)
 constexpr double kHeadingGain = 1.0;
+constexpr float kTargetJump_m = 0.25;  // 5 m/s at 20 Hz: no flight, a moved target
+
+bool jumped(const Sample& before, const Sample& now) {
+  return std::max({std::abs(now.ex - before.ex), std::abs(now.ey - before.ey), std::abs(now.ez - before.ez)}) > kTargetJump_m;
+}
 
 }  // namespace
 
@@ -23,7 +30,13 @@ SoiamController::SoiamController(SoiamMemory& memory, std::unique_ptr<sim::Contr
   lesson_.reserve(static_cast<std::size_t>(online.batch) + kWindow);
 }
 
+void SoiamController::finish_flight() {
+  teacher_in_control_ = false;
+  if (!lesson_.empty()) flush_lesson();
+}
+
 void SoiamController::reset(std::uint64_t seed) {
+  finish_flight();
   if (teacher_) teacher_->reset(seed);
   window_ = {};
   seen_ = 0;
@@ -33,10 +46,14 @@ void SoiamController::reset(std::uint64_t seed) {
 }
 
 void SoiamController::act(std::span<const double> o, std::span<double> action) {
-  if (o.size() < 11 || action.size() != 4)
+  if (o.size() != static_cast<std::size_t>(sim::kDroneObservationSize) || action.size() != 4)
     throw std::invalid_argument("soiam controller: needs the drone command interface (11 observations, 4 actions)");
-  Sample now{static_cast<float>(o[kX]), static_cast<float>(o[kY]), static_cast<float>(o[kAltitude]), 0, 0, 0};
+  Sample now{static_cast<float>(o[kX]), static_cast<float>(o[kY]), static_cast<float>(o[sim::kDroneAltitude]), 0, 0, 0};
   // Before ω samples exist the window repeats the first one (a quadcopter at rest).
+  if (seen_ > 0 && jumped(window_.back(), now)) {
+    finish_flight();  // a lesson does not span two targets
+    seen_ = 0;
+  }
   if (seen_ == 0) window_.fill(now);
   std::shift_left(window_.begin(), window_.end(), 1);
   window_.back() = now;
@@ -66,7 +83,7 @@ void SoiamController::act(std::span<const double> o, std::span<double> action) {
 
 void SoiamController::recall_command(std::span<const double> o, std::span<double> action) {
   policy::soiam::Recalled r;
-  action[2] = std::clamp(-kHeadingGain * o[kHeading], -1.0, 1.0);
+  action[2] = std::clamp(-kHeadingGain * o[sim::kDroneHeading], -1.0, 1.0);
   if (!memory_.recall(window_, r)) {
     ++stats_.recall_misses;
     action[0] = action[1] = action[3] = 0.0;

@@ -9,7 +9,11 @@
 // once it is within `release_m`; what it flies is learned into the memory as it happens, so
 // the memory adapts to a new environment (wind) while flying.
 //
-// The memory is behind SoiamMemory: a local DataPool, or soiamd over its socket. One
+// A jump of the position by more than 0.25 m in one control period is a target that moved
+// (a waypoint), not a flight: the window starts again from the new position.
+//
+// The memory is behind SoiamMemory: a local DataPool, or soiamd over its socket (whose
+// calls throw DaemonRefusal or std::runtime_error when soiamd refuses or is gone). One
 // instance per flight; not thread-safe.
 #pragma once
 
@@ -21,6 +25,7 @@
 
 namespace quadcrl::workers {
 
+// Where a SOIAM flight recalls from and learns into. Not thread-safe.
 class SoiamMemory {
  public:
   virtual ~SoiamMemory() = default;
@@ -62,6 +67,9 @@ class SoiamController final : public sim::Controller {
 
   void reset(std::uint64_t seed) override;
   void act(std::span<const double> observation, std::span<double> action) override;
+  // Learns what the teacher flew since its last lesson; call it when a flight ends (reset()
+  // does it too, for the flight before).
+  void finish_flight();
   const SoiamFlightStats& stats() const { return stats_; }
 
  private:

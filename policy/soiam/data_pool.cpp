@@ -91,11 +91,12 @@ DemonstrationLearned DataPool::learn_demonstration(std::span<const Sample> sampl
     std::copy(samples.begin() + static_cast<std::ptrdiff_t>(end - kWindow), samples.begin() + static_cast<std::ptrdiff_t>(end), w.begin());
     learn(w, Set::kCoarse, planes);
     ++learned.windows;
+    // The fine set of each plane takes the windows near the target in that plane.
     const Sample& now = w[kWindow - 1];
-    const double error = planes == Planes::kZ    ? std::abs(now.ez)
-                         : planes == Planes::kXy ? std::hypot(now.ex, now.ey)
-                                                 : std::max<double>(std::hypot(now.ex, now.ey), std::abs(now.ez));
-    if (error < config_.fine_radius_m && learn(w, Set::kFine, planes)) ++learned.fine;
+    bool fine = false;
+    if (planes != Planes::kZ && std::hypot(now.ex, now.ey) < config_.fine_radius_m) fine |= learn(w, Set::kFine, Planes::kXy);
+    if (planes != Planes::kXy && std::abs(now.ez) < config_.fine_radius_m) fine |= learn(w, Set::kFine, Planes::kZ);
+    learned.fine += fine;
   }
   return learned;
 }

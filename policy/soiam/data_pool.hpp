@@ -8,8 +8,8 @@
 // Each plane's memory holds one SOIAM per axis — x (answering pitch), y (roll), z (vertical
 // speed) — all learned from the same demonstrations. One joint XY network, as the thesis
 // draws it, needs a 6-D key, and its nearest nodes were measured to land ~0.1 m apart along
-// an axis (a staircase of commands, 15 m·s of 180-s absement against 8 m·s per axis; see
-// docs/results.md); per axis the key is 3-D and the staircase fine.
+// an axis (a staircase of commands: a 180-s hover had 14.2 / 16.6 m·s of absement on x / y,
+// against 7.9 / 9.1 with one memory per axis; docs/results.md); per axis the key is 3-D.
 //
 // Keys are windows of ω = 3 successive positions (m, oldest first), encoded as the newest
 // position and the two steps between them (each group with its own scale, §3.3.1); values
@@ -59,7 +59,7 @@ Planes parse_planes(const std::string& name);           // throws std::invalid_a
 
 struct DemonstrationLearned {
   int windows = 0;  // learned into the coarse set
-  int fine = 0;     // of them, also into the fine set
+  int fine = 0;     // of them, also into a fine set
 };
 
 class DataPool {
@@ -72,8 +72,8 @@ class DataPool {
   // command is within the fine range are accepted there; returns whether it was learned).
   bool learn(const Window& window, Set set = Set::kCoarse, Planes planes = Planes::kBoth);
   // Learns every window of a demonstration (successive samples of one flight) into the
-  // coarse set, and into the fine set those whose newest position error is within the
-  // fine radius and whose commands are all within the fine range.
+  // coarse set, and into each plane's fine set those whose newest position error in that
+  // plane is within the fine radius and whose commands are all within the fine range.
   DemonstrationLearned learn_demonstration(std::span<const Sample> samples, Planes planes);
   // The command for the current window; false while no coarse memory holds anything.
   bool recall(const Window& window, Recalled& out) const;

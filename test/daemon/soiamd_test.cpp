@@ -11,6 +11,8 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <set>
+#include <sstream>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -95,8 +97,7 @@ TEST(Soiamd, RecallsTheCommandOfWhatItLearned) {
   const json learned = c.request({{"cmd", "learn"}, {"samples", steady_samples(10, 2.0, 0.5)}});
   EXPECT_EQ(learned.value("windows", 0), 8) << learned.dump();
   EXPECT_EQ(learned.value("fine", -1), 0);
-  EXPECT_EQ(learned.value("inputs", 0) % 8, 0);  // 8 windows into each coarse network
-  EXPECT_GE(learned.value("inputs", 0), 16);
+  EXPECT_EQ(learned.value("inputs", 0), 24);  // 8 windows into each of the x, y and z networks
   ASSERT_TRUE(c.request({{"cmd", "learn"}, {"samples", steady_samples(10, -2.0, -0.25)}}).value("ok", false));
   json r = c.request({{"cmd", "recall"}, {"window", window_at(1.9)}});
   ASSERT_TRUE(r.value("ok", false)) << r.dump();
@@ -135,7 +136,8 @@ TEST(Soiamd, CountsItsNetworks) {
   EXPECT_EQ(s.value("memory_file", ""), d.memory().string());
   EXPECT_TRUE(s.value("unsaved_changes", false));
   EXPECT_TRUE(s["last_save_unix"].is_null());
-  ASSERT_GE(s["networks"].size(), 4u) << s.dump();
+  ASSERT_EQ(s["networks"].size(), 6u) << s.dump();
+  for (const char* name : {"x", "y", "z", "x_fine", "y_fine", "z_fine"}) EXPECT_TRUE(s["networks"].contains(name)) << name;
   for (const auto& [name, network] : s["networks"].items()) {
     const bool fine = is_fine(name);
     EXPECT_EQ(network["inputs"], fine ? 0 : 16) << name << ": " << s.dump();
@@ -375,7 +377,13 @@ TEST(SoiamFlight, DemonstrationsLearnedInSoiamdFlyTheHoverByRecall) {
   ASSERT_EQ(quadcrl_run("demo record --seconds 150 --seed 3 --gusts 0.05 --out " + demo.string(), out), 0) << file_text(out);
   EXPECT_EQ(file_text(demo).rfind("episode,plane,time_s,ex_m,ey_m,ez_m,roll,pitch,yaw_rate,vertical_speed\n", 0), 0u);
   ASSERT_EQ(quadcrl_soiam("learn --demo " + demo.string() + " --socket " + d.socket(), out), 0) << file_text(out);
-  EXPECT_NE(file_text(out).find("2955 windows"), std::string::npos) << file_text(out);  // 15 episodes × (200 − 3 + 1)
+  // Every window of every episode: samples − (ω − 1) per episode (an episode that crashed is shorter).
+  std::istringstream rows(file_text(demo));
+  std::set<std::string> episodes;
+  long samples = -1;  // the header
+  for (std::string row; std::getline(rows, row); ++samples) episodes.insert(row.substr(0, row.find(',')));
+  const long windows = samples - 2 * static_cast<long>(episodes.size() - 1);
+  EXPECT_NE(file_text(out).find(" " + std::to_string(windows) + " windows"), std::string::npos) << file_text(out);
 
   const std::string socket = " --soiam-socket " + d.socket();
   ASSERT_EQ(quadcrl_run("fly --controller soiam --seconds 30 --gusts 0.05 --seed 5 --json" + socket, out), 0) << file_text(out);
@@ -392,7 +400,7 @@ TEST(SoiamFlight, DemonstrationsLearnedInSoiamdFlyTheHoverByRecall) {
   const json online = json::parse(file_text(out));
   EXPECT_GE(online["soiam"]["takeovers"].get<int>(), 1) << online;
   EXPECT_GT(networks(d.socket())["x"]["inputs"].get<long long>(), inputs_before.get<long long>() + 10);
-  EXPECT_GE(total_nodes(networks(d.socket())), before);
+  EXPECT_GT(total_nodes(networks(d.socket())), before);  // the teacher's lessons far from the target are new
   fs::remove_all(dir);
 }
 

@@ -20,7 +20,6 @@
 namespace quadcrl::sim {
 namespace {
 
-constexpr int kAltitude = 8, kClimb = 9, kHeading = 10;  // drone-interface observation
 
 TaskConfig drone_hover() {
   TaskConfig c;
@@ -41,10 +40,10 @@ TEST(DroneInterface, HoverTaskTakesTheFourAxisCommandAndReportsAltitude) {
   // Full climb for 2 s: 0.7 m/s at most, so between 0.8 and 1.4 m up, and the climb rate shows.
   const std::array<double, 4> climb{0, 0, 0, 1};
   for (int k = 0; k < 40; ++k) task.step(climb, obs);
-  EXPECT_GT(obs[kAltitude], 0.8);
-  EXPECT_LT(obs[kAltitude], 1.4);
-  EXPECT_NEAR(obs[kClimb], 0.7, 0.07);  // the vertical-speed loop is proportional: within 10%
-  EXPECT_NEAR(obs[kHeading], 0.0, 0.01);
+  EXPECT_GT(obs[kDroneAltitude], 0.8);
+  EXPECT_LT(obs[kDroneAltitude], 1.4);
+  EXPECT_NEAR(obs[kDroneClimbRate], 0.7, 0.07);  // the vertical-speed loop is proportional: within 10%
+  EXPECT_NEAR(obs[kDroneHeading], 0.0, 0.01);
   // Pitch forward (< 0) flies towards +x, roll right (> 0) towards +y.
   task.reset(1, obs);
   const std::array<double, 4> forward_right{0.5, -0.5, 0, 0};
@@ -63,7 +62,7 @@ TEST(MovingTarget, ObservationFollowsTheTargetAndResetRestoresIt) {
   task.set_target(1.0, -2.0, task.config().controller.target_altitude_m + 0.5);
   task.observe(obs);
   EXPECT_NEAR(obs[0], x0 - 1.0, 1e-12);
-  EXPECT_NEAR(obs[kAltitude], -0.5, 0.05);
+  EXPECT_NEAR(obs[kDroneAltitude], -0.5, 0.05);
   EXPECT_THROW(task.set_target(0, 0, -1), std::invalid_argument);
   EXPECT_THROW(task.set_target(std::nan(""), 0, 1), std::invalid_argument);
   task.reset(1, obs);
@@ -117,6 +116,41 @@ TEST(Sensing, PositionErrorHasTheConfiguredSpreadAndMovesSmoothly) {
   EXPECT_LT(sigma, 0.045);
   // Smoothed: a step changes the error by far less than the OU's own 0.04·√(1 − e^−0.1) ≈ 12 mm.
   EXPECT_LT(std::sqrt(step2 / steps), 0.004);
+}
+
+TEST(Sensing, ATargetChangeAppliesAtOnceThroughTheLatencyAndVelocitiesAreNoisy) {
+  TaskConfig c = drone_hover();
+  c.sensing.latency_s = 0.15;
+  c.sensing.velocity_sigma_mps = 0.05;
+  QuadTask task(c);
+  std::vector<double> obs(11), before(11);
+  task.reset(2, obs);
+  const std::array<double, 4> command{0.2, 0.1, 0, 0.3};
+  for (int k = 0; k < 5; ++k) task.step(command, obs);
+  before = obs;
+  const QuadTask::Target t = task.target();
+  task.set_target(t.x_m + 1.0, t.y_m - 0.5, t.altitude_m + 0.25);
+  task.observe(obs);  // the same (old) estimate, seen against the new target
+  EXPECT_NEAR(obs[0], before[0] - 1.0, 1e-12);
+  EXPECT_NEAR(obs[1], before[1] + 0.5, 1e-12);
+  EXPECT_NEAR(obs[kDroneAltitude], before[kDroneAltitude] - 0.25, 1e-12);
+  EXPECT_EQ(obs[4], before[4]);  // velocities are not re-drawn by observe()
+  // White velocity noise: the estimate's velocity differs from the truth by ~0.05 m/s.
+  QuadTask truth(drone_hover());
+  TaskConfig noisy = drone_hover();
+  noisy.sensing.velocity_sigma_mps = 0.05;
+  QuadTask sensed(noisy);
+  std::vector<double> a(11), b(11);
+  truth.reset(3, a);
+  sensed.reset(3, b);
+  double sum2 = 0;
+  for (int k = 0; k < 400; ++k) {
+    truth.step(command, a);
+    sensed.step(command, b);
+    sum2 += (b[4] - a[4]) * (b[4] - a[4]);
+    EXPECT_DOUBLE_EQ(b[0], a[0]);  // positions untouched
+  }
+  EXPECT_NEAR(std::sqrt(sum2 / 400), 0.05, 0.01);
 }
 
 TEST(Sensing, BadConfigurationIsRefusedByName) {
@@ -174,10 +208,10 @@ TEST(ScriptedPilot, TheGamePadHasADeadZoneAndSteps) {
   ScriptedPilot pilot(0.05, PilotPlane::kZ, p);
   pilot.reset(1);
   std::vector<double> obs(11, 0.0), action(4);
-  obs[kAltitude] = -0.02;  // a wish of 0.034: inside the dead zone
+  obs[kDroneAltitude] = -0.02;  // a wish of 0.034: inside the dead zone
   pilot.act(obs, action);
   EXPECT_EQ(action[3], 0.0);
-  obs[kAltitude] = -0.2;  // a wish of 0.34: stepped to 0.3
+  obs[kDroneAltitude] = -0.2;  // a wish of 0.34: stepped to 0.3
   pilot.act(obs, action);
   EXPECT_NEAR(action[3], 0.3, 1e-12);
   EXPECT_EQ(action[0], 0.0);

@@ -102,7 +102,6 @@ TEST(JoystickMapping, ValidateNamesTheBadField) {
     return std::string("valid");
   };
   EXPECT_NE(message({.roll_axis = 32}).find("roll_axis"), std::string::npos);
-  EXPECT_NE(message({.takeover_button = -1}).find("takeover_button"), std::string::npos);
   EXPECT_NE(message({.roll_axis = 0}).find("distinct"), std::string::npos);  // yaw is on 0 too
   EXPECT_NE(message({.dead_zone = 1.0}).find("dead_zone"), std::string::npos);
   int fds[2];
@@ -181,7 +180,6 @@ TEST_F(JoystickReplay, ButtonsHoldUntilReleasedAndHighNumbersAreIgnored) {
   write_bytes(press);
   ASSERT_TRUE(joystick_->poll());
   EXPECT_TRUE(joystick_->button(0));
-  EXPECT_TRUE(joystick_->takeover_pressed());
   EXPECT_FALSE(joystick_->button(1));
   EXPECT_FALSE(joystick_->button(40));
   EXPECT_FALSE(joystick_->button(-1));
@@ -191,7 +189,7 @@ TEST_F(JoystickReplay, ButtonsHoldUntilReleasedAndHighNumbersAreIgnored) {
   add_button(release, 0, false);
   write_bytes(release);
   ASSERT_TRUE(joystick_->poll());
-  EXPECT_FALSE(joystick_->takeover_pressed());
+  EXPECT_FALSE(joystick_->button(0));
 }
 
 TEST_F(JoystickReplay, AnEventSplitAcrossWritesWaitsForItsTail) {
