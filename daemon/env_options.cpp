@@ -20,6 +20,8 @@ sim::EnvOptions EnvCliOptions::to_env_options() const {
   o.sensing.velocity_sigma_mps = velocity_noise_mps;
   o.sensing.latency_s = latency_s;
   o.physics = sim::parse_physics_backend(physics);
+  o.model_path = model;
+  o.episode_steps = episode_steps;
   return o;
 }
 

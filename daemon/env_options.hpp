@@ -2,6 +2,7 @@
 // daemon/spec_fields.hpp for what the list becomes).
 #pragma once
 
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -11,7 +12,8 @@
 
 namespace quadcrl::daemon {
 
-inline const std::vector<std::string> kAllTasks = {"hover", "pole", "pole-free", "cartpole"};
+inline const std::vector<std::string> kAllTasks = {"hover",    "pole", "pole-free", "cartpole", "mujoco:inverted-pendulum",
+                                                   "mujoco:reacher", "mujoco:humanoid"};
 inline const std::vector<std::string> kQuadTasks = {"hover", "pole", "pole-free"};
 
 struct EnvCliOptions {
@@ -21,12 +23,14 @@ struct EnvCliOptions {
   double gusts_n = 0.0;
   double actuator_noise = 0.0;
   std::vector<double> start_m;  // X,Y
-  double altitude_m = 5.1;  double estimate_error_m = 0.0;  // sim::SensingConfig
+  double altitude_m = 5.1;
+  double estimate_error_m = 0.0;  // sim::SensingConfig
   double estimate_smoothing_s = 0.0;
   double velocity_noise_mps = 0.0;
   double latency_s = 0.0;
   std::string physics = "ode";
-
+  std::string model;                // MuJoCo tasks
+  std::int64_t episode_steps = 0;
   sim::EnvOptions to_env_options() const;
 };
 
@@ -44,10 +48,14 @@ void visit_env_fields(Options& o, Visitor& v, const std::vector<std::string>& ta
   v.number("velocity_noise", o.velocity_noise_mps, 0.0, 10.0, "σ of white noise on the velocity estimate (m/s)");
   v.number("latency", o.latency_s, 0.0, 2.0, "Age of the state estimate when the command goes out (s)");
   v.choice("physics", o.physics, {"ode", "cvode"}, "Physics (cvode: the reference model; hover only)");
+  v.path("model", o.model, "MuJoCo tasks: this model file instead of the task's own (its joints and actuators must fit)");
+  v.integer("episode_steps", o.episode_steps, std::int64_t{0}, std::int64_t{10'000'000},
+            "MuJoCo tasks: steps per episode (0: the task's default: 1000 pendulum and humanoid, 50 reacher)");
 }
 
 // Adds --task (one of `tasks`), --seconds, --wind, --gusts, --actuator-noise, --start, --altitude,
-// --estimate-error, --estimate-smoothing, --velocity-noise, --latency, --physics.
+// --estimate-error, --estimate-smoothing, --velocity-noise, --latency, --physics, --model,
+// --episode-steps.
 void add_env_options(CLI::App& command, EnvCliOptions& options, const std::vector<std::string>& tasks);
 
 }  // namespace quadcrl::daemon

@@ -17,9 +17,22 @@ add_library(quadcrl_sim
   scripted_pilot.cpp
   waypoints.cpp
   joystick.cpp
+  mujoco/mujoco_env.cpp
 )
 target_include_directories(quadcrl_sim PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(quadcrl_sim
   PUBLIC Eigen3::Eigen
   PRIVATE PkgConfig::ODE SUNDIALS::cvode_shared SUNDIALS::nvecserial_shared
           SUNDIALS::sunnonlinsolfixedpoint_shared)
+
+# MuJoCo (Debian's libmujoco-dev), linked directly: its CMake package names an include
+# folder of libqhull that Debian does not install.
+find_library(MUJOCO_LIBRARY mujoco REQUIRED)
+find_path(MUJOCO_INCLUDE_DIR mujoco/mujoco.h REQUIRED)
+include(GNUInstallDirs)
+set(QUADCRL_MODEL_INSTALL_DIR ${CMAKE_INSTALL_DATADIR}/quadcrl/mujoco)
+target_include_directories(quadcrl_sim SYSTEM PUBLIC ${MUJOCO_INCLUDE_DIR})
+target_link_libraries(quadcrl_sim PRIVATE ${MUJOCO_LIBRARY})
+set_source_files_properties(mujoco/mujoco_env.cpp PROPERTIES COMPILE_DEFINITIONS
+  "QUADCRL_SOURCE_MODEL_DIR=\"${CMAKE_CURRENT_SOURCE_DIR}/mujoco/models\";QUADCRL_INSTALLED_MODEL_DIR=\"${CMAKE_INSTALL_PREFIX}/${QUADCRL_MODEL_INSTALL_DIR}\"")
+install(FILES mujoco/models/inverted_pendulum.xml mujoco/models/reacher.xml DESTINATION ${QUADCRL_MODEL_INSTALL_DIR})

@@ -3,10 +3,19 @@
 #include <stdexcept>
 
 #include "sim/cartpole.hpp"
+#include "sim/mujoco/mujoco_env.hpp"
 
 namespace quadcrl::sim {
 
-bool is_task(const std::string& task) { return is_quad_task(task) || task == "cartpole"; }
+bool is_task(const std::string& task) {
+  if (is_mujoco_task(task)) try {
+      parse_mujoco_task(task);
+      return true;
+    } catch (const std::invalid_argument&) {
+      return false;
+    }
+  return is_quad_task(task) || task == "cartpole";
+}
 
 bool is_quad_task(const std::string& task) { return task == "hover" || task == "pole" || task == "pole-free"; }
 
@@ -29,7 +38,15 @@ TaskConfig quad_task_config(const std::string& task, const EnvOptions& o) {
 std::unique_ptr<Env> make_env(const std::string& task, const EnvOptions& options) {
   if (task == "cartpole") return std::make_unique<CartPole>();
   if (is_quad_task(task)) return std::make_unique<QuadTask>(quad_task_config(task, options));
-  throw std::invalid_argument("unknown task '" + task + "' (expected hover, pole, pole-free or cartpole)");
+  if (is_mujoco_task(task)) {
+    MujocoConfig c;
+    c.task = parse_mujoco_task(task);
+    c.model = options.model_path;
+    c.max_episode_steps = options.episode_steps;
+    return std::make_unique<MujocoEnv>(c);
+  }
+  throw std::invalid_argument("unknown task '" + task +
+                              "' (expected hover, pole, pole-free, cartpole, mujoco:inverted-pendulum, mujoco:reacher or mujoco:humanoid)");
 }
 
 }  // namespace quadcrl::sim

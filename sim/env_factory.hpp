@@ -1,6 +1,7 @@
 // Builds any task by name with the options the command line and job specs share.
 #pragma once
 
+#include <cstdint>
 #include <memory>
 #include <string>
 
@@ -20,9 +21,12 @@ struct EnvOptions {
   double start_x_m = 0.0, start_y_m = 0.0;
   double altitude_m = 5.1;  // quadcopter tasks: the target altitude above the ground
   PhysicsBackend physics = PhysicsBackend::kOde;
+  std::string model_path;            // MuJoCo tasks: another model file (empty: the task's own)
+  std::int64_t episode_steps = 0;    // MuJoCo tasks: the episode limit (0: the task's default)
 };
 
-// Task names: hover | pole | pole-free | cartpole.
+// Task names: hover | pole | pole-free | cartpole | mujoco:inverted-pendulum | mujoco:reacher |
+// mujoco:humanoid.
 bool is_task(const std::string& task);
 bool is_quad_task(const std::string& task);
 TaskConfig quad_task_config(const std::string& task, const EnvOptions& options);

@@ -23,6 +23,7 @@ quadcrl_test(sim_test
   sim/disturbance_test.cpp
   sim/flight_metrics_test.cpp
   sim/joystick_test.cpp
+  sim/mujoco_env_test.cpp
   sim/quad_physics_test.cpp
   sim/quad_state_test.cpp
   sim/quad_task_test.cpp
