@@ -44,6 +44,7 @@ add_subdirectory(policy)
 add_subdirectory(shm)
 add_subdirectory(workers)
 add_subdirectory(daemon)
+add_subdirectory(examples/plugin)
 
 include(CTest)
 if(BUILD_TESTING)

@@ -12,8 +12,10 @@
 
 namespace quadcrl::daemon {
 
-inline const std::vector<std::string> kAllTasks = {"hover",    "pole", "pole-free", "cartpole", "mujoco:inverted-pendulum",
-                                                   "mujoco:reacher", "mujoco:humanoid"};
+// "plugin:PATH": an environment plugin (sim/env_plugin.hpp) at an absolute path.
+inline const std::vector<std::string> kAllTasks = {"hover",           "pole",          "pole-free", "cartpole",
+                                                   "mujoco:inverted-pendulum", "mujoco:reacher", "mujoco:humanoid",
+                                                   "plugin:PATH"};
 inline const std::vector<std::string> kQuadTasks = {"hover", "pole", "pole-free"};
 
 struct EnvCliOptions {

@@ -19,9 +19,16 @@ void check_number(const char* name, double v, double lo, double hi) {
   if (!(std::isfinite(v) && v >= lo && v <= hi)) throw FieldError(name, range_text(lo, hi));
 }
 
+void check_path(const char* name, const std::string& v);
+
+// A choice "prefix:PATH" accepts the prefix followed by an absolute path (plugin:/lib.so).
 void check_choice(const char* name, const std::string& v, const std::vector<std::string>& choices) {
-  if (std::find(choices.begin(), choices.end(), v) == choices.end())
-    throw FieldError(name, "'" + v.substr(0, 64) + "' is not one of " + join_choices(choices));
+  for (const std::string& c : choices) {
+    if (v == c) return;
+    if (c.ends_with(":PATH") && v.starts_with(c.substr(0, c.size() - 4)) && v.size() > c.size() - 4)
+      return check_path(name, v.substr(c.size() - 4));
+  }
+  throw FieldError(name, "'" + v.substr(0, 64) + "' is not one of " + join_choices(choices));
 }
 
 void check_path(const char* name, const std::string& v) {
@@ -59,7 +66,16 @@ void CliFields::numbers(const char* name, std::vector<double>& field, int count,
 void CliFields::choice(const char* name, std::string& field, const std::vector<std::string>& choices, const char* help) {
   command_.add_option(option_name(name), field, std::string(help) + ": " + join_choices(choices))
       ->capture_default_str()
-      ->check(CLI::IsMember(choices));
+      ->check(CLI::Validator(
+          [name, choices](std::string& v) {
+            try {
+              check_choice(name, v, choices);
+              return std::string();
+            } catch (const FieldError& e) {
+              return std::string(e.what()).substr(e.field.size() + 2);  // CLI11 names the option itself
+            }
+          },
+          "", "choice"));
 }
 
 void CliFields::path(const char* name, std::string& field, const char* help) {

@@ -12,6 +12,7 @@ add_library(quadcrl_sim
   cartpole.cpp
   csv.cpp
   env_factory.cpp
+  env_plugin.cpp
   flight_metrics.cpp
   flight_runner.cpp
   scripted_pilot.cpp
@@ -32,7 +33,7 @@ find_path(MUJOCO_INCLUDE_DIR mujoco/mujoco.h REQUIRED)
 include(GNUInstallDirs)
 set(QUADCRL_MODEL_INSTALL_DIR ${CMAKE_INSTALL_DATADIR}/quadcrl/mujoco)
 target_include_directories(quadcrl_sim SYSTEM PUBLIC ${MUJOCO_INCLUDE_DIR})
-target_link_libraries(quadcrl_sim PRIVATE ${MUJOCO_LIBRARY})
+target_link_libraries(quadcrl_sim PRIVATE ${MUJOCO_LIBRARY} ${CMAKE_DL_LIBS})
 set_source_files_properties(mujoco/mujoco_env.cpp PROPERTIES COMPILE_DEFINITIONS
   "QUADCRL_SOURCE_MODEL_DIR=\"${CMAKE_CURRENT_SOURCE_DIR}/mujoco/models\";QUADCRL_INSTALLED_MODEL_DIR=\"${CMAKE_INSTALL_PREFIX}/${QUADCRL_MODEL_INSTALL_DIR}\"")
 install(FILES mujoco/models/inverted_pendulum.xml mujoco/models/reacher.xml DESTINATION ${QUADCRL_MODEL_INSTALL_DIR})

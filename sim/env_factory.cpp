@@ -3,11 +3,13 @@
 #include <stdexcept>
 
 #include "sim/cartpole.hpp"
+#include "sim/env_plugin.hpp"
 #include "sim/mujoco/mujoco_env.hpp"
 
 namespace quadcrl::sim {
 
 bool is_task(const std::string& task) {
+  if (is_plugin_task(task)) return task.size() > std::string(kPluginTaskPrefix).size();
   if (is_mujoco_task(task)) try {
       parse_mujoco_task(task);
       return true;
@@ -38,6 +40,7 @@ TaskConfig quad_task_config(const std::string& task, const EnvOptions& o) {
 std::unique_ptr<Env> make_env(const std::string& task, const EnvOptions& options) {
   if (task == "cartpole") return std::make_unique<CartPole>();
   if (is_quad_task(task)) return std::make_unique<QuadTask>(quad_task_config(task, options));
+  if (is_plugin_task(task)) return make_plugin_env(task.substr(std::string(kPluginTaskPrefix).size()));
   if (is_mujoco_task(task)) {
     MujocoConfig c;
     c.task = parse_mujoco_task(task);
@@ -46,7 +49,7 @@ std::unique_ptr<Env> make_env(const std::string& task, const EnvOptions& options
     return std::make_unique<MujocoEnv>(c);
   }
   throw std::invalid_argument("unknown task '" + task +
-                              "' (expected hover, pole, pole-free, cartpole, mujoco:inverted-pendulum, mujoco:reacher or mujoco:humanoid)");
+                              "' (expected hover, pole, pole-free, cartpole, mujoco:inverted-pendulum, mujoco:reacher, mujoco:humanoid or plugin:PATH)");
 }
 
 }  // namespace quadcrl::sim

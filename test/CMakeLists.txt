@@ -21,6 +21,7 @@ quadcrl_test(sim_test
   sim/chapter3_sim_test.cpp
   sim/cvode_quad_test.cpp
   sim/disturbance_test.cpp
+  sim/env_plugin_test.cpp
   sim/flight_metrics_test.cpp
   sim/joystick_test.cpp
   sim/mujoco_env_test.cpp
@@ -28,6 +29,14 @@ quadcrl_test(sim_test
   sim/quad_state_test.cpp
   sim/quad_task_test.cpp
 )
+
+# Plugins that quadcrl must refuse (sim/env_plugin_test.cpp).
+foreach(plugin no_factory wrong_abi)
+  add_library(quadcrl_test_plugin_${plugin} MODULE sim/plugins/${plugin}.cpp)
+  target_include_directories(quadcrl_test_plugin_${plugin} PRIVATE ${PROJECT_SOURCE_DIR})
+  set_target_properties(quadcrl_test_plugin_${plugin} PROPERTIES PREFIX "lib")
+endforeach()
+add_dependencies(sim_test quadcrl_point_mass quadcrl_test_plugin_no_factory quadcrl_test_plugin_wrong_abi)
 
 set(QUADCRL_TEST_LIBS quadcrl_workers)
 quadcrl_test(workers_test
@@ -47,6 +56,7 @@ quadcrl_test(client_test
   daemon/train_command_test.cpp
 )
 add_dependencies(client_test quadcrl quadcrld soiamd)
+add_dependencies(workers_test quadcrl_point_mass)
 
 if(QUADCRL_BUILD_BENCHMARKS)
   add_subdirectory(bench)

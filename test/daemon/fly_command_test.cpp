@@ -70,7 +70,7 @@ TEST(FlyCommand, CvodeBackendAgreesWithOde) {
 TEST(FlyCommand, BadInputGetsAClearErrorAndExitCode) {
   CommandRun r = quadcrl("fly --task hoover");
   EXPECT_EQ(r.exit_code, 2);
-  EXPECT_NE(r.output.find("--task: hoover not in {hover,pole,pole-free}"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("--task: 'hoover' is not one of hover | pole | pole-free"), std::string::npos) << r.output;
   r = quadcrl("fly --task pole --physics cvode");
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.output.find("no pole"), std::string::npos) << r.output;
