@@ -125,14 +125,9 @@ TEST(MujocoTasks, StepAllocatesNothing) {
   EXPECT_EQ(quadcrl::testing::allocation_count() - before, 0);
 }
 
+// scripts/setup-deps installs libmujoco-samples, so the model must be there.
 TEST(MujocoHumanoid, DebiansModelWithItsObservationAndTermination) {
-  std::filesystem::path model;
-  try {
-    model = default_mujoco_model(MujocoTask::kHumanoid);
-  } catch (const std::runtime_error& e) {
-    EXPECT_NE(std::string(e.what()).find("libmujoco-samples"), std::string::npos) << e.what();
-    GTEST_SKIP() << e.what();
-  }
+  ASSERT_NO_THROW(default_mujoco_model(MujocoTask::kHumanoid));
   MujocoEnv env(task(MujocoTask::kHumanoid));
   EXPECT_EQ(env.model()->nv, 27);
   EXPECT_EQ(env.model()->nu, 21);
