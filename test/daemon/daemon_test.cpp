@@ -61,11 +61,7 @@ class Daemon : public quadcrl::test::Process {
   std::vector<std::string> options_;
 };
 
-fs::path fresh_dir(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() / ("qd_" + name + "_" + std::to_string(::getpid()));
-  fs::remove_all(dir);
-  return dir;
-}
+fs::path fresh_dir(const std::string& name) { return quadcrl::test::fresh_dir("qd_" + name); }
 
 json cartpole_job(const std::string& mode, std::int64_t max_steps) {
   return {{"task", "cartpole"}, {"mode", mode},         {"workers", 2},

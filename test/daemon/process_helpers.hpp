@@ -28,6 +28,13 @@ inline std::string file_text(const std::filesystem::path& p) {
   return std::string(std::istreambuf_iterator<char>(in), {});
 }
 
+// An empty temporary folder for one test, unique to this process ("<name>_<pid>").
+inline std::filesystem::path fresh_dir(const std::string& name) {
+  const auto dir = std::filesystem::temp_directory_path() / (name + "_" + std::to_string(::getpid()));
+  std::filesystem::remove_all(dir);
+  return dir;
+}
+
 class Connection {
  public:
   explicit Connection(const std::string& socket) {

@@ -57,11 +57,7 @@ class Soiamd : public quadcrl::test::Process {
   std::vector<std::string> options_;
 };
 
-fs::path fresh_dir(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() / ("qs_" + name + "_" + std::to_string(::getpid()));
-  fs::remove_all(dir);
-  return dir;
-}
+fs::path fresh_dir(const std::string& name) { return quadcrl::test::fresh_dir("qs_" + name); }
 
 // `n` samples of a pilot holding one position error with one command.
 json steady_samples(int n, double ex, double command) {

@@ -26,11 +26,7 @@ using quadcrl::test::file_text;
 
 const std::string kQuadcrl = std::string(QUADCRL_BINARY_DIR) + "/daemon/quadcrl";
 
-std::filesystem::path fresh_dir(const std::string& name) {
-  const auto dir = std::filesystem::temp_directory_path() / (name + "_" + std::to_string(::getpid()));
-  std::filesystem::remove_all(dir);
-  return dir;
-}
+using quadcrl::test::fresh_dir;
 
 std::string output_of(const std::string& args) {
   std::string out;
