@@ -1,11 +1,15 @@
 #include "workers/training_run.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
-#include <memory>
+#include <functional>
 #include <limits>
+#include <memory>
+#include <numeric>
 #include <optional>
 #include <system_error>
+#include <vector>
 
 #include "workers/evaluation.hpp"
 
@@ -28,6 +32,13 @@ void check_written(int printed, std::FILE* file, const std::filesystem::path& pa
 // Mean-action episodes on fixed seeds, so successive evaluations are comparable.
 constexpr std::uint64_t kEvalSeed = 1'000'000'007;
 
+// The mean of the ceil(n/2) highest returns.
+double mean_of_best_half(std::vector<double> returns) {
+  const std::size_t half = (returns.size() + 1) / 2;
+  std::partial_sort(returns.begin(), returns.begin() + static_cast<std::ptrdiff_t>(half), returns.end(), std::greater<>());
+  return std::accumulate(returns.begin(), returns.begin() + static_cast<std::ptrdiff_t>(half), 0.0) / static_cast<double>(half);
+}
+
 }  // namespace
 
 MetricsLog::MetricsLog(const std::filesystem::path& path) : path_(path), file_(open_csv(path, kMetricsHeader)) {}
@@ -46,14 +57,17 @@ EvalLog::EvalLog(const std::filesystem::path& out_dir, int episodes)
 double EvalLog::evaluate(const policy::Checkpoint& checkpoint, const std::string& task, const sim::EnvOptions& env) {
   const auto outcomes = evaluate_episodes(checkpoint, task, env, episodes_, kEvalSeed);
   double mean = 0, lowest = std::numeric_limits<double>::infinity(), steps = 0;
+  std::vector<double> returns;
   for (const EpisodeOutcome& o : outcomes) {
     mean += o.episode_return / static_cast<double>(outcomes.size());
     steps += static_cast<double>(o.steps) / static_cast<double>(outcomes.size());
     lowest = std::min(lowest, o.episode_return);
+    returns.push_back(o.episode_return);
   }
   const policy::TrainingCounters& c = checkpoint.counters;
-  check_written(std::fprintf(file_.get(), "%.3f,%lld,%lld,%.6g,%.6g,%.1f\n", c.wall_s, static_cast<long long>(c.env_steps),
-                             static_cast<long long>(c.updates), mean, lowest, steps),
+  check_written(std::fprintf(file_.get(), "%.3f,%lld,%lld,%.6g,%.6g,%.1f,%.6g\n", c.wall_s,
+                             static_cast<long long>(c.env_steps), static_cast<long long>(c.updates), mean, lowest, steps,
+                             mean_of_best_half(std::move(returns))),
                 file_.get(), dir_ / "eval.csv");
   if (mean > best_) {
     best_ = mean;

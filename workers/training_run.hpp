@@ -36,8 +36,10 @@ struct RunBudget {
 inline constexpr const char* kMetricsHeader =
     "wall_s,env_steps,updates,mean_return,mean_episode_s,kl,entropy,value_loss,steps_per_s";
 
-// The columns of eval.csv, in order.
-inline constexpr const char* kEvalHeader = "wall_s,env_steps,updates,eval_mean_return,eval_min_return,eval_mean_steps";
+// The columns of eval.csv, in order. eval_best_half_mean averages the better half of the
+// episodes' returns: the thesis's measure (§4.6.3, "the five best runs").
+inline constexpr const char* kEvalHeader =
+    "wall_s,env_steps,updates,eval_mean_return,eval_min_return,eval_mean_steps,eval_best_half_mean";
 
 struct RunResult {
   policy::TrainingCounters counters;

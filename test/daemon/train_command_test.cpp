@@ -70,9 +70,18 @@ TEST(TrainCommand, PeriodicEvaluationKeepsTheBestPolicy) {
   std::ifstream evals(dir / "eval.csv");
   std::string header, row;
   std::getline(evals, header);
-  EXPECT_EQ(header, "wall_s,env_steps,updates,eval_mean_return,eval_min_return,eval_mean_steps");
+  EXPECT_EQ(header, "wall_s,env_steps,updates,eval_mean_return,eval_min_return,eval_mean_steps,eval_best_half_mean");
   double best = -1;
-  while (std::getline(evals, row)) best = std::max(best, std::stod(row.substr(row.find(',', row.find(',', row.find(',') + 1) + 1) + 1)));
+  while (std::getline(evals, row)) {
+    std::vector<double> field;
+    std::stringstream cells(row);
+    for (std::string cell; std::getline(cells, cell, ',');) field.push_back(std::stod(cell));
+    ASSERT_EQ(field.size(), 7u) << row;
+    const double mean = field[3], lowest = field[4], best_half = field[6];
+    EXPECT_LE(lowest, mean) << row;
+    EXPECT_GE(best_half, mean) << row;  // the better half's mean is never below the mean
+    best = std::max(best, mean);
+  }
   EXPECT_GT(best, 0.0);
   // best.qcrl is the policy of the best row: evaluating it on the same seeds gives that score.
   const auto best_policy = quadcrl::policy::load_checkpoint(dir / "best.qcrl");
