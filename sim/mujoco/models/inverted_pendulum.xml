@@ -4,6 +4,9 @@
 <mujoco model="quadcrl-inverted-pendulum">
   <compiler angle="radian"/>
   <option timestep="0.02" integrator="RK4"/>
+  <!-- mj_resetData clears the whole stack: MuJoCo's default (1.26 M numbers, 10 MB) made
+       each reset cost more than 20 steps. This model uses < 150 (no contacts). -->
+  <size nstack="20000"/>
   <default>
     <joint damping="1" limited="true"/>
     <geom contype="0" conaffinity="0" rgba="0.7 0.7 0.1 1"/>
