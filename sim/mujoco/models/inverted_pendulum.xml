@@ -4,9 +4,10 @@
 <mujoco model="quadcrl-inverted-pendulum">
   <compiler angle="radian"/>
   <option timestep="0.02" integrator="RK4"/>
-  <!-- mj_resetData clears the whole stack: MuJoCo's default (1.26 M numbers, 10 MB) made
-       each reset cost more than 20 steps. This model uses < 150 (no contacts). -->
-  <size nstack="20000"/>
+  <!-- mj_resetData clears all of mjData; with MuJoCo's default sizes (njmax 500, whose
+       efc_AR alone is 2 MB) a reset cost 34 µs, more than two steps. This model needs at most
+       2 constraint rows, no contacts and < 150 numbers of stack: reset + forward 1.5 µs. -->
+  <size njmax="20" nconmax="4" nstack="20000"/>
   <default>
     <joint damping="1" limited="true"/>
     <geom contype="0" conaffinity="0" rgba="0.7 0.7 0.1 1"/>
