@@ -78,8 +78,9 @@ TEST(TrainCommand, PeriodicEvaluationKeepsTheBestPolicy) {
     for (std::string cell; std::getline(cells, cell, ',');) field.push_back(std::stod(cell));
     ASSERT_EQ(field.size(), 7u) << row;
     const double mean = field[3], lowest = field[4], best_half = field[6];
-    EXPECT_LE(lowest, mean) << row;
-    EXPECT_GE(best_half, mean) << row;  // the better half's mean is never below the mean
+    const double printed = 1e-5 * std::max(1.0, std::abs(mean));  // both rounded to 6 digits in the file
+    EXPECT_LE(lowest, mean + printed) << row;
+    EXPECT_GE(best_half, mean - printed) << row;  // the better half's mean is never below the mean
     best = std::max(best, mean);
   }
   EXPECT_GT(best, 0.0);
