@@ -91,10 +91,12 @@ EnvSpec make_spec(const mjModel* m, const MujocoConfig& c) {
   return s;
 }
 
+// The source tree before the installed folder: a build-tree binary must not fly an older
+// installation's models (an installed binary whose sources are gone falls through).
 std::filesystem::path model_folder() {
   if (const char* dir = std::getenv("QUADCRL_MODEL_DIR")) return dir;
-  if (std::filesystem::exists(QUADCRL_INSTALLED_MODEL_DIR)) return QUADCRL_INSTALLED_MODEL_DIR;
-  return QUADCRL_SOURCE_MODEL_DIR;
+  if (std::filesystem::exists(QUADCRL_SOURCE_MODEL_DIR)) return QUADCRL_SOURCE_MODEL_DIR;
+  return QUADCRL_INSTALLED_MODEL_DIR;
 }
 
 }  // namespace
