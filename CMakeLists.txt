@@ -32,6 +32,7 @@ find_package(nlohmann_json 3.11 REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(ODE REQUIRED IMPORTED_TARGET ode>=0.16)
+find_package(Boost 1.74 REQUIRED)
 
 option(QUADCRL_FUZZ "Build only the libFuzzer target of quadcrld's request parser (clang)" OFF)
 if(QUADCRL_FUZZ)

@@ -1,18 +1,29 @@
-add_library(quadcrl_policy
-  atomic_file.cpp
-  checkpoint.cpp
-  gae.cpp
-  gaussian_policy.cpp
-  network.cpp
-  observation_normalizer.cpp
-  reducer.cpp
+# Files written atomically and framed binary files (magic, version, CRC): below every user.
+add_library(quadcrl_io io/atomic_file.cpp)
+target_include_directories(quadcrl_io PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(quadcrl_io PUBLIC Boost::headers Eigen3::Eigen)
+
+# SOINN and SOIAM (chapter 3): what soiamd needs, and nothing of the networks.
+add_library(quadcrl_soiam
   soiam/associative_memory.cpp
   soiam/data_pool.cpp
   soiam/memory_file.cpp
   soiam/soinn.cpp
-  trpo.cpp
-  value_function.cpp
+)
+target_include_directories(quadcrl_soiam PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(quadcrl_soiam PUBLIC quadcrl_io)
+
+# The networks, TRPO with GAE, and the checkpoint that holds a trained policy.
+add_library(quadcrl_policy
+  checkpoint.cpp
+  networks/gaussian_policy.cpp
+  networks/network.cpp
+  networks/observation_normalizer.cpp
+  networks/value_function.cpp
+  trpo/gae.cpp
+  trpo/reducer.cpp
+  trpo/trpo.cpp
 )
 target_include_directories(quadcrl_policy PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(quadcrl_policy PUBLIC Eigen3::Eigen)
+target_link_libraries(quadcrl_policy PUBLIC Eigen3::Eigen quadcrl_io)
 target_compile_options(quadcrl_policy PRIVATE ${QUADCRL_EIGEN_WARNING_FLAGS})

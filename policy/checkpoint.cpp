@@ -2,8 +2,8 @@
 
 #include <stdexcept>
 
-#include "policy/atomic_file.hpp"
-#include "policy/binary_io.hpp"
+#include "policy/io/atomic_file.hpp"
+#include "policy/io/binary_io.hpp"
 
 namespace quadcrl::policy {
 

@@ -12,8 +12,8 @@
 #include <string>
 #include <vector>
 
-#include "policy/gaussian_policy.hpp"
-#include "policy/observation_normalizer.hpp"
+#include "policy/networks/gaussian_policy.hpp"
+#include "policy/networks/observation_normalizer.hpp"
 
 namespace quadcrl::policy {
 

@@ -3,6 +3,7 @@
 #include "shm/process_identity.hpp"
 
 #include <signal.h>
+#include <time.h>
 #include <unistd.h>
 
 #include <cerrno>
@@ -16,6 +17,12 @@
 #include <boost/interprocess/shared_memory_object.hpp>
 
 namespace quadcrl::shm {
+
+std::int64_t monotonic_ns() {
+  timespec t{};
+  ::clock_gettime(CLOCK_MONOTONIC, &t);
+  return static_cast<std::int64_t>(t.tv_sec) * 1'000'000'000 + t.tv_nsec;
+}
 
 namespace bip = boost::interprocess;
 

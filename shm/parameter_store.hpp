@@ -49,12 +49,16 @@ struct StoreLayout {
   bool operator==(const StoreLayout&) const = default;
 };
 
+// CLOCK_MONOTONIC in nanoseconds: the clock of every heartbeat in the store, the same in
+// every process of the machine.
+std::int64_t monotonic_ns();
+
 enum class WorkerState : std::int32_t { kEmpty = 0, kStarting, kRunning, kStopped, kFailed };
 
 struct alignas(64) WorkerSlot {
   std::atomic<std::int32_t> pid{0};
   std::atomic<WorkerState> state{WorkerState::kEmpty};
-  std::atomic<std::int64_t> heartbeat_ns{0};  // CLOCK_MONOTONIC of the last sign of life
+  std::atomic<std::int64_t> heartbeat_ns{0};  // monotonic_ns() of the last sign of life
   std::atomic<std::int64_t> env_steps{0};
   std::atomic<std::int64_t> episodes{0};
   std::atomic<std::int64_t> updates{0};

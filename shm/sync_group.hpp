@@ -14,9 +14,9 @@
 #pragma once
 
 #include <cstdint>
+#include <span>
 #include <stdexcept>
 
-#include "policy/reducer.hpp"
 #include "shm/parameter_store.hpp"
 
 namespace quadcrl::shm {
@@ -25,7 +25,7 @@ struct SyncAborted : std::runtime_error {
   SyncAborted() : std::runtime_error("sync round aborted: a worker of the group died") {}
 };
 
-class SyncGroup final : public policy::Reducer {
+class SyncGroup {
  public:
   SyncGroup(ParameterStore& store, int worker);
 
@@ -33,7 +33,9 @@ class SyncGroup final : public policy::Reducer {
   void rejoin();
   // Waits until all N workers arrived; throws SyncAborted if the epoch changes first.
   void barrier();
-  void sum(std::span<double> values) override;
+  // Replaces `values` by their element-wise sum over the group, summed in worker order so
+  // every worker receives bit-identical sums; every worker calls it with the same size.
+  void sum(std::span<double> values);
 
   bool leader() const;
 

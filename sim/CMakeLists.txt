@@ -1,23 +1,25 @@
+# The simulator: the Env interface everything talks to (top level), the quadcopter and its
+# tasks, the pilots, the cart-pole, MuJoCo's tasks and environment plugins.
 add_library(quadcrl_sim
-  quad_params.cpp
-  quad_state.cpp
   env.cpp
-  rotor_model.cpp
-  flight_controller.cpp
-  ode_quad.cpp
-  cvode_quad.cpp
-  disturbance.cpp
-  quad_task.cpp
-  baseline_controllers.cpp
-  cartpole.cpp
-  csv.cpp
   env_factory.cpp
-  env_plugin.cpp
-  flight_metrics.cpp
-  flight_runner.cpp
-  scripted_pilot.cpp
-  waypoints.cpp
-  joystick.cpp
+  csv.cpp
+  quadcopter/quad_params.cpp
+  quadcopter/quad_state.cpp
+  quadcopter/rotor_model.cpp
+  quadcopter/flight_controller.cpp
+  quadcopter/ode_quad.cpp
+  quadcopter/cvode_quad.cpp
+  quadcopter/disturbance.cpp
+  quadcopter/quad_task.cpp
+  quadcopter/baseline_controllers.cpp
+  quadcopter/flight_metrics.cpp
+  quadcopter/flight_runner.cpp
+  quadcopter/waypoints.cpp
+  pilots/scripted_pilot.cpp
+  pilots/joystick.cpp
+  cartpole/cartpole.cpp
+  plugins/env_plugin.cpp
   mujoco/mujoco_env.cpp
 )
 target_include_directories(quadcrl_sim PUBLIC ${PROJECT_SOURCE_DIR})

@@ -1,5 +1,5 @@
 // Something that flies a task: maps each observation to an action. The baselines live in
-// sim/baseline_controllers.hpp; learned policies implement the same interface.
+// sim/quadcopter/baseline_controllers.hpp; learned policies implement the same interface.
 #pragma once
 
 #include <cstdint>

@@ -2,8 +2,8 @@
 
 #include <stdexcept>
 
-#include "sim/cartpole.hpp"
-#include "sim/env_plugin.hpp"
+#include "sim/cartpole/cartpole.hpp"
+#include "sim/plugins/env_plugin.hpp"
 #include "sim/mujoco/mujoco_env.hpp"
 
 namespace quadcrl::sim {

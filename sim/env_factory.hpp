@@ -8,7 +8,7 @@
 #include <Eigen/Core>
 
 #include "sim/env.hpp"
-#include "sim/quad_task.hpp"
+#include "sim/quadcopter/quad_task.hpp"
 
 namespace quadcrl::sim {
 
@@ -26,7 +26,7 @@ struct EnvOptions {
 };
 
 // Task names: hover | pole | pole-free | cartpole | mujoco:inverted-pendulum | mujoco:reacher |
-// mujoco:humanoid | plugin:/path/to/library.so (sim/env_plugin.hpp).
+// mujoco:humanoid | plugin:/path/to/library.so (sim/plugins/env_plugin.hpp).
 bool is_task(const std::string& task);
 bool is_quad_task(const std::string& task);
 TaskConfig quad_task_config(const std::string& task, const EnvOptions& options);

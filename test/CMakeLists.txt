@@ -17,20 +17,20 @@ endfunction()
 set(QUADCRL_TEST_LIBS quadcrl_sim)
 quadcrl_test(sim_test
   allocation_counter.cpp
-  sim/cartpole_test.cpp
-  sim/chapter3_sim_test.cpp
-  sim/cvode_quad_test.cpp
-  sim/disturbance_test.cpp
-  sim/env_plugin_test.cpp
-  sim/flight_metrics_test.cpp
-  sim/joystick_test.cpp
-  sim/mujoco_env_test.cpp
-  sim/quad_physics_test.cpp
-  sim/quad_state_test.cpp
-  sim/quad_task_test.cpp
+  sim/cartpole/cartpole_test.cpp
+  sim/mujoco/mujoco_env_test.cpp
+  sim/pilots/joystick_test.cpp
+  sim/plugins/env_plugin_test.cpp
+  sim/quadcopter/chapter3_sim_test.cpp
+  sim/quadcopter/cvode_quad_test.cpp
+  sim/quadcopter/disturbance_test.cpp
+  sim/quadcopter/flight_metrics_test.cpp
+  sim/quadcopter/quad_physics_test.cpp
+  sim/quadcopter/quad_state_test.cpp
+  sim/quadcopter/quad_task_test.cpp
 )
 
-# Plugins that quadcrl must refuse (sim/env_plugin_test.cpp).
+# Plugins that quadcrl must refuse (sim/plugins/env_plugin_test.cpp).
 foreach(plugin no_factory wrong_abi)
   add_library(quadcrl_test_plugin_${plugin} MODULE sim/plugins/${plugin}.cpp)
   target_include_directories(quadcrl_test_plugin_${plugin} PRIVATE ${PROJECT_SOURCE_DIR})
@@ -38,41 +38,17 @@ foreach(plugin no_factory wrong_abi)
 endforeach()
 add_dependencies(sim_test quadcrl_point_mass quadcrl_test_plugin_no_factory quadcrl_test_plugin_wrong_abi)
 
-set(QUADCRL_TEST_LIBS quadcrl_workers)
-quadcrl_test(workers_test
-  workers/job_runner_test.cpp
-  workers/rollout_test.cpp
-  workers/serial_trainer_test.cpp
-  workers/soiam_flight_test.cpp
-  workers/sync_update_test.cpp
-)
-
-set(QUADCRL_TEST_LIBS quadcrl_daemon)
-quadcrl_test(client_test
-  daemon/daemon_test.cpp
-  daemon/fly_command_test.cpp
-  daemon/protocol_test.cpp
-  daemon/soiamd_test.cpp
-  daemon/train_command_test.cpp
-)
-add_dependencies(client_test quadcrl quadcrld soiamd)
-add_dependencies(workers_test quadcrl_point_mass)
-
-if(QUADCRL_BUILD_BENCHMARKS)
-  add_subdirectory(bench)
-endif()
-
-set(QUADCRL_TEST_LIBS quadcrl_policy)
+set(QUADCRL_TEST_LIBS quadcrl_policy quadcrl_soiam)
 quadcrl_test(policy_test
-  policy/associative_memory_test.cpp
   policy/checkpoint_test.cpp
-  policy/data_pool_test.cpp
-  policy/gae_test.cpp
-  policy/gaussian_policy_test.cpp
-  policy/network_test.cpp
-  policy/soinn_test.cpp
-  policy/trpo_test.cpp
-  policy/value_function_test.cpp
+  policy/networks/gaussian_policy_test.cpp
+  policy/networks/network_test.cpp
+  policy/networks/value_function_test.cpp
+  policy/soiam/associative_memory_test.cpp
+  policy/soiam/data_pool_test.cpp
+  policy/soiam/soinn_test.cpp
+  policy/trpo/gae_test.cpp
+  policy/trpo/trpo_test.cpp
 )
 
 set(QUADCRL_TEST_LIBS quadcrl_shm)
@@ -80,3 +56,27 @@ quadcrl_test(shm_test
   shm/parameter_store_test.cpp
   shm/sync_group_test.cpp
 )
+
+set(QUADCRL_TEST_LIBS quadcrl_workers)
+quadcrl_test(workers_test
+  workers/demos/soiam_controller_test.cpp
+  workers/job_runner_test.cpp
+  workers/rollout_test.cpp
+  workers/serial_trainer_test.cpp
+  workers/sync_reducer_test.cpp
+)
+add_dependencies(workers_test quadcrl_point_mass)
+
+set(QUADCRL_TEST_LIBS quadcrl_quadcrld quadcrl_client)
+quadcrl_test(daemon_test
+  daemon/client/fly_command_test.cpp
+  daemon/client/train_command_test.cpp
+  daemon/quadcrld/protocol_test.cpp
+  daemon/quadcrld/server_test.cpp
+  daemon/soiamd/soiam_server_test.cpp
+)
+add_dependencies(daemon_test quadcrl quadcrld soiamd)
+
+if(QUADCRL_BUILD_BENCHMARKS)
+  add_subdirectory(bench)
+endif()

@@ -1,17 +1,22 @@
 add_library(quadcrl_workers
   async_worker.cpp
-  demo_recorder.cpp
-  demonstration.cpp
   evaluation.cpp
   job_runner.cpp
   policy_controller.cpp
   rollout.cpp
   serial_trainer.cpp
-  soiam_controller.cpp
   sync_worker.cpp
   training_run.cpp
   worker_process.cpp
+  demos/demo_recorder.cpp
+  demos/demonstration.cpp
+  demos/soiam_controller.cpp
+  jobs/env_options.cpp
+  jobs/job_spec.cpp
+  jobs/spec_fields.cpp
+  jobs/training_job.cpp
 )
 target_include_directories(quadcrl_workers PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(quadcrl_workers PUBLIC quadcrl_sim quadcrl_policy quadcrl_shm)
+target_link_libraries(quadcrl_workers PUBLIC quadcrl_sim quadcrl_policy quadcrl_soiam quadcrl_shm
+                                             nlohmann_json::nlohmann_json CLI11::CLI11)
 target_compile_options(quadcrl_workers PRIVATE ${QUADCRL_EIGEN_WARNING_FLAGS})

@@ -6,7 +6,7 @@
 
 #include "policy/checkpoint.hpp"
 #include "sim/env_factory.hpp"
-#include "sim/flight_runner.hpp"
+#include "sim/quadcopter/flight_runner.hpp"
 
 namespace quadcrl::workers {
 

@@ -150,7 +150,7 @@ class Supervisor {
 
   void spawn(int k) {
     shm::WorkerSlot& slot = store_.slot(k);
-    slot.heartbeat_ns.store(monotonic_ns());
+    slot.heartbeat_ns.store(shm::monotonic_ns());
     const pid_t pid = ::fork();
     if (pid < 0) throw std::system_error(errno, std::generic_category(), "fork worker " + std::to_string(k));
     if (pid == 0) {
@@ -214,7 +214,7 @@ class Supervisor {
 
   void check_heartbeats(bool stopping) {
     if (stopping) return;
-    const std::int64_t now = monotonic_ns();
+    const std::int64_t now = shm::monotonic_ns();
     for (int k = 0; k < config_.workers; ++k) {
       if (pids_[k] <= 0) continue;
       const double silent_s = static_cast<double>(now - store_.slot(k).heartbeat_ns.load()) * 1e-9;

@@ -18,10 +18,10 @@
 #include <random>
 #include <vector>
 
-#include "policy/gae.hpp"
-#include "policy/gaussian_policy.hpp"
-#include "policy/observation_normalizer.hpp"
-#include "policy/trpo.hpp"
+#include "policy/trpo/gae.hpp"
+#include "policy/networks/gaussian_policy.hpp"
+#include "policy/networks/observation_normalizer.hpp"
+#include "policy/trpo/trpo.hpp"
 #include "sim/env.hpp"
 
 namespace quadcrl::workers {

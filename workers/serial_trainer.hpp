@@ -12,9 +12,9 @@
 #include <vector>
 
 #include "policy/checkpoint.hpp"
-#include "policy/gae.hpp"
-#include "policy/trpo.hpp"
-#include "policy/value_function.hpp"
+#include "policy/trpo/gae.hpp"
+#include "policy/trpo/trpo.hpp"
+#include "policy/networks/value_function.hpp"
 #include "sim/env_factory.hpp"
 #include "workers/rollout.hpp"
 

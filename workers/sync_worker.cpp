@@ -3,6 +3,7 @@
 #include <algorithm>
 
 #include "shm/sync_group.hpp"
+#include "workers/sync_reducer.hpp"
 #include "workers/worker_process.hpp"
 
 namespace quadcrl::workers {
@@ -36,7 +37,8 @@ int run_sync_worker(const std::string& job_id, const shm::StoreLayout& layout, c
                     std::int64_t max_steps) {
   return run_worker_process(job_id, layout, worker, [&](shm::ParameterStore& store, shm::WorkerSlot& slot) {
     shm::SyncGroup group(store, worker);
-    SerialTrainer trainer(worker_config(job, worker, layout.worker_count), std::nullopt, &group);
+    SyncReducer reducer(group);
+    SerialTrainer trainer(worker_config(job, worker, layout.worker_count), std::nullopt, &reducer);
     load_shared(store, trainer);  // the job's start (or, respawned, the last published state)
     slot.state.store(shm::WorkerState::kRunning);
     for (;;) {
@@ -48,7 +50,7 @@ int run_sync_worker(const std::string& job_id, const shm::StoreLayout& layout, c
         if (group_agrees_to_stop(store, group, max_steps)) return;
         const UpdateReport r = trainer.iterate();
         if (!group.leader()) {
-          slot.heartbeat_ns.store(monotonic_ns());
+          slot.heartbeat_ns.store(shm::monotonic_ns());
           continue;
         }
         // The leader speaks for the group: one metrics record per update, like serial.

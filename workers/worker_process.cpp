@@ -1,17 +1,10 @@
 #include "workers/worker_process.hpp"
 
-#include <time.h>
 #include <unistd.h>
 
 #include <cstring>
 
 namespace quadcrl::workers {
-
-std::int64_t monotonic_ns() {
-  timespec t{};
-  ::clock_gettime(CLOCK_MONOTONIC, &t);
-  return static_cast<std::int64_t>(t.tv_sec) * 1'000'000'000 + t.tv_nsec;
-}
 
 TrainerConfig worker_config(const TrainerConfig& job, int worker, int workers) {
   TrainerConfig c = job;
@@ -26,7 +19,7 @@ int run_worker_process(const std::string& job_id, const shm::StoreLayout& layout
   shm::ParameterStore store = shm::ParameterStore::attach(job_id, layout);
   shm::WorkerSlot& slot = store.slot(worker);
   slot.pid.store(::getpid());
-  slot.heartbeat_ns.store(monotonic_ns());
+  slot.heartbeat_ns.store(shm::monotonic_ns());
   slot.state.store(shm::WorkerState::kStarting);
   try {
     loop(store, slot);
@@ -66,7 +59,7 @@ void report_update(shm::ParameterStore& store, shm::WorkerSlot& slot, int worker
   slot.episodes.store(r.counters.episodes);
   slot.updates.fetch_add(1);
   slot.last_return.store(r.mean_return);
-  slot.heartbeat_ns.store(monotonic_ns());
+  slot.heartbeat_ns.store(shm::monotonic_ns());
   store.publish({worker, steps, updates, r.mean_return, r.mean_episode_s, r.trpo.kl, r.trpo.entropy, r.value_loss,
                  static_cast<double>(r.batch_steps), r.rollout_s + r.update_s});
 }

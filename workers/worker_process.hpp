@@ -12,8 +12,6 @@
 
 namespace quadcrl::workers {
 
-std::int64_t monotonic_ns();
-
 // Worker `worker` of `workers`: its 1/N share of the job's batch and environments (rounded
 // up; whole episodes each), and its own seed, job seed + worker · 1,000,003 (environments
 // and exploration).

@@ -1,4 +1,4 @@
-// An example environment plugin (sim/env_plugin.hpp): a point mass on a line, pushed by a
+// An example environment plugin (sim/plugins/env_plugin.hpp): a point mass on a line, pushed by a
 // force, to be brought to the origin and held there.
 //   observation: position x (m), velocity v (m/s)
 //   action:      force in [−1, 1] N on 1 kg, clipped
@@ -11,7 +11,7 @@
 #include <random>
 #include <stdexcept>
 
-#include "sim/env_plugin.hpp"
+#include "sim/plugins/env_plugin.hpp"
 
 namespace {
 

@@ -7,10 +7,10 @@ target_link_libraries(bench_policy PRIVATE quadcrl_workers benchmark::benchmark)
 target_compile_options(bench_policy PRIVATE ${QUADCRL_EIGEN_WARNING_FLAGS})
 
 add_executable(bench_soiam bench_soiam.cpp)
-target_link_libraries(bench_soiam PRIVATE quadcrl_policy benchmark::benchmark)
+target_link_libraries(bench_soiam PRIVATE quadcrl_soiam benchmark::benchmark)
 
 add_executable(bench_soiamd bench_soiamd.cpp)
-target_link_libraries(bench_soiamd PRIVATE quadcrl_client benchmark::benchmark)
+target_link_libraries(bench_soiamd PRIVATE quadcrl_soiamd benchmark::benchmark)
 target_include_directories(bench_soiamd PRIVATE ${PROJECT_SOURCE_DIR})
 target_compile_definitions(bench_soiamd PRIVATE QUADCRL_BINARY_DIR="${PROJECT_BINARY_DIR}")
 add_dependencies(bench_soiamd soiamd)

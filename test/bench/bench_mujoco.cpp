@@ -19,7 +19,7 @@
 #include <benchmark/benchmark.h>
 #include <mujoco/mujoco.h>
 
-#include "policy/gaussian_policy.hpp"
+#include "policy/networks/gaussian_policy.hpp"
 #include "sim/env_factory.hpp"
 #include "sim/mujoco/mujoco_env.hpp"
 #include "workers/rollout.hpp"

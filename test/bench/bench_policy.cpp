@@ -10,8 +10,8 @@
 
 #include <benchmark/benchmark.h>
 
-#include "policy/trpo.hpp"
-#include "policy/value_function.hpp"
+#include "policy/trpo/trpo.hpp"
+#include "policy/networks/value_function.hpp"
 #include "sim/env_factory.hpp"
 #include "workers/rollout.hpp"
 #include "shm/parameter_store.hpp"

@@ -6,7 +6,7 @@
 #include <benchmark/benchmark.h>
 #include <ode/ode.h>
 
-#include "sim/quad_task.hpp"
+#include "sim/quadcopter/quad_task.hpp"
 
 namespace {
 

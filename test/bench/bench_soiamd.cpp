@@ -16,7 +16,7 @@
 
 #include <benchmark/benchmark.h>
 
-#include "daemon/soiam_client.hpp"
+#include "daemon/soiamd/soiam_client.hpp"
 
 namespace {
 
@@ -24,7 +24,7 @@ namespace fs = std::filesystem;
 namespace soiam = quadcrl::policy::soiam;
 using Clock = std::chrono::steady_clock;
 
-const std::string kSoiamd = std::string(QUADCRL_BINARY_DIR) + "/daemon/soiamd";
+const std::string kSoiamd = std::string(QUADCRL_BINARY_DIR) + "/bin/soiamd";
 
 pid_t start_soiamd(const fs::path& dir) {
   fs::create_directories(dir);

@@ -4,9 +4,10 @@ find_package(nlohmann_json REQUIRED)
 find_package(Eigen3 REQUIRED NO_MODULE)
 add_executable(fuzz_request
   fuzz_request.cpp
-  ${PROJECT_SOURCE_DIR}/daemon/job_spec.cpp
-  ${PROJECT_SOURCE_DIR}/daemon/protocol.cpp
-  ${PROJECT_SOURCE_DIR}/daemon/spec_fields.cpp
+  ${PROJECT_SOURCE_DIR}/daemon/common/json_lines.cpp
+  ${PROJECT_SOURCE_DIR}/daemon/quadcrld/protocol.cpp
+  ${PROJECT_SOURCE_DIR}/workers/jobs/job_spec.cpp
+  ${PROJECT_SOURCE_DIR}/workers/jobs/spec_fields.cpp
 )
 target_include_directories(fuzz_request PRIVATE ${PROJECT_SOURCE_DIR})
 target_compile_options(fuzz_request PRIVATE -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined)

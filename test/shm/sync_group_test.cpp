@@ -72,10 +72,6 @@ TEST(SyncGroup, AnArrivalFromAnAbortedRoundIsRefused) {
   EXPECT_EQ(owner.sync_control().leader.load(), 1);
 }
 
-std::int64_t monotonic_ns() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now().time_since_epoch()).count();
-}
-
 TEST(SyncGroup, WaitingKeepsTheHeartbeat) {
   const std::string job = "beat-" + std::to_string(::getpid());
   const StoreLayout layout{1, 0, 2, 16, 0, 4};

@@ -2,7 +2,7 @@
 
 #include <gtest/gtest.h>
 
-#include "sim/cartpole.hpp"
+#include "sim/cartpole/cartpole.hpp"
 #include "sim/env_factory.hpp"
 
 namespace quadcrl::workers {

@@ -1,0 +1,50 @@
+#include "daemon/client/soiam_local.hpp"
+
+#include <algorithm>
+#include <cstdio>
+
+#include "policy/soiam/memory_file.hpp"
+
+namespace quadcrl::daemon {
+
+namespace {
+
+constexpr std::size_t kLearnBatch = 10000;  // samples per request, well inside soiamd's limit
+
+}  // namespace
+
+void add_soiam_memory_options(CLI::App& command, SoiamMemoryOptions& o) {
+  auto& s = o.pool.soinn;
+  command.add_option("--age-max", s.age_max, "SOINN: edges older than this are removed (a new memory)")->check(CLI::Range(1, 1 << 30))->capture_default_str();
+  command.add_option("--lambda", s.lambda, "SOINN: sparse nodes are deleted every λ inputs (a new memory)")->check(CLI::Range(1, 1 << 30))->capture_default_str();
+  command.add_option("--eta", s.eta, "SOINN: nodes with fewer neighbours are deleted (a new memory)")->check(CLI::Range(0, 1 << 20))->capture_default_str();
+}
+
+policy::soiam::DataPool load_or_create_pool(const std::filesystem::path& memory, const SoiamMemoryOptions& o) {
+  if (!std::filesystem::exists(memory)) return policy::soiam::DataPool(o.pool);
+  return policy::soiam::DataPool(o.pool, policy::soiam::load_memory_file(memory));
+}
+
+void print_pool_sizes(const policy::soiam::DataPool& pool) {
+  for (const auto& [name, memory] : pool.memories()) {
+    int clusters = 0;
+    memory.network().clusters(clusters);
+    std::printf("  %-8s %7d nodes %8lld edges %6d clusters %10lld inputs\n", name.c_str(), memory.network().size(),
+                static_cast<long long>(memory.network().edge_count()), clusters,
+                static_cast<long long>(memory.network().inputs_seen()));
+  }
+}
+
+policy::soiam::DemonstrationLearned learn_in_batches(SoiamClient& client, std::span<const policy::soiam::Sample> samples,
+                                                     policy::soiam::Planes planes) {
+  policy::soiam::DemonstrationLearned total;
+  for (std::size_t begin = 0; begin + policy::soiam::kWindow <= samples.size(); begin += kLearnBatch) {
+    const std::size_t end = std::min(samples.size(), begin + kLearnBatch + policy::soiam::kWindow - 1);
+    const auto l = client.learn(samples.subspan(begin, end - begin), planes);
+    total.windows += l.windows;
+    total.fine += l.fine;
+  }
+  return total;
+}
+
+}  // namespace quadcrl::daemon

@@ -1,0 +1,70 @@
+#include "daemon/client/train_command.hpp"
+
+#include <atomic>
+#include <csignal>
+#include <cstdio>
+#include <stdexcept>
+
+#include "daemon/client/progress.hpp"
+#include "workers/jobs/training_job.hpp"
+#include "policy/checkpoint.hpp"
+
+namespace quadcrl::daemon {
+
+namespace {
+
+workers::RunSignals g_signals;
+
+// The handler only raises the flag; the run finishes its update and checkpoints.
+extern "C" void request_stop(int) { g_signals.stop.store(true); }
+
+void install_stop_handlers() {
+  struct sigaction action {};
+  action.sa_handler = request_stop;
+  sigemptyset(&action.sa_mask);
+  sigaction(SIGINT, &action, nullptr);
+  sigaction(SIGTERM, &action, nullptr);
+}
+
+int run_train(const workers::JobSpec& spec, const std::string& out) {
+  const std::int64_t start_steps = spec.resume.empty() ? 0 : policy::load_checkpoint(spec.resume).counters.env_steps;
+  install_stop_handlers();
+  const std::string mode = spec.mode == "serial" ? "serial" : spec.mode + ", " + std::to_string(spec.workers) + " workers";
+  std::fprintf(stderr, "quadcrl train: task %s, %s policy, %s, seed %lld, batch %lld steps, budget %lld steps%s → %s\n",
+               spec.env.task.c_str(), spec.policy.c_str(), mode.c_str(), static_cast<long long>(spec.seed),
+               static_cast<long long>(spec.batch_steps), static_cast<long long>(spec.max_steps),
+               spec.max_seconds > 0 ? (" or " + std::to_string(static_cast<int>(spec.max_seconds)) + " s").c_str() : "",
+               out.c_str());
+  ProgressBar progress(spec.max_steps, start_steps, spec.max_seconds);
+  const workers::JobCallbacks callbacks{[&](const workers::UpdateReport& r) { progress.update(r); },
+                               [&](const std::string& line) {
+                                 progress.finish();
+                                 std::fprintf(stderr, "quadcrl train: %s\n", line.c_str());
+                               }};
+  const workers::RunResult result = workers::run_training_job(spec, out, g_signals, callbacks);
+  progress.finish();
+  std::printf("%s after %lld env steps, %lld updates, %.1f s; last mean return %.4f\ncheckpoint: %s\nmetrics: %s/metrics.csv\n",
+              result.stopped ? "stopped" : "finished", static_cast<long long>(result.counters.env_steps),
+              static_cast<long long>(result.counters.updates), result.counters.wall_s, result.last_mean_return,
+              result.checkpoint.c_str(), out.c_str());
+  if (spec.eval_every > 0)
+    std::printf("best evaluated policy (mean return %.4f over %d episodes): %s/best.qcrl, history: %s/eval.csv\n",
+                result.best_eval_return, spec.eval_episodes, out.c_str(), out.c_str());
+  return 0;
+}
+
+}  // namespace
+
+void add_train_command(CLI::App& app) {
+  auto spec = std::make_shared<workers::JobSpec>();
+  auto out = std::make_shared<std::string>("runs/train");
+  CLI::App* c = app.add_subcommand("train", "Train a policy with TRPO + GAE (serially, or with forked sync/async workers)");
+  workers::add_job_options(*c, *spec);
+  c->add_option("--out", *out, "Output folder (checkpoint.qcrl, metrics.csv)")->capture_default_str();
+  c->callback([spec, out] {
+    const int code = run_train(*spec, *out);
+    if (code != 0) throw CLI::RuntimeError(code);
+  });
+}
+
+}  // namespace quadcrl::daemon

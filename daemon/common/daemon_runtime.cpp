@@ -1,0 +1,59 @@
+#include "daemon/common/daemon_runtime.hpp"
+
+#include <signal.h>
+#include <sys/signalfd.h>
+#include <sys/socket.h>
+#include <systemd/sd-daemon.h>
+
+#include <cerrno>
+#include <cstdlib>
+#include <stdexcept>
+#include <system_error>
+
+namespace quadcrl::daemon {
+
+void parse_daemon_command_line(CLI::App& app, int argc, char** argv) {
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::Success& e) {  // --help
+    std::exit(app.exit(e));
+  } catch (const CLI::ParseError& e) {
+    throw std::invalid_argument(e.what());
+  }
+}
+
+int run_daemon(const std::string& daemon, const Log& log, const std::function<int()>& body) {
+  try {
+    return body();
+  } catch (const std::invalid_argument& e) {
+    log.error(daemon + ": " + e.what());
+    return 2;
+  } catch (const std::exception& e) {
+    log.error(daemon + ": " + e.what());
+    sd_notifyf(0, "STATUS=failed: %s", e.what());
+    return 1;
+  }
+}
+
+int socket_from_systemd() {
+  const int n = sd_listen_fds(1);
+  if (n <= 0) return -1;
+  if (n > 1) throw std::runtime_error("systemd passed " + std::to_string(n) + " sockets; expected one");
+  if (sd_is_socket_unix(SD_LISTEN_FDS_START, SOCK_STREAM, 1, nullptr, 0) <= 0)
+    throw std::runtime_error("the socket systemd passed is not a listening Unix stream socket");
+  return SD_LISTEN_FDS_START;
+}
+
+int create_signal_fd(std::initializer_list<int> signals, std::initializer_list<int> also_blocked) {
+  sigset_t set;
+  sigemptyset(&set);
+  for (int s : signals) sigaddset(&set, s);
+  sigset_t blocked = set;
+  for (int s : also_blocked) sigaddset(&blocked, s);
+  if (sigprocmask(SIG_BLOCK, &blocked, nullptr) != 0) throw std::system_error(errno, std::generic_category(), "sigprocmask");
+  const int fd = ::signalfd(-1, &set, SFD_NONBLOCK | SFD_CLOEXEC);
+  if (fd < 0) throw std::system_error(errno, std::generic_category(), "signalfd");
+  return fd;
+}
+
+}  // namespace quadcrl::daemon

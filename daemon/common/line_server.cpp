@@ -1,0 +1,233 @@
+#include "daemon/common/line_server.hpp"
+
+#include <fcntl.h>
+#include <grp.h>
+#include <signal.h>
+#include <sys/signalfd.h>
+#include <sys/socket.h>
+#include <sys/stat.h>
+#include <sys/un.h>
+#include <systemd/sd-daemon.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <chrono>
+#include <cstdlib>
+#include <filesystem>
+#include <stdexcept>
+#include <system_error>
+
+#include "daemon/common/clock.hpp"
+#include "daemon/common/json_lines.hpp"
+#include "daemon/common/unix_socket.hpp"
+
+namespace quadcrl::daemon {
+
+namespace {
+
+constexpr std::size_t kMaxOutputBytes = 4 << 20;  // a client reading slower than this is dropped
+
+[[noreturn]] void throw_errno(const std::string& what) { throw std::system_error(errno, std::generic_category(), what); }
+
+// A socket file left by a daemon that died is replaced; one that answers is refused.
+void remove_stale_socket(const std::string& path, const std::string& daemon) {
+  struct stat st {};
+  if (::lstat(path.c_str(), &st) != 0) return;
+  if (!S_ISSOCK(st.st_mode)) throw std::runtime_error(path + " exists and is not a socket");
+  const int probe = ::socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);
+  const sockaddr_un a = socket_address(path);
+  const bool answered = ::connect(probe, reinterpret_cast<const sockaddr*>(&a), sizeof a) == 0;
+  ::close(probe);
+  if (answered) throw std::runtime_error("another " + daemon + " is listening on " + path);
+  ::unlink(path.c_str());
+}
+
+int create_listen_socket(const std::string& path, const std::string& daemon) {
+  const sockaddr_un a = socket_address(path);
+  if (const std::filesystem::path dir = std::filesystem::path(path).parent_path(); !dir.empty()) std::filesystem::create_directories(dir);
+  remove_stale_socket(path, daemon);
+  const int fd = ::socket(AF_UNIX, SOCK_STREAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0);
+  if (fd < 0) throw_errno("socket");
+  const mode_t old_mask = ::umask(0117);  // created 0660, no window with wider permissions
+  const int bound = ::bind(fd, reinterpret_cast<const sockaddr*>(&a), sizeof a);
+  ::umask(old_mask);
+  if (bound != 0 || ::listen(fd, 64) != 0) {
+    const int e = errno;
+    ::close(fd);
+    throw std::system_error(e, std::generic_category(), "listen on " + path);
+  }
+  return fd;
+}
+
+// Sends one line to a client about to be closed (best effort: it may not read).
+void send_and_close(int fd, const std::string& line) {
+  [[maybe_unused]] const ssize_t n = ::send(fd, line.data(), line.size(), MSG_NOSIGNAL);
+  ::close(fd);
+}
+
+}  // namespace
+
+LineServer::LineServer(const LineServerConfig& config, Log& log, int listen_fd, Handler handler)
+    : config_(config), log_(log), handler_(std::move(handler)) {
+  if (!config_.group.empty()) {
+    const group* g = ::getgrnam(config_.group.c_str());
+    if (!g) throw std::invalid_argument("group '" + config_.group + "' does not exist");
+    allowed_gid_ = g->gr_gid;
+  }
+  ::signal(SIGPIPE, SIG_IGN);
+  if (listen_fd >= 0) {
+    listen_fd_ = listen_fd;
+    ::fcntl(listen_fd_, F_SETFL, ::fcntl(listen_fd_, F_GETFL) | O_NONBLOCK);
+  } else {
+    listen_fd_ = create_listen_socket(config_.socket_path, config_.daemon);
+    own_socket_ = true;
+  }
+}
+
+LineServer::~LineServer() {
+  for (auto& [fd, c] : clients_) ::close(fd);
+  if (listen_fd_ >= 0) ::close(listen_fd_);
+  if (own_socket_) ::unlink(config_.socket_path.c_str());
+}
+
+void LineServer::set_limits(int max_clients, double idle_timeout_s) {
+  config_.max_clients = max_clients;
+  config_.idle_timeout_s = idle_timeout_s;
+}
+
+void LineServer::serve(std::span<pollfd> extra, int timeout_ms) {
+  poll_fds_.assign(extra.begin(), extra.end());
+  poll_fds_.push_back({listen_fd_, POLLIN, 0});
+  for (auto& [fd, c] : clients_) poll_fds_.push_back({fd, static_cast<short>(POLLIN | (c->out.empty() ? 0 : POLLOUT)), 0});
+  if (::poll(poll_fds_.data(), poll_fds_.size(), timeout_ms) < 0) {
+    if (errno != EINTR) throw_errno("poll");
+    for (pollfd& p : poll_fds_) p.revents = 0;
+  }
+  for (std::size_t k = 0; k < extra.size(); ++k) extra[k].revents = poll_fds_[k].revents;
+  if (poll_fds_[extra.size()].revents & POLLIN) accept_clients();
+  for (std::size_t k = extra.size() + 1; k < poll_fds_.size(); ++k) {
+    const auto it = clients_.find(poll_fds_[k].fd);
+    if (it == clients_.end()) continue;
+    Client& c = *it->second;
+    if (poll_fds_[k].revents & (POLLIN | POLLHUP | POLLERR)) read_client(c);
+    if (clients_.count(poll_fds_[k].fd) && (poll_fds_[k].revents & POLLOUT)) write_client(c);
+  }
+  close_idle_clients();
+}
+
+void LineServer::accept_clients() {
+  for (;;) {
+    const int fd = ::accept4(listen_fd_, nullptr, nullptr, SOCK_NONBLOCK | SOCK_CLOEXEC);
+    if (fd < 0) return;  // EAGAIN: no more
+    uid_t uid = 0;
+    if (!peer_allowed(fd, uid)) {
+      log_.warning("refused a client of uid " + std::to_string(uid) + " (not the daemon's user, root or the allowed group)");
+      send_and_close(fd, error_line("forbidden", "this user may not use " + config_.daemon));
+      continue;
+    }
+    if (static_cast<int>(clients_.size()) >= config_.max_clients) {
+      send_and_close(fd, error_line("busy", "too many clients; try again later"));
+      continue;
+    }
+    auto c = std::make_unique<Client>();
+    c->fd = fd;
+    c->uid = uid;
+    c->last_active = monotonic_s();
+    clients_[fd] = std::move(c);
+  }
+}
+
+bool LineServer::peer_allowed(int fd, uid_t& uid) const {
+  ucred peer{};
+  socklen_t size = sizeof peer;
+  if (::getsockopt(fd, SOL_SOCKET, SO_PEERCRED, &peer, &size) != 0) return false;
+  uid = peer.uid;
+  return peer.uid == ::geteuid() || peer.uid == 0 || (allowed_gid_ != static_cast<gid_t>(-1) && peer.gid == allowed_gid_);
+}
+
+// At most kReadsPerServe reads per client and serve(), so that one client that keeps sending
+// cannot starve the others, the signals and the daemon's ticks. On end of input the replies
+// already queued are still sent (a client may half-close after its last request).
+void LineServer::read_client(Client& c) {
+  constexpr int kReadsPerServe = 8;
+  char buffer[16384];
+  for (int reads = 0; reads < kReadsPerServe; ++reads) {
+    const ssize_t n = ::recv(c.fd, buffer, sizeof buffer, 0);
+    if (n < 0 && (errno == EAGAIN || errno == EINTR)) break;
+    if (n < 0) {
+      close_client(c.fd);
+      return;
+    }
+    if (n == 0) {
+      c.close_after_flush = true;
+      break;
+    }
+    if (c.close_after_flush) continue;  // discard what follows a refused line
+    const std::size_t searched = c.in.size();  // holds no newline: search only what arrived
+    c.in.append(buffer, static_cast<std::size_t>(n));
+    c.last_active = monotonic_s();
+    std::size_t start = 0;
+    for (std::size_t end = c.in.find('\n', searched); !c.close_after_flush && end != std::string::npos;
+         end = c.in.find('\n', start)) {
+      handle_line(c, c.in.substr(start, end - start));
+      start = end + 1;
+    }
+    c.in.erase(0, start);
+    if (c.in.size() > config_.max_line_bytes) {
+      send(c, error_line("line_too_long", "a request line is at most " + std::to_string(config_.max_line_bytes) +
+                                              " bytes; closing the connection"));
+      c.in.clear();
+      c.close_after_flush = true;
+    }
+  }
+  write_client(c);
+}
+
+void LineServer::write_client(Client& c) {
+  while (!c.out.empty()) {
+    const ssize_t n = ::send(c.fd, c.out.data(), c.out.size(), MSG_NOSIGNAL);
+    if (n < 0 && (errno == EAGAIN || errno == EINTR)) return;
+    if (n <= 0) break;
+    c.out.erase(0, static_cast<std::size_t>(n));
+  }
+  if (c.out.empty() && !c.close_after_flush) return;
+  close_client(c.fd);
+}
+
+void LineServer::send(Client& c, const std::string& line) {
+  if (c.out.size() + line.size() > kMaxOutputBytes) {
+    log_.warning("dropped a client that reads too slowly (" + std::to_string(c.out.size()) + " bytes unread)");
+    c.out.clear();
+    c.close_after_flush = true;
+    return;
+  }
+  c.out += line;
+}
+
+void LineServer::handle_line(Client& c, const std::string& line) {
+  if (line.find_first_not_of(" \t\r") == std::string::npos) return;
+  try {
+    const nlohmann::json reply = handler_(c, line);
+    if (!reply.is_null()) send(c, ok_line(reply));
+  } catch (const ProtocolError& e) {
+    send(c, error_line(e.code, e.what()));
+  } catch (const std::exception& e) {
+    log_.error(std::string("request failed: ") + e.what());
+    send(c, error_line("internal", e.what()));
+  }
+}
+
+void LineServer::close_client(int fd) {
+  ::close(fd);
+  clients_.erase(fd);
+}
+
+void LineServer::close_idle_clients() {
+  const double now = monotonic_s();
+  std::vector<int> idle;
+  for (auto& [fd, c] : clients_)
+    if (c->following.empty() && c->out.empty() && now - c->last_active > config_.idle_timeout_s) idle.push_back(fd);
+  for (int fd : idle) close_client(fd);
+}
+
+}  // namespace quadcrl::daemon

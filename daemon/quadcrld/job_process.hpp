@@ -1,0 +1,28 @@
+// The process that runs one job for quadcrld: forked by the daemon, it writes everything into
+// the job's folder (checkpoint.qcrl, metrics.csv, eval.csv, best.qcrl, log) and forks the
+// job's workers itself, so the daemon's event loop never blocks on training. It dies with
+// the daemon (PR_SET_PDEATHSIG: SIGTERM, then a final checkpoint), resumes from the folder's
+// checkpoint when there is one, and answers SIGTERM (stop, with a checkpoint) and SIGUSR1
+// (checkpoint now).
+#pragma once
+
+#include <filesystem>
+#include <string>
+
+#include "workers/jobs/training_job.hpp"
+
+namespace quadcrl::daemon {
+
+inline constexpr int kRunnerFinished = 0;  // the budget is spent
+inline constexpr int kRunnerFailed = 1;    // the reason is on the report pipe and in DIR/log
+inline constexpr int kRunnerStopped = 3;   // stopped on request after a final checkpoint
+
+// The daemon's end of a pipe the job process reports its failure on — not through the job
+// folder, whose disk may be the thing that failed.
+inline constexpr int kReportFd = 3;
+
+// Called in the child right after fork(), with the report pipe's write end on kReportFd;
+// never returns. `run_id` names the job's shared-memory segment for this start.
+[[noreturn]] void run_job_process(const workers::JobSpec& spec, const std::filesystem::path& dir, const std::string& run_id);
+
+}  // namespace quadcrl::daemon

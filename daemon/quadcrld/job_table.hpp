@@ -1,0 +1,59 @@
+// quadcrld's job table: every job it was given, its state and where it stands, persisted as
+// JSON (STATE_DIRECTORY/jobs.json, written atomically on every state change) so that a
+// restarted daemon knows what was running and resumes it.
+//
+// Lifecycle: queued → running → done | failed | cancelled. A running job whose daemon stops
+// or dies goes back to queued and resumes from its last checkpoint.
+#pragma once
+
+#include <sys/types.h>
+
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "workers/jobs/training_job.hpp"
+
+namespace quadcrl::daemon {
+
+enum class JobState { kQueued, kRunning, kDone, kFailed, kCancelled };
+
+const char* to_string(JobState state);
+bool is_final(JobState state);
+
+struct JobRecord {
+  std::string id;
+  workers::JobSpec spec;
+  JobState state = JobState::kQueued;
+  std::string error;  // why it failed
+  double submitted_unix = 0, started_unix = 0, finished_unix = 0;
+  int starts = 0;  // runners started: 1 + resumes after daemon restarts
+  pid_t runner_pid = 0;  // while running, with its start time (shm/process_identity.hpp)
+  std::uint64_t runner_start_ticks = 0;
+  // Progress, from the job's metrics.csv.
+  std::int64_t env_steps = 0, updates = 0;
+  double wall_s = 0, mean_return = 0, steps_per_s = 0;
+};
+
+nlohmann::json to_json(const JobRecord& job);
+
+class JobTable {
+ public:
+  // Reads `path` if it exists; throws std::runtime_error naming the file if it is damaged.
+  explicit JobTable(std::filesystem::path path);
+
+  JobRecord& add(const workers::JobSpec& spec, double now_unix);  // a new queued job with a fresh id
+  JobRecord* find(const std::string& id);
+  std::vector<JobRecord>& jobs() { return jobs_; }
+  void save() const;  // atomically; throws std::system_error (ENOSPC, ...) and keeps the old file
+
+ private:
+  std::filesystem::path path_;
+  std::int64_t next_id_ = 1;
+  std::vector<JobRecord> jobs_;
+};
+
+}  // namespace quadcrl::daemon

@@ -1,0 +1,69 @@
+#include "daemon/quadcrld/protocol.hpp"
+
+#include <array>
+
+#include "workers/jobs/spec_fields.hpp"
+
+namespace quadcrl::daemon {
+
+namespace {
+
+using workers::FieldError;
+
+constexpr std::array<CommandEntry<Command>, 8> kCommands{{{"submit", Command::kSubmit, {"spec"}},
+                                                          {"status", Command::kStatus, {"job"}},
+                                                          {"list", Command::kList, {}},
+                                                          {"cancel", Command::kCancel, {"job"}},
+                                                          {"watch", Command::kWatch, {"job"}},
+                                                          {"metrics", Command::kMetrics, {"job", "rows"}},
+                                                          {"checkpoint", Command::kCheckpoint, {"job"}},
+                                                          {"shutdown", Command::kShutdown, {}}}};
+
+bool needs_job(Command c) { return c == Command::kCancel || c == Command::kWatch || c == Command::kMetrics || c == Command::kCheckpoint; }
+
+void read_job(const nlohmann::json& request, Request& r) {
+  const auto job = request.find("job");
+  if (job == request.end()) {
+    if (needs_job(r.command)) throw workers::FieldError("job", "required");
+  } else if (!job->is_string() || !is_job_id(job->get<std::string>())) {
+    throw workers::FieldError("job", "must be a job id such as \"job-1\"");
+  } else {
+    r.job = job->get<std::string>();
+  }
+}
+
+void read_spec(const nlohmann::json& request, Request& r) {
+  const auto spec = request.find("spec");
+  if (spec == request.end()) throw workers::FieldError("spec", "required");
+  try {
+    r.spec = workers::job_spec_from_json(*spec);
+  } catch (const workers::FieldError& e) {
+    throw ProtocolError("bad_field", "spec." + std::string(e.what()));
+  }
+}
+
+}  // namespace
+
+bool is_job_id(std::string_view id) {
+  return id.size() > 4 && id.size() <= 36 && id.substr(0, 4) == "job-" &&
+         id.find_first_not_of("abcdefghijklmnopqrstuvwxyz0123456789-") == std::string_view::npos;
+}
+
+Request parse_request(std::string_view line) {
+  const nlohmann::json request = parse_request_object(line, kMaxLineBytes);
+  Request r;
+  r.command = parse_command(request, kCommands).command;
+  try {
+    if (r.command == Command::kSubmit) read_spec(request, r);
+    else read_job(request, r);
+    if (r.command == Command::kMetrics) {
+      workers::JsonReader rows(request);
+      rows.integer("rows", r.rows, 1, 10'000, "");
+    }
+  } catch (const workers::FieldError& e) {
+    throw ProtocolError("bad_field", e.what());
+  }
+  return r;
+}
+
+}  // namespace quadcrl::daemon

@@ -1,0 +1,64 @@
+// quadcrld — the parameter daemon: owns training jobs, their shared-memory segments and
+// workers; takes requests on a Unix control socket (docs/protocol.md). Runs in the
+// foreground, logging one line per event to stderr, or under systemd (Type=notify, socket
+// activation; daemon/systemd/).
+//
+// Exit codes: 0 after SIGTERM, SIGINT or a shutdown request (running jobs checkpointed and
+// stopped, to resume at the next start); 1 a runtime failure; 2 bad options or configuration.
+
+#include <CLI/CLI.hpp>
+
+#include "daemon/common/daemon_runtime.hpp"
+#include "daemon/quadcrld/server.hpp"
+
+namespace {
+
+using quadcrl::daemon::DaemonConfig;
+
+void add_options(CLI::App& app, DaemonConfig& c) {
+  app.set_config("--config", "", "Read these options from a file (INI or TOML: key = value, e.g. max-jobs = 2)");
+  app.add_option("--socket", c.socket_path, "Control socket (created 0660; ignored when systemd passes one)")->capture_default_str();
+  app.add_option("--state-dir", c.state_dir, "Job table and job folders")->capture_default_str();
+  app.add_option("--max-jobs", c.max_jobs, "Jobs running at once")->capture_default_str()->check(CLI::Range(1, 1024));
+  app.add_option("--max-workers", c.max_workers, "Worker processes over all running jobs (0: the core count)")
+      ->capture_default_str()->check(CLI::Range(0, 4096));
+  app.add_option("--checkpoint-seconds", c.checkpoint_seconds,
+                 "Ask every running job for a checkpoint this often, besides its own checkpoint_every (0: never)")
+      ->capture_default_str()->check(CLI::Range(0.0, 1e6));
+  app.add_option("--log-level", c.log_level, "debug | info | warning | error")->capture_default_str()
+      ->check(CLI::IsMember({"debug", "info", "warning", "error"}));
+  app.add_option("--log-file", c.log_file, "Log here instead of stderr (SIGHUP reopens it)");
+  app.add_option("--group", c.group, "Members of this group (as their primary group) may connect too");
+  app.add_option("--max-clients", c.max_clients, "Connected clients at once")->capture_default_str()->check(CLI::Range(1, 10000));
+  app.add_option("--idle-timeout", c.idle_timeout_s, "Close a client idle this long (s)")->capture_default_str()
+      ->check(CLI::Range(1.0, 1e6));
+}
+
+DaemonConfig parse(int argc, char** argv) {
+  DaemonConfig c;
+  c.socket_path = quadcrl::daemon::default_quadcrld_socket();
+  c.state_dir = quadcrl::daemon::default_state_dir("quadcrld");
+  CLI::App app{"quadcrld — the quadcrl parameter daemon. Signals: SIGTERM/SIGINT stop (jobs checkpoint and resume at the "
+               "next start), SIGHUP reopens the log and reloads --config."};
+  add_options(app, c);
+  quadcrl::daemon::parse_daemon_command_line(app, argc, argv);
+  return c;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  quadcrl::daemon::Log log;
+  return quadcrl::daemon::run_daemon("quadcrld", log, [&] {
+    const DaemonConfig config = parse(argc, argv);
+    log.configure(quadcrl::daemon::parse_log_level(config.log_level), config.log_file);
+    const auto reload = [&] {
+      DaemonConfig c = parse(argc, argv);
+      log.configure(quadcrl::daemon::parse_log_level(c.log_level), c.log_file);
+      return c;
+    };
+    quadcrl::daemon::Server server(config, log, quadcrl::daemon::socket_from_systemd(), reload);
+    server.run();
+    return 0;
+  });
+}

@@ -1,0 +1,466 @@
+#include "daemon/quadcrld/server.hpp"
+
+#include <fcntl.h>
+#include <poll.h>
+#include <signal.h>
+#include <sys/signalfd.h>
+#include <sys/wait.h>
+#include <systemd/sd-daemon.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstring>
+#include <fstream>
+#include <sstream>
+#include <system_error>
+#include <thread>
+#include <vector>
+
+#include "daemon/common/clock.hpp"
+#include "daemon/common/daemon_runtime.hpp"
+#include "daemon/quadcrld/job_process.hpp"
+#include "policy/io/atomic_file.hpp"
+#include "policy/checkpoint.hpp"
+#include "shm/process_identity.hpp"
+
+namespace quadcrl::daemon {
+
+namespace {
+
+constexpr int kTickMs = 200;
+constexpr double kStopTimeoutS = 120.0;
+
+
+int job_workers(const workers::JobSpec& s) { return s.mode == "serial" ? 1 : s.workers; }
+
+
+// The last `rows` lines of a CSV file (at most 4 MiB of it), header excluded.
+std::vector<std::string> last_lines(const std::filesystem::path& p, int rows) {
+  std::ifstream in(p, std::ios::binary);
+  if (!in) return {};
+  in.seekg(0, std::ios::end);
+  const std::streamoff size = in.tellg();
+  const std::streamoff start = std::max<std::streamoff>(0, size - std::min<std::streamoff>(4 << 20, (rows + 2) * 256));
+  in.seekg(start);
+  std::vector<std::string> lines;
+  std::string line;
+  if (start > 0) std::getline(in, line);  // a partial line
+  else std::getline(in, line);            // the header
+  while (std::getline(in, line))
+    if (!line.empty()) lines.push_back(line);
+  if (lines.size() > static_cast<std::size_t>(rows)) lines.erase(lines.begin(), lines.end() - rows);
+  return lines;
+}
+
+std::vector<double> csv_numbers(const std::string& line) {
+  std::vector<double> out;
+  std::istringstream s(line);
+  for (std::string field; std::getline(s, field, ',');) out.push_back(std::strtod(field.c_str(), nullptr));
+  return out;
+}
+
+nlohmann::json progress_of(const JobRecord& j) {
+  return {{"job", j.id},          {"state", to_string(j.state)},   {"env_steps", j.env_steps},
+          {"max_steps", j.spec.max_steps}, {"max_seconds", j.spec.max_seconds}, {"updates", j.updates},
+          {"wall_s", j.wall_s},   {"mean_return", j.mean_return},  {"steps_per_s", j.steps_per_s}};
+}
+
+}  // namespace
+
+void DaemonConfig::validate() const {
+  if (max_jobs < 1 || max_jobs > 1024) throw std::invalid_argument("max-jobs must be in [1, 1024]");
+  if (max_workers < 0 || max_workers > 4096) throw std::invalid_argument("max-workers must be in [0, 4096]");
+  if (!(checkpoint_seconds >= 0 && checkpoint_seconds <= 1e6)) throw std::invalid_argument("checkpoint-seconds must be in [0, 10^6]");
+  if (max_clients < 1 || max_clients > 10000) throw std::invalid_argument("max-clients must be in [1, 10000]");
+  if (!(idle_timeout_s > 0 && idle_timeout_s <= 1e6)) throw std::invalid_argument("idle-timeout must be in (0, 10^6] s");
+  parse_log_level(log_level);
+  if (state_dir.empty()) throw std::invalid_argument("no state directory (--state-dir, or STATE_DIRECTORY from systemd)");
+}
+
+struct Server::RunningJob {
+  pid_t pid = 0;
+  int report_fd = -1;  // the read end of the job process's report pipe
+  std::streamoff metrics_offset = 0;
+  bool cancel = false;     // stop it and mark it cancelled
+  bool interrupt = false;  // stop it and resume it later (daemon shutdown)
+};
+
+Server::Server(const DaemonConfig& config, Log& log, int listen_fd, std::function<DaemonConfig()> reload)
+    : config_((config.validate(), config)),
+      log_(log),
+      reload_(std::move(reload)),
+      state_dir_(config.state_dir),
+      table_((std::filesystem::create_directories(state_dir_ / "jobs"), state_dir_ / "jobs.json")) {
+  if (config_.max_workers == 0) config_.max_workers = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  // SIGUSR1 is blocked too (and never read): job processes inherit the mask, so a checkpoint
+  // request that reaches one before its handler is installed waits instead of killing it.
+  signal_fd_ = create_signal_fd({SIGCHLD, SIGTERM, SIGINT, SIGHUP}, {SIGUSR1});
+  last_checkpoint_request_ = monotonic_s();
+  recover_jobs();
+  const LineServerConfig lines{"quadcrld", config_.socket_path, config_.group, config_.max_clients, config_.idle_timeout_s, kMaxLineBytes};
+  lines_ = std::make_unique<LineServer>(lines, log_, listen_fd, [this](Client& c, const std::string& line) { return handle(c, line); });
+  log_.info("listening on " + (lines_->owns_socket_file() ? config_.socket_path : std::string("the socket passed by systemd")) +
+            "; state in " + state_dir_.string() + "; up to " + std::to_string(config_.max_jobs) + " jobs and " +
+            std::to_string(config_.max_workers) + " workers");
+}
+
+Server::~Server() {
+  lines_.reset();
+  if (signal_fd_ >= 0) ::close(signal_fd_);
+}
+
+void Server::reconfigure(const DaemonConfig& c) {
+  c.validate();
+  config_.max_jobs = c.max_jobs;
+  config_.max_workers = c.max_workers == 0 ? static_cast<int>(std::max(1u, std::thread::hardware_concurrency())) : c.max_workers;
+  config_.checkpoint_seconds = c.checkpoint_seconds;
+  config_.max_clients = c.max_clients;
+  config_.idle_timeout_s = c.idle_timeout_s;
+  lines_->set_limits(c.max_clients, c.idle_timeout_s);
+  log_.info("configuration reloaded: up to " + std::to_string(config_.max_jobs) + " jobs and " +
+            std::to_string(config_.max_workers) + " workers");
+}
+
+void Server::run() {
+  start_queued_jobs();
+  sd_notify(0, "READY=1\nSTATUS=serving");
+  while (!stopping_) {
+    pollfd signals{signal_fd_, POLLIN, 0};
+    lines_->serve({&signals, 1}, kTickMs);
+    if (signals.revents) handle_signals();
+    tick();
+  }
+  sd_notify(0, "STOPPING=1\nSTATUS=stopping: checkpointing the running jobs");
+  log_.info("stopping: no new requests; checkpointing and stopping " + std::to_string(running_.size()) + " running jobs");
+  shutdown_jobs();
+  log_.info("stopped");
+}
+
+nlohmann::json Server::handle(Client& c, const std::string& line) {
+  const Request r = parse_request(line);
+  switch (r.command) {
+    case Command::kSubmit: return submit(r.spec);
+    case Command::kStatus: return r.job.empty() ? list() : status(r.job);
+    case Command::kList: return list();
+    case Command::kCancel: return cancel(r.job);
+    case Command::kWatch: watch(c, r.job); return nullptr;
+    case Command::kMetrics: return metrics(r.job, r.rows);
+    case Command::kCheckpoint: return checkpoint(r.job);
+    case Command::kShutdown:
+      log_.info("shutdown requested by a client (uid " + std::to_string(c.uid) + ")");
+      stopping_ = true;
+      return {{"stopping", true}};
+  }
+  throw ProtocolError("unknown_command", "unknown command");
+}
+
+JobRecord& Server::existing_job(const std::string& id) {
+  JobRecord* j = table_.find(id);
+  if (!j) throw ProtocolError("not_found", "no job " + id);
+  return *j;
+}
+
+std::filesystem::path Server::job_dir(const JobRecord& job) const { return state_dir_ / "jobs" / job.id; }
+
+nlohmann::json Server::submit(const workers::JobSpec& spec) {
+  if (job_workers(spec) > config_.max_workers)
+    throw ProtocolError("bad_field", "spec.workers: " + std::to_string(spec.workers) + " exceeds this daemon's " +
+                                         std::to_string(config_.max_workers) + " workers");
+  if (!spec.resume.empty()) {
+    try {
+      const policy::Checkpoint c = policy::load_checkpoint(spec.resume);
+      if (c.task != spec.env.task) throw std::runtime_error("it was trained on '" + c.task + "'");
+    } catch (const std::exception& e) {
+      throw ProtocolError("bad_field", std::string("spec.resume: ") + e.what());
+    }
+  }
+  JobRecord& job = table_.add(spec, wall_clock_s());
+  const std::string id = job.id;
+  try {
+    std::filesystem::create_directories(job_dir(job));
+    policy::write_file_atomically(job_dir(job) / "spec.json", to_json(spec).dump(1) + "\n");
+    table_.save();
+  } catch (const std::exception& e) {
+    table_.jobs().pop_back();
+    throw ProtocolError("io_error", std::string("could not record the job: ") + e.what());
+  }
+  log_.info("job " + id + " queued: " + spec.env.task + ", " + spec.mode + ", " + std::to_string(job_workers(spec)) +
+            " workers, " + std::to_string(spec.max_steps) + " steps");
+  start_queued_jobs();
+  return {{"job", id}, {"state", to_string(existing_job(id).state)}, {"dir", (state_dir_ / "jobs" / id).string()}};
+}
+
+nlohmann::json Server::status(const std::string& id) {
+  const JobRecord& j = existing_job(id);
+  nlohmann::json out = to_json(j);
+  out["dir"] = job_dir(j).string();
+  out["checkpoint"] = (job_dir(j) / "checkpoint.qcrl").string();
+  return {{"job", out}};
+}
+
+nlohmann::json Server::list() {
+  nlohmann::json jobs = nlohmann::json::array();
+  for (const JobRecord& j : table_.jobs()) {
+    nlohmann::json p = progress_of(j);
+    p["task"] = j.spec.env.task;
+    p["mode"] = j.spec.mode;
+    p["workers"] = job_workers(j.spec);
+    if (!j.error.empty()) p["error"] = j.error;
+    jobs.push_back(p);
+  }
+  return {{"jobs", jobs}};
+}
+
+nlohmann::json Server::cancel(const std::string& id) {
+  JobRecord& j = existing_job(id);
+  if (is_final(j.state)) throw ProtocolError("invalid_state", "job " + id + " is already " + to_string(j.state));
+  if (j.state == JobState::kQueued) {
+    j.state = JobState::kCancelled;
+    j.finished_unix = wall_clock_s();
+    save_table();
+    notify_watchers(j, ok_line({{"event", "end"}, {"job", j.id}, {"state", to_string(j.state)}}));
+    log_.info("job " + id + " cancelled before it started");
+  } else {
+    RunningJob& r = *running_.at(id);
+    r.cancel = true;
+    ::kill(r.pid, SIGTERM);
+    log_.info("job " + id + " cancelled; its process checkpoints and stops");
+  }
+  return {{"job", id}, {"state", to_string(j.state)}};
+}
+
+nlohmann::json Server::metrics(const std::string& id, int rows) {
+  const JobRecord& j = existing_job(id);
+  nlohmann::json out = nlohmann::json::array();
+  for (const std::string& line : last_lines(job_dir(j) / "metrics.csv", rows)) out.push_back(csv_numbers(line));
+  nlohmann::json columns = nlohmann::json::array();
+  std::istringstream header(workers::kMetricsHeader);
+  for (std::string name; std::getline(header, name, ',');) columns.push_back(name);
+  return {{"job", id}, {"columns", columns}, {"rows", out}};
+}
+
+nlohmann::json Server::checkpoint(const std::string& id) {
+  const JobRecord& j = existing_job(id);
+  if (j.state != JobState::kRunning) throw ProtocolError("invalid_state", "job " + id + " is " + to_string(j.state) + ", not running");
+  ::kill(running_.at(id)->pid, SIGUSR1);
+  return {{"job", id}, {"requested", true}, {"checkpoint", (job_dir(j) / "checkpoint.qcrl").string()}};
+}
+
+void Server::watch(Client& c, const std::string& id) {
+  const JobRecord& j = existing_job(id);
+  nlohmann::json first = progress_of(j);
+  first["event"] = "watching";
+  lines_->send(c, ok_line(first));
+  if (is_final(j.state)) {
+    lines_->send(c, ok_line({{"event", "end"}, {"job", id}, {"state", to_string(j.state)}, {"error", j.error}}));
+    return;
+  }
+  c.following = id;
+}
+
+void Server::notify_watchers(const JobRecord& job, const std::string& line) {
+  const bool end = is_final(job.state);
+  for (auto& [fd, c] : lines_->clients()) {
+    if (c->following != job.id) continue;
+    lines_->send(*c, line);
+    if (end) c->following.clear();
+  }
+}
+
+void Server::handle_signals() {
+  signalfd_siginfo info{};
+  while (::read(signal_fd_, &info, sizeof info) == static_cast<ssize_t>(sizeof info)) {
+    switch (info.ssi_signo) {
+      case SIGCHLD: reap_jobs(); break;
+      case SIGHUP: reload(); break;
+      default:
+        log_.info(std::string("received ") + strsignal(static_cast<int>(info.ssi_signo)));
+        stopping_ = true;
+    }
+  }
+}
+
+void Server::reload() {
+  try {
+    reconfigure(reload_());
+  } catch (const std::exception& e) {
+    log_.error(std::string("SIGHUP: the configuration was not reloaded: ") + e.what());
+  }
+}
+
+void Server::tick() {
+  reap_jobs();  // a SIGCHLD may be merged with another
+  for (auto& [id, running] : running_)
+    if (JobRecord* j = table_.find(id)) follow_metrics(*j, *running);
+  const double now = monotonic_s();
+  if (config_.checkpoint_seconds > 0 && now - last_checkpoint_request_ >= config_.checkpoint_seconds) {
+    for (auto& [id, running] : running_) ::kill(running->pid, SIGUSR1);
+    last_checkpoint_request_ = now;
+  }
+  start_queued_jobs();
+}
+
+void Server::follow_metrics(JobRecord& job, RunningJob& running) {
+  std::ifstream in(job_dir(job) / "metrics.csv", std::ios::binary);
+  if (!in) return;
+  in.seekg(running.metrics_offset);
+  std::string line;
+  while (std::getline(in, line) && !in.eof()) {  // only complete lines (ending in '\n')
+    running.metrics_offset = in.tellg();
+    if (line.rfind("wall_s", 0) == 0) continue;  // the header
+    const std::vector<double> v = csv_numbers(line);
+    if (v.size() < 9) continue;
+    job.wall_s = v[0];
+    job.env_steps = static_cast<std::int64_t>(v[1]);
+    job.updates = static_cast<std::int64_t>(v[2]);
+    job.mean_return = v[3];
+    job.steps_per_s = v[8];
+    nlohmann::json event = progress_of(job);
+    event["event"] = "progress";
+    notify_watchers(job, ok_line(event));
+  }
+}
+
+void Server::start_queued_jobs() {
+  if (stopping_) return;
+  int workers = 0;
+  for (const auto& [id, r] : running_) workers += job_workers(table_.find(id)->spec);
+  for (JobRecord& j : table_.jobs()) {
+    if (j.state != JobState::kQueued) continue;
+    if (static_cast<int>(running_.size()) >= config_.max_jobs || workers + job_workers(j.spec) > config_.max_workers) return;
+    start_job(j);
+    workers += job_workers(j.spec);
+  }
+}
+
+void Server::start_job(JobRecord& job) {
+  const std::filesystem::path dir = job_dir(job);
+  std::filesystem::create_directories(dir);
+  // Names the job's shared-memory segment: unique across daemons on one machine and across
+  // the job's starts.
+  const std::string run_id = "d" + std::to_string(::getpid()) + "-" + job.id + "-" + std::to_string(job.starts + 1);
+  int report[2];
+  if (::pipe2(report, O_CLOEXEC | O_NONBLOCK) != 0) {
+    log_.error("job " + job.id + ": pipe failed: " + std::strerror(errno) + "; it stays queued");
+    return;
+  }
+  const pid_t pid = ::fork();
+  if (pid < 0) {
+    log_.error("job " + job.id + ": fork failed: " + std::strerror(errno) + "; it stays queued");
+    ::close(report[0]);
+    ::close(report[1]);
+    return;
+  }
+  if (pid == 0) {
+    ::dup2(report[1], kReportFd);  // dup2 clears FD_CLOEXEC
+    run_job_process(job.spec, dir, run_id);
+  }
+  ::close(report[1]);
+  auto running = std::make_unique<RunningJob>();
+  running->pid = pid;
+  running->report_fd = report[0];
+  running_[job.id] = std::move(running);
+  job.state = JobState::kRunning;
+  job.runner_pid = pid;
+  job.runner_start_ticks = shm::process_start_ticks(pid);
+  job.started_unix = wall_clock_s();
+  ++job.starts;
+  job.error.clear();
+  save_table();
+  log_.info("job " + job.id + " started (process " + std::to_string(pid) + (job.starts > 1 ? ", resuming" : "") + ")");
+  sd_notify(0, ("STATUS=" + std::to_string(running_.size()) + " jobs running").c_str());
+}
+
+void Server::reap_jobs() {
+  int status = 0;
+  for (pid_t pid; (pid = ::waitpid(-1, &status, WNOHANG)) > 0;)
+    for (auto& [id, running] : running_)
+      if (running->pid == pid) {
+        finish_job(*table_.find(id), status);
+        break;
+      }
+}
+
+void Server::finish_job(JobRecord& job, int status) {
+  const std::unique_ptr<RunningJob> running = std::move(running_.at(job.id));
+  running_.erase(job.id);
+  follow_metrics(job, *running);
+  char reason[4096];
+  const ssize_t reason_size = ::read(running->report_fd, reason, sizeof reason);
+  ::close(running->report_fd);
+  const bool exited = WIFEXITED(status);
+  const int code = exited ? WEXITSTATUS(status) : -1;
+  if (exited && code == kRunnerFinished) {
+    job.state = JobState::kDone;
+  } else if (running->cancel) {
+    job.state = JobState::kCancelled;
+  } else if (running->interrupt || (exited && code == kRunnerStopped)) {
+    job.state = JobState::kQueued;  // resumes from its checkpoint
+  } else {
+    job.state = JobState::kFailed;
+    job.error = reason_size > 0 ? std::string(reason, static_cast<std::size_t>(reason_size))
+                : exited        ? "the job process exited with code " + std::to_string(code) + " (see its log)"
+                                : "the job process was killed by signal " + std::to_string(WTERMSIG(status));
+  }
+  if (is_final(job.state)) job.finished_unix = wall_clock_s();
+  job.runner_pid = 0;
+  job.runner_start_ticks = 0;
+  save_table();
+  (job.state == JobState::kFailed ? log_.error("job " + job.id + " failed: " + job.error)
+                                  : log_.info("job " + job.id + " " + to_string(job.state)));
+  notify_watchers(job, ok_line({{"event", is_final(job.state) ? "end" : "interrupted"},
+                                {"job", job.id},
+                                {"state", to_string(job.state)},
+                                {"error", job.error},
+                                {"env_steps", job.env_steps},
+                                {"updates", job.updates},
+                                {"mean_return", job.mean_return}}));
+}
+
+void Server::recover_jobs() {
+  bool changed = false;
+  for (JobRecord& j : table_.jobs()) {
+    if (j.state != JobState::kRunning) continue;
+    if (shm::process_alive(j.runner_pid, j.runner_start_ticks)) {
+      // The previous daemon's job process, still finishing (it got SIGTERM when that daemon died).
+      log_.info("job " + j.id + ": waiting for the previous daemon's process " + std::to_string(j.runner_pid) + " to stop");
+      ::kill(j.runner_pid, SIGTERM);
+      const double deadline = monotonic_s() + kStopTimeoutS;
+      while (shm::process_alive(j.runner_pid, j.runner_start_ticks) && monotonic_s() < deadline)
+        std::this_thread::sleep_for(std::chrono::milliseconds(50));
+      if (shm::process_alive(j.runner_pid, j.runner_start_ticks)) ::kill(j.runner_pid, SIGKILL);
+    }
+    j.state = JobState::kQueued;
+    j.runner_pid = 0;
+    changed = true;
+    log_.info("job " + j.id + " was running when the previous daemon stopped; it resumes from its last checkpoint");
+  }
+  if (changed) table_.save();
+}
+
+void Server::shutdown_jobs() {
+  for (auto& [id, r] : running_) {
+    r->interrupt = true;
+    ::kill(r->pid, SIGTERM);
+  }
+  const double deadline = monotonic_s() + kStopTimeoutS;
+  while (!running_.empty()) {
+    reap_jobs();
+    if (running_.empty()) break;
+    if (monotonic_s() > deadline) {
+      for (auto& [id, r] : running_) ::kill(r->pid, SIGKILL);
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+}
+
+void Server::save_table() {
+  try {
+    table_.save();
+  } catch (const std::exception& e) {
+    // Kept in memory; the next change tries again. The previous file stays intact.
+    log_.error(std::string("could not save the job table: ") + e.what());
+  }
+}
+
+}  // namespace quadcrl::daemon

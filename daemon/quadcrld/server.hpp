@@ -1,0 +1,93 @@
+// quadcrld's server: one thread, one poll() loop (daemon/common/line_server.hpp) over the control
+// socket, its clients, a signalfd (SIGCHLD, SIGTERM, SIGINT, SIGHUP) and a 200-ms tick. It owns the job table,
+// starts queued jobs as job processes (daemon/quadcrld/job_process.hpp) within the configured limits,
+// follows their metrics.csv for status and watch, and turns their exits into job states.
+// Nothing in the loop blocks: clients are non-blocking with bounded buffers.
+#pragma once
+
+#include <sys/types.h>
+
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <map>
+#include <memory>
+#include <string>
+
+#include "daemon/quadcrld/job_table.hpp"
+#include "daemon/common/line_server.hpp"
+#include "daemon/common/log.hpp"
+#include "daemon/quadcrld/protocol.hpp"
+
+namespace quadcrl::daemon {
+
+struct DaemonConfig {
+  std::string socket_path;  // default: $RUNTIME_DIRECTORY/quadcrld.sock
+  std::string state_dir;    // default: $STATE_DIRECTORY
+  int max_jobs = 1;          // running at once
+  int max_workers = 0;       // worker processes over all running jobs (0: the core count)
+  double checkpoint_seconds = 300.0;  // ask running jobs for a checkpoint this often (0: never)
+  std::string log_level = "info";
+  std::string log_file;      // empty: stderr (the journal under systemd)
+  std::string group;         // clients of this group may connect too (besides the daemon's user and root)
+  int max_clients = 128;
+  double idle_timeout_s = 600.0;  // a client that sends nothing (and watches nothing) is closed
+
+  void validate() const;  // throws std::invalid_argument
+};
+
+class Server {
+ public:
+  // Opens the state directory and the job table, and recovers jobs a previous daemon left
+  // running. `listen_fd` >= 0: a socket passed by systemd; otherwise one is created.
+  // `reload` re-reads the configuration on SIGHUP (and may throw: the old one stays).
+  Server(const DaemonConfig& config, Log& log, int listen_fd, std::function<DaemonConfig()> reload);
+  ~Server();
+
+  // Serves until SIGTERM, SIGINT or a shutdown request; then checkpoints and stops the
+  // running jobs (they resume when a daemon starts again) and returns.
+  void run();
+  // The new limits (socket, state directory and group stay as they were).
+  void reconfigure(const DaemonConfig& config);
+
+ private:
+  using Client = LineServer::Client;
+  struct RunningJob;
+
+  nlohmann::json handle(Client& c, const std::string& line);
+  nlohmann::json submit(const workers::JobSpec& spec);
+  nlohmann::json status(const std::string& id);
+  nlohmann::json list();
+  nlohmann::json cancel(const std::string& id);
+  nlohmann::json metrics(const std::string& id, int rows);
+  nlohmann::json checkpoint(const std::string& id);
+  void watch(Client& c, const std::string& id);
+
+  void handle_signals();
+  void reload();
+  void tick();
+  void start_queued_jobs();
+  void start_job(JobRecord& job);
+  void reap_jobs();
+  void finish_job(JobRecord& job, int status);
+  void follow_metrics(JobRecord& job, RunningJob& running);
+  void notify_watchers(const JobRecord& job, const std::string& line);
+  void recover_jobs();
+  void shutdown_jobs();
+  void save_table();
+  JobRecord& existing_job(const std::string& id);
+  std::filesystem::path job_dir(const JobRecord& job) const;
+
+  DaemonConfig config_;
+  Log& log_;
+  std::function<DaemonConfig()> reload_;
+  std::filesystem::path state_dir_;
+  JobTable table_;
+  int signal_fd_ = -1;
+  std::unique_ptr<LineServer> lines_;  // created after the jobs are recovered
+  bool stopping_ = false;
+  std::map<std::string, std::unique_ptr<RunningJob>> running_;  // by job id
+  double last_checkpoint_request_ = 0;
+};
+
+}  // namespace quadcrl::daemon

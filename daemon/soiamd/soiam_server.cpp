@@ -1,0 +1,230 @@
+#include "daemon/soiamd/soiam_server.hpp"
+
+#include <signal.h>
+#include <sys/signalfd.h>
+#include <systemd/sd-daemon.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdint>
+#include <cstring>
+#include <stdexcept>
+
+#include "daemon/common/clock.hpp"
+#include "daemon/common/daemon_runtime.hpp"
+#include "policy/soiam/memory_file.hpp"
+
+namespace quadcrl::daemon {
+
+namespace {
+
+using nlohmann::json;
+using policy::soiam::DataPool;
+using policy::soiam::Recalled;
+using policy::soiam::Window;
+
+constexpr int kTickMs = 200;
+
+
+// The memory file's pool; throws std::runtime_error naming the file if it is damaged or of
+// another shape.
+std::unique_ptr<DataPool> load_pool(const policy::soiam::PoolConfig& config, const std::filesystem::path& path) {
+  try {
+    return std::make_unique<DataPool>(config, policy::soiam::load_memory_file(path));
+  } catch (const std::invalid_argument& e) {  // a sound file of another shape
+    throw std::runtime_error(path.string() + ": " + e.what());
+  }
+}
+
+bool is_fine(const std::string& network) { return network.ends_with("_fine"); }
+
+// What the coarse networks (those a demonstration always teaches) have seen.
+std::int64_t coarse_inputs(const DataPool& pool) {
+  std::int64_t n = 0;
+  for (const auto& [name, memory] : pool.memories())
+    if (!is_fine(name)) n += memory.network().inputs_seen();
+  return n;
+}
+
+std::int64_t nodes(const DataPool& pool) {
+  std::int64_t n = 0;
+  for (const auto& [name, memory] : pool.memories()) n += memory.network().size();
+  return n;
+}
+
+json recalled_json(const Recalled& r) {
+  return {{"command", {r.roll, r.pitch, r.vertical}}, {"fine_xy", r.fine_xy}, {"fine_z", r.fine_z}};
+}
+
+}  // namespace
+
+void SoiamConfig::validate() const {
+  if (memory_path.empty()) throw std::invalid_argument("no memory file (--memory, or STATE_DIRECTORY from systemd)");
+  if (!(save_every_s >= 0 && save_every_s <= 1e6)) throw std::invalid_argument("save-every must be in [0, 10^6] s");
+  parse_soiam_mode(mode);
+  if (neighbours < 1 || neighbours > 64) throw std::invalid_argument("neighbours must be in [1, 64]");
+  soinn.validate();
+  if (max_clients < 1 || max_clients > 10000) throw std::invalid_argument("max-clients must be in [1, 10000]");
+  if (!(idle_timeout_s > 0 && idle_timeout_s <= 1e6)) throw std::invalid_argument("idle-timeout must be in (0, 10^6] s");
+  parse_log_level(log_level);
+}
+
+SoiamServer::SoiamServer(const SoiamConfig& config, Log& log, int listen_fd)
+    : config_((config.validate(), config)), log_(log), mode_(parse_soiam_mode(config.mode)) {
+  pool_config_.soinn = config_.soinn;
+  pool_config_.neighbours = config_.neighbours;
+  const bool exists = std::filesystem::exists(config_.memory_path);
+  pool_ = exists ? load_pool(pool_config_, config_.memory_path) : std::make_unique<DataPool>(pool_config_);
+  signal_fd_ = create_signal_fd({SIGTERM, SIGINT});
+  last_save_attempt_ = monotonic_s();
+  const LineServerConfig lines{"soiamd", config_.socket_path, config_.group, config_.max_clients, config_.idle_timeout_s,
+                               kMaxSoiamLineBytes};
+  lines_ = std::make_unique<LineServer>(lines, log_, listen_fd, [this](Client& c, const std::string& line) { return handle(c, line); });
+  log_.info("listening on " + (lines_->owns_socket_file() ? config_.socket_path : std::string("the socket passed by systemd")) +
+            "; memory " + config_.memory_path + (exists ? " (loaded, " : " (new, ") +
+            std::to_string(nodes(*pool_)) + " nodes); mode " + to_string(mode_));
+}
+
+SoiamServer::~SoiamServer() {
+  lines_.reset();
+  if (signal_fd_ >= 0) ::close(signal_fd_);
+}
+
+bool SoiamServer::run() {
+  sd_notify(0, "READY=1\nSTATUS=serving");
+  while (!stopping_) {
+    pollfd signals{signal_fd_, POLLIN, 0};
+    lines_->serve({&signals, 1}, kTickMs);
+    if (signals.revents) handle_signals();
+    save_if_due();
+  }
+  sd_notify(0, "STOPPING=1\nSTATUS=stopping: saving the memory");
+  if (!unsaved_) return true;
+  try {
+    save_memory();
+    log_.info("stopped; memory saved to " + config_.memory_path);
+    return true;
+  } catch (const std::exception& e) {
+    log_.error(std::string("stopped, but the memory was not saved (the file holds the previous save): ") + e.what());
+    return false;
+  }
+}
+
+void SoiamServer::handle_signals() {
+  signalfd_siginfo info{};
+  while (::read(signal_fd_, &info, sizeof info) == static_cast<ssize_t>(sizeof info)) {
+    log_.info(std::string("received ") + strsignal(static_cast<int>(info.ssi_signo)));
+    stopping_ = true;
+  }
+}
+
+json SoiamServer::handle(Client& c, const std::string& line) {
+  parse_soiam_request(line, request_);
+  switch (request_.command) {
+    case SoiamCommand::kLearn: return learn();
+    case SoiamCommand::kRecall: return recall();
+    case SoiamCommand::kStats: return stats();
+    case SoiamCommand::kSave: return save();
+    case SoiamCommand::kLoad: return load(request_.path.empty() ? config_.memory_path : request_.path);
+    case SoiamCommand::kReset:
+      pool_ = std::make_unique<DataPool>(pool_config_);
+      unsaved_ = true;
+      log_.info("memory reset by a client (uid " + std::to_string(c.uid) + ")");
+      return {{"reset", true}};
+    case SoiamCommand::kMode: return set_mode();
+    case SoiamCommand::kShutdown:
+      log_.info("shutdown requested by a client (uid " + std::to_string(c.uid) + ")");
+      stopping_ = true;
+      return {{"stopping", true}};
+  }
+  throw ProtocolError("unknown_command", "unknown command");
+}
+
+json SoiamServer::learn() {
+  if (mode_ == SoiamMode::kRecall) throw ProtocolError("wrong_mode", "soiamd is in recall mode; it learns nothing");
+  const policy::soiam::DemonstrationLearned l = pool_->learn_demonstration(request_.samples, request_.planes);
+  unsaved_ = unsaved_ || l.windows > 0;
+  return {{"windows", l.windows}, {"fine", l.fine}, {"inputs", coarse_inputs(*pool_)}};
+}
+
+json SoiamServer::recall() {
+  if (mode_ == SoiamMode::kLearn) throw ProtocolError("wrong_mode", "soiamd is in learn mode; it recalls nothing");
+  Recalled r;
+  if (!request_.batch) {
+    if (!pool_->recall(request_.windows[0], r)) throw ProtocolError("empty_memory", "nothing has been learned yet");
+    return recalled_json(r);
+  }
+  json commands = json::array();
+  for (const Window& w : request_.windows) {
+    if (!pool_->recall(w, r)) throw ProtocolError("empty_memory", "nothing has been learned yet");
+    commands.push_back(recalled_json(r));
+  }
+  return {{"commands", std::move(commands)}};
+}
+
+json SoiamServer::stats() const {
+  json networks = json::object();
+  for (const auto& [name, memory] : pool_->memories()) {
+    const policy::soiam::Soinn& net = memory.network();
+    int clusters = 0;
+    net.clusters(clusters);
+    networks[name] = {{"nodes", net.size()}, {"edges", net.edge_count()}, {"clusters", clusters}, {"inputs", net.inputs_seen()}};
+  }
+  return {{"mode", to_string(mode_)},
+          {"networks", std::move(networks)},
+          {"memory_file", config_.memory_path},
+          {"unsaved_changes", unsaved_},
+          {"last_save_unix", last_save_unix_ > 0 ? json(last_save_unix_) : json(nullptr)}};
+}
+
+void SoiamServer::save_memory() {
+  const std::filesystem::path path = config_.memory_path;
+  if (path.has_parent_path()) std::filesystem::create_directories(path.parent_path());
+  policy::soiam::save_memory_file(path, pool_->memories());
+  unsaved_ = false;
+  last_save_unix_ = wall_clock_s();
+}
+
+json SoiamServer::save() {
+  try {
+    save_memory();
+  } catch (const std::exception& e) {
+    log_.error(std::string("the memory was not saved (the file holds the previous save): ") + e.what());
+    throw ProtocolError("io_error", std::string("not saved; the file holds the previous save: ") + e.what());
+  }
+  return {{"saved", config_.memory_path}, {"bytes", std::filesystem::file_size(config_.memory_path)}};
+}
+
+void SoiamServer::save_if_due() {
+  const double now = monotonic_s();
+  if (!unsaved_ || config_.save_every_s <= 0 || now - last_save_attempt_ < config_.save_every_s) return;
+  last_save_attempt_ = now;
+  try {
+    save_memory();
+    log_.debug("memory saved to " + config_.memory_path);
+  } catch (const std::exception& e) {
+    log_.error(std::string("the memory was not saved (the file holds the previous save; trying again in ") +
+               std::to_string(config_.save_every_s) + " s): " + e.what());
+  }
+}
+
+json SoiamServer::load(const std::filesystem::path& path) {
+  try {
+    pool_ = load_pool(pool_config_, path);
+  } catch (const std::exception& e) {
+    throw ProtocolError("bad_memory_file", std::string(e.what()) + "; the memory is unchanged");
+  }
+  unsaved_ = path != config_.memory_path;
+  log_.info("memory loaded from " + path.string());
+  return {{"loaded", path.string()}};
+}
+
+json SoiamServer::set_mode() {
+  if (request_.has_mode && request_.mode != mode_) {
+    mode_ = request_.mode;
+    log_.info(std::string("mode ") + to_string(mode_));
+  }
+  return {{"mode", to_string(mode_)}};
+}
+
+}  // namespace quadcrl::daemon

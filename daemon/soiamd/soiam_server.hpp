@@ -1,0 +1,76 @@
+// soiamd's server: one SOIAM data pool (policy/soiam/data_pool.hpp; its networks, whatever
+// they are, are reported by name) served over a Unix
+// socket (docs/protocol.md, "soiamd") from one thread — a poll() loop (daemon/common/line_server.hpp)
+// over the socket, its clients and a signalfd (SIGTERM, SIGINT). The pool is loaded from the
+// memory file at start (a damaged file is an error, never overwritten), saved atomically
+// every save-every seconds when it changed, on a save request and on the way out; a failed
+// save is logged and reported, the previous file stays, and serving goes on.
+#pragma once
+
+#include <filesystem>
+#include <memory>
+#include <string>
+
+#include "daemon/common/line_server.hpp"
+#include "daemon/common/log.hpp"
+#include "daemon/soiamd/soiam_protocol.hpp"
+#include "policy/soiam/data_pool.hpp"
+
+namespace quadcrl::daemon {
+
+struct SoiamConfig {
+  std::string socket_path;    // default: default_soiamd_socket()
+  std::string memory_path;    // default: $STATE_DIRECTORY/memory.soim
+  double save_every_s = 60;   // save this often when something changed (0: on request and at exit only)
+  std::string mode = "both";  // learn | recall | both
+  int neighbours = 1;         // recall from the k nearest nodes
+  policy::soiam::SoinnConfig soinn;  // of a new memory (a loaded one keeps its own)
+  std::string group;          // clients of this group may connect too (besides the daemon's user and root)
+  int max_clients = 128;
+  double idle_timeout_s = 600.0;
+  std::string log_level = "info";
+
+  void validate() const;  // throws std::invalid_argument
+};
+
+class SoiamServer {
+ public:
+  // Loads the memory file if it exists (throws std::runtime_error naming it if it is damaged
+  // or of another shape) and listens: on `listen_fd` if >= 0 (systemd's), else on a socket
+  // it creates.
+  SoiamServer(const SoiamConfig& config, Log& log, int listen_fd);
+  ~SoiamServer();
+
+  // Serves until SIGTERM, SIGINT or a shutdown request, then saves if anything changed;
+  // false if that last save failed (the memory file holds the previous save).
+  bool run();
+
+ private:
+  using Client = LineServer::Client;
+
+  nlohmann::json handle(Client& c, const std::string& line);
+  nlohmann::json learn();
+  nlohmann::json recall();
+  nlohmann::json stats() const;
+  nlohmann::json save();
+  nlohmann::json load(const std::filesystem::path& path);
+  nlohmann::json set_mode();
+  void save_memory();  // throws (std::system_error, …); the previous file stays
+  void save_if_due();
+  void handle_signals();
+
+  SoiamConfig config_;
+  Log& log_;
+  policy::soiam::PoolConfig pool_config_;
+  std::unique_ptr<policy::soiam::DataPool> pool_;
+  SoiamMode mode_;
+  SoiamRequest request_;  // the request being served; reused (recall is the hot path)
+  bool unsaved_ = false;  // the pool changed since it was loaded or saved
+  double last_save_unix_ = 0;      // 0: not saved by this process
+  double last_save_attempt_ = 0;   // monotonic s
+  int signal_fd_ = -1;
+  std::unique_ptr<LineServer> lines_;
+  bool stopping_ = false;
+};
+
+}  // namespace quadcrl::daemon

@@ -1,0 +1,70 @@
+#include "policy/io/atomic_file.hpp"
+
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <string>
+#include <system_error>
+
+namespace quadcrl::policy {
+
+namespace {
+
+[[noreturn]] void throw_errno(int error, const std::string& call, const std::filesystem::path& path) {
+  throw std::system_error(error, std::generic_category(), call + " " + path.string());
+}
+
+void fsync_directory_of(const std::filesystem::path& path) {
+  const std::filesystem::path dir = path.has_parent_path() ? path.parent_path() : ".";
+  const int fd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (fd < 0) throw_errno(errno, "open directory", dir);
+  const int rc = ::fsync(fd);
+  const int error = errno;
+  ::close(fd);
+  if (rc != 0) throw_errno(error, "fsync directory", dir);
+}
+
+}  // namespace
+
+std::filesystem::path temporary_sibling(const std::filesystem::path& path) {
+  std::filesystem::path tmp = path;
+  tmp += ".tmp." + std::to_string(::getpid());
+  return tmp;
+}
+
+void commit_file(const std::filesystem::path& from, const std::filesystem::path& to) {
+  if (::rename(from.c_str(), to.c_str()) != 0) {
+    const int error = errno;
+    ::unlink(from.c_str());
+    throw_errno(error, "rename to", to);
+  }
+  fsync_directory_of(to);
+}
+
+void write_file_atomically(const std::filesystem::path& path, std::string_view content) {
+  const std::filesystem::path tmp = temporary_sibling(path);
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd < 0) throw_errno(errno, "create", tmp);
+  auto fail = [&](const char* call) {
+    const int error = errno;
+    ::close(fd);
+    ::unlink(tmp.c_str());
+    throw_errno(error, call, tmp);
+  };
+  for (std::size_t done = 0; done < content.size();) {
+    const ssize_t n = ::write(fd, content.data() + done, content.size() - done);
+    if (n < 0 && errno == EINTR) continue;
+    if (n < 0) fail("write");
+    done += static_cast<std::size_t>(n);
+  }
+  if (::fsync(fd) != 0) fail("fsync");
+  if (::close(fd) != 0) {
+    const int error = errno;
+    ::unlink(tmp.c_str());
+    throw_errno(error, "close", tmp);
+  }
+  commit_file(tmp, path);
+}
+
+}  // namespace quadcrl::policy

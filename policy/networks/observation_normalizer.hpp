@@ -1,0 +1,40 @@
+// Running mean and variance of observations (Chan et al.'s parallel update), and the
+// normalisation the networks see: (o − mean) / std, clipped to ±kClip. Saved with the policy.
+// Not thread-safe; normalize() does not allocate.
+#pragma once
+
+#include <span>
+
+#include <Eigen/Core>
+
+#include "policy/trpo/reducer.hpp"
+
+namespace quadcrl::policy {
+
+class ObservationNormalizer {
+ public:
+  static constexpr double kClip = 10.0;
+
+  ObservationNormalizer() = default;
+  explicit ObservationNormalizer(int size);
+
+  int size() const { return static_cast<int>(mean_.size()); }
+  double count() const { return count_; }
+  const Eigen::VectorXd& mean() const { return mean_; }
+  Eigen::VectorXd variance() const;
+
+  // Merges the statistics of `observations` (size × n) — of every worker's observations when
+  // a reducer is given.
+  void update(const Eigen::MatrixXd& observations, Reducer* reducer = nullptr);
+  void normalize(std::span<const double> observation, std::span<float> out) const;
+
+  // Restores saved statistics; throws std::invalid_argument if they are inconsistent.
+  void restore(double count, const Eigen::VectorXd& mean, const Eigen::VectorXd& m2);
+  const Eigen::VectorXd& sum_of_squares() const { return m2_; }
+
+ private:
+  double count_ = 0.0;
+  Eigen::VectorXd mean_, m2_;  // m2: Σ (x − mean)²
+};
+
+}  // namespace quadcrl::policy

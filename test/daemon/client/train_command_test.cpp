@@ -1,0 +1,216 @@
+// `quadcrl train`, `eval` and `fly --controller policy:` end to end with the real binary.
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <sstream>
+#include <thread>
+#include <vector>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "policy/checkpoint.hpp"
+#include "test/daemon/process_helpers.hpp"
+
+namespace {
+
+using quadcrl::test::children_of;
+using quadcrl::test::file_text;
+
+const std::string kQuadcrl = std::string(QUADCRL_BINARY_DIR) + "/bin/quadcrl";
+
+using quadcrl::test::fresh_dir;
+
+std::string output_of(const std::string& args) {
+  std::string out;
+  FILE* pipe = ::popen((kQuadcrl + " " + args + " 2>/dev/null").c_str(), "r");
+  char buffer[4096];
+  while (const std::size_t n = std::fread(buffer, 1, sizeof buffer, pipe)) out.append(buffer, n);
+  EXPECT_EQ(::pclose(pipe), 0) << args;
+  return out;
+}
+
+TEST(TrainCommand, WritesMetricsAndACheckpointThatEvalAndFlyUse) {
+  const auto dir = fresh_dir("quadcrl_train");
+  output_of("train --task hover --policy mlp --batch-steps 2000 --max-steps 4000 --out " + dir.string());
+  std::ifstream metrics(dir / "metrics.csv");
+  std::string header, row;
+  std::getline(metrics, header);
+  EXPECT_EQ(header, "wall_s,env_steps,updates,mean_return,mean_episode_s,kl,entropy,value_loss,steps_per_s");
+  int rows = 0;
+  while (std::getline(metrics, row)) ++rows;
+  EXPECT_GE(rows, 2);
+  const auto checkpoint = (dir / "checkpoint.qcrl").string();
+  EXPECT_EQ(quadcrl::policy::load_checkpoint(checkpoint).task, "hover");
+
+  const auto eval = nlohmann::json::parse(output_of("eval --checkpoint " + checkpoint + " --task hover --episodes 2 --seconds 5 --json"));
+  EXPECT_EQ(eval["episodes"], 2);
+  EXPECT_TRUE(eval["mean"].contains("absement_x"));
+  EXPECT_TRUE(eval["worst"].contains("survived_s"));
+  const auto fly = nlohmann::json::parse(output_of("fly --controller policy:" + checkpoint + " --seconds 5 --json"));
+  EXPECT_TRUE(fly.contains("absement_y"));
+
+  // A policy for another task's sizes is refused with the reason.
+  const int status = std::system((kQuadcrl + " fly --task pole --controller policy:" + checkpoint + " > /dev/null 2>&1").c_str());
+  EXPECT_EQ(WEXITSTATUS(status), 2);
+  std::filesystem::remove_all(dir);
+}
+
+TEST(TrainCommand, PeriodicEvaluationKeepsTheBestPolicy) {
+  const auto dir = fresh_dir("quadcrl_train_eval");
+  output_of("train --task cartpole --policy mlp --batch-steps 1000 --max-steps 5000 --eval-every 2 --eval-episodes 3 --out " +
+            dir.string());
+  std::ifstream evals(dir / "eval.csv");
+  std::string header, row;
+  std::getline(evals, header);
+  EXPECT_EQ(header, "wall_s,env_steps,updates,eval_mean_return,eval_min_return,eval_mean_steps,eval_best_half_mean");
+  double best = -1;
+  while (std::getline(evals, row)) {
+    std::vector<double> field;
+    std::stringstream cells(row);
+    for (std::string cell; std::getline(cells, cell, ',');) field.push_back(std::stod(cell));
+    ASSERT_EQ(field.size(), 7u) << row;
+    const double mean = field[3], lowest = field[4], best_half = field[6];
+    const double printed = 1e-5 * std::max(1.0, std::abs(mean));  // both rounded to 6 digits in the file
+    EXPECT_LE(lowest, mean + printed) << row;
+    EXPECT_GE(best_half, mean - printed) << row;  // the better half's mean is never below the mean
+    best = std::max(best, mean);
+  }
+  EXPECT_GT(best, 0.0);
+  // best.qcrl is the policy of the best row: evaluating it on the same seeds gives that score.
+  const auto best_policy = quadcrl::policy::load_checkpoint(dir / "best.qcrl");
+  EXPECT_EQ(best_policy.task, "cartpole");
+  EXPECT_EQ(best_policy.counters.updates % 2, 0);
+  std::filesystem::remove_all(dir);
+}
+
+TEST(TrainCommand, InterruptStopsCleanlyWithAFinalCheckpoint) {
+  const auto dir = fresh_dir("quadcrl_train_sigint");
+  const pid_t pid = ::fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    ::freopen("/dev/null", "w", stdout);
+    ::freopen("/dev/null", "w", stderr);
+    ::execl(kQuadcrl.c_str(), "quadcrl", "train", "--task", "cartpole", "--policy", "mlp", "--max-steps", "100000000",
+            "--out", dir.c_str(), static_cast<char*>(nullptr));
+    ::_exit(127);
+  }
+  // Wait for the first metrics row, then interrupt.
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  while (std::chrono::steady_clock::now() < deadline) {
+    std::ifstream metrics(dir / "metrics.csv");
+    std::string line;
+    int lines = 0;
+    while (std::getline(metrics, line)) ++lines;
+    if (lines >= 2) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  ::kill(pid, SIGINT);
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 0);
+  const auto checkpoint = quadcrl::policy::load_checkpoint(dir / "checkpoint.qcrl");
+  EXPECT_GE(checkpoint.counters.updates, 1);
+  std::filesystem::remove_all(dir);
+}
+
+// Starts `quadcrl ARGS...` with stdout to /dev/null and stderr to `log`; returns its pid.
+pid_t start_quadcrl(const std::vector<std::string>& args, const std::filesystem::path& log) {
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    ::freopen("/dev/null", "w", stdout);
+    ::freopen(log.c_str(), "w", stderr);
+    std::vector<char*> argv{const_cast<char*>("quadcrl")};
+    for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+    argv.push_back(nullptr);
+    ::execv(kQuadcrl.c_str(), argv.data());
+    ::_exit(127);
+  }
+  return pid;
+}
+
+int metrics_rows(const std::filesystem::path& dir) {
+  std::ifstream metrics(dir / "metrics.csv");
+  int lines = 0;
+  for (std::string line; std::getline(metrics, line);) ++lines;
+  return std::max(lines - 1, 0);
+}
+
+bool wait_for_rows(const std::filesystem::path& dir, int rows) {
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  while (metrics_rows(dir) < rows)
+    if (std::chrono::steady_clock::now() > deadline) return false;
+    else std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  return true;
+}
+
+// Starts a cart-pole job of 2 workers in `mode` (async or sync) in `dir` and waits for its
+// first 2 updates.
+pid_t start_worker_job(const std::string& mode, const std::filesystem::path& dir, const std::string& max_steps) {
+  std::filesystem::create_directories(dir);
+  const pid_t runner = start_quadcrl({"train", "--task", "cartpole", "--policy", "mlp", "--mode", mode, "--workers", "2",
+                                      "--batch-steps", "2000", "--max-steps", max_steps, "--out", dir.string()},
+                                     dir / "log");
+  EXPECT_TRUE(wait_for_rows(dir, 2)) << file_text(dir / "log");
+  return runner;
+}
+
+class TrainCommandWorkers : public testing::TestWithParam<std::string> {};
+
+TEST_P(TrainCommandWorkers, KilledWorkerIsRespawnedAndTheJobCompletes) {
+  const auto dir = fresh_dir("quadcrl_kill_" + GetParam());
+  const pid_t runner = start_worker_job(GetParam(), dir, "60000");
+  std::vector<pid_t> workers = children_of(runner);
+  ASSERT_EQ(workers.size(), 2u);
+  std::sort(workers.begin(), workers.end());
+  ASSERT_EQ(::kill(workers[0], SIGKILL), 0);  // worker 0: in sync mode, the leader
+  int status = 0;
+  ::waitpid(runner, &status, 0);
+  const std::string log = file_text(dir / "log");
+  ASSERT_TRUE(WIFEXITED(status)) << log;
+  EXPECT_EQ(WEXITSTATUS(status), 0) << log;
+  EXPECT_NE(log.find("killed by signal 9; respawning (1 of 3)"), std::string::npos) << log;
+  const auto checkpoint = quadcrl::policy::load_checkpoint(dir / "checkpoint.qcrl");
+  EXPECT_GE(checkpoint.counters.env_steps, 60000);
+  for (float v : checkpoint.theta) ASSERT_TRUE(std::isfinite(v));
+  EXPECT_FALSE(std::filesystem::exists("/dev/shm/quadcrl.train-" + std::to_string(runner)));
+  std::filesystem::remove_all(dir);
+}
+
+TEST_P(TrainCommandWorkers, SigtermStopsWorkersCheckpointsAndRemovesTheSegment) {
+  const auto dir = fresh_dir("quadcrl_term_" + GetParam());
+  const pid_t runner = start_worker_job(GetParam(), dir, "100000000");
+  const std::string segment = "/dev/shm/quadcrl.train-" + std::to_string(runner);
+  EXPECT_TRUE(std::filesystem::exists(segment));
+  const std::vector<pid_t> workers = children_of(runner);
+  ::kill(runner, SIGTERM);
+  int status = 0;
+  ::waitpid(runner, &status, 0);
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 0) << file_text(dir / "log");
+  EXPECT_FALSE(std::filesystem::exists(segment));
+  for (pid_t w : workers) EXPECT_NE(::kill(w, 0), 0) << "worker " << w << " outlived the job";
+  EXPECT_GE(quadcrl::policy::load_checkpoint(dir / "checkpoint.qcrl").counters.updates, 2);
+  std::filesystem::remove_all(dir);
+}
+
+INSTANTIATE_TEST_SUITE_P(Modes, TrainCommandWorkers, testing::Values("async", "sync"),
+                         [](const testing::TestParamInfo<std::string>& mode) { return mode.param; });
+
+TEST(TrainCommand, BadOptionsAreRefused) {
+  for (const char* args : {"train --task hoover", "train --mode hogwild", "train --mode async --workers 0", "train --policy gru", "train --batch-steps 0",
+                           "eval --checkpoint /nonexistent.qcrl --task hover"}) {
+    const int status = std::system((kQuadcrl + " " + args + " > /dev/null 2>&1").c_str());
+    EXPECT_NE(WEXITSTATUS(status), 0) << args;
+  }
+}
+
+}  // namespace

@@ -1,0 +1,122 @@
+// The control protocol's parser and the job spec's strict JSON: every malformed request gets
+// the documented error code and names what is wrong.
+#include "daemon/quadcrld/protocol.hpp"
+
+#include <gtest/gtest.h>
+
+namespace quadcrl::daemon {
+namespace {
+
+std::string code_of(const std::string& line) {
+  try {
+    parse_request(line);
+  } catch (const ProtocolError& e) {
+    return e.code;
+  }
+  return "ok";
+}
+
+TEST(Protocol, ParsesEveryCommand) {
+  const Request submit = parse_request(
+      R"({"v":1,"cmd":"submit","spec":{"task":"cartpole","mode":"async","workers":3,"policy":"mlp","max_steps":5000,"wind":[0.4,0,0],"max_kl":0.02}})");
+  EXPECT_EQ(submit.command, Command::kSubmit);
+  EXPECT_EQ(submit.spec.env.task, "cartpole");
+  EXPECT_EQ(submit.spec.workers, 3);
+  EXPECT_EQ(submit.spec.max_steps, 5000);
+  EXPECT_EQ(submit.spec.env.wind_n, (std::vector<double>{0.4, 0, 0}));
+  EXPECT_DOUBLE_EQ(submit.spec.max_kl, 0.02);
+  EXPECT_EQ(submit.spec.batch_steps, 5000);  // a default
+  EXPECT_TRUE(parse_request(R"({"v":1,"cmd":"status"})").job.empty());
+  EXPECT_EQ(parse_request(R"({"v":1,"cmd":"status","job":"job-12"})").job, "job-12");
+  EXPECT_EQ(parse_request(R"({"v":1,"cmd":"metrics","job":"job-1","rows":7})").rows, 7);
+  for (const char* cmd : {"list", "shutdown"}) EXPECT_EQ(code_of(std::string(R"({"v":1,"cmd":")") + cmd + "\"}"), "ok");
+  for (const char* cmd : {"cancel", "watch", "checkpoint"})
+    EXPECT_EQ(code_of(std::string(R"({"v":1,"cmd":")") + cmd + R"(","job":"job-3"})"), "ok");
+}
+
+TEST(Protocol, RefusesMalformedRequestsWithTheirCode) {
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {R"({"v":1,"cmd":"list")", "bad_json"},
+      {"NaN", "bad_json"},
+      {R"({"v":1,"cmd":"submit","spec":{"max_kl":NaN}})", "bad_json"},
+      {R"([1,2,3])", "bad_request"},
+      {R"("list")", "bad_request"},
+      {R"({"cmd":"list"})", "bad_request"},
+      {R"({"v":1})", "bad_request"},
+      {R"({"v":1,"cmd":7})", "bad_request"},
+      {R"({"v":2,"cmd":"list"})", "unsupported_version"},
+      {R"({"v":"1","cmd":"list"})", "unsupported_version"},
+      {R"({"v":1.0000001,"cmd":"list"})", "unsupported_version"},
+      {R"({"v":1,"cmd":"rm -rf"})", "unknown_command"},
+      {R"({"v":1,"cmd":"list","job":"job-1"})", "bad_field"},
+      {R"({"v":1,"cmd":"list","extra":true})", "bad_field"},
+      {R"({"v":1,"cmd":"cancel"})", "bad_field"},
+      {R"({"v":1,"cmd":"cancel","job":"../../etc/passwd"})", "bad_field"},
+      {R"({"v":1,"cmd":"cancel","job":"job-1/../x"})", "bad_field"},
+      {R"({"v":1,"cmd":"cancel","job":"JOB-1"})", "bad_field"},
+      {R"({"v":1,"cmd":"cancel","job":5})", "bad_field"},
+      {R"({"v":1,"cmd":"metrics","job":"job-1","rows":0})", "bad_field"},
+      {R"({"v":1,"cmd":"metrics","job":"job-1","rows":1e9})", "bad_field"},
+      {R"({"v":1,"cmd":"submit"})", "bad_field"},
+      {R"({"v":1,"cmd":"submit","spec":[]})", "bad_field"},
+      {R"({"v":1,"cmd":"submit","spec":{"workers":2.5}})", "bad_field"},
+      {R"({"v":1,"cmd":"submit","spec":{"workers":-3}})", "bad_field"},
+      {R"({"v":1,"cmd":"submit","spec":{"workers":0}})", "bad_field"},
+      {R"({"v":1,"cmd":"submit","spec":{"workers":100000000000000000000000}})", "bad_field"},
+      {R"({"v":1,"cmd":"submit","spec":{"workers":18446744073709551615}})", "bad_field"},
+      {R"({"v":1,"cmd":"submit","spec":{"workers":"2"}})", "bad_field"},
+      {R"({"v":1,"cmd":"submit","spec":{"max_kl":1e400}})", "bad_json"},  // beyond double: the parser refuses it
+      {R"({"v":1,"cmd":"submit","spec":{"max_kl":-0.01}})", "bad_field"},
+      {R"({"v":1,"cmd":"submit","spec":{"seconds":true}})", "bad_field"},
+      {R"({"v":1,"cmd":"submit","spec":{"task":"hoover"}})", "bad_field"},
+      {R"({"v":1,"cmd":"submit","spec":{"mode":"hogwild"}})", "bad_field"},
+      {R"({"v":1,"cmd":"submit","spec":{"wind":[1,2]}})", "bad_field"},
+      {R"({"v":1,"cmd":"submit","spec":{"wind":["a",1,2]}})", "bad_field"},
+      {R"({"v":1,"cmd":"submit","spec":{"wind":[1,2,1000]}})", "bad_field"},
+      {R"({"v":1,"cmd":"submit","spec":{"resume":"runs/x.qcrl"}})", "bad_field"},
+      {R"({"v":1,"cmd":"submit","spec":{"resume":"/tmp/../etc/shadow"}})", "bad_field"},
+      {R"({"v":1,"cmd":"submit","spec":{"resume":7}})", "bad_field"},
+      {R"({"v":1,"cmd":"submit","spec":{"out":"/etc"}})", "bad_field"},
+      {std::string(kMaxLineBytes + 1, ' '), "line_too_long"},
+  };
+  for (const auto& [line, code] : cases) EXPECT_EQ(code_of(line), code) << line.substr(0, 120);
+}
+
+TEST(Protocol, FieldErrorsNameTheField) {
+  try {
+    parse_request(R"({"v":1,"cmd":"submit","spec":{"batch_steps":0}})");
+    FAIL();
+  } catch (const ProtocolError& e) {
+    EXPECT_STREQ(e.what(), "spec.batch_steps: must be an integer in [1, 10000000]");
+  }
+  try {
+    parse_request(R"({"v":1,"cmd":"submit","spec":{"lr":0.1}})");
+    FAIL();
+  } catch (const ProtocolError& e) {
+    EXPECT_STREQ(e.what(), "spec.lr: unknown field");
+  }
+}
+
+TEST(Protocol, JobSpecRoundTripsThroughJson) {
+  workers::JobSpec spec;
+  spec.env.task = "pole";
+  spec.env.wind_n = {0.1, -0.2, 0};
+  spec.mode = "sync";
+  spec.workers = 4;
+  spec.seed = 99;
+  spec.max_seconds = 12.5;
+  spec.resume = "/var/lib/quadcrld/jobs/job-1/checkpoint.qcrl";
+  EXPECT_EQ(to_json(workers::job_spec_from_json(to_json(spec))), to_json(spec));
+}
+
+TEST(Protocol, RepliesAreSingleJsonLines) {
+  const std::string ok = ok_line({{"job", "job-1"}});
+  EXPECT_EQ(ok.back(), '\n');
+  EXPECT_EQ(nlohmann::json::parse(ok)["ok"], true);
+  const auto error = nlohmann::json::parse(error_line("bad_field", "x: \xff invalid utf-8"));
+  EXPECT_EQ(error["ok"], false);
+  EXPECT_EQ(error["error"]["code"], "bad_field");
+}
+
+}  // namespace
+}  // namespace quadcrl::daemon

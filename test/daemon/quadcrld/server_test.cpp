@@ -1,0 +1,533 @@
+// quadcrld end to end, with the real daemon and job processes on a private socket and state
+// directory: jobs run and finish, hostile input is refused without harm, many clients are
+// served at once, killed workers and a killed daemon are recovered from, strangers are
+// refused, and the systemd units (quadcrld's and soiamd's) verify.
+#include <fcntl.h>
+#include <poll.h>
+#include <signal.h>
+#include <sys/socket.h>
+#include <sys/stat.h>
+#include <sys/un.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <random>
+#include <sstream>
+#include <thread>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "policy/checkpoint.hpp"
+#include "test/daemon/process_helpers.hpp"
+
+namespace {
+
+using quadcrl::test::children_of;
+using quadcrl::test::Connection;
+using quadcrl::test::file_text;
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+using Clock = std::chrono::steady_clock;
+
+const std::string kQuadcrld = std::string(QUADCRL_BINARY_DIR) + "/bin/quadcrld";
+
+class Daemon : public quadcrl::test::Process {
+ public:
+  explicit Daemon(const fs::path& dir, std::vector<std::string> options = {}) : dir_(dir), options_(std::move(options)) {
+    start();
+  }
+
+  void start() {
+    fs::create_directories(dir_);
+    std::vector<std::string> args = {kQuadcrld, "--socket", socket(), "--state-dir", (dir_ / "state").string(), "--max-workers", "4"};
+    args.insert(args.end(), options_.begin(), options_.end());
+    Process::start(args, dir_ / "daemon.log");
+    quadcrl::test::wait_for_socket(socket(), 20);
+  }
+  std::string socket() const { return (dir_ / "sock").string(); }
+  fs::path job_dir(const std::string& job) const { return dir_ / "state" / "jobs" / job; }
+  std::string log() const { return file_text(dir_ / "daemon.log"); }
+
+ private:
+  fs::path dir_;
+  std::vector<std::string> options_;
+};
+
+fs::path fresh_dir(const std::string& name) { return quadcrl::test::fresh_dir("qd_" + name); }
+
+json cartpole_job(const std::string& mode, std::int64_t max_steps) {
+  return {{"task", "cartpole"}, {"mode", mode},         {"workers", 2},
+          {"policy", "mlp"},    {"batch_steps", 2000}, {"max_steps", max_steps},
+          {"checkpoint_every", 2}};
+}
+
+std::string submit(Connection& c, const json& spec) {
+  const json r = c.request({{"cmd", "submit"}, {"spec", spec}});
+  EXPECT_TRUE(r.value("ok", false)) << r.dump();
+  return r.value("job", "");
+}
+
+json job_status(const std::string& socket, const std::string& job) {
+  Connection c(socket);
+  return c.request({{"cmd", "status"}, {"job", job}})["job"];
+}
+
+// Waits until `job` has made `updates` updates; fails (with the job's record) if it ends first.
+testing::AssertionResult wait_for_updates(const std::string& socket, const std::string& job, int updates) {
+  const auto deadline = Clock::now() + std::chrono::seconds(120);
+  for (json status = job_status(socket, job); status.value("updates", 0) < updates; status = job_status(socket, job)) {
+    const std::string state = status.value("state", "");
+    if (Clock::now() > deadline || (state != "queued" && state != "running"))
+      return testing::AssertionFailure() << "job " << job << " did not reach " << updates << " updates: " << status.dump();
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  return testing::AssertionSuccess();
+}
+
+// Watches `job` to its end event; returns it.
+json watch_to_end(const std::string& socket, const std::string& job) {
+  Connection c(socket);
+  json event = c.request({{"cmd", "watch"}, {"job", job}});
+  while (!event.is_null() && event.value("event", "") != "end") event = c.reply(120);
+  return event;
+}
+
+TEST(Daemon, RunsASubmittedJobLikeTrain) {
+  const fs::path dir = fresh_dir("run");
+  Daemon daemon(dir);
+  Connection c(daemon.socket());
+  const std::string job = submit(c, cartpole_job("async", 40'000));
+  const json end = watch_to_end(daemon.socket(), job);
+  EXPECT_EQ(end.value("state", ""), "done") << end.dump() << daemon.log();
+  std::ifstream metrics(daemon.job_dir(job) / "metrics.csv");
+  std::string header;
+  std::getline(metrics, header);
+  EXPECT_EQ(header, "wall_s,env_steps,updates,mean_return,mean_episode_s,kl,entropy,value_loss,steps_per_s");
+  EXPECT_GE(quadcrl::policy::load_checkpoint(daemon.job_dir(job) / "checkpoint.qcrl").counters.env_steps, 40'000);
+  const json rows = c.request({{"cmd", "metrics"}, {"job", job}, {"rows", 3}});
+  EXPECT_EQ(rows["rows"].size(), 3u);
+  EXPECT_EQ(rows["columns"][1], "env_steps");
+  EXPECT_EQ(c.request({{"cmd", "cancel"}, {"job", job}})["error"]["code"], "invalid_state");
+  EXPECT_EQ(daemon.stop(), 0);
+  fs::remove_all(dir);
+}
+
+TEST(Daemon, TwoDaemonsRunTheirJobsSideBySide) {
+  // Both name their first job job-1: their shared-memory segments must not collide.
+  const fs::path a_dir = fresh_dir("side_a"), b_dir = fresh_dir("side_b");
+  Daemon a(a_dir), b(b_dir);
+  Connection ca(a.socket()), cb(b.socket());
+  const std::string ja = submit(ca, cartpole_job("async", 30'000)), jb = submit(cb, cartpole_job("sync", 30'000));
+  EXPECT_EQ(ja, jb);
+  EXPECT_EQ(watch_to_end(a.socket(), ja)["state"], "done") << file_text(a.job_dir(ja) / "log");
+  EXPECT_EQ(watch_to_end(b.socket(), jb)["state"], "done") << file_text(b.job_dir(jb) / "log");
+  EXPECT_EQ(a.stop(), 0);
+  EXPECT_EQ(b.stop(), 0);
+  fs::remove_all(a_dir);
+  fs::remove_all(b_dir);
+}
+
+TEST(Daemon, ClientCommandsDriveIt) {
+  const fs::path dir = fresh_dir("client");
+  Daemon daemon(dir);
+  const std::string q = std::string(QUADCRL_BINARY_DIR) + "/bin/quadcrl";
+  const std::string socket = " --socket " + daemon.socket();
+  auto run = [&](const std::string& args, std::string* out = nullptr) {
+    const std::string file = (dir / "out").string();
+    const int status = std::system((q + " " + args + " > " + file + " 2>&1").c_str());
+    if (out) *out = file_text(file);
+    return WEXITSTATUS(status);
+  };
+  std::string out;
+  ASSERT_EQ(run("submit --task cartpole --policy mlp --mode async --workers 2 --batch-steps 2000 --max-steps 20000 --watch"
+                " --json" + socket, &out), 0) << out;
+  EXPECT_NE(out.find("\"event\":\"end\""), std::string::npos) << out;
+  EXPECT_NE(out.find("\"state\":\"done\""), std::string::npos) << out;
+  ASSERT_EQ(run("status job-1 --json" + socket, &out), 0) << out;
+  EXPECT_EQ(json::parse(out)["job"]["state"], "done");
+  ASSERT_EQ(run("list" + socket, &out), 0);
+  EXPECT_NE(out.find("job-1"), std::string::npos) << out;
+  ASSERT_EQ(run("eval --job job-1 --episodes 2 --json" + socket, &out), 0) << out;
+  EXPECT_TRUE(json::parse(out).contains("mean_return")) << out;
+  EXPECT_EQ(run("cancel job-1" + socket, &out), 2) << out;  // already done: refused
+  EXPECT_NE(out.find("invalid_state"), std::string::npos) << out;
+  EXPECT_EQ(run("watch job-77" + socket, &out), 2) << out;
+  EXPECT_NE(out.find("not_found"), std::string::npos) << out;
+  EXPECT_EQ(run("submit --workers 0" + socket), 2);                               // refused by the client
+  EXPECT_EQ(run("list --socket " + (dir / "nobody.sock").string(), &out), 1);  // no daemon there
+  EXPECT_NE(out.find("cannot reach quadcrld"), std::string::npos) << out;
+  EXPECT_EQ(run("shutdown" + socket), 0);
+  EXPECT_EQ(daemon.wait(), 0);
+  fs::remove_all(dir);
+}
+
+// Requests that must all be refused, built from a seed.
+std::vector<std::string> hostile_requests(int n) {
+  std::mt19937_64 rng(42);
+  auto pick = [&](int k) { return static_cast<int>(rng() % static_cast<std::uint64_t>(k)); };
+  const std::vector<std::string> fields = {"workers", "batch_steps", "max_steps", "seed", "max_kl", "task", "mode", "wind", "resume"};
+  const std::vector<std::string> bad_values = {"-1", "0", "2.5", "1e400", "-1e400", "\"7\"", "null", "[]", "{}", "true",
+                                               "99999999999999999999999", "\"../../etc\"", "\"/a/../b\"", "[1,2]", "\"\""};
+  std::vector<std::string> out;
+  for (int i = 0; i < n; ++i) {
+    switch (i % 8) {
+      case 0: {  // broken JSON
+        std::string s = "{\"v\":1,\"cmd\":\"";
+        for (int k = pick(40); k > 0; --k) s.push_back(static_cast<char>(32 + pick(95)));
+        out.push_back(s);
+        break;
+      }
+      case 1: out.push_back(std::to_string(rng()) + "," + std::to_string(pick(100))); break;  // not an object
+      case 2: out.push_back(R"({"v":)" + std::to_string(2 + pick(1000)) + R"(,"cmd":"list"})"); break;
+      case 3: out.push_back(R"({"v":1,"cmd":"x)" + std::to_string(rng()) + "\"}"); break;
+      case 4: {
+        const std::string value = bad_values[pick(static_cast<int>(bad_values.size()))];
+        const std::string field = fields[pick(static_cast<int>(fields.size()))];
+        // Skip the few (field, value) pairs that are valid ("0" for a seed, "\"\"" for resume).
+        if ((field == "seed" && value == "0") || (field == "resume" && value == "\"\"")) { --i; continue; }
+        out.push_back(R"({"v":1,"cmd":"submit","spec":{")" + field + "\":" + value + "}}");
+        break;
+      }
+      case 5: out.push_back(R"({"v":1,"cmd":"status","job":"job-1/../../)" + std::to_string(pick(1000)) + "\"}"); break;
+      case 6: out.push_back(R"({"v":1,"cmd":"submit","spec":{"f)" + std::to_string(rng()) + "\":1}}"); break;
+      case 7: out.push_back(R"({"v":1,"cmd":"watch","job":"job-)" + std::to_string(1000 + pick(1000)) + "\"}"); break;
+    }
+  }
+  return out;
+}
+
+TEST(Daemon, RefusesAThousandHostileRequestsAndStaysUp) {
+  const fs::path dir = fresh_dir("hostile");
+  Daemon daemon(dir);
+  Connection c(daemon.socket());
+  int refused = 0;
+  for (const std::string& line : hostile_requests(1000)) {
+    ASSERT_TRUE(c.send_raw(line + "\n"));
+    const json r = c.reply();
+    ASSERT_FALSE(r.is_null()) << line;
+    EXPECT_FALSE(r.value("ok", true)) << line;
+    EXPECT_FALSE(r["error"].value("code", "").empty()) << line;
+    EXPECT_FALSE(r["error"].value("message", "").empty()) << line;
+    refused += !r.value("ok", true);
+  }
+  EXPECT_EQ(refused, 1000);
+  {  // 10 MiB without a newline: refused, and only that connection is closed
+    Connection big(daemon.socket());
+    big.send_raw(std::string(10 << 20, 'a'));
+    const json r = big.reply();
+    EXPECT_EQ(r["error"]["code"], "line_too_long");
+    EXPECT_TRUE(big.reply(2).is_null());
+  }
+  EXPECT_EQ(c.request({{"cmd", "list"}})["jobs"].size(), 0u);  // still up; nothing was queued
+  EXPECT_EQ(daemon.stop(), 0);
+  fs::remove_all(dir);
+}
+
+TEST(Daemon, ServesFiftyConcurrentClientsDuringAJob) {
+  const fs::path dir = fresh_dir("clients");
+  Daemon daemon(dir);
+  Connection c(daemon.socket());
+  const std::string job = submit(c, cartpole_job("async", 100'000'000));
+  ASSERT_TRUE(wait_for_updates(daemon.socket(), job, 1));
+  std::atomic<int> served{0};
+  std::vector<std::thread> clients;
+  for (int k = 0; k < 50; ++k)
+    clients.emplace_back([&] {
+      Connection mine(daemon.socket());
+      const json status = mine.request({{"cmd", "status"}, {"job", job}});
+      const json watching = mine.request({{"cmd", "watch"}, {"job", job}});
+      const json progress = mine.reply(60);
+      if (status["job"]["state"] == "running" && watching["event"] == "watching" && progress["event"] == "progress") ++served;
+    });
+  for (std::thread& t : clients) t.join();
+  EXPECT_EQ(served.load(), 50);
+  EXPECT_EQ(c.request({{"cmd", "cancel"}, {"job", job}})["state"], "running");
+  EXPECT_EQ(watch_to_end(daemon.socket(), job)["state"], "cancelled");
+  EXPECT_EQ(daemon.stop(), 0);
+  fs::remove_all(dir);
+}
+
+TEST(Daemon, KilledWorkerIsRespawnedAndTheJobCompletes) {
+  const fs::path dir = fresh_dir("worker");
+  Daemon daemon(dir);
+  Connection c(daemon.socket());
+  const std::string job = submit(c, cartpole_job("sync", 80'000));
+  ASSERT_TRUE(wait_for_updates(daemon.socket(), job, 2));
+  const pid_t runner = job_status(daemon.socket(), job)["runner_pid"];
+  const std::vector<pid_t> workers = children_of(runner);
+  ASSERT_EQ(workers.size(), 2u);
+  ASSERT_EQ(::kill(workers[1], SIGKILL), 0);
+  EXPECT_EQ(watch_to_end(daemon.socket(), job)["state"], "done") << file_text(daemon.job_dir(job) / "log");
+  EXPECT_NE(file_text(daemon.job_dir(job) / "log").find("killed by signal 9; respawning"), std::string::npos);
+  EXPECT_EQ(daemon.stop(), 0);
+  fs::remove_all(dir);
+}
+
+TEST(Daemon, KilledDaemonRestartsAndTheJobResumesFromItsCheckpoint) {
+  const fs::path dir = fresh_dir("crash");
+  auto daemon = std::make_unique<Daemon>(dir);
+  std::string job;
+  {
+    Connection c(daemon->socket());
+    job = submit(c, cartpole_job("async", 120'000));
+  }
+  ASSERT_TRUE(wait_for_updates(daemon->socket(), job, 4));
+  const pid_t runner = job_status(daemon->socket(), job)["runner_pid"];
+  daemon->kill9();
+  // The job process dies with the daemon (after its final checkpoint).
+  const auto deadline = Clock::now() + std::chrono::seconds(60);
+  while (::kill(runner, 0) == 0 && Clock::now() < deadline) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  ASSERT_NE(::kill(runner, 0), 0) << "the job process outlived its daemon";
+  const quadcrl::policy::Checkpoint saved = quadcrl::policy::load_checkpoint(daemon->job_dir(job) / "checkpoint.qcrl");
+  ASSERT_GT(saved.counters.updates, 0);
+  char crc[16];
+  std::snprintf(crc, sizeof crc, "%08x", quadcrl::policy::parameters_crc(saved.theta));
+
+  daemon->start();
+  const json end = watch_to_end(daemon->socket(), job);
+  EXPECT_EQ(end.value("state", ""), "done") << daemon->log();
+  const std::string log = file_text(daemon->job_dir(job) / "log");
+  EXPECT_NE(log.find(std::string("theta crc32 ") + crc), std::string::npos) << log;
+  const json status = job_status(daemon->socket(), job);
+  EXPECT_EQ(status["starts"], 2);
+  EXPECT_GE(quadcrl::policy::load_checkpoint(daemon->job_dir(job) / "checkpoint.qcrl").counters.env_steps, 120'000);
+  EXPECT_EQ(daemon->stop(), 0);
+  fs::remove_all(dir);
+}
+
+TEST(Daemon, FullDiskFailsTheJobClearlyAndKeepsTheLastCheckpoint) {
+  const fs::path dir = fresh_dir("disk");
+  const fs::path state = dir / "state";
+  fs::create_directories(state);
+  if (std::system(("mount -t tmpfs -o size=4m tmpfs " + state.string() + " 2>/dev/null").c_str()) != 0)
+    GTEST_SKIP() << "cannot mount a small tmpfs here";
+  {
+    Daemon daemon(dir);
+    Connection c(daemon.socket());
+    // One checkpoint kept: with more, rotating out the oldest frees the room for the next.
+    json spec = cartpole_job("async", 100'000'000);
+    spec["keep_checkpoints"] = 1;
+    const std::string job = submit(c, spec);
+    ASSERT_TRUE(wait_for_updates(daemon.socket(), job, 4));
+    {  // fill the disk to the last page (a short write, then ENOSPC)
+      const int filler = ::open((state / "filler").c_str(), O_WRONLY | O_CREAT | O_CLOEXEC, 0600);
+      const std::string block(1 << 16, 'x');
+      while (::write(filler, block.data(), block.size()) > 0) {
+      }
+      ::close(filler);
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));  // a write begun before the disk filled lands
+    const fs::path checkpoint = daemon.job_dir(job) / "checkpoint.qcrl";
+    const std::uint32_t before = quadcrl::policy::parameters_crc(quadcrl::policy::load_checkpoint(checkpoint).theta);
+    const json end = watch_to_end(daemon.socket(), job);
+    EXPECT_EQ(end.value("state", ""), "failed");
+    EXPECT_NE(end.value("error", "").find("checkpoint.qcrl"), std::string::npos) << end.dump();
+    EXPECT_NE(end.value("error", "").find("No space left on device"), std::string::npos) << end.dump();
+    EXPECT_NE(daemon.log().find("No space left on device"), std::string::npos) << daemon.log();
+    EXPECT_EQ(quadcrl::policy::parameters_crc(quadcrl::policy::load_checkpoint(checkpoint).theta), before);
+    for (const auto& entry : fs::directory_iterator(daemon.job_dir(job)))
+      EXPECT_EQ(entry.path().string().find(".tmp."), std::string::npos) << "left behind: " << entry.path();
+    EXPECT_EQ(job_status(daemon.socket(), job)["state"], "failed");  // the daemon is still up
+    EXPECT_EQ(daemon.stop(), 0);
+  }
+  std::system(("umount " + state.string()).c_str());
+  fs::remove_all(dir);
+}
+
+TEST(Daemon, SigtermCheckpointsRunningJobsThatResumeAtTheNextStart) {
+  const fs::path dir = fresh_dir("term");
+  Daemon daemon(dir);
+  std::string job;
+  {
+    Connection c(daemon.socket());
+    job = submit(c, cartpole_job("sync", 120'000));
+  }
+  ASSERT_TRUE(wait_for_updates(daemon.socket(), job, 2));
+  const std::string segment = "quadcrl.d" + std::to_string(daemon.pid()) + "-";  // + <job>-<start>
+  EXPECT_EQ(daemon.stop(), 0);
+  const json table = json::parse(file_text(dir / "state" / "jobs.json"));
+  EXPECT_EQ(table["jobs"][0]["state"], "queued") << table.dump();
+  for (const auto& entry : fs::directory_iterator("/dev/shm"))
+    EXPECT_NE(entry.path().filename().string().rfind(segment, 0), 0u) << "left behind: " << entry.path();
+  const auto saved = quadcrl::policy::load_checkpoint(daemon.job_dir(job) / "checkpoint.qcrl");
+  EXPECT_GE(saved.counters.updates, 2);
+  daemon.start();
+  EXPECT_EQ(watch_to_end(daemon.socket(), job)["state"], "done") << daemon.log();
+  EXPECT_EQ(job_status(daemon.socket(), job)["starts"], 2);
+  EXPECT_EQ(daemon.stop(), 0);
+  fs::remove_all(dir);
+}
+
+TEST(Daemon, CutsOffExcessIdleAndSlowClients) {
+  const fs::path dir = fresh_dir("limits");
+  Daemon daemon(dir, {"--max-clients", "3", "--idle-timeout", "1"});
+  std::vector<std::unique_ptr<Connection>> idle;
+  for (int k = 0; k < 3; ++k) {
+    idle.push_back(std::make_unique<Connection>(daemon.socket()));
+    ASSERT_TRUE(idle.back()->request({{"cmd", "list"}}).value("ok", false));
+  }
+  Connection excess(daemon.socket());
+  EXPECT_EQ(excess.reply(5)["error"]["code"], "busy");
+  EXPECT_TRUE(excess.reply(2).is_null());  // and closed
+  std::this_thread::sleep_for(std::chrono::milliseconds(1800));
+  for (auto& c : idle) EXPECT_TRUE(c->reply(2).is_null()) << "an idle client was not closed";
+  {  // a client that sends requests but never reads its replies
+    Connection slow(daemon.socket());
+    std::string burst;
+    for (int k = 0; k < 2000; ++k) burst += R"({"v":1,"cmd":"status","job":"job-999999999999999999999"})" "\n";
+    for (int k = 0; k < 40 && slow.send_raw(burst); ++k) {
+    }
+    const auto deadline = Clock::now() + std::chrono::seconds(20);
+    while (daemon.log().find("reads too slowly") == std::string::npos && Clock::now() < deadline)
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  EXPECT_NE(daemon.log().find("dropped a client that reads too slowly"), std::string::npos) << daemon.log();
+  Connection after(daemon.socket());
+  EXPECT_TRUE(after.request({{"cmd", "list"}}).value("ok", false));
+  EXPECT_EQ(daemon.stop(), 0);
+  fs::remove_all(dir);
+}
+
+TEST(Daemon, SighupReloadsTheConfigFile) {
+  const fs::path dir = fresh_dir("hup");
+  fs::create_directories(dir);
+  std::ofstream(dir / "quadcrld.conf") << "max-jobs = 1\n";
+  Daemon daemon(dir, {"--config", (dir / "quadcrld.conf").string()});
+  Connection c(daemon.socket());
+  const std::string first = submit(c, cartpole_job("serial", 100'000'000));
+  const std::string second = submit(c, cartpole_job("serial", 100'000'000));
+  EXPECT_EQ(job_status(daemon.socket(), second)["state"], "queued");
+  std::ofstream(dir / "quadcrld.conf") << "max-jobs = 2\n";
+  daemon.signal(SIGHUP);
+  const auto deadline = Clock::now() + std::chrono::seconds(10);
+  while (job_status(daemon.socket(), second)["state"] != "running" && Clock::now() < deadline)
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  EXPECT_EQ(job_status(daemon.socket(), second)["state"], "running") << daemon.log();
+  EXPECT_NE(daemon.log().find("configuration reloaded"), std::string::npos);
+  for (const std::string& job : {first, second}) c.request({{"cmd", "cancel"}, {"job", job}});
+  EXPECT_EQ(daemon.stop(), 0);
+  fs::remove_all(dir);
+}
+
+TEST(Daemon, SubmittedJobTrainsExactlyAsTrainDoes) {
+  const fs::path dir = fresh_dir("same");
+  Daemon daemon(dir);
+  json spec = cartpole_job("serial", 12'000);
+  spec["seed"] = 3;
+  Connection c(daemon.socket());
+  const std::string job = submit(c, spec);
+  ASSERT_EQ(watch_to_end(daemon.socket(), job)["state"], "done");
+  const std::string train = std::string(QUADCRL_BINARY_DIR) + "/bin/quadcrl train --task cartpole --mode serial --policy mlp "
+                            "--batch-steps 2000 --max-steps 12000 --checkpoint-every 2 --seed 3 --out " + (dir / "train").string() +
+                            " > /dev/null 2>&1";
+  ASSERT_EQ(std::system(train.c_str()), 0);
+  // Identical but for the wall-clock columns (wall_s, steps_per_s): serial training is
+  // deterministic for a seed.
+  auto learning_columns = [](const fs::path& csv) {
+    std::vector<std::string> rows;
+    std::istringstream in(file_text(csv));
+    for (std::string line; std::getline(in, line);) rows.push_back(line.substr(line.find(',') + 1, line.rfind(',') - line.find(',')));
+    return rows;
+  };
+  const auto daemon_rows = learning_columns(daemon.job_dir(job) / "metrics.csv");
+  EXPECT_GE(daemon_rows.size(), 4u);
+  EXPECT_EQ(daemon_rows, learning_columns(dir / "train" / "metrics.csv"));
+  EXPECT_EQ(daemon.stop(), 0);
+  fs::remove_all(dir);
+}
+
+TEST(Daemon, TakesASocketFromSystemdAndNotifiesIt) {
+  const fs::path dir = fresh_dir("systemd");
+  fs::create_directories(dir);
+  const std::string socket_path = (dir / "activated.sock").string(), notify_path = (dir / "notify").string();
+  sockaddr_un a{};
+  a.sun_family = AF_UNIX;
+  socket_path.copy(a.sun_path, sizeof a.sun_path - 1);
+  const int listener = ::socket(AF_UNIX, SOCK_STREAM, 0);
+  ASSERT_EQ(::bind(listener, reinterpret_cast<sockaddr*>(&a), sizeof a), 0);
+  ASSERT_EQ(::listen(listener, 8), 0);
+  sockaddr_un n{};
+  n.sun_family = AF_UNIX;
+  notify_path.copy(n.sun_path, sizeof n.sun_path - 1);
+  const int notify = ::socket(AF_UNIX, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+  ASSERT_EQ(::bind(notify, reinterpret_cast<sockaddr*>(&n), sizeof n), 0);
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    ::dup2(listener, 3);
+    ::setenv("LISTEN_FDS", "1", 1);
+    ::setenv("LISTEN_PID", std::to_string(::getpid()).c_str(), 1);
+    ::setenv("NOTIFY_SOCKET", notify_path.c_str(), 1);
+    std::freopen((dir / "daemon.log").c_str(), "a", stderr);
+    ::execl(kQuadcrld.c_str(), kQuadcrld.c_str(), "--state-dir", (dir / "state").c_str(), "--socket",
+            (dir / "unused.sock").c_str(), nullptr);
+    ::_exit(127);
+  }
+  ::close(listener);
+  auto next_notification = [&] {
+    pollfd p{notify, POLLIN, 0};
+    if (::poll(&p, 1, 20'000) <= 0) return std::string();
+    char message[512];
+    const ssize_t size = ::recv(notify, message, sizeof message, 0);
+    return std::string(message, static_cast<std::size_t>(std::max<ssize_t>(size, 0)));
+  };
+  EXPECT_NE(next_notification().find("READY=1"), std::string::npos);
+  Connection c(socket_path);
+  EXPECT_TRUE(c.request({{"cmd", "list"}}).value("ok", false));
+  EXPECT_FALSE(fs::exists(dir / "unused.sock"));
+  ::kill(pid, SIGTERM);
+  EXPECT_NE(next_notification().find("STOPPING=1"), std::string::npos);
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << file_text(dir / "daemon.log");
+  ::close(notify);
+  fs::remove_all(dir);
+}
+
+TEST(Daemon, RefusesAClientOfAnotherUser) {
+  if (::geteuid() != 0) GTEST_SKIP() << "switching uid needs root";
+  const fs::path dir = fresh_dir("uid");
+  Daemon daemon(dir);
+  ::chmod(daemon.socket().c_str(), 0666);  // let the stranger reach the credentials check
+  ::chmod(dir.c_str(), 0755);
+  const pid_t child = ::fork();
+  if (child == 0) {
+    if (::setgid(65534) != 0 || ::setuid(65534) != 0) ::_exit(3);
+    Connection c(daemon.socket());
+    const json r = c.reply(10);
+    ::_exit(!r.is_null() && r["error"]["code"] == "forbidden" && c.reply(2).is_null() ? 0 : 1);
+  }
+  int status = 0;
+  ::waitpid(child, &status, 0);
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << daemon.log();
+  EXPECT_NE(daemon.log().find("refused a client of uid 65534"), std::string::npos);
+  EXPECT_EQ(daemon.stop(), 0);
+  fs::remove_all(dir);
+}
+
+TEST(Daemon, SystemdUnitsVerify) {
+  if (!fs::exists("/usr/bin/systemd-analyze")) GTEST_SKIP() << "no systemd-analyze here";
+  const fs::path dir = fresh_dir("units");
+  fs::create_directories(dir);
+  const fs::path source = fs::path(QUADCRL_SOURCE_DIR) / "daemon" / "systemd";
+  for (const std::string daemon : {"quadcrld", "soiamd"}) {
+    std::string service = file_text(source / (daemon + ".service"));
+    const std::string installed = "/usr/local/bin/" + daemon;
+    service.replace(service.find(installed), installed.size(), std::string(QUADCRL_BINARY_DIR) + "/bin/" + daemon);
+    std::ofstream(dir / (daemon + ".service")) << service;
+    fs::copy_file(source / (daemon + ".socket"), dir / (daemon + ".socket"));
+    const std::string command = "systemd-analyze verify " + (dir / (daemon + ".service")).string() + " " +
+                                (dir / (daemon + ".socket")).string() + " > " + (dir / "out").string() + " 2>&1";
+    EXPECT_EQ(std::system(command.c_str()), 0) << daemon << ": " << file_text(dir / "out");
+  }
+  fs::remove_all(dir);
+}
+
+}  // namespace

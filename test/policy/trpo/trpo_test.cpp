@@ -1,0 +1,102 @@
+#include "policy/trpo/trpo.hpp"
+
+#include <random>
+
+#include <gtest/gtest.h>
+
+#include "policy/trpo/conjugate_gradient.hpp"
+
+namespace quadcrl::policy {
+namespace {
+
+TEST(ConjugateGradient, SolvesARandomSpdSystem) {
+  std::mt19937_64 rng(1);
+  std::normal_distribution<double> normal;
+  const int n = 30;
+  const Eigen::MatrixXd m = Eigen::MatrixXd::NullaryExpr(n, n, [&] { return normal(rng); });
+  const Eigen::MatrixXd a = m * m.transpose() + 0.5 * Eigen::MatrixXd::Identity(n, n);
+  const Eigen::VectorXd b = Eigen::VectorXd::NullaryExpr(n, [&] { return normal(rng); });
+  const CgResult r = conjugate_gradient([&](const Eigen::VectorXd& p, Eigen::VectorXd& out) { out = a * p; }, b, 200, 1e-20);
+  EXPECT_LT((a * r.x - b).norm(), 1e-8 * b.norm());
+  EXPECT_LE(r.iterations, 200);
+}
+
+// Two sequences: the first with informative observations, the second all zeros but for one
+// feature. Sequence 1 carries the advantage signal.
+PolicyBatch make_batch(std::uint64_t seed) {
+  PolicyBatch b;
+  b.steps = 20;
+  b.batch = 2;
+  const int n = b.steps * b.batch;
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<float> normal;
+  b.observations = Matrix<float>::NullaryExpr(3, n, [&] { return normal(rng); });
+  b.actions = Matrix<float>::NullaryExpr(1, n, [&] { return normal(rng); });
+  for (int k = 0; k < n; ++k) {
+    b.keep.push_back(k < b.batch ? 0.0f : 1.0f);
+    b.weights.push_back(1.0f);
+    b.advantages.push_back(b.actions(0, k) > 0 ? 1.0f : -1.0f);  // reward positive actions
+  }
+  return b;
+}
+
+PolicySpec small_policy() { return {Trunk::kMlp, 3, 1, 8, 8, SigmaHead::kStateIndependent, 0.5, 1e-3}; }
+
+TEST(Trpo, StepImprovesTheSurrogateWithinTheKlBound) {
+  const PolicyBatch b = make_batch(2);
+  GaussianPolicy<float> policy(small_policy());
+  std::vector<float> theta(policy.parameter_count());
+  policy.initialize(theta, 3);
+  const std::vector<float> before = theta;
+  TrpoConfig config;
+  const TrpoStats s = trpo_update(policy, theta, b, config);
+  ASSERT_TRUE(s.accepted);
+  EXPECT_GT(s.surrogate_gain, 0.0);
+  EXPECT_LE(s.kl, config.max_kl);
+  EXPECT_GT(s.kl, 0.1 * config.max_kl);  // the step uses the trust region, it is not tiny
+  EXPECT_NE(theta, before);
+  EXPECT_EQ(s.cg_iterations, config.cg_iterations);
+}
+
+TEST(Trpo, LineSearchRejectsAStepThatBreaksTheKlBound) {
+  // The Fisher matrix of the subsample sees only sequence 0, whose observations are zero:
+  // it cannot measure curvature along the input weights, so the full step is far too long.
+  PolicyBatch b = make_batch(4);
+  for (int t = 0; t < b.steps; ++t) b.observations.col(t * b.batch).setZero();
+  GaussianPolicy<float> policy(small_policy());
+  std::vector<float> theta(policy.parameter_count());
+  policy.initialize(theta, 5);
+  const std::vector<float> before = theta;
+  TrpoConfig config;
+  config.fisher_subsample = 2;
+  config.cg_damping = 1e-4;
+  config.line_search_steps = 1;
+  const TrpoStats rejected = trpo_update(policy, theta, b, config);
+  EXPECT_FALSE(rejected.accepted);
+  EXPECT_EQ(theta, before) << "a rejected step must leave θ untouched";
+
+  config.line_search_steps = 60;  // backtracking far enough finds an acceptable step
+  const TrpoStats accepted = trpo_update(policy, theta, b, config);
+  ASSERT_TRUE(accepted.accepted);
+  EXPECT_LT(accepted.step_fraction, 1.0);
+  EXPECT_LE(accepted.kl, config.max_kl);
+}
+
+TEST(Trpo, EveryKthSequenceRepacksColumns) {
+  const PolicyBatch b = make_batch(6);
+  const PolicyBatch sub = every_kth_sequence(b, 2);
+  ASSERT_EQ(sub.batch, 1);
+  for (int t = 0; t < b.steps; ++t) EXPECT_EQ(sub.observations.col(t), b.observations.col(t * 2));
+}
+
+TEST(TrpoConfig, RejectsNonsense) {
+  TrpoConfig c;
+  c.max_kl = 0;
+  EXPECT_THROW(c.validate(), std::invalid_argument);
+  c = {};
+  c.cg_iterations = 0;
+  EXPECT_THROW(c.validate(), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace quadcrl::policy

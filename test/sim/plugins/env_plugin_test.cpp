@@ -1,0 +1,61 @@
+// Environment plugins: the example loads and steps through make_env; libraries without the
+// factory, of another ABI version, or missing are refused with a message naming the problem.
+#include <cmath>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "sim/env_factory.hpp"
+#include "sim/plugins/env_plugin.hpp"
+
+namespace quadcrl::sim {
+namespace {
+
+const std::string kExample = std::string(QUADCRL_BINARY_DIR) + "/examples/plugin/libquadcrl_point_mass.so";
+const std::string kPlugins = std::string(QUADCRL_BINARY_DIR) + "/test/";
+
+std::string refusal(const std::string& library) {
+  try {
+    make_plugin_env(library);
+  } catch (const std::runtime_error& e) {
+    return e.what();
+  }
+  return "accepted";
+}
+
+TEST(EnvPlugin, TheExampleLoadsAndStepsThroughTheFactory) {
+  ASSERT_TRUE(is_task("plugin:" + kExample));
+  const auto env = make_env("plugin:" + kExample, {});
+  const EnvSpec& s = env->spec();
+  EXPECT_EQ(s.name, "point-mass");
+  ASSERT_EQ(s.observation_size, 2);
+  std::vector<double> obs(2);
+  env->reset(3, obs);
+  const double x0 = obs[0];
+  EXPECT_LE(std::abs(x0), 2.0);
+  const double push[1] = {x0 > 0 ? -1.0 : 1.0};
+  StepResult r;
+  for (int k = 0; k < 10; ++k) r = env->step(push, obs);
+  EXPECT_LT(std::abs(obs[0]), std::abs(x0));  // pushed towards the origin
+  EXPECT_LT(r.reward, 0.0);
+  const double nan[1] = {std::nan("")};
+  EXPECT_THROW(env->step(nan, obs), std::invalid_argument);  // checked before the plugin sees it
+  const auto second = make_env("plugin:" + kExample, {});  // loaded once, two environments
+  EXPECT_EQ(second->spec().name, "point-mass");
+}
+
+TEST(EnvPlugin, BrokenLibrariesAreRefusedNamingTheProblem) {
+  const std::string no_factory = refusal(kPlugins + "libquadcrl_test_plugin_no_factory.so");
+  EXPECT_NE(no_factory.find("does not export quadcrl_create_env"), std::string::npos) << no_factory;
+  const std::string wrong_abi = refusal(kPlugins + "libquadcrl_test_plugin_wrong_abi.so");
+  EXPECT_NE(wrong_abi.find("ABI version 999"), std::string::npos) << wrong_abi;
+  EXPECT_NE(wrong_abi.find("version 1"), std::string::npos) << wrong_abi;
+  const std::string missing = refusal(kPlugins + "libnothing.so");
+  EXPECT_NE(missing.find("cannot be loaded"), std::string::npos) << missing;
+  EXPECT_FALSE(is_task("plugin:"));
+}
+
+}  // namespace
+}  // namespace quadcrl::sim

@@ -1,0 +1,68 @@
+// A training job's specification: what `quadcrl train` takes on the command line and what a
+// `submit` request carries to quadcrld, listed once in visit_job_fields (see
+// workers/jobs/spec_fields.hpp for what the list becomes).
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include "workers/jobs/env_options.hpp"
+
+namespace quadcrl::workers {
+
+struct JobSpec {
+  EnvCliOptions env;
+  std::string mode = "serial";
+  int workers = 2;
+  std::string policy = "lstm";
+  std::int64_t seed = 1;
+  std::int64_t batch_steps = 5000;
+  std::int64_t max_steps = 1'000'000;
+  double max_seconds = 0.0;
+  int envs = 8;
+  int checkpoint_every = 10;
+  int keep_checkpoints = 3;
+  int eval_every = 0;
+  int eval_episodes = 5;
+  double max_kl = 0.01;
+  int fisher_subsample = 5;
+  int value_iterations = 20;
+  int bptt_truncation = 0;
+  std::string resume;  // warm start: θ, φ, normaliser and counters of this checkpoint
+};
+
+template <class Spec, class Visitor>
+void visit_job_fields(Spec& s, Visitor& v) {
+  visit_env_fields(s.env, v, kAllTasks);
+  v.choice("mode", s.mode, {"serial", "sync", "async"},
+           "Training mode (sync: forked workers compute one update data-parallel; async: forked workers share θ, φ "
+           "HOGWILD-style)");
+  v.integer("workers", s.workers, 1, 256, "Rollout worker processes (sync, async)");
+  v.choice("policy", s.policy, {"lstm", "mlp"}, "Policy (lstm: the thesis's dense 128 → LSTM 128; mlp: 64-64)");
+  v.integer("seed", s.seed, std::int64_t{0}, std::int64_t{1} << 53, "Seed of the parameters and the environments");
+  v.integer("batch_steps", s.batch_steps, std::int64_t{1}, std::int64_t{10'000'000},
+            "Env steps per update (whole episodes are kept)");
+  v.integer("max_steps", s.max_steps, std::int64_t{1}, std::int64_t{1} << 40, "Budget in env steps (counted across resumes)");
+  v.number("max_seconds", s.max_seconds, 0.0, 1e7, "Budget in wall-clock seconds (0: none)");
+  v.integer("envs", s.envs, 1, 1024, "Environments stepped together (split among the workers)");
+  v.integer("checkpoint_every", s.checkpoint_every, 1, 1'000'000, "Updates between checkpoints");
+  v.integer("keep_checkpoints", s.keep_checkpoints, 1, 100, "Checkpoints kept: checkpoint.qcrl, checkpoint.1.qcrl, …");
+  v.integer("eval_every", s.eval_every, 0, 1'000'000, "Evaluate the mean-action policy every N updates (eval.csv, best.qcrl)");
+  v.integer("eval_episodes", s.eval_episodes, 1, 1000, "Episodes per evaluation");
+  v.number("max_kl", s.max_kl, 1e-6, 0.5, "TRPO step size δ");
+  v.integer("fisher_subsample", s.fisher_subsample, 1, 1000, "Fisher-vector products on every k-th sequence");
+  v.integer("value_iterations", s.value_iterations, 1, 10000, "L-BFGS iterations per value fit");
+  v.integer("bptt_truncation", s.bptt_truncation, 0, 1'000'000,
+            "Truncate backpropagation through time every N steps (0: whole episodes)");
+  v.path("resume", s.resume, "Continue from this checkpoint (an absolute path in a job spec)");
+}
+
+void add_job_options(CLI::App& command, JobSpec& spec);
+nlohmann::json to_json(const JobSpec& spec);
+// Strict: throws FieldError naming the first bad or unknown field.
+JobSpec job_spec_from_json(const nlohmann::json& json);
+
+}  // namespace quadcrl::workers

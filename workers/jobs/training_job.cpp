@@ -1,0 +1,42 @@
+#include "workers/jobs/training_job.hpp"
+
+#include "policy/checkpoint.hpp"
+
+namespace quadcrl::workers {
+
+namespace {
+
+workers::TrainerConfig trainer_config(const JobSpec& s) {
+  workers::TrainerConfig c;
+  c.task = s.env.task;
+  c.env = s.env.to_env_options();
+  c.network = policy::parse_trunk(s.policy);
+  c.seed = static_cast<std::uint64_t>(s.seed);
+  c.batch_steps = s.batch_steps;
+  c.envs = s.envs;
+  c.trpo.max_kl = s.max_kl;
+  c.trpo.fisher_subsample = s.fisher_subsample;
+  c.value_fit.max_iterations = s.value_iterations;
+  c.trpo.bptt_truncation = c.value_fit.bptt_truncation = s.bptt_truncation;
+  return c;
+}
+
+}  // namespace
+
+workers::RunResult run_training_job(const JobSpec& spec, const std::filesystem::path& out_dir, workers::RunSignals& signals,
+                                    const JobCallbacks& callbacks, const std::string& job_id) {
+  const workers::TrainerConfig config = trainer_config(spec);
+  std::optional<policy::Checkpoint> resume;
+  if (!spec.resume.empty()) resume = policy::load_checkpoint(spec.resume);
+  const workers::RunBudget budget{spec.max_steps,  spec.max_seconds, spec.checkpoint_every, spec.keep_checkpoints,
+                                  spec.eval_every, spec.eval_episodes};
+  if (spec.mode == "serial") {
+    workers::SerialTrainer trainer(config, std::move(resume));
+    return workers::run_training(trainer, budget, out_dir, signals, callbacks.on_update);
+  }
+  const auto mode = spec.mode == "sync" ? workers::WorkerMode::kSync : workers::WorkerMode::kAsync;
+  const workers::WorkerJobConfig job{config, mode, spec.workers, budget, job_id, 3, 600.0};
+  return workers::run_worker_training(job, std::move(resume), out_dir, signals, callbacks.on_update, callbacks.log);
+}
+
+}  // namespace quadcrl::workers

@@ -1,0 +1,26 @@
+// Running a training job (workers/jobs/job_spec.hpp): the one function `quadcrl train` and
+// quadcrld's job processes call, serially or with sync/async workers.
+#pragma once
+
+#include <atomic>
+#include <filesystem>
+#include <functional>
+#include <string>
+
+#include "workers/jobs/job_spec.hpp"
+#include "workers/job_runner.hpp"
+#include "workers/training_run.hpp"
+
+namespace quadcrl::workers {
+
+struct JobCallbacks {
+  std::function<void(const workers::UpdateReport&)> on_update;
+  std::function<void(const std::string&)> log;
+};
+
+// Runs the job into `out_dir` (checkpoint.qcrl, metrics.csv, eval.csv, best.qcrl) until its
+// budget is spent or `signals.stop` is raised.
+workers::RunResult run_training_job(const JobSpec& spec, const std::filesystem::path& out_dir, workers::RunSignals& signals,
+                                    const JobCallbacks& callbacks, const std::string& job_id = "");
+
+}  // namespace quadcrl::workers
