@@ -1,8 +1,10 @@
 include(GoogleTest)
 
 # One test program per folder under test; each file mirrors the source it tests.
-# Test suites whose name ends in "Learning" train for real (seconds to a minute) and carry
-# the label "learning"; everything else is "unit". .ci/run runs the unit tests
+# Labels: "unit" — in-process tests, each well under a second; "integration" — tests that run
+# the programs (quadcrl, quadcrld, soiamd) as processes, with short real trainings, a few
+# seconds each (QUADCRL_TEST_LABEL before quadcrl_test); "learning" — suites whose name ends
+# in "Learning", real training runs of seconds to a minute. .ci/run runs unit and integration
 # again under the sanitizers.
 function(quadcrl_test name)
   add_executable(${name} ${ARGN})
@@ -10,10 +12,11 @@ function(quadcrl_test name)
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR})
   target_compile_definitions(${name} PRIVATE QUADCRL_BINARY_DIR="${PROJECT_BINARY_DIR}" QUADCRL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   target_compile_options(${name} PRIVATE ${QUADCRL_EIGEN_WARNING_FLAGS})
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 TEST_FILTER "-*Learning.*" PROPERTIES LABELS unit)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 TEST_FILTER "-*Learning.*" PROPERTIES LABELS ${QUADCRL_TEST_LABEL})
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 TEST_FILTER "*Learning.*" PROPERTIES LABELS learning)
 endfunction()
 
+set(QUADCRL_TEST_LABEL unit)
 set(QUADCRL_TEST_LIBS quadcrl_sim)
 quadcrl_test(sim_test
   allocation_counter.cpp
@@ -24,10 +27,13 @@ quadcrl_test(sim_test
   sim/quadcopter/chapter3_sim_test.cpp
   sim/quadcopter/cvode_quad_test.cpp
   sim/quadcopter/disturbance_test.cpp
+  sim/quadcopter/flight_controller_test.cpp
   sim/quadcopter/flight_metrics_test.cpp
+  sim/quadcopter/ode_quad_test.cpp
   sim/quadcopter/quad_physics_test.cpp
   sim/quadcopter/quad_state_test.cpp
   sim/quadcopter/quad_task_test.cpp
+  sim/quadcopter/rotor_model_test.cpp
 )
 
 # Plugins that quadcrl must refuse (sim/plugins/env_plugin_test.cpp).
@@ -41,8 +47,10 @@ add_dependencies(sim_test quadcrl_point_mass quadcrl_test_plugin_no_factory quad
 set(QUADCRL_TEST_LIBS quadcrl_policy quadcrl_soiam)
 quadcrl_test(policy_test
   policy/checkpoint_test.cpp
+  policy/io/atomic_file_test.cpp
   policy/networks/gaussian_policy_test.cpp
   policy/networks/network_test.cpp
+  policy/networks/observation_normalizer_test.cpp
   policy/networks/value_function_test.cpp
   policy/soiam/associative_memory_test.cpp
   policy/soiam/data_pool_test.cpp
@@ -64,14 +72,18 @@ quadcrl_test(workers_test
   workers/rollout_test.cpp
   workers/serial_trainer_test.cpp
   workers/sync_reducer_test.cpp
+  workers/training_run_test.cpp
 )
 add_dependencies(workers_test quadcrl_point_mass)
 
+set(QUADCRL_TEST_LIBS quadcrl_quadcrld)
+quadcrl_test(protocol_test daemon/quadcrld/protocol_test.cpp)
+
+set(QUADCRL_TEST_LABEL integration)
 set(QUADCRL_TEST_LIBS quadcrl_quadcrld quadcrl_client)
 quadcrl_test(daemon_test
   daemon/client/fly_command_test.cpp
   daemon/client/train_command_test.cpp
-  daemon/quadcrld/protocol_test.cpp
   daemon/quadcrld/server_test.cpp
   daemon/soiamd/soiam_server_test.cpp
 )

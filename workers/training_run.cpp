@@ -29,9 +29,6 @@ void check_written(int printed, std::FILE* file, const std::filesystem::path& pa
   if (printed < 0 || std::fflush(file) != 0) throw std::system_error(errno, std::generic_category(), "write " + path.string());
 }
 
-// Mean-action episodes on fixed seeds, so successive evaluations are comparable.
-constexpr std::uint64_t kEvalSeed = 1'000'000'007;
-
 // The mean of the ceil(n/2) highest returns.
 double mean_of_best_half(std::vector<double> returns) {
   const std::size_t half = (returns.size() + 1) / 2;
@@ -55,7 +52,7 @@ EvalLog::EvalLog(const std::filesystem::path& out_dir, int episodes)
       best_(-std::numeric_limits<double>::infinity()) {}
 
 double EvalLog::evaluate(const policy::Checkpoint& checkpoint, const std::string& task, const sim::EnvOptions& env) {
-  const auto outcomes = evaluate_episodes(checkpoint, task, env, episodes_, kEvalSeed);
+  const auto outcomes = evaluate_episodes(checkpoint, task, env, episodes_, kFirstSeed);
   double mean = 0, lowest = std::numeric_limits<double>::infinity(), steps = 0;
   std::vector<double> returns;
   for (const EpisodeOutcome& o : outcomes) {

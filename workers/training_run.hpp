@@ -63,6 +63,10 @@ class MetricsLog {
 // eval.csv and best.qcrl: flies a checkpoint's mean action on fixed seeds and keeps the best.
 class EvalLog {
  public:
+  // Mean-action episodes on the seeds kFirstSeed, kFirstSeed + 1, …, the same every time, so
+  // successive evaluations are comparable.
+  static constexpr std::uint64_t kFirstSeed = 1'000'000'007;
+
   EvalLog(const std::filesystem::path& out_dir, int episodes);
   // Returns the evaluated mean return.
   double evaluate(const policy::Checkpoint& checkpoint, const std::string& task, const sim::EnvOptions& env);

@@ -10,7 +10,6 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
-#include "policy/io/atomic_file.hpp"
 
 namespace {
 
@@ -101,18 +100,6 @@ TEST(FlyCommand, WritesTrajectoryAndPlot) {
   image.read(magic, 4);
   EXPECT_EQ(std::string(magic + 1, 3), "PNG");
   EXPECT_EQ(std::distance(std::filesystem::directory_iterator(dir), {}), 2) << "temporary files left behind";
-  std::filesystem::remove_all(dir);
-}
-
-TEST(AtomicFile, FailureLeavesThePreviousFileIntact) {
-  const auto dir = std::filesystem::temp_directory_path() / ("quadcrl_atomic_test_" + std::to_string(::getpid()));
-  std::filesystem::create_directories(dir);
-  const auto file = dir / "f.txt";
-  quadcrl::policy::write_file_atomically(file, "first");
-  quadcrl::policy::write_file_atomically(file, "second");
-  std::ifstream in(file);
-  EXPECT_EQ(std::string(std::istreambuf_iterator<char>(in), {}), "second");
-  EXPECT_THROW(quadcrl::policy::write_file_atomically(dir / "missing" / "f.txt", "x"), std::system_error);
   std::filesystem::remove_all(dir);
 }
 

@@ -18,6 +18,7 @@
 
 #include "policy/checkpoint.hpp"
 #include "test/daemon/process_helpers.hpp"
+#include "workers/training_run.hpp"
 
 namespace {
 
@@ -72,6 +73,7 @@ TEST(TrainCommand, PeriodicEvaluationKeepsTheBestPolicy) {
   std::getline(evals, header);
   EXPECT_EQ(header, "wall_s,env_steps,updates,eval_mean_return,eval_min_return,eval_mean_steps,eval_best_half_mean");
   double best = -1;
+  std::int64_t best_updates = -1;
   while (std::getline(evals, row)) {
     std::vector<double> field;
     std::stringstream cells(row);
@@ -81,13 +83,16 @@ TEST(TrainCommand, PeriodicEvaluationKeepsTheBestPolicy) {
     const double printed = 1e-5 * std::max(1.0, std::abs(mean));  // both rounded to 6 digits in the file
     EXPECT_LE(lowest, mean + printed) << row;
     EXPECT_GE(best_half, mean - printed) << row;  // the better half's mean is never below the mean
-    best = std::max(best, mean);
+    if (mean > best) best = mean, best_updates = static_cast<std::int64_t>(field[2]);
   }
-  EXPECT_GT(best, 0.0);
-  // best.qcrl is the policy of the best row: evaluating it on the same seeds gives that score.
+  // best.qcrl is the policy of the best row: flying it on the evaluation's seeds gives that score.
   const auto best_policy = quadcrl::policy::load_checkpoint(dir / "best.qcrl");
   EXPECT_EQ(best_policy.task, "cartpole");
-  EXPECT_EQ(best_policy.counters.updates % 2, 0);
+  EXPECT_EQ(best_policy.counters.updates, best_updates);
+  const nlohmann::json again = nlohmann::json::parse(output_of(
+      "eval --checkpoint " + (dir / "best.qcrl").string() + " --task cartpole --episodes 3 --json --seed " +
+      std::to_string(quadcrl::workers::EvalLog::kFirstSeed)));
+  EXPECT_NEAR(again["mean_return"].get<double>(), best, 1e-5 * best);
   std::filesystem::remove_all(dir);
 }
 

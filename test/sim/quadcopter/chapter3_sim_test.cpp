@@ -111,11 +111,22 @@ TEST(Sensing, PositionErrorHasTheConfiguredSpreadAndMovesSmoothly) {
       previous = error;
     }
   }
-  const double sigma = std::sqrt(sum2 / steps);
-  EXPECT_GT(sigma, 0.02);  // the low-pass takes a little of the OU's 0.04 m
-  EXPECT_LT(sigma, 0.045);
-  // Smoothed: a step changes the error by far less than the OU's own 0.04·√(1 − e^−0.1) ≈ 12 mm.
-  EXPECT_LT(std::sqrt(step2 / steps), 0.004);
+  // Per control period Δ = 0.05 s the OU error w moves as w' = a·w + σ·√(1 − a²)·n with
+  // a = e^(−Δ/τ), τ = 1 s, and the estimate follows it as p' = p + s·(w' − p) with
+  // s = 1 − b, b = e^(−Δ/T), T = 0.5 s. Summing the geometric series of that filter over the
+  // OU's autocovariance σ²·a^|i−j| gives the stationary spread and step size:
+  //   Var p = σ²·(1 − b)(1 + ab) / ((1 + b)(1 − ab)),
+  //   E (p' − p)² = s²·σ²·(1 + Var p / σ² − 2·s·a / (1 − ab)).
+  const double a_ou = std::exp(-0.05 / 1.0), b_lp = std::exp(-0.05 / 0.5), s_gain = 1 - b_lp, sigma_ou = 0.04;
+  const double expected_var = sigma_ou * sigma_ou * (1 - b_lp) * (1 + a_ou * b_lp) / ((1 + b_lp) * (1 - a_ou * b_lp));
+  const double expected_step2 =
+      s_gain * s_gain * (sigma_ou * sigma_ou + expected_var - 2 * sigma_ou * sigma_ou * s_gain * a_ou / (1 - a_ou * b_lp));
+  // 20,000 samples with a correlation time of ≈ 30 steps: ≈ 800 independent ones, so the
+  // estimates scatter by ≈ 2.5 % (1 s.e.); 8 % is three of them.
+  EXPECT_NEAR(std::sqrt(sum2 / steps) / std::sqrt(expected_var), 1.0, 0.08);  // ≈ 0.0327 m
+  EXPECT_NEAR(std::sqrt(step2 / steps) / std::sqrt(expected_step2), 1.0, 0.08);  // ≈ 2.3 mm
+  RecordProperty("sigma_m", std::to_string(std::sqrt(sum2 / steps)));
+  RecordProperty("step_rms_m", std::to_string(std::sqrt(step2 / steps)));
 }
 
 TEST(Sensing, ATargetChangeAppliesAtOnceThroughTheLatencyAndVelocitiesAreNoisy) {
