@@ -17,6 +17,9 @@ function(quadcrl_test name)
 endfunction()
 
 set(QUADCRL_TEST_LABEL unit)
+set(QUADCRL_TEST_LIBS "")
+quadcrl_test(layout_test layout_test.cpp)
+
 set(QUADCRL_TEST_LIBS quadcrl_sim)
 quadcrl_test(sim_test
   allocation_counter.cpp

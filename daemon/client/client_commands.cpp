@@ -14,7 +14,7 @@
 #include "daemon/client/progress.hpp"
 #include "daemon/common/daemon_connection.hpp"
 #include "daemon/common/json_lines.hpp"
-#include "daemon/quadcrld/protocol.hpp"
+#include "workers/jobs/job_spec.hpp"
 
 namespace quadcrl::daemon {
 

@@ -1,0 +1,64 @@
+// The layering of design.md, checked on the sources: each room includes only itself and the
+// rooms below it, so no back-edge can creep in (sim/ and policy/ know nothing of processes,
+// shm/ nothing of learning, soiamd nothing of the simulator or the workers).
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <regex>
+#include <set>
+#include <string>
+
+#include <gtest/gtest.h>
+
+namespace {
+
+namespace fs = std::filesystem;
+
+// A source's room: its top-level folder, or for daemon/ and two of policy's sub-folders the
+// sub-folder, which are libraries of their own.
+std::string room_of(const std::string& path) {
+  const std::string top = path.substr(0, path.find('/'));
+  const std::string rest = path.substr(top.size() + 1);
+  const std::string sub = rest.find('/') == std::string::npos ? "" : rest.substr(0, rest.find('/'));
+  if (top == "daemon" || (top == "policy" && (sub == "io" || sub == "soiam"))) return top + "/" + sub;
+  return top;
+}
+
+const std::map<std::string, std::set<std::string>> kMayUse = {
+    {"sim", {}},
+    {"policy/io", {}},
+    {"policy/soiam", {"policy/io"}},
+    {"policy", {"policy/io"}},
+    {"shm", {}},
+    {"workers", {"sim", "policy", "policy/io", "policy/soiam", "shm"}},
+    {"daemon/common", {}},
+    {"daemon/soiamd", {"daemon/common", "policy/soiam", "policy/io"}},
+    {"daemon/quadcrld", {"daemon/common", "workers", "sim", "policy", "policy/io", "policy/soiam", "shm"}},
+    {"daemon/client", {"daemon/common", "daemon/soiamd", "workers", "sim", "policy", "policy/io", "policy/soiam", "shm"}},
+};
+
+TEST(Layout, NoRoomIncludesARoomAboveIt) {
+  const fs::path root = QUADCRL_SOURCE_DIR;
+  const std::regex include(R"(#include\s+"([^"]+)\")");
+  int sources = 0;
+  for (const char* top : {"sim", "policy", "shm", "workers", "daemon"}) {
+    for (const auto& entry : fs::recursive_directory_iterator(root / top)) {
+      const std::string ext = entry.path().extension();
+      if (ext != ".cpp" && ext != ".hpp") continue;
+      const std::string path = fs::relative(entry.path(), root).string();
+      const std::string room = room_of(path);
+      ASSERT_TRUE(kMayUse.count(room)) << path << " is in a room the layering does not know: " << room;
+      std::ifstream in(entry.path());
+      ++sources;
+      for (std::string line; std::getline(in, line);) {
+        std::smatch m;
+        if (!std::regex_search(line, m, include)) continue;
+        const std::string used = room_of(m[1].str());
+        EXPECT_TRUE(used == room || kMayUse.at(room).count(used)) << path << " includes " << m[1] << " (" << room << " -> " << used << ")";
+      }
+    }
+  }
+  EXPECT_GT(sources, 100);
+}
+
+}  // namespace
