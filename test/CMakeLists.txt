@@ -70,6 +70,8 @@ quadcrl_test(shm_test
 
 set(QUADCRL_TEST_LIBS quadcrl_workers)
 quadcrl_test(workers_test
+  workers/demos/demo_recorder_test.cpp
+  workers/demos/demonstration_test.cpp
   workers/demos/soiam_controller_test.cpp
   workers/job_runner_test.cpp
   workers/rollout_test.cpp

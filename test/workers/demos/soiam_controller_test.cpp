@@ -1,110 +1,23 @@
-// Demonstrations and flight by recall: the demonstration CSV, the recorder's episodes, the
-// SOIAM controller (recall and the teacher of online learning), and a short honest version
+// The SOIAM controller: recall and the teacher of online learning, and a short honest version
 // of chapter 3's result — SOIAM learned from scripted demonstrations hovers in the square.
-#include <cmath>
-#include <filesystem>
-#include <fstream>
+#include "workers/demos/soiam_controller.hpp"
+
+#include <cstdio>
+#include <memory>
 #include <stdexcept>
+#include <vector>
 
 #include <gtest/gtest.h>
 
 #include "sim/quadcopter/baseline_controllers.hpp"
 #include "sim/quadcopter/flight_runner.hpp"
-#include "sim/pilots/scripted_pilot.hpp"
-#include "workers/demos/demo_recorder.hpp"
-#include "workers/demos/soiam_controller.hpp"
+#include "test/workers/demos/demo_rig.hpp"
 
 namespace quadcrl::workers {
 namespace {
 
-using policy::soiam::Planes;
-
-sim::TaskConfig drone_hover(double seconds) {
-  sim::TaskConfig c;
-  c.command = sim::CommandInterface::kDrone;
-  c.episode_s = seconds;
-  c.disturbance.gust_sigma_n = 0.05;
-  c.disturbance.actuator_noise = 0.02;
-  return c;
-}
-
-// Scripted pilots for the recorder, one per plane.
-struct Pilots {
-  sim::ScriptedPilot xy{0.05, sim::PilotPlane::kXy}, z{0.05, sim::PilotPlane::kZ}, both{0.05, sim::PilotPlane::kBoth};
-  PilotFor pilot_for() {
-    return [this](Planes p) -> sim::Controller& { return p == Planes::kXy ? xy : p == Planes::kZ ? z : both; };
-  }
-};
-
-std::vector<DemoEpisode> record(double seconds, std::uint64_t seed = 1) {
-  Pilots pilots;
-  RecordOptions o;
-  o.seconds = seconds;
-  o.seed = seed;
-  return record_demonstration(drone_hover(o.episode_s), pilots.pilot_for(), o);
-}
-
-TEST(DemoRecorder, FliesTheTwoPlanesInSeparateEpisodesFromRandomStarts) {
-  const auto episodes = record(60);
-  ASSERT_EQ(episodes.size(), 6u);
-  double spread = 0;
-  for (const DemoEpisode& e : episodes) {
-    EXPECT_EQ(e.plane, e.episode % 3 == 2 ? Planes::kZ : Planes::kXy);
-    ASSERT_EQ(e.samples.size(), 200u);  // 10 s at 20 Hz
-    const auto& first = e.samples.front();
-    const auto& last = e.samples.back();
-    if (e.plane == Planes::kXy) {
-      spread += std::hypot(first.ex, first.ey);
-      EXPECT_LT(std::hypot(last.ex, last.ey), 0.3) << "episode " << e.episode;
-      for (const auto& s : e.samples) EXPECT_EQ(s.vertical, 0.0f);
-    } else {
-      EXPECT_GT(std::abs(first.ez), 0.0f);
-      EXPECT_LT(std::abs(last.ez), 0.1);
-      for (const auto& s : e.samples) EXPECT_EQ(s.roll, 0.0f);
-    }
-  }
-  EXPECT_GT(spread / 4, 0.5);  // starts spread over the 1.5-m disc
-  RecordOptions bad;
-  bad.start_radius_m = 3;
-  Pilots pilots;
-  EXPECT_THROW(record_demonstration(drone_hover(10), pilots.pilot_for(), bad), std::invalid_argument);
-  EXPECT_THROW(record_demonstration(sim::TaskConfig{}, pilots.pilot_for(), {}), std::invalid_argument);
-}
-
-std::filesystem::path temp_file(const std::string& name, const std::string& text) {
-  const auto p = std::filesystem::temp_directory_path() / name;
-  std::ofstream(p) << text;
-  return p;
-}
-
-TEST(Demonstration, CsvRoundTripAndErrorsNamingTheLine) {
-  const auto episodes = record(20);
-  std::string csv = demonstration_csv_header();
-  for (const auto& e : episodes) csv += demonstration_csv_rows(e);
-  const auto back = load_demonstration(temp_file("demo_ok.csv", csv));
-  ASSERT_EQ(back.size(), episodes.size());
-  EXPECT_EQ(back[1].plane, episodes[1].plane);
-  ASSERT_EQ(back[1].samples.size(), episodes[1].samples.size());
-  EXPECT_NEAR(back[1].samples[7].ex, episodes[1].samples[7].ex, 1e-6);
-  EXPECT_NEAR(back[1].samples[7].pitch, episodes[1].samples[7].pitch, 1e-6);
-
-  const auto expect_error = [](const std::string& name, const std::string& text, const std::string& part) {
-    try {
-      load_demonstration(temp_file(name, text));
-      ADD_FAILURE() << name << " was accepted";
-    } catch (const std::runtime_error& e) {
-      EXPECT_NE(std::string(e.what()).find(part), std::string::npos) << e.what();
-    }
-  };
-  const std::string header = demonstration_csv_header();
-  expect_error("demo_header.csv", "time,x\n", "not a demonstration");
-  expect_error("demo_range.csv", header + "0,xy,0,0,0,0,1.5,0,0,0\n", ":2: roll");
-  expect_error("demo_nan.csv", header + "0,xy,0,0,0,0,0,0,0,0\n0,xy,0,nan,0,0,0,0,0,0\n", ":3: ex_m");
-  expect_error("demo_plane.csv", header + "0,up,0,0,0,0,0,0,0,0\n", "unknown plane");
-  expect_error("demo_mixed.csv", header + "0,xy,0,0,0,0,0,0,0,0\n0,z,0,0,0,0,0,0,0,0\n", "mixes planes");
-  expect_error("demo_fields.csv", header + "0,xy,0,0,0\n", "10 fields");
-  expect_error("demo_empty.csv", header, "no samples");
-}
+using testing::drone_hover;
+using testing::record;
 
 policy::soiam::DataPool learned_pool(double seconds) {
   policy::soiam::DataPool pool({});
