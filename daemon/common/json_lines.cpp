@@ -3,8 +3,57 @@
 #include <unistd.h>
 
 #include <cstdlib>
+#include <functional>
+#include <set>
+#include <vector>
 
 namespace quadcrl::daemon {
+
+namespace {
+
+// Finds the first key given twice in an object, while the parser reads the line.
+class DuplicateKeyFinder {
+ public:
+  bool operator()(int, nlohmann::json::parse_event_t event, nlohmann::json& parsed) {
+    using Event = nlohmann::json::parse_event_t;
+    if (event == Event::object_start || event == Event::array_start) frames_.push_back({event == Event::object_start, {}, {}});
+    if ((event == Event::object_end || event == Event::array_end) && !frames_.empty()) frames_.pop_back();
+    if (event == Event::key && !frames_.empty()) {
+      Frame& f = frames_.back();
+      f.key = parsed.get<std::string>();
+      if (!f.keys.insert(f.key).second && duplicate_.empty()) duplicate_ = path();
+    }
+    return true;
+  }
+  const std::string& duplicate() const { return duplicate_; }
+
+ private:
+  struct Frame {
+    bool object;
+    std::set<std::string> keys;
+    std::string key;  // the key being read (objects only)
+  };
+  std::string path() const {
+    std::string p;
+    for (const Frame& f : frames_) {
+      if (!f.object) continue;
+      if (!p.empty()) p += '.';
+      p += printable_field(f.key);
+    }
+    return p;
+  }
+  std::vector<Frame> frames_;
+  std::string duplicate_;
+};
+
+}  // namespace
+
+std::string printable_field(const std::string& name) {
+  const bool plain = !name.empty() && name.size() <= 64 &&
+                     name.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_-.") == std::string::npos;
+  if (plain) return name;
+  return nlohmann::json(name.substr(0, 64)).dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
+}
 
 namespace detail {
 
@@ -23,7 +72,7 @@ void refuse_unknown_fields(const nlohmann::json& request, std::span<const std::s
     if (key == "v" || key == "cmd") continue;
     bool known = false;
     for (std::string_view f : fields) known = known || (!f.empty() && key == f);
-    if (!known) throw ProtocolError("bad_field", key.substr(0, 64) + ": unknown field for this command");
+    if (!known) throw ProtocolError("bad_field", printable_field(key) + ": unknown field for this command");
   }
 }
 
@@ -31,8 +80,10 @@ void refuse_unknown_fields(const nlohmann::json& request, std::span<const std::s
 
 nlohmann::json parse_request_object(std::string_view line, std::size_t max_bytes) {
   if (line.size() > max_bytes) throw ProtocolError("line_too_long", "a request line is at most " + std::to_string(max_bytes) + " bytes");
-  nlohmann::json request = nlohmann::json::parse(line, nullptr, false);
+  DuplicateKeyFinder duplicates;
+  nlohmann::json request = nlohmann::json::parse(line, std::ref(duplicates), false);
   if (request.is_discarded()) throw ProtocolError("bad_json", "the request is not valid JSON");
+  if (!duplicates.duplicate().empty()) throw ProtocolError("bad_field", duplicates.duplicate() + ": given twice");
   if (!request.is_object()) throw ProtocolError("bad_request", "the request must be a JSON object");
   const auto v = request.find("v");
   if (v == request.end()) throw ProtocolError("bad_request", "the request needs \"v\": " + std::to_string(kProtocolVersion));

@@ -24,8 +24,9 @@ struct ProtocolError : std::runtime_error {
   std::string code;
 };
 
-// A line of at most `max_bytes` holding a JSON object with "v": 1. Throws ProtocolError:
-// line_too_long, bad_json, bad_request, unsupported_version.
+// A line of at most `max_bytes` holding a JSON object with "v": 1, no key given twice in
+// any of its objects. Throws ProtocolError: line_too_long, bad_json, bad_field (a duplicate
+// key, named by its path: "spec.seed"), bad_request, unsupported_version.
 nlohmann::json parse_request_object(std::string_view line, std::size_t max_bytes);
 
 template <class Command>
@@ -34,6 +35,10 @@ struct CommandEntry {
   Command command;
   std::array<std::string_view, 4> fields{};  // what it takes besides "v" and "cmd"
 };
+
+// A field's name as an error message shows it: as it is when it is a plain name of at most
+// 64 characters, else JSON-quoted (so "\u0000" shows instead of cutting the message short).
+std::string printable_field(const std::string& name);
 
 namespace detail {
 const std::string& command_name(const nlohmann::json& request);

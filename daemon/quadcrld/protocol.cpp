@@ -24,9 +24,9 @@ bool needs_job(Command c) { return c == Command::kCancel || c == Command::kWatch
 void read_job(const nlohmann::json& request, Request& r) {
   const auto job = request.find("job");
   if (job == request.end()) {
-    if (needs_job(r.command)) throw workers::FieldError("job", "required");
+    if (needs_job(r.command)) throw FieldError("job", "required");
   } else if (!job->is_string() || !is_job_id(job->get<std::string>())) {
-    throw workers::FieldError("job", "must be a job id such as \"job-1\"");
+    throw FieldError("job", "must be a job id such as \"job-1\"");
   } else {
     r.job = job->get<std::string>();
   }
@@ -34,11 +34,12 @@ void read_job(const nlohmann::json& request, Request& r) {
 
 void read_spec(const nlohmann::json& request, Request& r) {
   const auto spec = request.find("spec");
-  if (spec == request.end()) throw workers::FieldError("spec", "required");
+  if (spec == request.end()) throw FieldError("spec", "required");
+  if (!spec->is_object()) throw FieldError("spec", "must be a JSON object");
   try {
     r.spec = workers::job_spec_from_json(*spec);
-  } catch (const workers::FieldError& e) {
-    throw ProtocolError("bad_field", "spec." + std::string(e.what()));
+  } catch (const FieldError& e) {
+    throw ProtocolError("bad_field", "spec." + printable_field(e.field) + ": " + e.problem);
   }
 }
 
@@ -60,8 +61,8 @@ Request parse_request(std::string_view line) {
       workers::JsonReader rows(request);
       rows.integer("rows", r.rows, 1, 10'000, "");
     }
-  } catch (const workers::FieldError& e) {
-    throw ProtocolError("bad_field", e.what());
+  } catch (const FieldError& e) {
+    throw ProtocolError("bad_field", printable_field(e.field) + ": " + e.problem);
   }
   return r;
 }

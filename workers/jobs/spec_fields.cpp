@@ -140,7 +140,7 @@ void JsonReader::path(const char* name, std::string& field, const char*) {
 
 void JsonReader::finish() const {
   for (const auto& [key, value] : object_.items())
-    if (!taken_.contains(key)) throw FieldError(key.substr(0, 64), "unknown field");
+    if (!taken_.contains(key)) throw FieldError(key, "unknown field");
 }
 
 void RangeCheck::number(const char* name, const double& field, double lo, double hi, const char*) {

@@ -97,6 +97,34 @@ TEST(Protocol, FieldErrorsNameTheField) {
   }
 }
 
+std::string message_of(const std::string& line) {
+  try {
+    parse_request(line);
+  } catch (const ProtocolError& e) {
+    return e.code + ": " + e.what();
+  }
+  return "ok";
+}
+
+// A key given twice is refused wherever it is: the parser would keep only the last one, so
+// {"cmd":"list","cmd":"shutdown"} would read as a shutdown.
+TEST(Protocol, DuplicateKeysAreRefusedByName) {
+  EXPECT_EQ(message_of(R"({"v":1,"cmd":"list","cmd":"shutdown"})"), "bad_field: cmd: given twice");
+  EXPECT_EQ(message_of(R"({"v":1,"v":1,"cmd":"list"})"), "bad_field: v: given twice");
+  EXPECT_EQ(message_of(R"({"v":1,"cmd":"submit","spec":{"seed":1,"seed":2}})"), "bad_field: spec.seed: given twice");
+  // The same key in different objects is no duplicate.
+  EXPECT_EQ(message_of(R"({"v":1,"cmd":"submit","spec":{"task":"hover"},"x":{"task":1}})"), "bad_field: x: unknown field for this command");
+}
+
+// Every error names its field, also when the field's name is not printable or the field is
+// not an object.
+TEST(Protocol, EveryErrorNamesItsField) {
+  EXPECT_EQ(message_of("{\"v\":1,\"cmd\":\"list\",\"\\u0000\":1}"), "bad_field: \"\\u0000\": unknown field for this command");
+  EXPECT_EQ(message_of(R"({"v":1,"cmd":"submit","spec":{"a\u0001b":1}})"), "bad_field: spec.\"a\\u0001b\": unknown field");
+  EXPECT_EQ(message_of(R"({"v":1,"cmd":"submit","spec":[]})"), "bad_field: spec: must be a JSON object");
+  EXPECT_EQ(message_of(R"({"v":1,"cmd":"submit","spec":{"wind":{}}})").substr(0, 21), "bad_field: spec.wind:");
+}
+
 TEST(Protocol, JobSpecRoundTripsThroughJson) {
   workers::JobSpec spec;
   spec.env.task = "pole";
