@@ -5,6 +5,26 @@
 
 namespace quadcrl::workers {
 
+namespace {
+
+std::uint64_t splitmix64(std::uint64_t x) {
+  x += 0x9e3779b97f4a7c15ULL;
+  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ULL;
+  x = (x ^ (x >> 27)) * 0x94d049bb133111ebULL;
+  return x ^ (x >> 31);
+}
+
+// Stream 0 of a batch is its exploration noise; stream 1 + env · 2³² + k is the reset seed
+// of that environment's k-th episode in the batch.
+constexpr std::uint64_t kNoiseStream = 0;
+std::uint64_t episode_stream(int env, std::uint64_t episode) { return 1 + (static_cast<std::uint64_t>(env) << 32) + episode; }
+
+}  // namespace
+
+std::uint64_t stream_seed(std::uint64_t seed, std::uint64_t stream, std::uint64_t index) {
+  return splitmix64(splitmix64(splitmix64(seed) ^ index) ^ stream);
+}
+
 void to_env_action(const sim::EnvSpec& spec, const float* normalized, std::span<double> out) {
   for (int j = 0; j < spec.action_size; ++j) {
     const double a = std::clamp(static_cast<double>(normalized[j]), -1.0, 1.0);
@@ -13,19 +33,23 @@ void to_env_action(const sim::EnvSpec& spec, const float* normalized, std::span<
 }
 
 RolloutCollector::RolloutCollector(const EnvFactory& make_env, int env_count, std::uint64_t seed)
-    : seed_(seed), episodes_started_(env_count, 0), rng_(seed ^ 0x5eedULL), sequences_(env_count) {
+    : seed_(seed), episodes_started_(env_count, 0), sequences_(env_count) {
   if (env_count < 1 || env_count > 4096) throw std::invalid_argument("rollout: environments per worker must be in [1, 4096]");
   for (int e = 0; e < env_count; ++e) envs_.push_back(make_env());
 }
 
 Rollout& RolloutCollector::collect(const policy::GaussianPolicy<float>& policy, const float* theta,
-                                         const policy::ObservationNormalizer& normalizer, std::int64_t min_steps) {
+                                         const policy::ObservationNormalizer& normalizer, std::int64_t min_steps,
+                                         std::uint64_t batch) {
   const sim::EnvSpec& spec = this->spec();
   const int obs_size = spec.observation_size, act_size = spec.action_size, n_envs = env_count();
   if (policy.spec().observation_size != obs_size || policy.spec().action_size != act_size)
     throw std::invalid_argument("rollout: the policy does not fit the task's observation and action sizes");
 
   reserve(min_steps, obs_size, act_size);
+  rng_.seed(stream_seed(seed_, kNoiseStream, batch));
+  normal_.reset();  // it may hold a cached second variate of the previous batch
+  std::fill(episodes_started_.begin(), episodes_started_.end(), 0);
 
   Eigen::MatrixXd obs(obs_size, n_envs);
   policy::Matrix<float> input(obs_size, n_envs);
@@ -35,7 +59,7 @@ Rollout& RolloutCollector::collect(const policy::GaussianPolicy<float>& policy, 
   std::vector<std::int64_t> episode_length(n_envs, 0);
   std::vector<bool> active(n_envs, true);
   auto start_episode = [&](int e) {
-    const std::uint64_t episode_seed = seed_ + (static_cast<std::uint64_t>(e) << 32) + episodes_started_[e]++;
+    const std::uint64_t episode_seed = stream_seed(seed_, episode_stream(e, episodes_started_[e]++), batch);
     envs_[e]->reset(episode_seed, {obs.col(e).data(), static_cast<std::size_t>(obs_size)});
     keep[e] = 0.0f;
     episode_return[e] = 0.0;

@@ -1,9 +1,11 @@
 // Collects a batch of complete episodes from several environments stepped in lockstep, so
-// the policy runs as one matrix–matrix product per step for all of them (envpool-style:
-// episode seeds are seed + env id · 2³² + episode index).
+// the policy runs as one matrix–matrix product per step for all of them.
 //
 // Every batch starts fresh episodes and ends each one (terminated or truncated), so no
-// recurrent state crosses batches. Each environment's steps become one packed sequence;
+// recurrent state crosses batches, and every random stream of a batch — the exploration
+// noise and each episode's reset seed — is derived from (seed, batch index, stream): a
+// batch depends only on its inputs and its index, so resuming at the index the training
+// counters hold replays nothing and skips nothing, bit for bit. Each environment's steps become one packed sequence;
 // a truncated episode is followed by one padding sample holding its final observation, whose
 // value is the bootstrap V(s_T) (weight 0: it trains nothing).
 //
@@ -28,6 +30,11 @@ namespace quadcrl::workers {
 
 using EnvFactory = std::function<std::unique_ptr<sim::Env>()>;
 
+// A well-mixed 64-bit seed for stream `stream` of index `index` under `seed` (splitmix64
+// finalisers): distinct (stream, index) pairs give unrelated streams (a collision has
+// probability 2⁻⁶⁴).
+std::uint64_t stream_seed(std::uint64_t seed, std::uint64_t stream, std::uint64_t index);
+
 // Maps a normalised action in [-1, 1] (clipped) onto the environment's bounds.
 void to_env_action(const sim::EnvSpec& spec, const float* normalized, std::span<double> out);
 
@@ -50,11 +57,12 @@ class RolloutCollector {
   int env_count() const { return static_cast<int>(envs_.size()); }
 
   // Rolls out with actions sampled from π_θ until at least `min_steps` steps are taken and
-  // every environment has finished its episode.
+  // every environment has finished its episode. `batch` (the trainer's update counter)
+  // selects the batch's random streams.
   // The rollout stays owned by the collector until the next collect(); the caller may fill
   // its batch's advantages in place.
   Rollout& collect(const policy::GaussianPolicy<float>& policy, const float* theta,
-                   const policy::ObservationNormalizer& normalizer, std::int64_t min_steps);
+                   const policy::ObservationNormalizer& normalizer, std::int64_t min_steps, std::uint64_t batch);
   const Rollout& last() const { return rollout_; }
 
  private:
@@ -63,7 +71,7 @@ class RolloutCollector {
 
   std::vector<std::unique_ptr<sim::Env>> envs_;
   std::uint64_t seed_;
-  std::vector<std::uint64_t> episodes_started_;
+  std::vector<std::uint64_t> episodes_started_;  // in this batch
   std::mt19937_64 rng_;
   std::normal_distribution<float> normal_{0.0f, 1.0f};
   // Per-environment sequences, flat: observation (normalised), action, reward, end, pad.

@@ -69,7 +69,9 @@ UpdateReport SerialTrainer::iterate() {
   UpdateReport report;
   // 1. Roll out.
   const Clock::time_point start = Clock::now();
-  Rollout& rollout = collector_.collect(policy_, theta_.data(), normalizer_, config_.batch_steps);
+  // The batch's random streams follow the update counter, which the checkpoint holds.
+  Rollout& rollout = collector_.collect(policy_, theta_.data(), normalizer_, config_.batch_steps,
+                                        static_cast<std::uint64_t>(counters_.updates));
   report.rollout_s = seconds_since(start);
 
   // 2. Advantages (GAE) and value targets.

@@ -111,7 +111,7 @@ void BM_MujocoRollout(benchmark::State& state) {
   p.initialize(theta, 1);
   policy::ObservationNormalizer normalizer(obs);
   std::int64_t steps = 0;
-  for (auto _ : state) steps += collector.collect(p, theta.data(), normalizer, 5000).env_steps;
+  for (auto _ : state) steps += collector.collect(p, theta.data(), normalizer, 5000, 0).env_steps;
   state.SetLabel(task + ", " + policy::trunk_name(spec.trunk) + ", 8 envs");
   report_steps(state, static_cast<double>(steps));
 }

@@ -111,7 +111,7 @@ void BM_HoverRollout(benchmark::State& state) {
   p.initialize(theta, 1);
   policy::ObservationNormalizer normalizer(8);
   std::int64_t steps = 0;
-  for (auto _ : state) steps += collector.collect(p, theta.data(), normalizer, 5000).env_steps;
+  for (auto _ : state) steps += collector.collect(p, theta.data(), normalizer, 5000, 0).env_steps;
   state.SetLabel(policy::trunk_name(spec.trunk) + ", 8 envs, >= 5000 steps of whole episodes");
   state.counters["env_steps_per_s"] = benchmark::Counter(static_cast<double>(steps), benchmark::Counter::kIsRate);
 }

@@ -16,7 +16,7 @@ TEST(Rollout, PacksWholeEpisodesWithBootstrapSamplesAfterTruncation) {
   std::vector<float> theta(policy.parameter_count());
   policy.initialize(theta, 1);
   policy::ObservationNormalizer normalizer(4);
-  const Rollout& r = collector.collect(policy, theta.data(), normalizer, 200);
+  const Rollout& r = collector.collect(policy, theta.data(), normalizer, 200, 0);
 
   EXPECT_GE(r.env_steps, 200);
   const auto& b = r.batch;
@@ -52,16 +52,25 @@ TEST(Rollout, PacksWholeEpisodesWithBootstrapSamplesAfterTruncation) {
   EXPECT_EQ(bootstraps, truncations);
 }
 
-TEST(Rollout, SameSeedSameBatch) {
+// A batch depends on the seed and its index only: no random state carries from one batch to
+// the next (what makes a resumed run exact).
+TEST(Rollout, SameSeedAndIndexSameBatch) {
   auto make = [] { return RolloutCollector([] { return sim::make_env("hover", {}); }, 2, 11); };
   RolloutCollector a = make(), b = make();
   policy::GaussianPolicy<float> policy(policy::mlp_policy(8, 2));
   std::vector<float> theta(policy.parameter_count());
   policy.initialize(theta, 1);
   policy::ObservationNormalizer normalizer(8);
-  const Rollout& ra = a.collect(policy, theta.data(), normalizer, 300);
-  const Rollout& rb = b.collect(policy, theta.data(), normalizer, 300);
+  const Rollout& ra = a.collect(policy, theta.data(), normalizer, 300, 3);
+  const Rollout& rb = b.collect(policy, theta.data(), normalizer, 300, 3);
   EXPECT_EQ(ra.batch.observations, rb.batch.observations);
+  EXPECT_EQ(ra.batch.actions, rb.batch.actions);
+  EXPECT_EQ(ra.rewards, rb.rewards);
+  a.collect(policy, theta.data(), normalizer, 300, 4);
+  // Other noise, another initial state (the first samples: the batches' sizes may differ).
+  EXPECT_NE(ra.batch.actions.col(0), rb.batch.actions.col(0));
+  EXPECT_NE(ra.batch.observations.col(0), rb.batch.observations.col(0));
+  a.collect(policy, theta.data(), normalizer, 300, 3);
   EXPECT_EQ(ra.batch.actions, rb.batch.actions);
   EXPECT_EQ(ra.rewards, rb.rewards);
 }

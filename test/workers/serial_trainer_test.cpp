@@ -1,9 +1,13 @@
 // Short, honest learning runs: serial TRPO must beat a random policy by far on cart-pole and
 // on MuJoCo's inverted pendulum within a small budget (a random policy balances ≈ 20 and
-// ≈ 5 steps). The full runs are in scripts/bench-learning. And an environment plugin trains.
+// ≈ 5 steps). The full runs are in scripts/bench-learning. And an environment plugin trains,
+// and a resumed run continues exactly as an uninterrupted one.
 #include "workers/serial_trainer.hpp"
 
+#include <unistd.h>
+
 #include <cmath>
+#include <filesystem>
 #include <string>
 
 #include <gtest/gtest.h>
@@ -52,17 +56,59 @@ TEST(SerialTrainer, TrainsAnEnvironmentPlugin) {
   EXPECT_GE(trainer.counters().env_steps, 3 * 800);
 }
 
-TEST(SerialTrainer, ResumesExactlyFromItsCheckpoint) {
+// Everything of a trainer that the next update depends on, and the counters but wall time.
+void expect_same_state(const SerialTrainer& resumed, const SerialTrainer& straight) {
+  const policy::Checkpoint a = resumed.checkpoint(), b = straight.checkpoint();
+  EXPECT_EQ(a.theta, b.theta);
+  EXPECT_EQ(a.phi, b.phi);
+  EXPECT_EQ(a.normalizer.count(), b.normalizer.count());
+  EXPECT_EQ(a.normalizer.mean(), b.normalizer.mean());
+  EXPECT_EQ(a.normalizer.sum_of_squares(), b.normalizer.sum_of_squares());
+  EXPECT_EQ(a.counters.env_steps, b.counters.env_steps);
+  EXPECT_EQ(a.counters.updates, b.counters.updates);
+  EXPECT_EQ(a.counters.episodes, b.counters.episodes);
+}
+
+TrainerConfig small_cartpole(policy::Trunk network, std::int64_t batch_steps) {
   TrainerConfig config;
   config.task = "cartpole";
-  config.network = policy::Trunk::kMlp;
-  config.batch_steps = 1000;
-  SerialTrainer trainer(config);
-  trainer.iterate();
-  const policy::Checkpoint saved = trainer.checkpoint();
-  SerialTrainer resumed(config, saved);
-  EXPECT_EQ(resumed.checkpoint().theta, saved.theta);
-  EXPECT_EQ(resumed.counters(), saved.counters);
+  config.network = network;
+  config.batch_steps = batch_steps;
+  config.envs = 4;
+  return config;
+}
+
+// Three updates straight equal one update, an interruption and two more, bit for bit: in
+// memory and through the checkpoint file.
+void expect_exact_resume(const TrainerConfig& config) {
+  SerialTrainer straight(config);
+  for (int k = 0; k < 3; ++k) straight.iterate();
+
+  SerialTrainer interrupted(config);
+  interrupted.iterate();
+  const std::filesystem::path file =
+      std::filesystem::temp_directory_path() / ("serial-resume-" + std::to_string(::getpid()) + ".qcrl");
+  policy::save_checkpoint(file, interrupted.checkpoint());
+  SerialTrainer in_memory(config, interrupted.checkpoint()), from_file(config, policy::load_checkpoint(file));
+  std::filesystem::remove(file);
+  for (SerialTrainer* resumed : {&in_memory, &from_file}) {
+    for (int k = 0; k < 2; ++k) resumed->iterate();
+    expect_same_state(*resumed, straight);
+  }
+}
+
+TEST(SerialTrainer, ResumesExactlyFromItsCheckpoint) { expect_exact_resume(small_cartpole(policy::Trunk::kMlp, 1000)); }
+
+TEST(SerialTrainer, ResumesTheLstmExactlyFromItsCheckpoint) {
+  TrainerConfig config = small_cartpole(policy::Trunk::kLstm, 100);
+  config.trpo.cg_iterations = 5;  // a fast update: every part of it still runs
+  config.value_fit.max_iterations = 5;
+  expect_exact_resume(config);
+}
+
+TEST(SerialTrainer, RefusesACheckpointOfAnotherTask) {
+  TrainerConfig config = small_cartpole(policy::Trunk::kMlp, 200);
+  const policy::Checkpoint saved = SerialTrainer(config).checkpoint();
   config.task = "hover";
   EXPECT_THROW(SerialTrainer(config, saved), std::invalid_argument);
 }
