@@ -49,7 +49,9 @@ struct UpdateReport {
 
 class SerialTrainer {
  public:
-  // Starts from fresh parameters, or resumes from `resume` (θ, φ, normaliser, counters).
+  // Starts from fresh parameters, or resumes from `resume` (θ, φ, normaliser, counters):
+  // exactly, since the update counter selects each batch's random streams (see rollout.hpp)
+  // and no other state outlives an update.
   // With a reducer it is one worker of a sync group: its batch is its part of the group's,
   // every quantity of the update is reduced over the group, and the report and counters
   // describe the whole group's batch.

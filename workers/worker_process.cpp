@@ -4,11 +4,13 @@
 
 #include <cstring>
 
+#include "workers/rollout.hpp"
+
 namespace quadcrl::workers {
 
-TrainerConfig worker_config(const TrainerConfig& job, int worker, int workers) {
+TrainerConfig worker_config(const TrainerConfig& job, int worker, int workers, std::int64_t job_updates) {
   TrainerConfig c = job;
-  c.seed = job.seed + static_cast<std::uint64_t>(worker) * 1'000'003ULL;
+  c.seed = stream_seed(job.seed, static_cast<std::uint64_t>(worker), static_cast<std::uint64_t>(job_updates));
   c.batch_steps = (job.batch_steps + workers - 1) / workers;
   c.envs = (job.envs + workers - 1) / workers;
   return c;

@@ -13,9 +13,10 @@
 namespace quadcrl::workers {
 
 // Worker `worker` of `workers`: its 1/N share of the job's batch and environments (rounded
-// up; whole episodes each), and its own seed, job seed + worker · 1,000,003 (environments
-// and exploration).
-TrainerConfig worker_config(const TrainerConfig& job, int worker, int workers);
+// up; whole episodes each), and its own seed (environments and exploration) derived from the
+// job's seed, the worker and the job's update counter when the process starts — so a job
+// resumed from a checkpoint, or a respawned worker, does not replay the streams it began with.
+TrainerConfig worker_config(const TrainerConfig& job, int worker, int workers, std::int64_t job_updates);
 
 // Attaches, marks the slot starting, runs `loop(store, slot)` (which sets kRunning once it
 // is ready) and marks it stopped. Returns the process exit code: 0 after a clean stop, 1
