@@ -12,7 +12,6 @@
 #include <unistd.h>
 
 #include <chrono>
-#include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -271,6 +270,15 @@ TEST(Daemon, KilledWorkerIsRespawnedAndTheJobCompletes) {
   fs::remove_all(dir);
 }
 
+// The budget the job's record holds in the state directory: lowered while the daemon is down,
+// the restarted job resumes at its budget and makes no update.
+void set_persisted_budget(const fs::path& state_dir, const std::string& job, std::int64_t max_steps) {
+  json table = json::parse(file_text(state_dir / "jobs.json"));
+  for (json& record : table["jobs"])
+    if (record["id"] == job) record["spec"]["max_steps"] = max_steps;
+  std::ofstream(state_dir / "jobs.json") << table.dump();
+}
+
 TEST(Daemon, KilledDaemonRestartsAndTheJobResumesFromItsCheckpoint) {
   const fs::path dir = fresh_dir("crash");
   auto daemon = std::make_unique<Daemon>(dir);
@@ -288,17 +296,25 @@ TEST(Daemon, KilledDaemonRestartsAndTheJobResumesFromItsCheckpoint) {
   ASSERT_NE(::kill(runner, 0), 0) << "the job process outlived its daemon";
   const quadcrl::policy::Checkpoint saved = quadcrl::policy::load_checkpoint(daemon->job_dir(job) / "checkpoint.qcrl");
   ASSERT_GT(saved.counters.updates, 0);
-  char crc[16];
-  std::snprintf(crc, sizeof crc, "%08x", quadcrl::policy::parameters_crc(saved.theta));
+  // With no update after the resume, the final checkpoint is the job's shared memory as the
+  // resume left it (the runner copies θ, φ and the statistics out of the segment): it must
+  // hold the checkpoint's state bit for bit. With updates it could not be told apart from a
+  // resume that loaded something else.
+  set_persisted_budget(dir / "state", job, saved.counters.env_steps);
 
   daemon->start();
   const json end = watch_to_end(daemon->socket(), job);
   EXPECT_EQ(end.value("state", ""), "done") << daemon->log();
-  const std::string log = file_text(daemon->job_dir(job) / "log");
-  EXPECT_NE(log.find(std::string("theta crc32 ") + crc), std::string::npos) << log;
-  const json status = job_status(daemon->socket(), job);
-  EXPECT_EQ(status["starts"], 2);
-  EXPECT_GE(quadcrl::policy::load_checkpoint(daemon->job_dir(job) / "checkpoint.qcrl").counters.env_steps, 120'000);
+  EXPECT_EQ(job_status(daemon->socket(), job)["starts"], 2);
+  const quadcrl::policy::Checkpoint resumed = quadcrl::policy::load_checkpoint(daemon->job_dir(job) / "checkpoint.qcrl");
+  EXPECT_GT(resumed.counters.wall_s, saved.counters.wall_s) << "not written by the resumed job";
+  EXPECT_EQ(resumed.theta, saved.theta);
+  EXPECT_EQ(resumed.phi, saved.phi);
+  EXPECT_EQ(resumed.normalizer.count(), saved.normalizer.count());
+  EXPECT_EQ(resumed.normalizer.mean(), saved.normalizer.mean());
+  EXPECT_EQ(resumed.normalizer.sum_of_squares(), saved.normalizer.sum_of_squares());
+  EXPECT_EQ(resumed.counters.env_steps, saved.counters.env_steps);
+  EXPECT_EQ(resumed.counters.updates, saved.counters.updates);
   EXPECT_EQ(daemon->stop(), 0);
   fs::remove_all(dir);
 }
