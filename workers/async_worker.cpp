@@ -24,7 +24,7 @@ void merge_statistics(shm::ParameterStore& store, const Eigen::MatrixXd& batch, 
 int run_async_worker(const std::string& job_id, const shm::StoreLayout& layout, const TrainerConfig& job, int worker,
                      std::int64_t max_steps) {
   return run_worker_process(job_id, layout, worker, [&](shm::ParameterStore& store, shm::WorkerSlot& slot) {
-    SerialTrainer trainer(worker_config(job, worker, layout.worker_count, store.updates().load()));
+    SerialTrainer trainer(worker_config(job, worker, layout.worker_count));
     std::vector<float> theta_old(layout.theta_count), phi_old(layout.phi_count);
     slot.state.store(shm::WorkerState::kRunning);
     while (!store.stop_requested() && store.env_steps().load() < max_steps) {

@@ -69,6 +69,10 @@ class SerialTrainer {
   // Raw observations of the last batch (observation_size × env steps).
   const Eigen::MatrixXd& last_batch_observations() const { return collector_.last().raw_observations; }
   const policy::TrainingCounters& counters() const { return counters_; }
+  // A worker numbers its batches by its job's update counter, not its own: a resumed job or a
+  // respawned worker then continues the job's random streams instead of replaying its first
+  // ones, and a sync group resumes exactly.
+  void set_update_counter(std::int64_t updates) { counters_.updates = updates; }
   const TrainerConfig& config() const { return config_; }
 
  private:

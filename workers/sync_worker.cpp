@@ -38,7 +38,7 @@ int run_sync_worker(const std::string& job_id, const shm::StoreLayout& layout, c
   return run_worker_process(job_id, layout, worker, [&](shm::ParameterStore& store, shm::WorkerSlot& slot) {
     shm::SyncGroup group(store, worker);
     SyncReducer reducer(group);
-    SerialTrainer trainer(worker_config(job, worker, layout.worker_count, store.updates().load()), std::nullopt, &reducer);
+    SerialTrainer trainer(worker_config(job, worker, layout.worker_count), std::nullopt, &reducer);
     load_shared(store, trainer);  // the job's start (or, respawned, the last published state)
     slot.state.store(shm::WorkerState::kRunning);
     for (;;) {

@@ -4,13 +4,11 @@
 
 #include <cstring>
 
-#include "workers/rollout.hpp"
-
 namespace quadcrl::workers {
 
-TrainerConfig worker_config(const TrainerConfig& job, int worker, int workers, std::int64_t job_updates) {
+TrainerConfig worker_config(const TrainerConfig& job, int worker, int workers) {
   TrainerConfig c = job;
-  c.seed = stream_seed(job.seed, static_cast<std::uint64_t>(worker), static_cast<std::uint64_t>(job_updates));
+  c.seed = job.seed + static_cast<std::uint64_t>(worker) * 1'000'003ULL;
   c.batch_steps = (job.batch_steps + workers - 1) / workers;
   c.envs = (job.envs + workers - 1) / workers;
   return c;
@@ -53,6 +51,7 @@ void load_shared(shm::ParameterStore& store, SerialTrainer& trainer) {
   store.read_theta(trainer.theta());
   store.read_phi(trainer.phi());
   load_statistics(store, trainer.normalizer());
+  trainer.set_update_counter(store.updates().load());
 }
 
 void report_update(shm::ParameterStore& store, shm::WorkerSlot& slot, int worker, const UpdateReport& r,

@@ -13,10 +13,10 @@
 namespace quadcrl::workers {
 
 // Worker `worker` of `workers`: its 1/N share of the job's batch and environments (rounded
-// up; whole episodes each), and its own seed (environments and exploration) derived from the
-// job's seed, the worker and the job's update counter when the process starts — so a job
-// resumed from a checkpoint, or a respawned worker, does not replay the streams it began with.
-TrainerConfig worker_config(const TrainerConfig& job, int worker, int workers, std::int64_t job_updates);
+// up; whole episodes each), and its own seed, job seed + worker · 1,000,003 (environments
+// and exploration; each batch's streams also follow the job's update counter, see
+// load_shared).
+TrainerConfig worker_config(const TrainerConfig& job, int worker, int workers);
 
 // Attaches, marks the slot starting, runs `loop(store, slot)` (which sets kRunning once it
 // is ready) and marks it stopped. Returns the process exit code: 0 after a clean stop, 1
@@ -28,7 +28,7 @@ int run_worker_process(const std::string& job_id, const shm::StoreLayout& layout
 void load_statistics(shm::ParameterStore& store, policy::ObservationNormalizer& normalizer);
 void store_statistics(shm::ParameterStore& store, const policy::ObservationNormalizer& normalizer);
 
-// θ, φ and the normaliser statistics of the store into the trainer.
+// θ, φ, the normaliser statistics and the job's update counter of the store into the trainer.
 void load_shared(shm::ParameterStore& store, SerialTrainer& trainer);
 
 // Updates the worker's slot and publishes the update's metrics record. `steps` and

@@ -1,6 +1,6 @@
 // A short, honest asynchronous run: two forked workers sharing θ HOGWILD-style must balance
-// the cart-pole far better than a random policy (≈ 20 steps) within a small budget. And each
-// worker's random streams are its own and new at every start of the job.
+// the cart-pole far better than a random policy (≈ 20 steps) within a small budget. And a
+// sync job resumed from its checkpoint ends exactly where an uninterrupted one ends.
 #include "workers/job_runner.hpp"
 
 #include <unistd.h>
@@ -8,8 +8,6 @@
 #include <filesystem>
 
 #include <gtest/gtest.h>
-
-#include "workers/worker_process.hpp"
 
 namespace quadcrl::workers {
 namespace {
@@ -33,20 +31,40 @@ TEST(AsyncTrainingLearning, TwoWorkersBalanceTheCartPole) {
   std::filesystem::remove_all(dir);
 }
 
-// A job resumed at update 40 (or a worker respawned then) must not replay the streams its
-// workers had at update 0; the split of the batch stays the same.
-TEST(WorkerConfig, SeedsFollowTheWorkerAndTheJobsUpdateCounter) {
-  TrainerConfig job;
-  job.batch_steps = 1001;
-  job.envs = 3;
-  const TrainerConfig first = worker_config(job, 0, 2, 0);
-  EXPECT_EQ(first.batch_steps, 501);
-  EXPECT_EQ(first.envs, 2);
-  EXPECT_EQ(worker_config(job, 0, 2, 0).seed, first.seed);
-  EXPECT_NE(worker_config(job, 1, 2, 0).seed, first.seed);
-  EXPECT_NE(worker_config(job, 0, 2, 40).seed, first.seed);
-  job.seed = 2;
-  EXPECT_NE(worker_config(job, 0, 2, 0).seed, first.seed);
+// The final checkpoint of `job` run to `max_steps`, from `resume` or afresh.
+policy::Checkpoint train_to(WorkerJobConfig job, std::int64_t max_steps, std::optional<policy::Checkpoint> resume) {
+  job.budget.max_steps = max_steps;
+  job.job_id = "test-resume-" + std::to_string(::getpid());
+  const auto dir = std::filesystem::temp_directory_path() / job.job_id;
+  RunSignals signals;
+  const RunResult r = run_worker_training(job, std::move(resume), dir, signals, nullptr, [](const std::string&) {});
+  policy::Checkpoint last = policy::load_checkpoint(r.checkpoint);
+  std::filesystem::remove_all(dir);
+  return last;
+}
+
+// A sync group is deterministic (its sums are taken in worker order) and its workers number
+// their batches by the job's update counter, so stopping at a budget and resuming from the
+// checkpoint changes nothing, bit for bit.
+TEST(SyncTraining, ResumesExactlyFromItsCheckpoint) {
+  WorkerJobConfig job;
+  job.mode = WorkerMode::kSync;
+  job.trainer.task = "cartpole";
+  job.trainer.network = policy::Trunk::kMlp;
+  job.trainer.batch_steps = 400;
+  job.trainer.envs = 4;
+  const policy::Checkpoint straight = train_to(job, 1600, std::nullopt);
+  const policy::Checkpoint interrupted = train_to(job, 600, std::nullopt);
+  ASSERT_GT(interrupted.counters.updates, 0);
+  ASSERT_LT(interrupted.counters.updates, straight.counters.updates);
+  const policy::Checkpoint resumed = train_to(job, 1600, interrupted);
+  EXPECT_EQ(resumed.theta, straight.theta);
+  EXPECT_EQ(resumed.phi, straight.phi);
+  EXPECT_EQ(resumed.normalizer.count(), straight.normalizer.count());
+  EXPECT_EQ(resumed.normalizer.mean(), straight.normalizer.mean());
+  EXPECT_EQ(resumed.normalizer.sum_of_squares(), straight.normalizer.sum_of_squares());
+  EXPECT_EQ(resumed.counters.env_steps, straight.counters.env_steps);
+  EXPECT_EQ(resumed.counters.updates, straight.counters.updates);
 }
 
 }  // namespace
