@@ -14,16 +14,18 @@ std::uint64_t splitmix64(std::uint64_t x) {
   return x ^ (x >> 31);
 }
 
+// A well-mixed seed for stream `stream` of batch `batch` under `seed`: distinct (stream,
+// batch) pairs give unrelated streams (a collision has probability 2⁻⁶⁴).
+std::uint64_t stream_seed(std::uint64_t seed, std::uint64_t stream, std::uint64_t batch) {
+  return splitmix64(splitmix64(splitmix64(seed) ^ batch) ^ stream);
+}
+
 // Stream 0 of a batch is its exploration noise; stream 1 + env · 2³² + k is the reset seed
 // of that environment's k-th episode in the batch.
 constexpr std::uint64_t kNoiseStream = 0;
 std::uint64_t episode_stream(int env, std::uint64_t episode) { return 1 + (static_cast<std::uint64_t>(env) << 32) + episode; }
 
 }  // namespace
-
-std::uint64_t stream_seed(std::uint64_t seed, std::uint64_t stream, std::uint64_t index) {
-  return splitmix64(splitmix64(splitmix64(seed) ^ index) ^ stream);
-}
 
 void to_env_action(const sim::EnvSpec& spec, const float* normalized, std::span<double> out) {
   for (int j = 0; j < spec.action_size; ++j) {

@@ -30,11 +30,6 @@ namespace quadcrl::workers {
 
 using EnvFactory = std::function<std::unique_ptr<sim::Env>()>;
 
-// A well-mixed 64-bit seed for stream `stream` of index `index` under `seed` (splitmix64
-// finalisers): distinct (stream, index) pairs give unrelated streams (a collision has
-// probability 2⁻⁶⁴).
-std::uint64_t stream_seed(std::uint64_t seed, std::uint64_t stream, std::uint64_t index);
-
 // Maps a normalised action in [-1, 1] (clipped) onto the environment's bounds.
 void to_env_action(const sim::EnvSpec& spec, const float* normalized, std::span<double> out);
 
