@@ -9,6 +9,8 @@
 
 #include <gtest/gtest.h>
 
+#include "test/policy/same_training_state.hpp"
+
 namespace quadcrl::workers {
 namespace {
 
@@ -58,13 +60,7 @@ TEST(SyncTraining, ResumesExactlyFromItsCheckpoint) {
   ASSERT_GT(interrupted.counters.updates, 0);
   ASSERT_LT(interrupted.counters.updates, straight.counters.updates);
   const policy::Checkpoint resumed = train_to(job, 1600, interrupted);
-  EXPECT_EQ(resumed.theta, straight.theta);
-  EXPECT_EQ(resumed.phi, straight.phi);
-  EXPECT_EQ(resumed.normalizer.count(), straight.normalizer.count());
-  EXPECT_EQ(resumed.normalizer.mean(), straight.normalizer.mean());
-  EXPECT_EQ(resumed.normalizer.sum_of_squares(), straight.normalizer.sum_of_squares());
-  EXPECT_EQ(resumed.counters.env_steps, straight.counters.env_steps);
-  EXPECT_EQ(resumed.counters.updates, straight.counters.updates);
+  test::expect_same_training_state(resumed, straight);
 }
 
 }  // namespace

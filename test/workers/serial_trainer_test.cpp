@@ -12,6 +12,7 @@
 
 #include <gtest/gtest.h>
 
+#include "test/policy/same_training_state.hpp"
 #include "workers/evaluation.hpp"
 
 namespace quadcrl::workers {
@@ -56,19 +57,6 @@ TEST(SerialTrainer, TrainsAnEnvironmentPlugin) {
   EXPECT_GE(trainer.counters().env_steps, 3 * 800);
 }
 
-// Everything of a trainer that the next update depends on, and the counters but wall time.
-void expect_same_state(const SerialTrainer& resumed, const SerialTrainer& straight) {
-  const policy::Checkpoint a = resumed.checkpoint(), b = straight.checkpoint();
-  EXPECT_EQ(a.theta, b.theta);
-  EXPECT_EQ(a.phi, b.phi);
-  EXPECT_EQ(a.normalizer.count(), b.normalizer.count());
-  EXPECT_EQ(a.normalizer.mean(), b.normalizer.mean());
-  EXPECT_EQ(a.normalizer.sum_of_squares(), b.normalizer.sum_of_squares());
-  EXPECT_EQ(a.counters.env_steps, b.counters.env_steps);
-  EXPECT_EQ(a.counters.updates, b.counters.updates);
-  EXPECT_EQ(a.counters.episodes, b.counters.episodes);
-}
-
 TrainerConfig small_cartpole(policy::Trunk network, std::int64_t batch_steps) {
   TrainerConfig config;
   config.task = "cartpole";
@@ -93,7 +81,7 @@ void expect_exact_resume(const TrainerConfig& config) {
   std::filesystem::remove(file);
   for (SerialTrainer* resumed : {&in_memory, &from_file}) {
     for (int k = 0; k < 2; ++k) resumed->iterate();
-    expect_same_state(*resumed, straight);
+    test::expect_same_training_state(resumed->checkpoint(), straight.checkpoint());
   }
 }
 

@@ -25,6 +25,7 @@
 
 #include "policy/checkpoint.hpp"
 #include "test/daemon/process_helpers.hpp"
+#include "test/policy/same_training_state.hpp"
 
 namespace {
 
@@ -308,13 +309,7 @@ TEST(Daemon, KilledDaemonRestartsAndTheJobResumesFromItsCheckpoint) {
   EXPECT_EQ(job_status(daemon->socket(), job)["starts"], 2);
   const quadcrl::policy::Checkpoint resumed = quadcrl::policy::load_checkpoint(daemon->job_dir(job) / "checkpoint.qcrl");
   EXPECT_GT(resumed.counters.wall_s, saved.counters.wall_s) << "not written by the resumed job";
-  EXPECT_EQ(resumed.theta, saved.theta);
-  EXPECT_EQ(resumed.phi, saved.phi);
-  EXPECT_EQ(resumed.normalizer.count(), saved.normalizer.count());
-  EXPECT_EQ(resumed.normalizer.mean(), saved.normalizer.mean());
-  EXPECT_EQ(resumed.normalizer.sum_of_squares(), saved.normalizer.sum_of_squares());
-  EXPECT_EQ(resumed.counters.env_steps, saved.counters.env_steps);
-  EXPECT_EQ(resumed.counters.updates, saved.counters.updates);
+  quadcrl::test::expect_same_training_state(resumed, saved);
   EXPECT_EQ(daemon->stop(), 0);
   fs::remove_all(dir);
 }
