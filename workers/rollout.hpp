@@ -2,12 +2,15 @@
 // the policy runs as one matrix–matrix product per step for all of them.
 //
 // Every batch starts fresh episodes and ends each one (terminated or truncated), so no
-// recurrent state crosses batches, and every random stream of a batch — the exploration
-// noise and each episode's reset seed — is derived from (seed, batch index, stream): a
-// batch depends only on its inputs and its index, so resuming at the index the training
-// counters hold replays nothing and skips nothing, bit for bit. Each environment's steps become one packed sequence;
-// a truncated episode is followed by one padding sample holding its final observation, whose
-// value is the bootstrap V(s_T) (weight 0: it trains nothing).
+// recurrent or environment state crosses batches, and every random stream of a batch — the
+// exploration noise and each episode's reset seed, which fixes the whole episode (Env::reset)
+// — is derived from (seed, batch index, stream). A batch thus depends only on its inputs and
+// its index: resuming at the index the training counters hold replays nothing and skips
+// nothing, bit for bit, with no generator or physics state saved.
+//
+// Each environment's steps become one packed sequence; a truncated episode is followed by
+// one padding sample holding its final observation, whose value is the bootstrap V(s_T)
+// (weight 0: it trains nothing).
 //
 // One collector per process; not thread-safe. Buffers are reserved for an environment's
 // expected share of the batch and keep their capacity, so the step loop does not allocate
