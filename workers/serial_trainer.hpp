@@ -49,7 +49,9 @@ struct UpdateReport {
 
 class SerialTrainer {
  public:
-  // Starts from fresh parameters, or resumes from `resume` (θ, φ, normaliser, counters).
+  // Starts from fresh parameters, or resumes from `resume` (θ, φ, normaliser, counters):
+  // exactly, since the update counter selects each batch's random streams (see rollout.hpp)
+  // and no other state outlives an update.
   // With a reducer it is one worker of a sync group: its batch is its part of the group's,
   // every quantity of the update is reduced over the group, and the report and counters
   // describe the whole group's batch.
@@ -67,6 +69,10 @@ class SerialTrainer {
   // Raw observations of the last batch (observation_size × env steps).
   const Eigen::MatrixXd& last_batch_observations() const { return collector_.last().raw_observations; }
   const policy::TrainingCounters& counters() const { return counters_; }
+  // A worker numbers its batches by its job's update counter, not its own: a resumed job or a
+  // respawned worker then continues the job's random streams instead of replaying its first
+  // ones, and a sync group resumes exactly.
+  void set_update_counter(std::int64_t updates) { counters_.updates = updates; }
   const TrainerConfig& config() const { return config_; }
 
  private:

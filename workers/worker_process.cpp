@@ -51,6 +51,7 @@ void load_shared(shm::ParameterStore& store, SerialTrainer& trainer) {
   store.read_theta(trainer.theta());
   store.read_phi(trainer.phi());
   load_statistics(store, trainer.normalizer());
+  trainer.set_update_counter(store.updates().load());
 }
 
 void report_update(shm::ParameterStore& store, shm::WorkerSlot& slot, int worker, const UpdateReport& r,

@@ -1,5 +1,6 @@
 // A short, honest asynchronous run: two forked workers sharing θ HOGWILD-style must balance
-// the cart-pole far better than a random policy (≈ 20 steps) within a small budget.
+// the cart-pole far better than a random policy (≈ 20 steps) within a small budget. And a
+// sync job resumed from its checkpoint ends exactly where an uninterrupted one ends.
 #include "workers/job_runner.hpp"
 
 #include <unistd.h>
@@ -7,6 +8,8 @@
 #include <filesystem>
 
 #include <gtest/gtest.h>
+
+#include "test/policy/same_training_state.hpp"
 
 namespace quadcrl::workers {
 namespace {
@@ -28,6 +31,36 @@ TEST(AsyncTrainingLearning, TwoWorkersBalanceTheCartPole) {
   EXPECT_TRUE(log.empty()) << log.front();
   EXPECT_FALSE(std::filesystem::exists("/dev/shm/quadcrl." + job.job_id));
   std::filesystem::remove_all(dir);
+}
+
+// The final checkpoint of `job` run to `max_steps`, from `resume` or afresh.
+policy::Checkpoint train_to(WorkerJobConfig job, std::int64_t max_steps, std::optional<policy::Checkpoint> resume) {
+  job.budget.max_steps = max_steps;
+  job.job_id = "test-resume-" + std::to_string(::getpid());
+  const auto dir = std::filesystem::temp_directory_path() / job.job_id;
+  RunSignals signals;
+  const RunResult r = run_worker_training(job, std::move(resume), dir, signals, nullptr, [](const std::string&) {});
+  policy::Checkpoint last = policy::load_checkpoint(r.checkpoint);
+  std::filesystem::remove_all(dir);
+  return last;
+}
+
+// A sync group is deterministic (its sums are taken in worker order) and its workers number
+// their batches by the job's update counter, so stopping at a budget and resuming from the
+// checkpoint changes nothing, bit for bit.
+TEST(SyncTraining, ResumesExactlyFromItsCheckpoint) {
+  WorkerJobConfig job;
+  job.mode = WorkerMode::kSync;
+  job.trainer.task = "cartpole";
+  job.trainer.network = policy::Trunk::kMlp;
+  job.trainer.batch_steps = 400;
+  job.trainer.envs = 4;
+  const policy::Checkpoint straight = train_to(job, 1600, std::nullopt);
+  const policy::Checkpoint interrupted = train_to(job, 600, std::nullopt);
+  ASSERT_GT(interrupted.counters.updates, 0);
+  ASSERT_LT(interrupted.counters.updates, straight.counters.updates);
+  const policy::Checkpoint resumed = train_to(job, 1600, interrupted);
+  test::expect_same_training_state(resumed, straight);
 }
 
 }  // namespace

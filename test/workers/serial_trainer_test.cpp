@@ -1,13 +1,18 @@
 // Short, honest learning runs: serial TRPO must beat a random policy by far on cart-pole and
 // on MuJoCo's inverted pendulum within a small budget (a random policy balances ≈ 20 and
-// ≈ 5 steps). The full runs are in scripts/bench-learning. And an environment plugin trains.
+// ≈ 5 steps). The full runs are in scripts/bench-learning. And an environment plugin trains,
+// and a resumed run continues exactly as an uninterrupted one.
 #include "workers/serial_trainer.hpp"
 
+#include <unistd.h>
+
 #include <cmath>
+#include <filesystem>
 #include <string>
 
 #include <gtest/gtest.h>
 
+#include "test/policy/same_training_state.hpp"
 #include "workers/evaluation.hpp"
 
 namespace quadcrl::workers {
@@ -52,17 +57,46 @@ TEST(SerialTrainer, TrainsAnEnvironmentPlugin) {
   EXPECT_GE(trainer.counters().env_steps, 3 * 800);
 }
 
-TEST(SerialTrainer, ResumesExactlyFromItsCheckpoint) {
+TrainerConfig small_cartpole(policy::Trunk network, std::int64_t batch_steps) {
   TrainerConfig config;
   config.task = "cartpole";
-  config.network = policy::Trunk::kMlp;
-  config.batch_steps = 1000;
-  SerialTrainer trainer(config);
-  trainer.iterate();
-  const policy::Checkpoint saved = trainer.checkpoint();
-  SerialTrainer resumed(config, saved);
-  EXPECT_EQ(resumed.checkpoint().theta, saved.theta);
-  EXPECT_EQ(resumed.counters(), saved.counters);
+  config.network = network;
+  config.batch_steps = batch_steps;
+  config.envs = 4;
+  return config;
+}
+
+// Three updates straight equal one update, an interruption and two more, bit for bit: in
+// memory and through the checkpoint file.
+void expect_exact_resume(const TrainerConfig& config) {
+  SerialTrainer straight(config);
+  for (int k = 0; k < 3; ++k) straight.iterate();
+
+  SerialTrainer interrupted(config);
+  interrupted.iterate();
+  const std::filesystem::path file =
+      std::filesystem::temp_directory_path() / ("serial-resume-" + std::to_string(::getpid()) + ".qcrl");
+  policy::save_checkpoint(file, interrupted.checkpoint());
+  SerialTrainer in_memory(config, interrupted.checkpoint()), from_file(config, policy::load_checkpoint(file));
+  std::filesystem::remove(file);
+  for (SerialTrainer* resumed : {&in_memory, &from_file}) {
+    for (int k = 0; k < 2; ++k) resumed->iterate();
+    test::expect_same_training_state(resumed->checkpoint(), straight.checkpoint());
+  }
+}
+
+TEST(SerialTrainer, ResumesExactlyFromItsCheckpoint) { expect_exact_resume(small_cartpole(policy::Trunk::kMlp, 1000)); }
+
+TEST(SerialTrainer, ResumesTheLstmExactlyFromItsCheckpoint) {
+  TrainerConfig config = small_cartpole(policy::Trunk::kLstm, 100);
+  config.trpo.cg_iterations = 5;  // a fast update: every part of it still runs
+  config.value_fit.max_iterations = 5;
+  expect_exact_resume(config);
+}
+
+TEST(SerialTrainer, RefusesACheckpointOfAnotherTask) {
+  TrainerConfig config = small_cartpole(policy::Trunk::kMlp, 200);
+  const policy::Checkpoint saved = SerialTrainer(config).checkpoint();
   config.task = "hover";
   EXPECT_THROW(SerialTrainer(config, saved), std::invalid_argument);
 }
