@@ -3,6 +3,7 @@
 #include <atomic>
 #include <csignal>
 #include <cstdio>
+#include <ctime>
 #include <stdexcept>
 
 #include "daemon/client/progress.hpp"
@@ -53,15 +54,26 @@ int run_train(const workers::JobSpec& spec, const std::string& out) {
   return 0;
 }
 
+// results/train/<date>_<time>: a fresh folder for every run (metrics.csv and eval.csv are
+// appended to, so a fixed default would mix runs), under the git-ignored results/ the
+// scripts write to.
+std::string default_out_dir() {
+  const std::time_t now = std::time(nullptr);
+  char stamp[32];
+  std::strftime(stamp, sizeof stamp, "%Y-%m-%d_%H%M%S", std::localtime(&now));
+  return std::string("results/train/") + stamp;
+}
+
 }  // namespace
 
 void add_train_command(CLI::App& app) {
   auto spec = std::make_shared<workers::JobSpec>();
-  auto out = std::make_shared<std::string>("runs/train");
+  auto out = std::make_shared<std::string>();
   CLI::App* c = app.add_subcommand("train", "Train a policy with TRPO + GAE (serially, or with forked sync/async workers)");
   workers::add_job_options(*c, *spec);
-  c->add_option("--out", *out, "Output folder (checkpoint.qcrl, metrics.csv)")->capture_default_str();
+  c->add_option("--out", *out, "Output folder (checkpoint.qcrl, metrics.csv); default: results/train/DATE_TIME");
   c->callback([spec, out] {
+    if (out->empty()) *out = default_out_dir();
     const int code = run_train(*spec, *out);
     if (code != 0) throw CLI::RuntimeError(code);
   });
