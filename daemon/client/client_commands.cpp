@@ -4,12 +4,16 @@
 #include <sys/un.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <iostream>
 #include <memory>
+#include <string>
+#include <vector>
 
 #include "daemon/client/progress.hpp"
 #include "daemon/common/daemon_connection.hpp"
@@ -132,6 +136,45 @@ void add_status_and_list(CLI::App& app) {
   });
 }
 
+// A metrics.csv value: integers (env steps, updates) in full, the rest to 6 digits.
+std::string metric_text(double v) {
+  char text[32];
+  if (v == std::floor(v) && std::fabs(v) < 1e15) std::snprintf(text, sizeof text, "%lld", static_cast<long long>(v));
+  else std::snprintf(text, sizeof text, "%.6g", v);
+  return text;
+}
+
+// The columns right-aligned, each at least 10 wide.
+void print_metrics_table(const nlohmann::json& reply) {
+  std::vector<int> widths;
+  for (const nlohmann::json& column : reply["columns"]) {
+    const std::string name = column.get<std::string>();
+    widths.push_back(std::max<int>(static_cast<int>(name.size()), 10));
+    std::printf("%s%*s", widths.size() > 1 ? " " : "", widths.back(), name.c_str());
+  }
+  std::printf("\n");
+  for (const nlohmann::json& row : reply["rows"]) {
+    for (std::size_t i = 0; i < row.size() && i < widths.size(); ++i)
+      std::printf("%s%*s", i > 0 ? " " : "", widths[i], metric_text(row[i].get<double>()).c_str());
+    std::printf("\n");
+  }
+}
+
+void add_metrics(CLI::App& app) {
+  auto o = std::make_shared<ClientOptions>();
+  auto rows = std::make_shared<int>(Request{}.rows);
+  CLI::App* c = app.add_subcommand("metrics", "The last rows of a job's metrics.csv, as a table");
+  add_client_options(*c, *o);
+  add_job_argument(*c, *o);
+  c->add_option("--rows", *rows, "How many of the last rows (the daemon allows 1 to 10,000)")->capture_default_str();
+  c->callback([o, rows] {
+    DaemonConnection daemon(o->socket);
+    const nlohmann::json reply = daemon.request({{"cmd", "metrics"}, {"job", o->job}, {"rows", *rows}});
+    if (o->json) print_json(reply);
+    else print_metrics_table(reply);
+  });
+}
+
 // cancel, checkpoint, watch: a job id and one request.
 void add_job_commands(CLI::App& app) {
   for (const auto& [name, help] : {std::pair{"cancel", "Cancel a job (a running one checkpoints first)"},
@@ -170,6 +213,7 @@ void add_client_commands(CLI::App& app) {
   add_submit(app);
   add_status_and_list(app);
   add_job_commands(app);
+  add_metrics(app);
 }
 
 }  // namespace quadcrl::daemon

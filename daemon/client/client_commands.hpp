@@ -1,6 +1,6 @@
 // The client side of quadcrld: `quadcrl submit | status | list | watch | cancel | checkpoint |
-// shutdown`. Every command takes --socket and
-// --json (the daemon's replies as JSON lines).
+// shutdown | metrics`. Every command takes --socket and --json (the daemon's replies as JSON
+// lines).
 //
 // Exit codes: 0 success; 1 the daemon cannot be reached, or the watched job failed or was
 // cancelled; 2 bad input — options, or a request the daemon refused (bad_field, not_found,

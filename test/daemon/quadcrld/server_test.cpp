@@ -16,6 +16,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <memory>
 #include <random>
 #include <sstream>
@@ -155,6 +156,22 @@ TEST(Daemon, ClientCommandsDriveIt) {
   EXPECT_EQ(json::parse(out)["job"]["state"], "done");
   ASSERT_EQ(run("list" + socket, &out), 0);
   EXPECT_NE(out.find("job-1"), std::string::npos) << out;
+  ASSERT_EQ(run("metrics job-1 --rows 2 --json" + socket, &out), 0) << out;
+  const json metrics = json::parse(out);
+  ASSERT_EQ(metrics["rows"].size(), 2u) << out;
+  EXPECT_EQ(metrics["columns"][1], "env_steps");
+  ASSERT_EQ(run("metrics job-1 --rows 2" + socket, &out), 0) << out;  // a header and the same two rows
+  std::istringstream table(out);
+  std::vector<std::vector<std::string>> cells;
+  for (std::string line; std::getline(table, line);) {
+    std::istringstream words(line);
+    cells.emplace_back(std::istream_iterator<std::string>(words), std::istream_iterator<std::string>());
+  }
+  ASSERT_EQ(cells.size(), 3u) << out;
+  EXPECT_EQ(cells[0][1], "env_steps") << out;
+  EXPECT_EQ(cells[2][1], std::to_string(metrics["rows"][1][1].get<long long>())) << out;
+  EXPECT_EQ(run("metrics job-1 --rows 0" + socket, &out), 2) << out;  // refused by the daemon
+  EXPECT_NE(out.find("rows"), std::string::npos) << out;
   ASSERT_EQ(run("eval --job job-1 --episodes 2 --json" + socket, &out), 0) << out;
   EXPECT_TRUE(json::parse(out).contains("mean_return")) << out;
   EXPECT_EQ(run("cancel job-1" + socket, &out), 2) << out;  // already done: refused
