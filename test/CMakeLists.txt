@@ -77,6 +77,14 @@ quadcrl_test(daemon_test
 )
 add_dependencies(daemon_test quadcrl quadcrld soiamd)
 
+# The docs against the programs and the field table (run after the programs are built).
+set(QUADCRL_TEST_LIBS quadcrl_workers)
+quadcrl_test(docs_test
+  docs/command_lines_test.cpp
+  docs/protocol_fields_test.cpp
+)
+add_dependencies(docs_test quadcrl quadcrld soiamd)
+
 if(QUADCRL_BUILD_BENCHMARKS)
   add_subdirectory(bench)
 endif()
