@@ -39,7 +39,7 @@ struct Checkpoint {
 // Throws std::system_error (with the path) when the file cannot be written. With keep > 1
 // the previous keep − 1 versions stay beside it, newest first: checkpoint.1.qcrl, … — moved
 // by rename and hard link before the new one is written, so `path` itself is never missing.
-void save_checkpoint(const std::filesystem::path& path, const Checkpoint& checkpoint, int keep = 1);
+void save_checkpoint(const std::filesystem::path& path, const Checkpoint& checkpoint, int keep);
 // The k-th older version save_checkpoint keeps: checkpoint.qcrl → checkpoint.k.qcrl.
 std::filesystem::path older_checkpoint(const std::filesystem::path& path, int k);
 

@@ -71,7 +71,7 @@ double EvalLog::evaluate(const policy::Checkpoint& checkpoint, const std::string
                 file_.get(), dir_ / "eval.csv");
   if (mean > best_) {
     best_ = mean;
-    policy::save_checkpoint(dir_ / "best.qcrl", checkpoint);
+    policy::save_checkpoint(dir_ / "best.qcrl", checkpoint, 1);
   }
   return mean;
 }

@@ -25,7 +25,7 @@ struct RunBudget {
   std::int64_t max_steps = 1'000'000;  // env steps, counted across resumes
   double max_seconds = 0.0;            // wall-clock of this run; 0 = no limit
   int checkpoint_every = 10;           // updates
-  int keep_checkpoints = 1;            // checkpoint.qcrl and this many − 1 older ones
+  int keep_checkpoints = 3;            // checkpoint.qcrl and this many − 1 older ones
   // Every `eval_every` updates (0: never) fly the mean-action policy for `eval_episodes`
   // fixed-seed episodes, append a row to eval.csv and keep the best policy in best.qcrl.
   int eval_every = 0;

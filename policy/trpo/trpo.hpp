@@ -20,8 +20,8 @@ struct TrpoConfig {
   double cg_damping = 0.1;
   int line_search_steps = 10;
   double backtrack_ratio = 0.5;
-  // Fisher-vector products on every k-th sequence only (trpo_mpi: every 5th sample); 1 = all.
-  int fisher_subsample = 1;
+  // Fisher-vector products on every k-th sequence only (5 as trpo_mpi's every 5th sample); 1 = all.
+  int fisher_subsample = 5;
   // Truncated backpropagation through time for the policy gradient (0: whole episodes). The
   // Fisher-vector products stay exact (untruncated) so F remains symmetric.
   int bptt_truncation = 0;

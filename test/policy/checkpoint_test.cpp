@@ -36,7 +36,7 @@ std::string error_of(const std::string& bytes) {
 TEST(Checkpoint, RoundTripIsExact) {
   const Checkpoint c = sample();
   const auto path = std::filesystem::temp_directory_path() / ("quadcrl_ckpt_" + std::to_string(::getpid()) + ".qcrl");
-  save_checkpoint(path, c);
+  save_checkpoint(path, c, 1);
   const Checkpoint back = load_checkpoint(path);
   std::filesystem::remove(path);
   EXPECT_EQ(back.task, c.task);

@@ -20,19 +20,19 @@ inline const std::vector<std::string> kQuadTasks = {"hover", "pole", "pole-free"
 
 struct EnvCliOptions {
   std::string task = "hover";
-  double seconds = 40.0;
+  double seconds = sim::EnvOptions{}.episode_s;
   std::vector<double> wind_n;  // FX,FY,FZ
-  double gusts_n = 0.0;
-  double actuator_noise = 0.0;
+  double gusts_n = sim::EnvOptions{}.gust_sigma_n;
+  double actuator_noise = sim::EnvOptions{}.actuator_noise;
   std::vector<double> start_m;  // X,Y
-  double altitude_m = 5.1;
-  double estimate_error_m = 0.0;  // sim::SensingConfig
-  double estimate_smoothing_s = 0.0;
-  double velocity_noise_mps = 0.0;
-  double latency_s = 0.0;
+  double altitude_m = sim::EnvOptions{}.altitude_m;
+  double estimate_error_m = sim::SensingConfig{}.position_sigma_m;
+  double estimate_smoothing_s = sim::SensingConfig{}.position_smoothing_s;
+  double velocity_noise_mps = sim::SensingConfig{}.velocity_sigma_mps;
+  double latency_s = sim::SensingConfig{}.latency_s;
   std::string physics = "ode";
   std::string model;                // MuJoCo tasks
-  std::int64_t episode_steps = 0;
+  std::int64_t episode_steps = sim::EnvOptions{}.episode_steps;
   sim::EnvOptions to_env_options() const;
 };
 

@@ -1,6 +1,8 @@
 // A training job's specification: what `quadcrl train` takes on the command line and what a
 // `submit` request carries to quadcrld, listed once in visit_job_fields (see
-// workers/jobs/spec_fields.hpp for what the list becomes).
+// workers/jobs/spec_fields.hpp for what the list becomes). Its defaults are those of the
+// configurations it fills (TrainerConfig, TrpoConfig, ValueFitConfig, RunBudget,
+// WorkerJobConfig), defined there once.
 #pragma once
 
 #include <cstdint>
@@ -9,28 +11,31 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include "workers/job_runner.hpp"
 #include "workers/jobs/env_options.hpp"
+#include "workers/serial_trainer.hpp"
+#include "workers/training_run.hpp"
 
 namespace quadcrl::workers {
 
 struct JobSpec {
   EnvCliOptions env;
   std::string mode = "serial";
-  int workers = 2;
-  std::string policy = "lstm";
-  std::int64_t seed = 1;
-  std::int64_t batch_steps = 5000;
-  std::int64_t max_steps = 1'000'000;
-  double max_seconds = 0.0;
-  int envs = 8;
-  int checkpoint_every = 10;
-  int keep_checkpoints = 3;
-  int eval_every = 0;
-  int eval_episodes = 5;
-  double max_kl = 0.01;
-  int fisher_subsample = 5;
-  int value_iterations = 20;
-  int bptt_truncation = 0;
+  int workers = WorkerJobConfig{}.workers;
+  std::string policy = policy::trunk_name(TrainerConfig{}.network);
+  std::int64_t seed = static_cast<std::int64_t>(TrainerConfig{}.seed);
+  std::int64_t batch_steps = TrainerConfig{}.batch_steps;
+  std::int64_t max_steps = RunBudget{}.max_steps;
+  double max_seconds = RunBudget{}.max_seconds;
+  int envs = TrainerConfig{}.envs;
+  int checkpoint_every = RunBudget{}.checkpoint_every;
+  int keep_checkpoints = RunBudget{}.keep_checkpoints;
+  int eval_every = RunBudget{}.eval_every;
+  int eval_episodes = RunBudget{}.eval_episodes;
+  double max_kl = policy::TrpoConfig{}.max_kl;
+  int fisher_subsample = policy::TrpoConfig{}.fisher_subsample;
+  int value_iterations = policy::ValueFitConfig{}.max_iterations;
+  int bptt_truncation = policy::TrpoConfig{}.bptt_truncation;
   std::string resume;  // warm start: θ, φ, normaliser and counters of this checkpoint
 };
 

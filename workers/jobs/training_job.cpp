@@ -35,7 +35,7 @@ workers::RunResult run_training_job(const JobSpec& spec, const std::filesystem::
     return workers::run_training(trainer, budget, out_dir, signals, callbacks.on_update);
   }
   const auto mode = spec.mode == "sync" ? workers::WorkerMode::kSync : workers::WorkerMode::kAsync;
-  const workers::WorkerJobConfig job{config, mode, spec.workers, budget, job_id, 3, 600.0};
+  const workers::WorkerJobConfig job{.trainer = config, .mode = mode, .workers = spec.workers, .budget = budget, .job_id = job_id};
   return workers::run_worker_training(job, std::move(resume), out_dir, signals, callbacks.on_update, callbacks.log);
 }
 
