@@ -9,10 +9,10 @@
 // checked of a line.
 #include <sys/wait.h>
 
+#include <cctype>
 #include <cstdio>
 #include <filesystem>
 #include <map>
-#include <optional>
 #include <set>
 #include <sstream>
 #include <string>
@@ -132,35 +132,38 @@ struct Invocation {
   std::vector<std::string> words;
 };
 
+// `segment` after the previous invocation's last subcommand: "PROG a b | c" is PROG a c.
+Invocation alternative_of(Invocation previous, const std::vector<std::string>& segment) {
+  std::size_t keep = 0;
+  while (keep + 1 < previous.words.size() && !is_option(previous.words[keep + 1])) ++keep;
+  previous.words.resize(keep);
+  previous.words.insert(previous.words.end(), segment.begin(), segment.end());
+  return previous;
+}
+
+// Adds the invocation one segment between pipes makes (environment assignments skipped);
+// false when the segment is neither a program nor an alternative of the previous one.
+bool add_segment(std::vector<std::string> segment, std::vector<Invocation>& out) {
+  while (!segment.empty() && segment.front().find('=') != std::string::npos && !is_option(segment.front()))
+    segment.erase(segment.begin());
+  if (segment.empty()) return true;
+  if (const std::string program = program_of(segment.front()); !program.empty()) {
+    out.push_back({program, std::vector<std::string>(segment.begin() + 1, segment.end())});
+    return true;
+  }
+  if (out.empty() || out.back().words.empty() || is_option(segment.front())) return false;
+  out.push_back(alternative_of(out.back(), segment));
+  return true;
+}
+
 // The invocations of one line: "PROG a b | c | d" is PROG a b, PROG a c and PROG a d.
 std::vector<Invocation> invocations(const std::string& text) {
   std::vector<Invocation> out;
   std::vector<std::string> segment;
-  auto finish = [&] {
-    std::size_t start = 0;
-    while (start < segment.size() && segment[start].find('=') != std::string::npos && !is_option(segment[start])) ++start;
-    if (start < segment.size()) {
-      if (const std::string program = program_of(segment[start]); !program.empty()) {
-        out.push_back({program, std::vector<std::string>(segment.begin() + static_cast<std::ptrdiff_t>(start) + 1, segment.end())});
-      } else if (!out.empty() && !out.back().words.empty() && !is_option(segment[start])) {
-        // an alternative subcommand: the previous invocation's subcommands but its last
-        Invocation alternative = out.back();
-        std::size_t keep = 0;
-        while (keep + 1 < alternative.words.size() && !is_option(alternative.words[keep + 1])) ++keep;
-        alternative.words.resize(keep);
-        alternative.words.insert(alternative.words.end(), segment.begin() + static_cast<std::ptrdiff_t>(start), segment.end());
-        out.push_back(alternative);
-      } else {
-        segment.clear();
-        return false;
-      }
-    }
-    segment.clear();
-    return true;
-  };
   for (std::string word : words_of(text)) {
     if (word == "|") {
-      if (!finish()) return out;
+      if (!add_segment(segment, out)) return out;
+      segment.clear();
       continue;
     }
     if (ends_command(word) || word.find("…") != std::string::npos || word.find("...") != std::string::npos) break;
@@ -168,7 +171,7 @@ std::vector<Invocation> invocations(const std::string& text) {
     std::erase(word, ']');
     if (!word.empty()) segment.push_back(word);
   }
-  finish();
+  add_segment(segment, out);
   return out;
 }
 
@@ -246,7 +249,7 @@ bool mentions(const std::string& text, const std::string& option) {
 
 std::string option_name(const std::string& word) { return word.substr(0, word.find('=')); }
 
-// What is wrong with one invocation; empty when nothing is.
+// What is wrong with one invocation of a script; empty when nothing is.
 std::vector<std::string> problems_of_script(const Invocation& call) {
   const Output& help = help_of(call.program, {});
   if (help.exit_code != 0 || help.text.empty()) return {call.program + " --help exits with " + std::to_string(help.exit_code)};
@@ -257,6 +260,7 @@ std::vector<std::string> problems_of_script(const Invocation& call) {
   return problems;
 }
 
+// The same for quadcrl, quadcrld or soiamd, subcommand by subcommand.
 std::vector<std::string> problems_of_program(const Invocation& call) {
   std::vector<std::string> path, problems;
   const Output* help = &help_of(call.program, path);
@@ -280,14 +284,16 @@ std::vector<std::string> problems_of_program(const Invocation& call) {
   return problems;
 }
 
-std::vector<Invocation> all_invocations(std::vector<std::string>* where = nullptr) {
-  std::vector<Invocation> out;
+struct DocInvocation {
+  std::string where;  // file:line: the line
+  Invocation call;
+};
+
+std::vector<DocInvocation> all_invocations() {
+  std::vector<DocInvocation> out;
   for (const fs::path& file : doc_files())
     for (const DocLine& line : doc_lines(file))
-      for (Invocation& call : invocations(line.text)) {
-        if (where) where->push_back(line.where + ": " + line.text);
-        out.push_back(std::move(call));
-      }
+      for (Invocation& call : invocations(line.text)) out.push_back({line.where + ": " + line.text, std::move(call)});
   return out;
 }
 
@@ -314,13 +320,12 @@ TEST(CommandLines, FindsAnUnknownSubcommandAndOption) {
 }
 
 TEST(CommandLines, EveryDocumentedCommandLineExists) {
-  std::vector<std::string> where;
-  const std::vector<Invocation> calls = all_invocations(&where);
-  ASSERT_GT(calls.size(), 50u);  // the docs show that many; fewer means the extraction broke
-  for (std::size_t i = 0; i < calls.size(); ++i) {
-    const std::vector<std::string> problems =
-        calls[i].program.starts_with("scripts/") ? problems_of_script(calls[i]) : problems_of_program(calls[i]);
-    for (const std::string& p : problems) ADD_FAILURE() << where[i] << "\n  " << p;
+  const std::vector<DocInvocation> found = all_invocations();
+  ASSERT_GT(found.size(), 50u);  // the docs show that many; fewer means the extraction broke
+  RecordProperty("invocations", static_cast<int>(found.size()));
+  for (const auto& [where, call] : found) {
+    const std::vector<std::string> problems = call.program.starts_with("scripts/") ? problems_of_script(call) : problems_of_program(call);
+    for (const std::string& p : problems) ADD_FAILURE() << where << "\n  " << p;
   }
 }
 
