@@ -81,6 +81,7 @@ add_dependencies(daemon_test quadcrl quadcrld soiamd)
 set(QUADCRL_TEST_LIBS quadcrl_workers)
 quadcrl_test(docs_test
   docs/command_lines_test.cpp
+  docs/file_references_test.cpp
   docs/protocol_fields_test.cpp
 )
 add_dependencies(docs_test quadcrl quadcrld soiamd)
