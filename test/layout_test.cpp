@@ -34,7 +34,8 @@ const std::map<std::string, std::set<std::string>> kMayUse = {
     {"daemon/common", {}},
     {"daemon/soiamd", {"daemon/common", "policy/soiam", "policy/io"}},
     {"daemon/quadcrld", {"daemon/common", "workers", "sim", "policy", "policy/io", "policy/soiam", "shm"}},
-    {"daemon/client", {"daemon/common", "daemon/soiamd", "workers", "sim", "policy", "policy/io", "policy/soiam", "shm"}},
+    // The client speaks quadcrld's protocol (its requests' definitions, header only).
+    {"daemon/client", {"daemon/common", "daemon/quadcrld", "daemon/soiamd", "workers", "sim", "policy", "policy/io", "policy/soiam", "shm"}},
 };
 
 TEST(Layout, NoRoomIncludesARoomAboveIt) {

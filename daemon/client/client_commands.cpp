@@ -18,7 +18,7 @@
 #include "daemon/client/progress.hpp"
 #include "daemon/common/daemon_connection.hpp"
 #include "daemon/common/json_lines.hpp"
-#include "workers/jobs/job_spec.hpp"
+#include "daemon/quadcrld/protocol.hpp"
 
 namespace quadcrl::daemon {
 

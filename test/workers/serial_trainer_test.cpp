@@ -76,7 +76,7 @@ void expect_exact_resume(const TrainerConfig& config) {
   interrupted.iterate();
   const std::filesystem::path file =
       std::filesystem::temp_directory_path() / ("serial-resume-" + std::to_string(::getpid()) + ".qcrl");
-  policy::save_checkpoint(file, interrupted.checkpoint());
+  policy::save_checkpoint(file, interrupted.checkpoint(), 1);
   SerialTrainer in_memory(config, interrupted.checkpoint()), from_file(config, policy::load_checkpoint(file));
   std::filesystem::remove(file);
   for (SerialTrainer* resumed : {&in_memory, &from_file}) {
