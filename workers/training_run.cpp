@@ -55,25 +55,34 @@ EvalLog::EvalLog(const std::filesystem::path& out_dir, int episodes)
       best_(-std::numeric_limits<double>::infinity()) {}
 
 double EvalLog::evaluate(const policy::Checkpoint& checkpoint, const std::string& task, const sim::EnvOptions& env) {
+  return record(checkpoint, measure(checkpoint, task, env));
+}
+
+EvalSummary EvalLog::measure(const policy::Checkpoint& checkpoint, const std::string& task, const sim::EnvOptions& env) const {
   const auto outcomes = evaluate_episodes(checkpoint, task, env, episodes_, kEvalSeed);
-  double mean = 0, lowest = std::numeric_limits<double>::infinity(), steps = 0;
+  EvalSummary s{0.0, std::numeric_limits<double>::infinity(), 0.0, 0.0};
   std::vector<double> returns;
   for (const EpisodeOutcome& o : outcomes) {
-    mean += o.episode_return / static_cast<double>(outcomes.size());
-    steps += static_cast<double>(o.steps) / static_cast<double>(outcomes.size());
-    lowest = std::min(lowest, o.episode_return);
+    s.mean_return += o.episode_return / static_cast<double>(outcomes.size());
+    s.mean_steps += static_cast<double>(o.steps) / static_cast<double>(outcomes.size());
+    s.min_return = std::min(s.min_return, o.episode_return);
     returns.push_back(o.episode_return);
   }
+  s.best_half_mean = mean_of_best_half(std::move(returns));
+  return s;
+}
+
+double EvalLog::record(const policy::Checkpoint& checkpoint, const EvalSummary& s) {
   const policy::TrainingCounters& c = checkpoint.counters;
   check_written(std::fprintf(file_.get(), "%.3f,%lld,%lld,%.6g,%.6g,%.1f,%.6g\n", c.wall_s,
-                             static_cast<long long>(c.env_steps), static_cast<long long>(c.updates), mean, lowest, steps,
-                             mean_of_best_half(std::move(returns))),
+                             static_cast<long long>(c.env_steps), static_cast<long long>(c.updates), s.mean_return,
+                             s.min_return, s.mean_steps, s.best_half_mean),
                 file_.get(), dir_ / "eval.csv");
-  if (mean > best_) {
-    best_ = mean;
+  if (s.mean_return > best_) {
+    best_ = s.mean_return;
     policy::save_checkpoint(dir_ / "best.qcrl", checkpoint);
   }
-  return mean;
+  return s.mean_return;
 }
 
 RunResult run_training(SerialTrainer& trainer, const RunBudget& budget, const std::filesystem::path& out_dir,

@@ -60,12 +60,24 @@ class MetricsLog {
   std::unique_ptr<std::FILE, int (*)(std::FILE*)> file_;
 };
 
+// What one evaluation measured: a row of eval.csv (trivially copyable, so a forked
+// evaluation can send it through a pipe).
+struct EvalSummary {
+  double mean_return = 0.0, min_return = 0.0, mean_steps = 0.0, best_half_mean = 0.0;
+};
+
 // eval.csv and best.qcrl: flies a checkpoint's mean action on fixed seeds and keeps the best.
+// The two halves of evaluate() can run in different processes: measure() only flies (it
+// touches no file), record() only writes.
 class EvalLog {
  public:
   EvalLog(const std::filesystem::path& out_dir, int episodes);
-  // Returns the evaluated mean return.
+  // measure() then record(); returns the evaluated mean return.
   double evaluate(const policy::Checkpoint& checkpoint, const std::string& task, const sim::EnvOptions& env);
+  EvalSummary measure(const policy::Checkpoint& checkpoint, const std::string& task, const sim::EnvOptions& env) const;
+  // Appends the row of `checkpoint`'s counters and keeps `checkpoint` as best.qcrl if it is
+  // the best so far; returns the mean return.
+  double record(const policy::Checkpoint& checkpoint, const EvalSummary& summary);
   double best() const { return best_; }
 
  private:
