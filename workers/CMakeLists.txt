@@ -1,12 +1,18 @@
 add_library(quadcrl_workers
   async_worker.cpp
+  background_evaluator.cpp
+  checkpointer.cpp
+  child_process.cpp
   evaluation.cpp
   job_runner.cpp
+  metrics_drain.cpp
   policy_controller.cpp
   rollout.cpp
   serial_trainer.cpp
+  shared_state.cpp
   sync_worker.cpp
   training_run.cpp
+  worker_pool.cpp
   worker_process.cpp
   demos/demo_recorder.cpp
   demos/demonstration.cpp

@@ -1,20 +1,25 @@
 // The job runner of concurrent training: creates the job's shared-memory segment, forks N
 // rollout workers — asynchronous (workers/async_worker.hpp) or synchronous
-// (workers/sync_worker.hpp) — and supervises them: reaps and respawns a worker that dies
-// (bounded retries, then the job fails with the reason; in sync mode the group's round is
-// aborted and restarted first), kills one whose heartbeat stops, drains the metrics ring into
-// metrics.csv, writes checkpoints atomically from a consistent copy of θ and φ, and on every
-// exit path stops the workers and removes the segment. Used by `quadcrl train --mode
-// async|sync` now and by the daemon later. Not thread-safe.
+// (workers/sync_worker.hpp) — and supervises them until the budget is spent or it is told to
+// stop; on every exit path it stops the workers and removes the segment. Used by
+// `quadcrl train --mode async|sync` and by the daemon's job processes.
+//
+// The supervision is split by duty, each part in its own file and driven from one loop
+// (a round every ~20 ms, none of whose steps waits):
+//   workers/worker_pool.hpp          fork, reap, respawn (bounded) and kill on heartbeat loss
+//   workers/metrics_drain.hpp        the metrics ring into metrics.csv and progress reports
+//   workers/checkpointer.hpp         checkpoint.qcrl from consistent copies (shared_state.hpp)
+//   workers/background_evaluator.hpp eval.csv and best.qcrl, each evaluation in a forked child
+// Not thread-safe; call from a single-threaded process (it forks).
 #pragma once
 
-#include <atomic>
 #include <filesystem>
 #include <functional>
 #include <optional>
 #include <string>
 
 #include "policy/checkpoint.hpp"
+#include "workers/log_line.hpp"
 #include "workers/training_run.hpp"
 
 namespace quadcrl::workers {
@@ -30,8 +35,6 @@ struct WorkerJobConfig {
   int max_respawns = 3;
   double heartbeat_timeout_s = 600.0;  // no finished update for this long: the worker is killed
 };
-
-using LogLine = std::function<void(const std::string&)>;
 
 // Throws std::runtime_error when a worker keeps failing (with its last error), and whatever
 // creating the segment or writing the output throws; the segment is removed either way.

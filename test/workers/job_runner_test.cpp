@@ -1,15 +1,126 @@
 // A short, honest asynchronous run: two forked workers sharing θ HOGWILD-style must balance
-// the cart-pole far better than a random policy (≈ 20 steps) within a small budget.
+// the cart-pole far better than a random policy (≈ 20 steps) within a small budget. And the
+// supervision does not wait for evaluations: a worker killed while a slow one runs is
+// respawned at once, and a job that fails meanwhile abandons it.
 #include "workers/job_runner.hpp"
 
+#include <signal.h>
 #include <unistd.h>
 
+#include <algorithm>
+#include <chrono>
 #include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 
 namespace quadcrl::workers {
 namespace {
+
+using Clock = std::chrono::steady_clock;
+
+// This process's children (the job's workers, and its evaluation while one runs), from /proc.
+std::vector<pid_t> children() {
+  std::vector<pid_t> pids;
+  for (const auto& entry : std::filesystem::directory_iterator("/proc")) {
+    const std::string name = entry.path().filename();
+    if (name.find_first_not_of("0123456789") != std::string::npos) continue;
+    std::ifstream stat(entry.path() / "stat");
+    std::string line;
+    std::getline(stat, line);
+    const auto command_end = line.rfind(')');  // the command may contain spaces and parentheses
+    if (command_end == std::string::npos) continue;
+    std::istringstream fields(line.substr(command_end + 1));
+    char state = 0;
+    pid_t parent = 0;
+    if (fields >> state >> parent && parent == ::getpid()) pids.push_back(std::stoi(name));
+  }
+  return pids;
+}
+
+int eval_rows(const std::filesystem::path& dir) {
+  std::ifstream csv(dir / "eval.csv");
+  int lines = 0;
+  for (std::string line; std::getline(csv, line);) ++lines;
+  return std::max(lines - 1, 0);
+}
+
+// Cart-pole with an untrained policy, an evaluation due after every update, and so many
+// evaluation episodes (each ends within some 10–50 steps) that one takes seconds.
+WorkerJobConfig slow_evaluation_job(const std::string& name) {
+  WorkerJobConfig job;
+  job.trainer.task = "cartpole";
+  job.trainer.network = policy::Trunk::kMlp;
+  job.trainer.batch_steps = 500;
+  job.workers = 2;
+  job.budget = {1'000'000'000, 1.0, 1000, 1, 1, 60'000};
+  job.job_id = name + "-" + std::to_string(::getpid());
+  return job;
+}
+
+// Kills one worker at the first update: before the first evaluation starts (it is due right
+// after this update is drained), so the worker's death is pending throughout it.
+struct WorkerKiller {
+  Clock::time_point killed{};
+  void operator()(const UpdateReport&) {
+    if (killed != Clock::time_point{}) return;
+    const std::vector<pid_t> workers = children();
+    ASSERT_EQ(workers.size(), 2u);
+    ::kill(workers[0], SIGKILL);
+    killed = Clock::now();
+  }
+};
+
+double seconds(Clock::duration d) { return std::chrono::duration<double>(d).count(); }
+
+TEST(JobRunner, AWorkerKilledDuringASlowEvaluationIsRespawnedAtOnce) {
+  const WorkerJobConfig job = slow_evaluation_job("test-slow-eval");
+  const auto dir = std::filesystem::temp_directory_path() / job.job_id;
+  RunSignals signals;
+  WorkerKiller killer;
+  Clock::time_point respawned{};
+  int rows_at_respawn = -1;
+  const auto log = [&](const std::string& line) {
+    if (line.find("respawning") == std::string::npos || respawned != Clock::time_point{}) return;
+    respawned = Clock::now();
+    rows_at_respawn = eval_rows(dir);
+  };
+  const RunResult r = run_worker_training(job, std::nullopt, dir, signals, std::ref(killer), log);
+  const Clock::time_point ended = Clock::now();
+  ASSERT_NE(killer.killed, Clock::time_point{});
+  ASSERT_NE(respawned, Clock::time_point{}) << "the killed worker was not respawned";
+  std::printf("respawned %.3f s after the kill; the run ended %.3f s after it\n", seconds(respawned - killer.killed),
+              seconds(ended - killer.killed));
+  // The run ends only once its last evaluation is recorded, long after the 1-s budget: the
+  // time from the kill to the end is (at least) that of the evaluation.
+  const double evaluation_s = seconds(ended - killer.killed);
+  EXPECT_GT(evaluation_s, 1.0) << "the evaluation was too quick to prove anything";
+  EXPECT_EQ(rows_at_respawn, 0) << "the respawn waited for the evaluation";
+  EXPECT_LT(seconds(respawned - killer.killed), std::min(0.25 * evaluation_s, 1.0));
+  EXPECT_GE(eval_rows(dir), 1);
+  EXPECT_TRUE(std::filesystem::exists(dir / "best.qcrl"));
+  EXPECT_GT(r.best_eval_return, 0.0);
+  EXPECT_TRUE(children().empty());
+  std::filesystem::remove_all(dir);
+}
+
+TEST(JobRunner, AJobThatFailsDuringAnEvaluationAbandonsItAtOnce) {
+  WorkerJobConfig job = slow_evaluation_job("test-abandon-eval");
+  job.max_respawns = 0;  // the killed worker fails the job
+  const auto dir = std::filesystem::temp_directory_path() / job.job_id;
+  RunSignals signals;
+  WorkerKiller killer;
+  EXPECT_THROW(run_worker_training(job, std::nullopt, dir, signals, std::ref(killer), [](const std::string&) {}),
+               std::runtime_error);
+  EXPECT_LT(seconds(Clock::now() - killer.killed), 0.5);
+  EXPECT_TRUE(children().empty()) << "a worker or the evaluation outlived the job";
+  EXPECT_EQ(eval_rows(dir), 0);
+  EXPECT_FALSE(std::filesystem::exists("/dev/shm/quadcrl." + job.job_id));
+  std::filesystem::remove_all(dir);
+}
 
 TEST(AsyncTrainingLearning, TwoWorkersBalanceTheCartPole) {
   WorkerJobConfig job;

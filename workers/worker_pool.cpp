@@ -1,0 +1,97 @@
+#include "workers/worker_pool.hpp"
+
+#include <signal.h>
+#include <sys/wait.h>
+
+#include <stdexcept>
+#include <string>
+
+#include "shm/sync_group.hpp"
+#include "workers/child_process.hpp"
+
+namespace quadcrl::workers {
+
+WorkerPool::WorkerPool(const WorkerPoolConfig& config, shm::ParameterStore& store, std::function<int(int)> run_worker,
+                       const LogLine& log)
+    : config_(config), store_(store), run_worker_(std::move(run_worker)), log_(log), pids_(config.workers, 0) {}
+
+WorkerPool::~WorkerPool() { kill_all(); }
+
+void WorkerPool::spawn_all() {
+  for (int k = 0; k < config_.workers; ++k) spawn(k);
+}
+
+void WorkerPool::spawn(int k) {
+  store_.slot(k).heartbeat_ns.store(shm::monotonic_ns());
+  pids_[k] = fork_child([this, k] { return run_worker_(k); }, "worker " + std::to_string(k));
+}
+
+int WorkerPool::running() const {
+  int n = 0;
+  for (pid_t p : pids_) n += p > 0;
+  return n;
+}
+
+void WorkerPool::reap(bool stopping) {
+  for (int k = 0; k < config_.workers; ++k) {
+    int status = 0;
+    const pid_t pid = pids_[k];
+    if (pid <= 0 || ::waitpid(pid, &status, WNOHANG) != pid) continue;
+    pids_[k] = 0;
+    on_exit(k, pid, status, stopping);
+  }
+}
+
+void WorkerPool::on_exit(int k, pid_t pid, int status, bool stopping) {
+  const bool clean = WIFEXITED(status) && WEXITSTATUS(status) == 0;
+  if (clean && (stopping || store_.stop_requested() || store_.env_steps().load() >= config_.max_steps)) return;
+  std::string why = "worker " + std::to_string(k) + " (pid " + std::to_string(pid) + ") " + describe_exit(status);
+  const shm::WorkerSlot& slot = store_.slot(k);
+  if (slot.state.load() == shm::WorkerState::kFailed) why += ": " + std::string(slot.last_error);
+  if (stopping) {
+    log_(why);
+    // The rest of a sync group would wait for it at the next barrier.
+    if (config_.sync_group) kill_all();
+    return;
+  }
+  if (respawns_ >= config_.max_respawns) {
+    store_.request_stop();
+    throw std::runtime_error(why + "; giving up after " + std::to_string(respawns_) + " respawns");
+  }
+  ++respawns_;
+  log_(why + "; respawning (" + std::to_string(respawns_) + " of " + std::to_string(config_.max_respawns) + ")");
+  if (config_.sync_group) restart_round_without(k);
+  spawn(k);
+}
+
+// Before the replacement of worker k starts: the group abandons its round and the next
+// one starts from a survivor's state (k's own, in the store, when it is alone).
+void WorkerPool::restart_round_without(int k) {
+  const int leader = store_.sync_control().leader.load();
+  shm::abort_sync_round(store_, leader == k ? (k + 1) % config_.workers : leader);
+}
+
+void WorkerPool::check_heartbeats(bool stopping) {
+  if (stopping) return;
+  const std::int64_t now = shm::monotonic_ns();
+  for (int k = 0; k < config_.workers; ++k) {
+    if (pids_[k] <= 0) continue;
+    const double silent_s = static_cast<double>(now - store_.slot(k).heartbeat_ns.load()) * 1e-9;
+    if (silent_s > config_.heartbeat_timeout_s) {
+      log_("worker " + std::to_string(k) + " sent no heartbeat for " + std::to_string(static_cast<int>(silent_s)) +
+           " s; killing it");
+      ::kill(pids_[k], SIGKILL);
+    }
+  }
+}
+
+void WorkerPool::kill_all() {
+  for (pid_t& pid : pids_) {
+    if (pid <= 0) continue;
+    ::kill(pid, SIGKILL);
+    ::waitpid(pid, nullptr, 0);
+    pid = 0;
+  }
+}
+
+}  // namespace quadcrl::workers

@@ -1,0 +1,63 @@
+// The job's rollout worker processes: forks them, reaps the ones that exit, respawns one
+// that died (a bounded number of times, then the job fails with the reason; in sync mode the
+// group's round is aborted first so the survivors do not wait for the dead one), and kills
+// one whose heartbeat in the store stopped. The destructor kills and reaps every worker.
+//
+// It reaps only its own workers (waitpid by pid), so other children of the runner, such as
+// a background evaluation, are left to their owners. Used by the runner's thread only; not
+// thread-safe. Every call returns at once (no call waits for a worker, except kill_all).
+#pragma once
+
+#include <sys/types.h>
+
+#include <cstdint>
+#include <functional>
+#include <vector>
+
+#include "shm/parameter_store.hpp"
+#include "workers/log_line.hpp"
+
+namespace quadcrl::workers {
+
+struct WorkerPoolConfig {
+  int workers = 2;
+  bool sync_group = false;  // the workers are one sync group (workers/sync_worker.hpp)
+  int max_respawns = 3;
+  double heartbeat_timeout_s = 600.0;  // no finished update for this long: the worker is killed
+  std::int64_t max_steps = 0;          // a clean exit once the store reaches it is the end, not a death
+};
+
+class WorkerPool {
+ public:
+  // `run_worker(k)` is worker k's whole life in the child; it returns the exit code. `store`
+  // and `log` must outlive the pool.
+  WorkerPool(const WorkerPoolConfig& config, shm::ParameterStore& store, std::function<int(int)> run_worker,
+             const LogLine& log);
+  ~WorkerPool();
+  WorkerPool(const WorkerPool&) = delete;
+  WorkerPool& operator=(const WorkerPool&) = delete;
+
+  void spawn_all();
+  // Collects every exited worker; respawns one that died unless `stopping`. Throws
+  // std::runtime_error (after asking the store to stop) when the respawns are used up.
+  void reap(bool stopping);
+  // Kills (SIGKILL) the workers whose heartbeat is older than the timeout; the next reap()
+  // respawns them. Does nothing while `stopping`.
+  void check_heartbeats(bool stopping);
+  int running() const;
+  void kill_all();
+
+ private:
+  void spawn(int k);
+  void on_exit(int k, pid_t pid, int status, bool stopping);
+  void restart_round_without(int k);
+
+  const WorkerPoolConfig config_;
+  shm::ParameterStore& store_;
+  const std::function<int(int)> run_worker_;
+  const LogLine& log_;
+  std::vector<pid_t> pids_;
+  int respawns_ = 0;
+};
+
+}  // namespace quadcrl::workers
