@@ -1,5 +1,6 @@
 #include "workers/async_worker.hpp"
 
+#include <span>
 #include <vector>
 
 #include "workers/worker_process.hpp"
@@ -19,27 +20,33 @@ void merge_statistics(shm::ParameterStore& store, const Eigen::MatrixXd& batch, 
   });
 }
 
+// delta = scale · (now − start), element-wise.
+void scaled_change(std::span<const float> now, std::span<const float> start, float scale, std::span<float> delta) {
+  for (std::size_t i = 0; i < delta.size(); ++i) delta[i] = scale * (now[i] - start[i]);
+}
+
 }  // namespace
 
 int run_async_worker(const std::string& job_id, const shm::StoreLayout& layout, const TrainerConfig& job, int worker,
                      std::int64_t max_steps) {
   return run_worker_process(job_id, layout, worker, [&](shm::ParameterStore& store, shm::WorkerSlot& slot) {
     SerialTrainer trainer(worker_config(job, worker, layout.worker_count));
-    std::vector<float> theta_old(layout.theta_count), phi_old(layout.phi_count);
+    std::vector<float> theta_start(layout.theta_count), phi_start(layout.phi_count);
+    std::vector<float> theta_delta(layout.theta_count), phi_delta(layout.phi_count);
+    // Δ = (local − start) / N, added without locks. N workers step from nearly the same θ at
+    // once; unscaled, their sum overshoots the trust region N-fold (measured: 4 unscaled
+    // workers never learned the hover, scaled ones all did).
+    const float scale = 1.0f / static_cast<float>(layout.worker_count);
     slot.state.store(shm::WorkerState::kRunning);
     while (!store.stop_requested() && store.env_steps().load() < max_steps) {
       load_shared(store, trainer);
-      std::copy(trainer.theta().begin(), trainer.theta().end(), theta_old.begin());
-      std::copy(trainer.phi().begin(), trainer.phi().end(), phi_old.begin());
+      std::copy(trainer.theta().begin(), trainer.theta().end(), theta_start.begin());
+      std::copy(trainer.phi().begin(), trainer.phi().end(), phi_start.begin());
       const UpdateReport r = trainer.iterate();
-      // Δ = (local − copied) / N, in place in the copies, then added without locks. N workers
-      // step from nearly the same θ at once; unscaled, their sum overshoots the trust region
-      // N-fold (measured: 4 unscaled workers never learned the hover, scaled ones all did).
-      const float scale = 1.0f / static_cast<float>(layout.worker_count);
-      for (std::size_t i = 0; i < theta_old.size(); ++i) theta_old[i] = scale * (trainer.theta()[i] - theta_old[i]);
-      for (std::size_t i = 0; i < phi_old.size(); ++i) phi_old[i] = scale * (trainer.phi()[i] - phi_old[i]);
-      store.add_theta(theta_old);
-      store.add_phi(phi_old);
+      scaled_change(trainer.theta(), theta_start, scale, theta_delta);
+      scaled_change(trainer.phi(), phi_start, scale, phi_delta);
+      store.add_theta(theta_delta);
+      store.add_phi(phi_delta);
       merge_statistics(store, trainer.last_batch_observations(), layout.statistics_size);
       const std::int64_t steps = store.env_steps().fetch_add(r.batch_steps) + r.batch_steps;
       const std::int64_t updates = store.updates().fetch_add(1) + 1;
