@@ -1,7 +1,6 @@
 # The simulator: the Env interface everything talks to (top level), the quadcopter and its
 # tasks, the pilots, the cart-pole, MuJoCo's tasks and environment plugins.
 add_library(quadcrl_sim
-  env.cpp
   env_factory.cpp
   csv.cpp
   quadcopter/quad_params.cpp

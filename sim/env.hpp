@@ -2,10 +2,19 @@
 //
 // Observations and actions are flat arrays of doubles written into caller-owned buffers,
 // so stepping allocates nothing. One instance per episode stream; not thread-safe.
+//
+// Action scaling: an environment sees actions in its own units, within [action_low,
+// action_high]. The learned policy acts in [−1, 1] per dimension; rollouts and evaluations
+// clip its output to [−1, 1] and map it linearly, a = low + (u + 1)/2 · (high − low)
+// (workers::to_env_action, workers/rollout.hpp), so u = −1, 0, 1 become low, the middle and
+// high. Choose the bounds so that the middle is a sensible neutral action. Other callers
+// (pilots, tests) pass actions directly and may exceed the bounds: step() clips them.
 #pragma once
 
+#include <cmath>
 #include <cstdint>
 #include <span>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -54,7 +63,20 @@ class Env {
   virtual StepResult step(std::span<const double> action, std::span<double> observation) = 0;
 };
 
-// Checks buffer sizes and that every action is finite; names the offending index.
-void check_step_arguments(const EnvSpec& spec, std::span<const double> action, std::span<const double> observation);
+// Checks buffer sizes and that every action is finite; names the offending index. Inline,
+// so that an environment plugin can call it without quadcrl exporting anything to it.
+inline void check_step_arguments(const EnvSpec& spec, std::span<const double> action,
+                                 std::span<const double> observation) {
+  if (static_cast<int>(action.size()) != spec.action_size)
+    throw std::invalid_argument(spec.name + ": action has " + std::to_string(action.size()) + " values, expected " +
+                                std::to_string(spec.action_size));
+  if (static_cast<int>(observation.size()) != spec.observation_size)
+    throw std::invalid_argument(spec.name + ": observation buffer has " + std::to_string(observation.size()) +
+                                " values, expected " + std::to_string(spec.observation_size));
+  for (std::size_t i = 0; i < action.size(); ++i)
+    if (!std::isfinite(action[i]))
+      throw std::invalid_argument(spec.name + ": action[" + std::to_string(i) + "] is " +
+                                  (std::isnan(action[i]) ? "NaN" : "infinite") + "; actions must be finite");
+}
 
 }  // namespace quadcrl::sim

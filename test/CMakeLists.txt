@@ -30,13 +30,20 @@ quadcrl_test(sim_test
   sim/quadcopter/quad_task_test.cpp
 )
 
-# Plugins that quadcrl must refuse (sim/plugins/env_plugin_test.cpp).
-foreach(plugin no_factory wrong_abi)
-  add_library(quadcrl_test_plugin_${plugin} MODULE sim/plugins/${plugin}.cpp)
-  target_include_directories(quadcrl_test_plugin_${plugin} PRIVATE ${PROJECT_SOURCE_DIR})
-  set_target_properties(quadcrl_test_plugin_${plugin} PROPERTIES PREFIX "lib")
+# Plugins for sim/plugins/env_plugin_test.cpp: ones quadcrl must refuse (no_factory,
+# wrong_abi, and the example built with the old std::string ABI) and one it must run.
+function(quadcrl_test_plugin name source)
+  add_library(quadcrl_test_plugin_${name} MODULE ${source})
+  target_include_directories(quadcrl_test_plugin_${name} PRIVATE ${PROJECT_SOURCE_DIR})
+  set_target_properties(quadcrl_test_plugin_${name} PROPERTIES PREFIX "lib")
+  add_dependencies(sim_test quadcrl_test_plugin_${name})
+endfunction()
+foreach(plugin no_factory wrong_abi checks_arguments)
+  quadcrl_test_plugin(${plugin} sim/plugins/${plugin}.cpp)
 endforeach()
-add_dependencies(sim_test quadcrl_point_mass quadcrl_test_plugin_no_factory quadcrl_test_plugin_wrong_abi)
+quadcrl_test_plugin(old_string_abi ${PROJECT_SOURCE_DIR}/examples/plugin/point_mass.cpp)
+target_compile_definitions(quadcrl_test_plugin_old_string_abi PRIVATE _GLIBCXX_USE_CXX11_ABI=0)
+add_dependencies(sim_test quadcrl_point_mass)
 
 set(QUADCRL_TEST_LIBS quadcrl_policy quadcrl_soiam)
 quadcrl_test(policy_test

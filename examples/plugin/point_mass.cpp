@@ -1,7 +1,8 @@
 // An example environment plugin (sim/plugins/env_plugin.hpp): a point mass on a line, pushed by a
 // force, to be brought to the origin and held there.
 //   observation: position x (m), velocity v (m/s)
-//   action:      force in [−1, 1] N on 1 kg, clipped
+//   action:      force in [−1, 1] N on 1 kg, clipped (bounds [−1, 1]: the policy's actions
+//                arrive unscaled; see sim/env.hpp on action scaling)
 //   reward:      −(x² + 0.1 v² + 0.01 a²) per 0.05-s step; −100 and the end when |x| > 5 m
 //   episodes:    200 steps from x uniform in ±2 m
 // Build it like examples/plugin/CMakeLists.txt does, then

@@ -29,6 +29,27 @@ Function symbol(void* handle, const char* name, const std::filesystem::path& lib
   return reinterpret_cast<Function>(address);
 }
 
+std::string string_abi_name(int code) {
+  switch (code) {
+    case 1: return "the new std::string ABI (_GLIBCXX_USE_CXX11_ABI=1)";
+    case 2: return "the old std::string ABI (_GLIBCXX_USE_CXX11_ABI=0)";
+    case 3: return "libc++'s std::string";
+    default: return "an unknown std::string";
+  }
+}
+
+// The plugin's QUADCRL_ENV_PLUGIN_ABI against ours: the version first (an older handshake
+// may not carry a string ABI at all), then the std::string.
+void check_handshake(int abi, const std::filesystem::path& library) {
+  const int version = abi & 0xffff, string_abi = abi >> 16;
+  if (version != QUADCRL_ENV_PLUGIN_VERSION)
+    refuse(library, "was built for plugin ABI version " + std::to_string(version) + ", this quadcrl speaks version " +
+                        std::to_string(QUADCRL_ENV_PLUGIN_VERSION) + "; rebuild it against sim/plugins/env_plugin.hpp");
+  if (string_abi != QUADCRL_ENV_PLUGIN_STRING_ABI)
+    refuse(library, "was built with " + string_abi_name(string_abi) + ", this quadcrl with " +
+                        string_abi_name(QUADCRL_ENV_PLUGIN_STRING_ABI) + "; rebuild it with the same compiler settings");
+}
+
 // The libraries stay loaded for the life of the process: their environments' code lives there.
 const Plugin& load(const std::filesystem::path& library) {
   static std::map<std::filesystem::path, Plugin> loaded;
@@ -36,10 +57,7 @@ const Plugin& load(const std::filesystem::path& library) {
   if (const auto it = loaded.find(absolute); it != loaded.end()) return it->second;
   void* handle = ::dlopen(absolute.c_str(), RTLD_NOW | RTLD_LOCAL);
   if (!handle) refuse(absolute, std::string("cannot be loaded: ") + ::dlerror());
-  const int abi = symbol<AbiFunction>(handle, "quadcrl_env_plugin_abi", absolute)();
-  if (abi != QUADCRL_ENV_PLUGIN_ABI)
-    refuse(absolute, "was built for plugin ABI version " + std::to_string(abi) + ", this quadcrl speaks version " +
-                         std::to_string(QUADCRL_ENV_PLUGIN_ABI) + "; rebuild it against sim/plugins/env_plugin.hpp");
+  check_handshake(symbol<AbiFunction>(handle, "quadcrl_env_plugin_abi", absolute)(), absolute);
   const Plugin p{symbol<CreateFunction>(handle, "quadcrl_create_env", absolute),
                  symbol<DestroyFunction>(handle, "quadcrl_destroy_env", absolute)};
   return loaded.emplace(absolute, p).first->second;

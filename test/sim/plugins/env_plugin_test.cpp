@@ -1,5 +1,6 @@
-// Environment plugins: the example loads and steps through make_env; libraries without the
-// factory, of another ABI version, or missing are refused with a message naming the problem.
+// Environment plugins: the example loads and steps through make_env, and so does a plugin
+// that calls check_step_arguments; libraries without the factory, of another ABI version,
+// built with another std::string, or missing are refused with a message naming the problem.
 #include <cmath>
 #include <stdexcept>
 #include <string>
@@ -50,11 +51,24 @@ TEST(EnvPlugin, BrokenLibrariesAreRefusedNamingTheProblem) {
   const std::string no_factory = refusal(kPlugins + "libquadcrl_test_plugin_no_factory.so");
   EXPECT_NE(no_factory.find("does not export quadcrl_create_env"), std::string::npos) << no_factory;
   const std::string wrong_abi = refusal(kPlugins + "libquadcrl_test_plugin_wrong_abi.so");
-  EXPECT_NE(wrong_abi.find("ABI version 999"), std::string::npos) << wrong_abi;
-  EXPECT_NE(wrong_abi.find("version 1"), std::string::npos) << wrong_abi;
+  EXPECT_NE(wrong_abi.find("ABI version 1000"), std::string::npos) << wrong_abi;
+  EXPECT_NE(wrong_abi.find("speaks version 2"), std::string::npos) << wrong_abi;
+  const std::string old_string = refusal(kPlugins + "libquadcrl_test_plugin_old_string_abi.so");
+  EXPECT_NE(old_string.find("built with the old std::string ABI (_GLIBCXX_USE_CXX11_ABI=0)"), std::string::npos)
+      << old_string;
   const std::string missing = refusal(kPlugins + "libnothing.so");
   EXPECT_NE(missing.find("cannot be loaded"), std::string::npos) << missing;
   EXPECT_FALSE(is_task("plugin:"));
+}
+
+TEST(EnvPlugin, APluginMayCheckItsArgumentsWithTheHeadersHelper) {
+  const auto env = make_plugin_env(kPlugins + "libquadcrl_test_plugin_checks_arguments.so");
+  std::vector<double> obs(1);
+  env->reset(0, obs);
+  const double push[1] = {0.5};
+  env->step(push, obs);
+  env->step(push, obs);
+  EXPECT_EQ(obs[0], 1.0);
 }
 
 }  // namespace

@@ -1,0 +1,37 @@
+// A plugin that checks its step arguments with sim/env.hpp's check_step_arguments, as the
+// built-in environments do: it must load (the helper is in the header, so nothing of
+// quadcrl's has to be exported to it) and run.
+#include "sim/plugins/env_plugin.hpp"
+
+namespace {
+
+class Counter final : public quadcrl::sim::Env {
+ public:
+  Counter() {
+    spec_.name = "counter";
+    spec_.observation_size = 1;
+    spec_.action_size = 1;
+    spec_.action_low = {-1.0};
+    spec_.action_high = {1.0};
+    spec_.control_period_s = 1.0;
+    spec_.max_episode_steps = 10;
+  }
+
+  const quadcrl::sim::EnvSpec& spec() const override { return spec_; }
+  void reset(std::uint64_t, std::span<double> observation) override { observation[0] = total_ = 0; }
+  quadcrl::sim::StepResult step(std::span<const double> action, std::span<double> observation) override {
+    quadcrl::sim::check_step_arguments(spec_, action, observation);
+    observation[0] = total_ += action[0];
+    return {};
+  }
+
+ private:
+  quadcrl::sim::EnvSpec spec_;
+  double total_ = 0;
+};
+
+}  // namespace
+
+QUADCRL_ENV_PLUGIN_EXPORT int quadcrl_env_plugin_abi() { return QUADCRL_ENV_PLUGIN_ABI; }
+QUADCRL_ENV_PLUGIN_EXPORT quadcrl::sim::Env* quadcrl_create_env(const char*) { return new Counter(); }
+QUADCRL_ENV_PLUGIN_EXPORT void quadcrl_destroy_env(quadcrl::sim::Env* env) { delete env; }
