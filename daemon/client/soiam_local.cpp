@@ -27,10 +27,8 @@ policy::soiam::DataPool load_or_create_pool(const std::filesystem::path& memory,
 
 void print_pool_sizes(const policy::soiam::DataPool& pool) {
   for (const auto& [name, memory] : pool.memories()) {
-    int clusters = 0;
-    memory.network().clusters(clusters);
     std::printf("  %-8s %7d nodes %8lld edges %6d clusters %10lld inputs\n", name.c_str(), memory.network().size(),
-                static_cast<long long>(memory.network().edge_count()), clusters,
+                static_cast<long long>(memory.network().edge_count()), memory.network().cluster_count(),
                 static_cast<long long>(memory.network().inputs_seen()));
   }
 }

@@ -166,9 +166,8 @@ json SoiamServer::stats() const {
   json networks = json::object();
   for (const auto& [name, memory] : pool_->memories()) {
     const policy::soiam::Soinn& net = memory.network();
-    int clusters = 0;
-    net.clusters(clusters);
-    networks[name] = {{"nodes", net.size()}, {"edges", net.edge_count()}, {"clusters", clusters}, {"inputs", net.inputs_seen()}};
+    networks[name] = {{"nodes", net.size()}, {"edges", net.edge_count()}, {"clusters", net.cluster_count()},
+                      {"inputs", net.inputs_seen()}};
   }
   return {{"mode", to_string(mode_)},
           {"networks", std::move(networks)},

@@ -225,9 +225,20 @@ void Soinn::add_edge(int a, int b, int age) {
   find_edge(edges_[b], a)->age = age;
 }
 
-std::vector<int> Soinn::clusters(int& count) const {
-  std::vector<int> label(wins_.size(), -1);
-  count = 0;
+int Soinn::cluster_count() const {
+  std::vector<int> label;
+  return label_clusters(label);
+}
+
+std::vector<int> Soinn::cluster_labels() const {
+  std::vector<int> label;
+  label_clusters(label);
+  return label;
+}
+
+int Soinn::label_clusters(std::vector<int>& label) const {
+  label.assign(wins_.size(), -1);
+  int count = 0;
   std::vector<int> stack;
   for (int start = 0; start < size(); ++start) {
     if (label[start] >= 0) continue;
@@ -244,7 +255,7 @@ std::vector<int> Soinn::clusters(int& count) const {
     }
     ++count;
   }
-  return label;
+  return count;
 }
 
 }  // namespace quadcrl::policy::soiam

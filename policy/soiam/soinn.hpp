@@ -23,9 +23,18 @@
 
 namespace quadcrl::policy::soiam {
 
+// Built by name only — SoinnConfig{.lambda = 4000, .age_max = 750}, or field by field —
+// because the reference SOINN orders its parameters (λ, age, η) and a positional
+// SoinnConfig{4000, 750, 1} would silently swap λ and age_max. The leading tag makes any
+// positional initialisation a compile error; the fields follow the reference's order, as
+// designated initialisers must.
 struct SoinnConfig {
-  int age_max = 750;  // Λ_edge (thesis §3.3)
+  struct ByNameOnly {
+    explicit ByNameOnly() = default;
+  };
+  [[no_unique_address]] ByNameOnly by_name_only{};
   int lambda = 4000;  // λ
+  int age_max = 750;  // Λ_edge (thesis §3.3)
   int eta = 1;        // nodes with fewer neighbours than this are deleted every λ inputs
   void validate() const;  // throws std::invalid_argument
 };
@@ -62,8 +71,10 @@ class Soinn {
   float weight(int node, int k) const { return weights_[static_cast<std::size_t>(k) * capacity_ + node]; }
   double wins(int node) const { return wins_[node]; }
   const std::vector<Edge>& neighbours(int node) const { return edges_[node]; }
-  // Cluster label (0, 1, …) of every node: its connected component.
-  std::vector<int> clusters(int& count) const;
+  // The clusters: the connected components.
+  int cluster_count() const;
+  // The cluster (0 … cluster_count() − 1) of every node.
+  std::vector<int> cluster_labels() const;
 
   // For loading a saved network: appends a node or an edge as they were.
   int add_node(std::span<const float> w, double wins);
@@ -80,6 +91,7 @@ class Soinn {
   void delete_node(int node);
   void delete_sparse_nodes();
   void grow();
+  int label_clusters(std::vector<int>& label) const;  // returns the count
 
   int dimension_;
   SoinnConfig config_;

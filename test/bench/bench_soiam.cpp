@@ -77,7 +77,7 @@ BENCHMARK(BM_DataPoolRecall)->Arg(4000)->Unit(benchmark::kMicrosecond);
 // nodes, as a trained memory sees familiar data (some still become nodes: an input on top of
 // s1 can be farther from s2 than s2's own neighbourhood).
 void BM_SoiamLearn(benchmark::State& state) {
-  AssociativeMemory m({kKey, kValue, 0.5, 0.2}, {750, 4000, 1});
+  AssociativeMemory m({kKey, kValue, 0.5, 0.2}, {.lambda = 4000, .age_max = 750, .eta = 1});
   std::mt19937_64 rng(3);
   std::uniform_real_distribution<float> u(-1.0f, 1.0f), step(-0.05f, 0.05f);
   float key[kKey], value[kValue];

@@ -25,7 +25,7 @@ void pair_of(float e0, float e1, float e2, float out[3]) {
 }
 
 AssociativeMemory trained_memory(int pairs, std::uint64_t seed) {
-  AssociativeMemory m({3, 3, 0.5, 0.2}, {750, 4000, 1});
+  AssociativeMemory m({3, 3, 0.5, 0.2}, {.lambda = 4000, .age_max = 750, .eta = 1});
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<float> e(-2.0f, 2.0f), step(-0.05f, 0.05f);
   for (int n = 0; n < pairs; ++n) {
@@ -39,7 +39,7 @@ AssociativeMemory trained_memory(int pairs, std::uint64_t seed) {
 }
 
 TEST(AssociativeMemory, RecallsStoredPairsExactly) {
-  AssociativeMemory m({3, 3, 1.0, 1.0}, {750, 4000, 1});
+  AssociativeMemory m({3, 3, 1.0, 1.0}, {.lambda = 4000, .age_max = 750, .eta = 1});
   const float keys[3][3] = {{0, 0, 0}, {5, 5, 5}, {-5, 0, 5}};
   const float values[3][3] = {{0.1f, 0.2f, 0.3f}, {-1, -1, -1}, {0.5f, 0, -0.5f}};
   for (int k = 0; k < 3; ++k) m.learn(keys[k], values[k]);
@@ -89,7 +89,7 @@ TEST(AssociativeMemory, RefusesBadInput) {
   EXPECT_FALSE(m.recall(good, out));  // empty
   EXPECT_THROW(AssociativeMemory({0, 1, 1, 1}, {}), std::invalid_argument);
   EXPECT_THROW(AssociativeMemory({1, 1, 0, 1}, {}), std::invalid_argument);
-  EXPECT_THROW(AssociativeMemory({1, 1, 1, 1}, {0, 10, 1}), std::invalid_argument);
+  EXPECT_THROW(AssociativeMemory({1, 1, 1, 1}, {.lambda = 10, .age_max = 0, .eta = 1}), std::invalid_argument);
 }
 
 TEST(MemoryFile, RoundTripsEveryNodeAndEdge) {

@@ -6,11 +6,20 @@
 #include <cstdio>
 #include <numbers>
 #include <random>
+#include <type_traits>
 
 #include <gtest/gtest.h>
 
 namespace quadcrl::policy::soiam {
 namespace {
+
+// SoinnConfig is built by name only: SoinnConfig{4000, 750, 1} (λ, age as the reference
+// orders them) must not compile, nor must any other positional form.
+template <class... Values>
+concept PositionallyBuildable = requires(Values... v) { SoinnConfig{v...}; };
+static_assert(!PositionallyBuildable<int, int, int> && !PositionallyBuildable<int>);
+static_assert(!std::is_constructible_v<SoinnConfig, int, int, int>);  // C++20 SoinnConfig(4000, 750, 1)
+static_assert(SoinnConfig{.lambda = 4000, .age_max = 750}.eta == 1);
 
 void learn(Soinn& s, float x, float y) {
   const float v[2] = {x, y};
@@ -18,7 +27,7 @@ void learn(Soinn& s, float x, float y) {
 }
 
 TEST(Soinn, FirstTwoInputsBecomeNodesAndAFarInputANewNode) {
-  Soinn s(2, {100, 1000, 1});
+  Soinn s(2, {.lambda = 1000, .age_max = 100, .eta = 1});
   learn(s, 0, 0);
   learn(s, 1, 0);
   EXPECT_EQ(s.size(), 2);
@@ -30,7 +39,7 @@ TEST(Soinn, FirstTwoInputsBecomeNodesAndAFarInputANewNode) {
 }
 
 TEST(Soinn, ANearInputConnectsTheWinnersAndMovesThem) {
-  Soinn s(2, {100, 1000, 1});
+  Soinn s(2, {.lambda = 1000, .age_max = 100, .eta = 1});
   learn(s, 0, 0);
   learn(s, 1, 0);
   learn(s, 0.2f, 0);  // s1 = node 0 (0.2 < T = 1), s2 = node 1 (0.8 < T = 1)
@@ -44,7 +53,7 @@ TEST(Soinn, ANearInputConnectsTheWinnersAndMovesThem) {
 }
 
 TEST(Soinn, ThresholdOfAConnectedNodeIsItsFarthestNeighbour) {
-  Soinn s(2, {100, 1000, 1});
+  Soinn s(2, {.lambda = 1000, .age_max = 100, .eta = 1});
   learn(s, 0, 0);
   learn(s, 1, 0);
   learn(s, 0.5f, 0);  // connects 0 and 1
@@ -60,7 +69,7 @@ void learn1(Soinn& s, float v) {
 }
 
 TEST(Soinn, EdgesPastAgeMaxAreRemovedWithTheNodesTheyLeaveAlone) {
-  Soinn s(1, {2, 1000, 0});
+  Soinn s(1, {.lambda = 1000, .age_max = 2, .eta = 0});
   for (float v : {0.0f, 1.0f, 0.4f}) learn1(s, v);  // nodes at 0 and 1, edge 0–1 of age 1
   learn1(s, -1.0f);                                 // beyond node 0's threshold: node 2
   ASSERT_EQ(s.size(), 3);
@@ -74,7 +83,7 @@ TEST(Soinn, EdgesPastAgeMaxAreRemovedWithTheNodesTheyLeaveAlone) {
 }
 
 TEST(Soinn, EveryLambdaInputsSparseNodesAreDeletedWithoutCascade) {
-  Soinn lone(1, {100, 6, 1});
+  Soinn lone(1, {.lambda = 6, .age_max = 100, .eta = 1});
   for (float v : {0.0f, 1.0f, 0.5f, 10.0f, 20.0f}) learn1(lone, v);  // nodes 0, 1 (edge); 10 and 20 alone
   ASSERT_EQ(lone.size(), 4);
   learn1(lone, 0.6f);  // the 6th input: the sweep removes the two lone nodes
@@ -82,7 +91,7 @@ TEST(Soinn, EveryLambdaInputsSparseNodesAreDeletedWithoutCascade) {
   EXPECT_EQ(lone.edge_count(), 1);
 
   // A chain a–b–c with eta = 2: a and c (one neighbour) go; b, left with none, stays.
-  Soinn chain(1, {100, 1, 2});
+  Soinn chain(1, {.lambda = 1, .age_max = 100, .eta = 2});
   for (float v : {0.0f, 1.0f, 2.0f}) {
     const float w[1] = {v};
     chain.add_node(w, 1.0);
@@ -99,7 +108,7 @@ int large_clusters(std::uint64_t seed) {
   std::mt19937_64 rng(seed);
   std::normal_distribution<float> normal(0.0f, 0.08f);
   std::uniform_real_distribution<float> uniform(0.0f, 1.0f);
-  Soinn s(2, {100, 100, 2});
+  Soinn s(2, {.lambda = 100, .age_max = 100, .eta = 2});
   for (int n = 0; n < 30'000; ++n) {
     float x = 0, y = 0;
     const float pick = uniform(rng);
@@ -119,8 +128,8 @@ int large_clusters(std::uint64_t seed) {
     }
     learn(s, x, y);
   }
-  int count = 0;
-  const std::vector<int> label = s.clusters(count);
+  const int count = s.cluster_count();
+  const std::vector<int> label = s.cluster_labels();
   std::vector<int> members(count, 0);
   for (int l : label) ++members[l];
   int big = 0;
