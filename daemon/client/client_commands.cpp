@@ -48,7 +48,8 @@ void print_job_rows(const nlohmann::json& jobs) {
                 j.contains("error") ? ("  " + j["error"].get<std::string>()).c_str() : "");
 }
 
-workers::UpdateReport report_of(const nlohmann::json& event) {
+// The fields of a "progress" event that the progress bar shows.
+workers::UpdateReport report_from_progress_event(const nlohmann::json& event) {
   workers::UpdateReport r;
   r.counters.env_steps = event.value("env_steps", std::int64_t{0});
   r.counters.updates = event.value("updates", std::int64_t{0});
@@ -68,7 +69,7 @@ int watch_job(const ClientOptions& o) {
   while (event.value("event", "") != "end") {
     event = daemon.next();
     if (o.json) print_json(event);
-    else if (event["event"] == "progress") bar.update(report_of(event));
+    else if (event["event"] == "progress") bar.update(report_from_progress_event(event));
     else if (event["event"] == "interrupted") {
       bar.finish();
       std::fprintf(stderr, "quadcrl watch: %s was interrupted (the daemon is stopping); it resumes when it restarts\n",
