@@ -29,7 +29,7 @@ Rollout& RolloutCollector::collect(const policy::GaussianPolicy<float>& policy, 
 
   Eigen::MatrixXd obs(obs_size, n_envs);
   policy::Matrix<float> input(obs_size, n_envs);
-  std::vector<float> keep(n_envs, 0.0f), noise(act_size);
+  std::vector<float> continues(n_envs, 0.0f), noise(act_size);
   std::vector<double> env_action(act_size);
   std::vector<double> episode_return(n_envs, 0.0);
   std::vector<std::int64_t> episode_length(n_envs, 0);
@@ -37,7 +37,7 @@ Rollout& RolloutCollector::collect(const policy::GaussianPolicy<float>& policy, 
   auto start_episode = [&](int e) {
     const std::uint64_t episode_seed = seed_ + (static_cast<std::uint64_t>(e) << 32) + episodes_started_[e]++;
     envs_[e]->reset(episode_seed, {obs.col(e).data(), static_cast<std::size_t>(obs_size)});
-    keep[e] = 0.0f;
+    continues[e] = 0.0f;
     episode_return[e] = 0.0;
     episode_length[e] = 0;
   };
@@ -51,19 +51,19 @@ Rollout& RolloutCollector::collect(const policy::GaussianPolicy<float>& policy, 
   while (active_count > 0) {
     for (int e = 0; e < n_envs; ++e)
       normalizer.normalize({obs.col(e).data(), static_cast<std::size_t>(obs_size)}, {input.col(e).data(), static_cast<std::size_t>(obs_size)});
-    policy.evaluate(theta, input, 1, n_envs, keep, &state, cache);
+    policy.evaluate(theta, input, 1, n_envs, continues, &state, cache);
     policy.network().copy_final_state(cache.net, state);
     for (int e = 0; e < n_envs; ++e) {
       if (!active[e]) continue;
       Sequence& s = sequences_[e];
       s.observations.insert(s.observations.end(), input.col(e).data(), input.col(e).data() + obs_size);
       s.raw_observations.insert(s.raw_observations.end(), obs.col(e).data(), obs.col(e).data() + obs_size);
-      s.starts.push_back(keep[e] == 0.0f);
+      s.starts.push_back(continues[e] == 0.0f);
       for (int j = 0; j < act_size; ++j) noise[j] = cache.mean(j, e) + cache.sigma(j, e) * normal_(rng_);
       s.actions.insert(s.actions.end(), noise.begin(), noise.end());
       to_env_action(spec, noise.data(), env_action);
       const sim::StepResult r = envs_[e]->step(env_action, {obs.col(e).data(), static_cast<std::size_t>(obs_size)});
-      keep[e] = 1.0f;
+      continues[e] = 1.0f;
       s.rewards.push_back(static_cast<float>(r.reward));
       s.pads.push_back(0);
       s.ends.push_back(r.terminated ? policy::StepEnd::kTerminated
@@ -130,7 +130,7 @@ void RolloutCollector::pack(int obs_size, int act_size) {
   const Eigen::Index n = static_cast<Eigen::Index>(steps) * n_envs;
   b.observations.setZero(obs_size, n);
   b.actions.setZero(act_size, n);
-  b.keep.assign(n, 0.0f);
+  b.continues.assign(n, 0.0f);
   b.weights.assign(n, 0.0f);
   b.advantages.assign(n, 0.0f);
   rollout_.rewards.assign(n, 0.0f);
@@ -145,7 +145,7 @@ void RolloutCollector::pack(int obs_size, int act_size) {
       const Eigen::Index k = static_cast<Eigen::Index>(t) * n_envs + e;
       b.observations.col(k) = Eigen::Map<const Eigen::VectorXf>(s.observations.data() + t * obs_size, obs_size);
       b.actions.col(k) = Eigen::Map<const Eigen::VectorXf>(s.actions.data() + t * act_size, act_size);
-      b.keep[k] = s.starts[t] ? 0.0f : 1.0f;
+      b.continues[k] = s.starts[t] ? 0.0f : 1.0f;
       b.weights[k] = s.pads[t] ? 0.0f : 1.0f;
       rollout_.rewards[k] = s.rewards[t];
       rollout_.ends[k] = s.ends[t];

@@ -79,7 +79,7 @@ UpdateReport SerialTrainer::iterate() {
 
   // 3. Policy step, 4. value fit.
   report.trpo = policy::trpo_update(policy_, theta_, batch, config_.trpo, reducer_);
-  const policy::ValueBatch value_batch{batch.observations, batch.steps, batch.batch, batch.keep, batch.weights, targets};
+  const policy::ValueBatch value_batch{batch.observations, batch.steps, batch.batch, batch.continues, batch.weights, targets};
   report.value_loss = value_.fit(phi_, value_batch, config_.value_fit, reducer_).loss_after;
   normalizer_.update(rollout.raw_observations, reducer_);
   report.update_s = seconds_since(update_start);
@@ -113,7 +113,7 @@ std::vector<float> SerialTrainer::estimate_advantages(const Rollout& rollout, st
   const std::size_t n = b.weights.size();
   batch_advantages.assign(n, 0.0f);
   std::vector<float> values(n);
-  value_.predict(phi_.data(), b.observations, b.steps, b.batch, b.keep, values);
+  value_.predict(phi_.data(), b.observations, b.steps, b.batch, b.continues, values);
   std::vector<float> targets(n, 0.0f);
   std::vector<double> rewards, v, bootstrap, advantages, returns;
   std::vector<policy::StepEnd> ends;

@@ -69,8 +69,8 @@ void GaussianPolicy<S>::initialize(std::span<S> theta, std::uint64_t seed) const
 
 template <class S>
 void GaussianPolicy<S>::evaluate(const S* theta, const Matrix<S>& observations, int steps, int batch,
-                                 std::span<const S> keep, const RecurrentState<S>* initial, PolicyCache<S>& c) const {
-  net_.forward(theta, observations, steps, batch, keep, initial, c.net);
+                                 std::span<const S> continues, const RecurrentState<S>* initial, PolicyCache<S>& c) const {
+  net_.forward(theta, observations, steps, batch, continues, initial, c.net);
   const int a = spec_.action_size;
   c.mean = c.net.output.topRows(a);
   if (spec_.sigma_head == SigmaHead::kSoftplus) {

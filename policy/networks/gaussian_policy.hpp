@@ -56,7 +56,7 @@ class GaussianPolicy {
   void initialize(std::span<S> theta, std::uint64_t seed) const;
 
   // Mean and σ of every sample; the result is cache.mean, cache.sigma.
-  void evaluate(const S* theta, const Matrix<S>& observations, int steps, int batch, std::span<const S> keep,
+  void evaluate(const S* theta, const Matrix<S>& observations, int steps, int batch, std::span<const S> continues,
                 const RecurrentState<S>* initial, PolicyCache<S>& cache) const;
 
   // Surrogate L(θ) = Σ w·A·exp(log π(a) − log π_old(a)) / Σ w at the cached point, and its

@@ -115,16 +115,16 @@ void Network<S>::initialize(std::span<S> params, std::uint64_t seed, S head_scal
 }
 
 template <class S>
-void Network<S>::forward(const S* params, const Matrix<S>& input, int steps, int batch, std::span<const S> keep,
+void Network<S>::forward(const S* params, const Matrix<S>& input, int steps, int batch, std::span<const S> continues,
                          const RecurrentState<S>* initial, NetworkCache<S>& c) const {
   const std::int64_t n = static_cast<std::int64_t>(steps) * batch;
-  if (input.rows() != spec_.input_size || input.cols() != n || static_cast<std::int64_t>(keep.size()) != n)
-    throw std::invalid_argument("Network::forward: input or keep does not match input_size × steps·batch");
+  if (input.rows() != spec_.input_size || input.cols() != n || static_cast<std::int64_t>(continues.size()) != n)
+    throw std::invalid_argument("Network::forward: input or continues does not match input_size × steps·batch");
   const int h = spec_.trunk_size;
   c.steps = steps;
   c.batch = batch;
   c.input = input;
-  c.keep = Eigen::Map<const Eigen::Array<S, 1, Eigen::Dynamic>>(keep.data(), n);
+  c.continues = Eigen::Map<const Eigen::Array<S, 1, Eigen::Dynamic>>(continues.data(), n);
 
   affine(DenseView<S>(params + dense_offset_, spec_.hidden_size, spec_.input_size), c.input, c.hidden);
   c.hidden = c.hidden.array().tanh();
@@ -149,9 +149,9 @@ void Network<S>::forward(const S* params, const Matrix<S>& input, int steps, int
       c.initial.c.setZero(h, batch);
     }
     for (int t = 0; t < steps; ++t) {
-      const auto keep_t = c.keep.segment(static_cast<std::int64_t>(t) * batch, batch);
-      c.previous_h = (t == 0 ? c.initial.h : c.trunk_out.middleCols((t - 1) * batch, batch)).array().rowwise() * keep_t;
-      c.previous_c = (t == 0 ? c.initial.c : c.cell.middleCols((t - 1) * batch, batch)).array().rowwise() * keep_t;
+      const auto continues_t = c.continues.segment(static_cast<std::int64_t>(t) * batch, batch);
+      c.previous_h = (t == 0 ? c.initial.h : c.trunk_out.middleCols((t - 1) * batch, batch)).array().rowwise() * continues_t;
+      c.previous_c = (t == 0 ? c.initial.c : c.cell.middleCols((t - 1) * batch, batch)).array().rowwise() * continues_t;
       auto g = c.gates.middleCols(t * batch, batch);
       g.noalias() += wh * c.previous_h;
       g.topRows(2 * h) = g.topRows(2 * h).array().logistic();
@@ -189,9 +189,9 @@ void Network<S>::backward(const S* params, NetworkCache<S>& c, const Matrix<S>& 
     c.d_step_h.setZero(h, batch);
     c.d_step_c.setZero(h, batch);
     for (int t = c.steps - 1; t >= 0; --t) {
-      const auto keep_t = c.keep.segment(static_cast<std::int64_t>(t) * batch, batch);
-      c.previous_h = (t == 0 ? c.initial.h : c.trunk_out.middleCols((t - 1) * batch, batch)).array().rowwise() * keep_t;
-      c.previous_c = (t == 0 ? c.initial.c : c.cell.middleCols((t - 1) * batch, batch)).array().rowwise() * keep_t;
+      const auto continues_t = c.continues.segment(static_cast<std::int64_t>(t) * batch, batch);
+      c.previous_h = (t == 0 ? c.initial.h : c.trunk_out.middleCols((t - 1) * batch, batch)).array().rowwise() * continues_t;
+      c.previous_c = (t == 0 ? c.initial.c : c.cell.middleCols((t - 1) * batch, batch)).array().rowwise() * continues_t;
       const auto g = c.gates.middleCols(t * batch, batch).array();
       const auto i = g.topRows(h), f = g.middleRows(h, h), gg = g.middleRows(2 * h, h), o = g.bottomRows(h);
       const auto ct = c.cell_tanh.middleCols(t * batch, batch).array();
@@ -208,9 +208,9 @@ void Network<S>::backward(const S* params, NetworkCache<S>& c, const Matrix<S>& 
       const bool cut = truncation_steps > 0 && t % truncation_steps == 0;
       if (t > 0 && !cut) {
         // Through the masked previous state: the reset at an episode start blocks the gradient.
-        c.d_step_c = (c.d_step_c.array() * f).rowwise() * keep_t;
+        c.d_step_c = (c.d_step_c.array() * f).rowwise() * continues_t;
         c.d_step_h.noalias() = wh.transpose() * d_gates_t;
-        c.d_step_h.array().rowwise() *= keep_t;
+        c.d_step_h.array().rowwise() *= continues_t;
       } else {
         c.d_step_h.setZero();
         c.d_step_c.setZero();
@@ -251,11 +251,11 @@ void Network<S>::jvp(const S* params, NetworkCache<S>& c, const S* tangent, Matr
     c.d_step_h.setZero(h, batch);  // tangent of the previous h, c (the initial state is constant)
     c.d_step_c.setZero(h, batch);
     for (int t = 0; t < c.steps; ++t) {
-      const auto keep_t = c.keep.segment(static_cast<std::int64_t>(t) * batch, batch);
-      c.previous_h = (t == 0 ? c.initial.h : c.trunk_out.middleCols((t - 1) * batch, batch)).array().rowwise() * keep_t;
-      c.previous_c = (t == 0 ? c.initial.c : c.cell.middleCols((t - 1) * batch, batch)).array().rowwise() * keep_t;
-      c.d_step_h.array().rowwise() *= keep_t;
-      c.d_step_c.array().rowwise() *= keep_t;
+      const auto continues_t = c.continues.segment(static_cast<std::int64_t>(t) * batch, batch);
+      c.previous_h = (t == 0 ? c.initial.h : c.trunk_out.middleCols((t - 1) * batch, batch)).array().rowwise() * continues_t;
+      c.previous_c = (t == 0 ? c.initial.c : c.cell.middleCols((t - 1) * batch, batch)).array().rowwise() * continues_t;
+      c.d_step_h.array().rowwise() *= continues_t;
+      c.d_step_c.array().rowwise() *= continues_t;
       auto dz = c.d_gates.middleCols(t * batch, batch);
       dz.noalias() += twh * c.previous_h;
       dz.noalias() += wh * c.d_step_h;

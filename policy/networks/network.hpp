@@ -3,7 +3,7 @@
 // (Jacobian-vector product) derivatives.
 //
 // Data layout: time-major packing of B sequences of T steps into matrices with one column
-// per sample, column t·B + b for step t of sequence b. `keep[t·B + b]` is 0 where sequence b
+// per sample, column t·B + b for step t of sequence b. `continues[t·B + b]` is 0 where sequence b
 // starts a new episode at step t (the recurrent state is reset to zero there) and 1 where it
 // carries on. Padding is not the network's concern: losses weight it to zero.
 //
@@ -59,7 +59,7 @@ template <class S>
 struct NetworkCache {
   int steps = 0, batch = 0;
   Matrix<S> input;                  // input_size × N (a copy: the caller's buffer may change)
-  Eigen::Array<S, 1, Eigen::Dynamic> keep;  // 1 × N
+  Eigen::Array<S, 1, Eigen::Dynamic> continues;  // 1 × N
   Matrix<S> hidden;                 // dense layer output, hidden_size × N
   Matrix<S> gates;                  // LSTM i, f, g, o after their nonlinearities, 4H × N
   Matrix<S> cell, cell_tanh;        // LSTM, H × N
@@ -84,7 +84,7 @@ class Network {
 
   // Evaluates `input` (input_size × steps·batch); the result is cache.output. `initial`
   // may be null (zero state). Keeps everything backward() and jvp() need.
-  void forward(const S* params, const Matrix<S>& input, int steps, int batch, std::span<const S> keep,
+  void forward(const S* params, const Matrix<S>& input, int steps, int batch, std::span<const S> continues,
                const RecurrentState<S>* initial, NetworkCache<S>& cache) const;
 
   // Adds (∂L/∂θ)ᵀ to `gradient` for d_output = ∂L/∂output (output_size × N), back through

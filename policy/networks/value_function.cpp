@@ -20,15 +20,15 @@ ValueFunction::ValueFunction(const NetworkSpec& spec) : net_(spec) {
 void ValueFunction::initialize(std::span<float> phi, std::uint64_t seed) const { net_.initialize(phi, seed, 1.0f); }
 
 void ValueFunction::predict(const float* phi, const Matrix<float>& observations, int steps, int batch,
-                            std::span<const float> keep, std::span<float> values) const {
+                            std::span<const float> continues, std::span<float> values) const {
   NetworkCache<float> cache;
-  net_.forward(phi, observations, steps, batch, keep, nullptr, cache);
+  net_.forward(phi, observations, steps, batch, continues, nullptr, cache);
   Eigen::Map<Matrix<float>>(values.data(), 1, cache.output.cols()) = cache.output;
 }
 
 double ValueFunction::loss_gradient(const float* phi, const ValueBatch& b, NetworkCache<float>& cache, float* gradient,
                                     int truncation_steps) const {
-  net_.forward(phi, b.observations, b.steps, b.batch, b.keep, nullptr, cache);
+  net_.forward(phi, b.observations, b.steps, b.batch, b.continues, nullptr, cache);
   const Eigen::Index n = cache.output.cols();
   const Eigen::Map<const Eigen::RowVectorXf> w(b.weights.data(), n), target(b.targets.data(), n);
   const double total = w.sum();

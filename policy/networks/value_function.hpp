@@ -14,7 +14,7 @@ namespace quadcrl::policy {
 struct ValueBatch {
   Matrix<float> observations;
   int steps = 0, batch = 0;
-  std::vector<float> keep, weights, targets;
+  std::vector<float> continues, weights, targets;
 };
 
 struct ValueFitConfig {
@@ -38,7 +38,7 @@ class ValueFunction {
   void initialize(std::span<float> phi, std::uint64_t seed) const;
 
   // V for every sample of the batch, into `values` (steps·batch values).
-  void predict(const float* phi, const Matrix<float>& observations, int steps, int batch, std::span<const float> keep,
+  void predict(const float* phi, const Matrix<float>& observations, int steps, int batch, std::span<const float> continues,
                std::span<float> values) const;
 
   // Weighted mean squared error and its gradient (overwritten).

@@ -23,7 +23,7 @@ struct SurrogateAndKl {
 SurrogateAndKl evaluate_step(const GaussianPolicy<float>& policy, const float* theta, const PolicyBatch& b,
                              const PolicyCache<float>& old, std::span<const float> old_log_prob, PolicyCache<float>& c,
                              Reducer* reducer) {
-  policy.evaluate(theta, b.observations, b.steps, b.batch, b.keep, nullptr, c);
+  policy.evaluate(theta, b.observations, b.steps, b.batch, b.continues, nullptr, c);
   const auto n = static_cast<std::size_t>(b.observations.cols());
   std::vector<float> log_prob(n), kl(n);
   gaussian_log_prob<float>(c.mean, c.sigma, b.actions, log_prob);
@@ -72,7 +72,7 @@ PolicyBatch every_kth_sequence(const PolicyBatch& b, int k) {
       const Eigen::Index from = static_cast<Eigen::Index>(t) * b.batch + columns[j];
       out.observations.col(t * out.batch + j) = b.observations.col(from);
       out.actions.col(t * out.batch + j) = b.actions.col(from);
-      out.keep.push_back(b.keep[from]);
+      out.continues.push_back(b.continues[from]);
       out.weights.push_back(b.weights[from]);
       out.advantages.push_back(b.advantages[from]);
     }
@@ -87,7 +87,7 @@ TrpoStats trpo_update(const GaussianPolicy<float>& policy, std::span<float> thet
   auto start = Clock::now();
 
   PolicyCache<float> old;
-  policy.evaluate(theta.data(), b.observations, b.steps, b.batch, b.keep, nullptr, old);
+  policy.evaluate(theta.data(), b.observations, b.steps, b.batch, b.continues, nullptr, old);
   std::vector<float> old_log_prob(b.observations.cols());
   gaussian_log_prob<float>(old.mean, old.sigma, b.actions, old_log_prob);
   const double weight = total_weight(b.weights);
@@ -107,7 +107,7 @@ TrpoStats trpo_update(const GaussianPolicy<float>& policy, std::span<float> thet
   if (config.fisher_subsample > 1) subsample = every_kth_sequence(b, config.fisher_subsample);
   const PolicyBatch& fisher_batch = subsample ? *subsample : b;
   PolicyCache<float> fisher_cache;
-  policy.evaluate(theta.data(), fisher_batch.observations, fisher_batch.steps, fisher_batch.batch, fisher_batch.keep,
+  policy.evaluate(theta.data(), fisher_batch.observations, fisher_batch.steps, fisher_batch.batch, fisher_batch.continues,
                   nullptr, fisher_cache);
   const double fisher_weight = total_weight(fisher_batch.weights);
   Vector<float> v32(n_params), fv32(n_params);

@@ -34,7 +34,7 @@ struct PolicyBatch {
   Matrix<float> observations;  // observation_size × steps·batch
   Matrix<float> actions;       // action_size × steps·batch (as sampled, before clipping)
   int steps = 0, batch = 0;
-  std::vector<float> keep;        // 0 at episode starts
+  std::vector<float> continues;   // 0 at episode starts, 1 where the episode goes on
   std::vector<float> weights;     // 1 for real steps, 0 for padding
   std::vector<float> advantages;  // normalised
 };

@@ -32,12 +32,12 @@ void BM_PolicyStep(benchmark::State& state) {
   std::vector<float> theta(p.parameter_count());
   p.initialize(theta, 1);
   const policy::Matrix<float> obs = policy::Matrix<float>::Random(8, batch);
-  const std::vector<float> keep(batch, 1.0f);
+  const std::vector<float> continues(batch, 1.0f);
   policy::RecurrentState<float> s{policy::Matrix<float>::Zero(spec.trunk_size, batch),
                                   policy::Matrix<float>::Zero(spec.trunk_size, batch)};
   policy::PolicyCache<float> cache;
   for (auto _ : state) {
-    p.evaluate(theta.data(), obs, 1, batch, keep, &s, cache);
+    p.evaluate(theta.data(), obs, 1, batch, continues, &s, cache);
     p.network().copy_final_state(cache.net, s);
     benchmark::DoNotOptimize(cache.mean.data());
   }
@@ -58,7 +58,7 @@ policy::PolicyBatch synthetic_batch() {
   b.observations = policy::Matrix<float>::NullaryExpr(8, n, [&] { return normal(rng); });
   b.actions = policy::Matrix<float>::NullaryExpr(2, n, [&] { return normal(rng); });
   for (int k = 0; k < n; ++k) {
-    b.keep.push_back(k < b.batch ? 0.0f : 1.0f);
+    b.continues.push_back(k < b.batch ? 0.0f : 1.0f);
     b.weights.push_back(1.0f);
     b.advantages.push_back(normal(rng));
   }
@@ -93,7 +93,7 @@ void BM_ValueFit(benchmark::State& state) {
   policy::ValueFunction value(workers::value_spec_for(spec));
   std::vector<float> phi(value.parameter_count());
   const policy::PolicyBatch b = synthetic_batch();
-  policy::ValueBatch vb{b.observations, b.steps, b.batch, b.keep, b.weights, b.advantages};
+  policy::ValueBatch vb{b.observations, b.steps, b.batch, b.continues, b.weights, b.advantages};
   const policy::ValueFitConfig config{static_cast<int>(state.range(1)), 0.0};
   for (auto _ : state) {
     value.initialize(phi, 1);

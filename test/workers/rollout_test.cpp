@@ -33,7 +33,7 @@ TEST(Rollout, PacksWholeEpisodesWithBootstrapSamplesAfterTruncation) {
         continue;
       }
       ++real;
-      EXPECT_EQ(b.keep[k] == 0.0f, expect_start) << "env " << e << " step " << t;
+      EXPECT_EQ(b.continues[k] == 0.0f, expect_start) << "env " << e << " step " << t;
       starts += expect_start;
       expect_start = r.ends[k] != policy::StepEnd::kNone;
       if (r.ends[k] == policy::StepEnd::kTruncated) {

@@ -31,7 +31,7 @@ PolicyBatch ragged_batch() {
   b.actions = Matrix<float>::NullaryExpr(kActions, n, [&] { return normal(rng); });
   for (int t = 0; t < kSteps; ++t)
     for (int j = 0; j < kSequences; ++j) {
-      b.keep.push_back(t == 0 || t == j % 4 + 5 ? 0.0f : 1.0f);
+      b.continues.push_back(t == 0 || t == j % 4 + 5 ? 0.0f : 1.0f);
       b.weights.push_back(t < kSteps - j ? 1.0f : 0.0f);
       const int k = t * kSequences + j;
       b.advantages.push_back(b.actions(0, k) - 0.5f * b.actions(1, k) + 0.3f * b.observations(0, k));
@@ -51,7 +51,7 @@ PolicyBatch sequences(const PolicyBatch& b, int first, int count) {
       const int from = t * b.batch + first + j, to = t * count + j;
       out.observations.col(to) = b.observations.col(from);
       out.actions.col(to) = b.actions.col(from);
-      out.keep.push_back(b.keep[from]);
+      out.continues.push_back(b.continues[from]);
       out.weights.push_back(b.weights[from]);
       out.advantages.push_back(b.advantages[from]);
     }
@@ -112,7 +112,7 @@ TEST(SyncUpdate, ValueFitEqualsTheSerialFit) {
   config.max_iterations = 5;
   auto fit = [&](const PolicyBatch& part, Reducer* reducer) {
     std::vector<float> phi = phi0;
-    const ValueBatch vb{part.observations, part.steps, part.batch, part.keep, part.weights, part.advantages};
+    const ValueBatch vb{part.observations, part.steps, part.batch, part.continues, part.weights, part.advantages};
     value.fit(phi, vb, config, reducer);
     return phi;
   };

@@ -14,7 +14,7 @@ struct Batch {
   PolicySpec spec;
   int steps = 12, batch = 3;
   Matrix<double> obs, actions;
-  std::vector<double> keep, advantages, weights, old_log_prob;
+  std::vector<double> continues, advantages, weights, old_log_prob;
   Vector<double> theta;
 };
 
@@ -27,7 +27,7 @@ Batch make_batch(SigmaHead head, Trunk trunk, std::uint64_t seed) {
   b.obs = Matrix<double>::NullaryExpr(4, n, [&] { return normal(rng); });
   b.actions = Matrix<double>::NullaryExpr(2, n, [&] { return normal(rng); });
   for (int k = 0; k < n; ++k) {
-    b.keep.push_back(k < b.batch || k % 7 == 0 ? 0.0 : 1.0);
+    b.continues.push_back(k < b.batch || k % 7 == 0 ? 0.0 : 1.0);
     b.advantages.push_back(normal(rng));
     b.weights.push_back(k % 5 == 4 ? 0.0 : 1.0);  // some padding
     b.old_log_prob.push_back(-2.0 + 0.3 * normal(rng));
@@ -41,7 +41,7 @@ Batch make_batch(SigmaHead head, Trunk trunk, std::uint64_t seed) {
 
 double surrogate(const GaussianPolicy<double>& policy, const Batch& b, const Vector<double>& theta) {
   PolicyCache<double> c;
-  policy.evaluate(theta.data(), b.obs, b.steps, b.batch, b.keep, nullptr, c);
+  policy.evaluate(theta.data(), b.obs, b.steps, b.batch, b.continues, nullptr, c);
   std::vector<double> lp(b.obs.cols());
   gaussian_log_prob<double>(c.mean, c.sigma, b.actions, lp);
   double num = 0, den = 0;
@@ -59,7 +59,7 @@ TEST_P(PolicyDerivatives, SurrogateGradientMatchesFiniteDifferences) {
   const Batch b = make_batch(std::get<0>(GetParam()), std::get<1>(GetParam()), 21);
   GaussianPolicy<double> policy(b.spec);
   PolicyCache<double> c;
-  policy.evaluate(b.theta.data(), b.obs, b.steps, b.batch, b.keep, nullptr, c);
+  policy.evaluate(b.theta.data(), b.obs, b.steps, b.batch, b.continues, nullptr, c);
   Vector<double> g = Vector<double>::Zero(policy.parameter_count());
   const double value = policy.surrogate_gradient(b.theta.data(), c, b.actions, b.advantages, b.weights, b.old_log_prob, g.data());
   EXPECT_NEAR(value, surrogate(policy, b, b.theta), 1e-12);
@@ -77,7 +77,7 @@ TEST_P(PolicyDerivatives, FisherVectorProductIsTheHessianOfKl) {
   const Batch b = make_batch(std::get<0>(GetParam()), std::get<1>(GetParam()), 22);
   GaussianPolicy<double> policy(b.spec);
   PolicyCache<double> at_old;
-  policy.evaluate(b.theta.data(), b.obs, b.steps, b.batch, b.keep, nullptr, at_old);
+  policy.evaluate(b.theta.data(), b.obs, b.steps, b.batch, b.continues, nullptr, at_old);
   const Matrix<double> old_mean = at_old.mean, old_sigma = at_old.sigma;
 
   std::mt19937_64 rng(3);
@@ -88,7 +88,7 @@ TEST_P(PolicyDerivatives, FisherVectorProductIsTheHessianOfKl) {
 
   auto kl_grad = [&](const Vector<double>& theta) {
     PolicyCache<double> c;
-    policy.evaluate(theta.data(), b.obs, b.steps, b.batch, b.keep, nullptr, c);
+    policy.evaluate(theta.data(), b.obs, b.steps, b.batch, b.continues, nullptr, c);
     Vector<double> g = Vector<double>::Zero(policy.parameter_count());
     policy.kl_gradient(theta.data(), c, old_mean, old_sigma, b.weights, g.data());
     return g;
@@ -103,7 +103,7 @@ TEST_P(PolicyDerivatives, FisherIsSymmetricPositiveSemidefinite) {
   const Batch b = make_batch(std::get<0>(GetParam()), std::get<1>(GetParam()), 23);
   GaussianPolicy<double> policy(b.spec);
   PolicyCache<double> c;
-  policy.evaluate(b.theta.data(), b.obs, b.steps, b.batch, b.keep, nullptr, c);
+  policy.evaluate(b.theta.data(), b.obs, b.steps, b.batch, b.continues, nullptr, c);
   std::mt19937_64 rng(4);
   std::normal_distribution<double> normal;
   for (int trial = 0; trial < 5; ++trial) {
@@ -147,8 +147,8 @@ TEST(Policy, InitialSigmaAndSmallMean) {
     policy.initialize(theta, 1);
     PolicyCache<float> c;
     const Matrix<float> obs = Matrix<float>::Random(8, 10);
-    const std::vector<float> keep(10, 1.0f);
-    policy.evaluate(theta.data(), obs, 10, 1, keep, nullptr, c);
+    const std::vector<float> continues(10, 1.0f);
+    policy.evaluate(theta.data(), obs, 10, 1, continues, nullptr, c);
     EXPECT_NEAR(c.sigma.mean(), 0.5f, 0.02f);
     EXPECT_LT(c.mean.cwiseAbs().maxCoeff(), 0.1f);
   }

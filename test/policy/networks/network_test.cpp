@@ -12,7 +12,7 @@ struct Problem {
   NetworkSpec spec;
   int steps, batch;
   Matrix<double> input;
-  std::vector<double> keep;
+  std::vector<double> continues;
   Matrix<double> weights;  // L = Σ weights ⊙ output
   Vector<double> params;
   RecurrentState<double> initial;
@@ -28,10 +28,10 @@ Problem make_problem(Trunk trunk, int steps, int batch, std::uint64_t seed) {
   const int n = steps * batch;
   p.input = Matrix<double>::NullaryExpr(3, n, [&] { return normal(rng); });
   p.weights = Matrix<double>::NullaryExpr(2, n, [&] { return normal(rng); });
-  p.keep.assign(n, 1.0);
+  p.continues.assign(n, 1.0);
   for (int t = 0; t < steps; ++t)
     for (int b = 0; b < batch; ++b)
-      if (t == 0 || (t + 3 * b) % 9 == 0) p.keep[t * batch + b] = 0.0;  // episode starts, mid-sequence too
+      if (t == 0 || (t + 3 * b) % 9 == 0) p.continues[t * batch + b] = 0.0;  // episode starts, mid-sequence too
   Network<double> net(p.spec);
   p.params.resize(net.parameter_count());
   net.initialize({p.params.data(), static_cast<std::size_t>(p.params.size())}, seed, 1.0);
@@ -43,7 +43,7 @@ Problem make_problem(Trunk trunk, int steps, int batch, std::uint64_t seed) {
 
 double loss(const Network<double>& net, const Problem& p, const Vector<double>& params) {
   NetworkCache<double> cache;
-  net.forward(params.data(), p.input, p.steps, p.batch, p.keep, &p.initial, cache);
+  net.forward(params.data(), p.input, p.steps, p.batch, p.continues, &p.initial, cache);
   return (cache.output.array() * p.weights.array()).sum();
 }
 
@@ -55,7 +55,7 @@ Vector<double> random_direction(Eigen::Index n, std::uint64_t seed) {
 
 // J v at the problem's point; leaves the forward pass in `cache`.
 Matrix<double> jvp_at(const Network<double>& net, const Problem& p, const Vector<double>& v, NetworkCache<double>& cache) {
-  net.forward(p.params.data(), p.input, p.steps, p.batch, p.keep, &p.initial, cache);
+  net.forward(p.params.data(), p.input, p.steps, p.batch, p.continues, &p.initial, cache);
   Matrix<double> jv;
   net.jvp(p.params.data(), cache, v.data(), jv);
   return jv;
@@ -67,7 +67,7 @@ TEST_P(NetworkDerivatives, BackwardMatchesFiniteDifferencesThroughTwentyFourStep
   const Problem p = make_problem(GetParam(), 24, 3, 11);
   Network<double> net(p.spec);
   NetworkCache<double> cache;
-  net.forward(p.params.data(), p.input, p.steps, p.batch, p.keep, &p.initial, cache);
+  net.forward(p.params.data(), p.input, p.steps, p.batch, p.continues, &p.initial, cache);
   Vector<double> grad = Vector<double>::Zero(net.parameter_count());
   net.backward(p.params.data(), cache, p.weights, grad.data());
   const double eps = 1e-6;
@@ -92,8 +92,8 @@ TEST_P(NetworkDerivatives, JvpMatchesFiniteDifferences) {
   const double eps = 1e-6;
   NetworkCache<double> plus, minus;
   const Vector<double> pp = p.params + eps * v, pm = p.params - eps * v;
-  net.forward(pp.data(), p.input, p.steps, p.batch, p.keep, &p.initial, plus);
-  net.forward(pm.data(), p.input, p.steps, p.batch, p.keep, &p.initial, minus);
+  net.forward(pp.data(), p.input, p.steps, p.batch, p.continues, &p.initial, plus);
+  net.forward(pm.data(), p.input, p.steps, p.batch, p.continues, &p.initial, minus);
   const Matrix<double> fd = (plus.output - minus.output) / (2 * eps);
   EXPECT_LT((fd - jv).cwiseAbs().maxCoeff(), 1e-7 * std::max(1.0, fd.cwiseAbs().maxCoeff()));
 }
@@ -116,23 +116,23 @@ INSTANTIATE_TEST_SUITE_P(Trunks, NetworkDerivatives, ::testing::Values(Trunk::kL
 TEST(Lstm, EpisodeStartResetsTheState) {
   // Two sequences with the same inputs from the reset on; different histories before it.
   Problem p = make_problem(Trunk::kLstm, 10, 2, 14);
-  for (int t = 0; t < 10; ++t) p.keep[t * 2] = p.keep[t * 2 + 1] = (t == 0 || t == 4) ? 0.0 : 1.0;
+  for (int t = 0; t < 10; ++t) p.continues[t * 2] = p.continues[t * 2 + 1] = (t == 0 || t == 4) ? 0.0 : 1.0;
   for (int t = 4; t < 10; ++t) p.input.col(t * 2 + 1) = p.input.col(t * 2);
   Network<double> net(p.spec);
   NetworkCache<double> cache;
-  net.forward(p.params.data(), p.input, p.steps, p.batch, p.keep, nullptr, cache);
+  net.forward(p.params.data(), p.input, p.steps, p.batch, p.continues, nullptr, cache);
   EXPECT_NE(cache.output.col(3 * 2), cache.output.col(3 * 2 + 1));
   for (int t = 4; t < 10; ++t) EXPECT_EQ(cache.output.col(t * 2), cache.output.col(t * 2 + 1)) << t;
 }
 
 TEST(Lstm, TruncatedBackpropagationDropsLongRangeGradient) {
   Problem p = make_problem(Trunk::kLstm, 12, 1, 15);
-  std::fill(p.keep.begin(), p.keep.end(), 1.0);
+  std::fill(p.continues.begin(), p.continues.end(), 1.0);
   p.weights.setZero();
   p.weights.col(11).setOnes();  // loss on the last step only
   Network<double> net(p.spec);
   NetworkCache<double> cache;
-  net.forward(p.params.data(), p.input, p.steps, p.batch, p.keep, nullptr, cache);
+  net.forward(p.params.data(), p.input, p.steps, p.batch, p.continues, nullptr, cache);
   // Gradient of the input layer's weights: with truncation 4 only steps 8..11 contribute.
   Vector<double> full = Vector<double>::Zero(net.parameter_count()), truncated = full;
   net.backward(p.params.data(), cache, p.weights, full.data());
@@ -153,10 +153,10 @@ TEST(Network, FloatAgreesWithDouble) {
   Network<float> nf(p.spec);
   NetworkCache<double> cd;
   NetworkCache<float> cf;
-  nd.forward(p.params.data(), p.input, p.steps, p.batch, p.keep, nullptr, cd);
+  nd.forward(p.params.data(), p.input, p.steps, p.batch, p.continues, nullptr, cd);
   const Vector<float> pf = p.params.cast<float>();
-  const std::vector<float> keep(p.keep.begin(), p.keep.end());
-  nf.forward(pf.data(), p.input.cast<float>(), p.steps, p.batch, keep, nullptr, cf);
+  const std::vector<float> continues(p.continues.begin(), p.continues.end());
+  nf.forward(pf.data(), p.input.cast<float>(), p.steps, p.batch, continues, nullptr, cf);
   EXPECT_LT((cf.output.cast<double>() - cd.output).cwiseAbs().maxCoeff(), 1e-5);
 }
 

@@ -20,7 +20,7 @@ TEST(ValueFunction, LbfgsLowersTheLossOnAFixedBatch) {
     std::normal_distribution<float> normal;
     b.observations = Matrix<float>::NullaryExpr(2, 120, [&] { return normal(rng); });
     for (int k = 0; k < 120; ++k) {
-      b.keep.push_back(k < 4 ? 0.0f : 1.0f);
+      b.continues.push_back(k < 4 ? 0.0f : 1.0f);
       b.weights.push_back(1.0f);
       b.targets.push_back(5.0f * std::sin(b.observations(0, k)) - 20.0f);
     }

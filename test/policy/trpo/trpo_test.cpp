@@ -33,7 +33,7 @@ PolicyBatch make_batch(std::uint64_t seed) {
   b.observations = Matrix<float>::NullaryExpr(3, n, [&] { return normal(rng); });
   b.actions = Matrix<float>::NullaryExpr(1, n, [&] { return normal(rng); });
   for (int k = 0; k < n; ++k) {
-    b.keep.push_back(k < b.batch ? 0.0f : 1.0f);
+    b.continues.push_back(k < b.batch ? 0.0f : 1.0f);
     b.weights.push_back(1.0f);
     b.advantages.push_back(b.actions(0, k) > 0 ? 1.0f : -1.0f);  // reward positive actions
   }
