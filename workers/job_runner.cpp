@@ -42,7 +42,7 @@ policy::Checkpoint initial_state(const TrainerConfig& c, std::optional<policy::C
 }
 
 // The run loop: composes the pool, the metrics drain, the checkpointer and the evaluator,
-// and decides when to stop. Every step of a round returns at once (evaluations run in their
+// and decides when to stop. No step of a round waits for a child (evaluations run in their
 // own process), so a dead or silent worker is noticed within a round of ~20 ms.
 class Supervisor {
  public:

@@ -5,7 +5,7 @@
 // `quadcrl train --mode async|sync` and by the daemon's job processes.
 //
 // The supervision is split by duty, each part in its own file and driven from one loop
-// (a round every ~20 ms, none of whose steps waits):
+// (a round every ~20 ms; no step of it waits for a child process):
 //   workers/worker_pool.hpp          fork, reap, respawn (bounded) and kill on heartbeat loss
 //   workers/metrics_drain.hpp        the metrics ring into metrics.csv and progress reports
 //   workers/checkpointer.hpp         checkpoint.qcrl from consistent copies (shared_state.hpp)

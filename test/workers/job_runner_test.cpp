@@ -17,6 +17,8 @@
 
 #include <gtest/gtest.h>
 
+#include "test/csv_rows.hpp"
+
 namespace quadcrl::workers {
 namespace {
 
@@ -41,12 +43,7 @@ std::vector<pid_t> children() {
   return pids;
 }
 
-int eval_rows(const std::filesystem::path& dir) {
-  std::ifstream csv(dir / "eval.csv");
-  int lines = 0;
-  for (std::string line; std::getline(csv, line);) ++lines;
-  return std::max(lines - 1, 0);
-}
+int eval_rows(const std::filesystem::path& dir) { return quadcrl::testing::csv_rows(dir / "eval.csv"); }
 
 // Cart-pole with an untrained policy, an evaluation due after every update, and so many
 // evaluation episodes (each ends within some 10–50 steps) that one takes seconds.

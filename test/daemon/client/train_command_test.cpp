@@ -17,6 +17,7 @@
 #include <nlohmann/json.hpp>
 
 #include "policy/checkpoint.hpp"
+#include "test/csv_rows.hpp"
 #include "test/daemon/process_helpers.hpp"
 
 namespace {
@@ -137,12 +138,7 @@ pid_t start_quadcrl(const std::vector<std::string>& args, const std::filesystem:
   return pid;
 }
 
-int metrics_rows(const std::filesystem::path& dir) {
-  std::ifstream metrics(dir / "metrics.csv");
-  int lines = 0;
-  for (std::string line; std::getline(metrics, line);) ++lines;
-  return std::max(lines - 1, 0);
-}
+int metrics_rows(const std::filesystem::path& dir) { return quadcrl::testing::csv_rows(dir / "metrics.csv"); }
 
 bool wait_for_rows(const std::filesystem::path& dir, int rows) {
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);

@@ -7,16 +7,6 @@ namespace {
 
 class Counter final : public quadcrl::sim::Env {
  public:
-  Counter() {
-    spec_.name = "counter";
-    spec_.observation_size = 1;
-    spec_.action_size = 1;
-    spec_.action_low = {-1.0};
-    spec_.action_high = {1.0};
-    spec_.control_period_s = 1.0;
-    spec_.max_episode_steps = 10;
-  }
-
   const quadcrl::sim::EnvSpec& spec() const override { return spec_; }
   void reset(std::uint64_t, std::span<double> observation) override { observation[0] = total_ = 0; }
   quadcrl::sim::StepResult step(std::span<const double> action, std::span<double> observation) override {
@@ -26,7 +16,8 @@ class Counter final : public quadcrl::sim::Env {
   }
 
  private:
-  quadcrl::sim::EnvSpec spec_;
+  const quadcrl::sim::EnvSpec spec_{.name = "counter", .observation_size = 1, .action_size = 1, .action_low = {-1.0},
+                                    .action_high = {1.0}, .control_period_s = 1.0, .max_episode_steps = 10};
   double total_ = 0;
 };
 
