@@ -18,7 +18,7 @@ class Checkpointer {
   // `updates`: the count the job starts from.
   Checkpointer(std::filesystem::path path, int every, int keep, std::int64_t updates);
 
-  // When the schedule (`updates`: the newest drained count, −1: none) or `asked` calls for
+  // When the schedule (`updates`: the newest drained count) or `asked` calls for
   // one, saves what `snapshot` returns; nullopt (no consistent copy now) skips this one.
   // Throws std::system_error when the file cannot be written.
   void save_if_due(std::int64_t updates, bool asked, const std::function<std::optional<policy::Checkpoint>()>& snapshot);

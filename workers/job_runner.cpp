@@ -45,6 +45,8 @@ policy::Checkpoint initial_state(const TrainerConfig& c, std::optional<policy::C
 // and decides when to stop. No step of a round waits for a child (evaluations run in their
 // own process), so a dead or silent worker is noticed within a round of ~20 ms.
 class Supervisor {
+  using Clock = std::chrono::steady_clock;
+
  public:
   Supervisor(const WorkerJobConfig& config, policy::Checkpoint state, const std::filesystem::path& out_dir, const LogLine& log)
       : config_(config),
@@ -93,8 +95,6 @@ class Supervisor {
   }
 
  private:
-  using Clock = std::chrono::steady_clock;
-
   static shm::StoreLayout layout_for(const WorkerJobConfig& config, const policy::Checkpoint& state) {
     const auto theta = static_cast<std::int64_t>(state.theta.size()), phi = static_cast<std::int64_t>(state.phi.size());
     const int observations = state.policy.observation_size;

@@ -14,10 +14,10 @@ class UpdateSchedule {
   // `every` ≥ 1; `updates` is the count the job starts from (a resumed job continues).
   UpdateSchedule(int every, std::int64_t updates) : every_(every), next_(next_multiple(updates)) {}
 
-  // `updates`: the newest drained count, or −1 when nothing was drained.
+  // `updates`: the newest drained count (−1: never due).
   bool due(std::int64_t updates) const { return updates >= next_; }
-  // Done (or deliberately skipped) now: the next one is the next multiple after `updates`,
-  // or after the one that was due when `updates` is −1 (an out-of-turn checkpoint).
+  // Done (or deliberately skipped) now: the next one is the next multiple after `updates`;
+  // done before it was due (an out-of-turn checkpoint), the schedule stays as it was.
   void done(std::int64_t updates) { next_ = next_multiple(std::max(updates, next_ - 1)); }
 
  private:
