@@ -14,9 +14,13 @@ function(quadcrl_test name)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 TEST_FILTER "*Learning.*" PROPERTIES LABELS learning)
 endfunction()
 
-set(QUADCRL_TEST_LIBS quadcrl_sim)
+# Counts every heap allocation of the program it is linked into (allocation_counter.hpp).
+add_library(quadcrl_allocation_counter OBJECT allocation_counter.cpp)
+target_include_directories(quadcrl_allocation_counter PRIVATE ${PROJECT_SOURCE_DIR})
+
+set(QUADCRL_TEST_LIBS quadcrl_sim quadcrl_allocation_counter)
 quadcrl_test(sim_test
-  allocation_counter.cpp
+  allocation_counter_test.cpp
   sim/cartpole/cartpole_test.cpp
   sim/mujoco/mujoco_env_test.cpp
   sim/pilots/joystick_test.cpp
@@ -36,9 +40,11 @@ foreach(plugin no_factory wrong_abi)
   target_include_directories(quadcrl_test_plugin_${plugin} PRIVATE ${PROJECT_SOURCE_DIR})
   set_target_properties(quadcrl_test_plugin_${plugin} PROPERTIES PREFIX "lib")
 endforeach()
+# allocation_counter_test.cpp calls ODE itself.
+target_link_libraries(sim_test PRIVATE PkgConfig::ODE)
 add_dependencies(sim_test quadcrl_point_mass quadcrl_test_plugin_no_factory quadcrl_test_plugin_wrong_abi)
 
-set(QUADCRL_TEST_LIBS quadcrl_policy quadcrl_soiam)
+set(QUADCRL_TEST_LIBS quadcrl_policy quadcrl_soiam quadcrl_allocation_counter)
 quadcrl_test(policy_test
   policy/checkpoint_test.cpp
   policy/networks/gaussian_policy_test.cpp
@@ -57,7 +63,7 @@ quadcrl_test(shm_test
   shm/sync_group_test.cpp
 )
 
-set(QUADCRL_TEST_LIBS quadcrl_workers)
+set(QUADCRL_TEST_LIBS quadcrl_workers quadcrl_allocation_counter)
 quadcrl_test(workers_test
   workers/demos/soiam_controller_test.cpp
   workers/job_runner_test.cpp

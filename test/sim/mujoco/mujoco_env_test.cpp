@@ -114,15 +114,24 @@ TEST(MujocoTasks, SameSeedIsBitIdenticalOtherSeedDiffers) {
   }
 }
 
+// Steady state: after a first step, stepping (contacts included) and starting the next
+// episode allocate nothing, inside libmujoco either.
 TEST(MujocoTasks, StepAllocatesNothing) {
-  MujocoEnv env(task(MujocoTask::kReacher));
-  std::vector<double> obs(11);
-  env.reset(1, obs);
-  const double a[2] = {0.1, 0.2};
-  env.step(a, obs);
-  const long before = quadcrl::testing::allocation_count();
-  for (int k = 0; k < 100; ++k) env.step(a, obs);
-  EXPECT_EQ(quadcrl::testing::allocation_count() - before, 0);
+  for (MujocoTask t : {MujocoTask::kInvertedPendulum, MujocoTask::kReacher, MujocoTask::kHumanoid}) {
+    MujocoEnv env(task(t));
+    std::vector<double> obs(env.spec().observation_size), action(env.spec().action_size, 0.1);
+    env.reset(1, obs);
+    env.step(action, obs);
+    EXPECT_EQ(quadcrl::testing::allocations_during([&] {
+                for (int k = 0; k < 200; ++k) {
+                  action[k % action.size()] = 0.4 * std::sin(0.3 * k);
+                  const StepResult r = env.step(action, obs);
+                  if (r.terminated || r.truncated) env.reset(k, obs);
+                }
+              }),
+              0)
+        << env.spec().name;
+  }
 }
 
 // scripts/setup-deps installs libmujoco-samples, so the model must be there.

@@ -170,9 +170,10 @@ TEST(Sensing, StepAllocatesNothing) {
   task.reset(1, obs);
   const std::array<double, 4> hold{0, 0, 0, 0};
   task.step(hold, obs);  // warm-up: ODE sizes its arena on the first step
-  const long before = quadcrl::testing::allocation_count();
-  for (int k = 0; k < 100; ++k) task.step(hold, obs);
-  EXPECT_EQ(quadcrl::testing::allocation_count() - before, 0);
+  EXPECT_EQ(quadcrl::testing::allocations_during([&] {
+              for (int k = 0; k < 100; ++k) task.step(hold, obs);
+            }),
+            0);
 }
 
 ScriptedPilotConfig exact_pilot() {

@@ -79,9 +79,10 @@ TEST_P(TaskKinds, StepAllocatesNothing) {
   task.reset(3, obs);
   const double action[2] = {0.2, -0.1};
   task.step(action, obs);  // warm-up: ODE sizes its arena on the first step
-  const long before = quadcrl::testing::allocation_count();
-  for (int k = 0; k < 100; ++k) task.step(action, obs);
-  EXPECT_EQ(quadcrl::testing::allocation_count() - before, 0);
+  EXPECT_EQ(quadcrl::testing::allocations_during([&] {
+              for (int k = 0; k < 100; ++k) task.step(action, obs);
+            }),
+            0);
 }
 
 TEST_P(TaskKinds, NonFiniteActionIsRefusedWithItsIndex) {
