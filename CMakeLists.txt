@@ -22,6 +22,13 @@ if(QUADCRL_SANITIZE)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
+# Eigen's matrix products pack their operands into blocks on the stack up to this size and
+# on the heap above it. Its blocks are bounded (the lhs by 4 × trunk_size rows times at most
+# ~300 columns, the rhs by 768 KiB), so 1 MiB keeps the thesis's 128-wide networks off the
+# heap: training loops that allocate nothing (test/allocation_counter.hpp). Code runs on
+# main threads (8 MiB stacks). Every translation unit must agree on it (ODR), hence here.
+add_compile_definitions(EIGEN_STACK_ALLOCATION_LIMIT=1048576)
+
 # GCC 12 reports false "(maybe) uninitialized" warnings inside Eigen's AVX-512 kernels
 # (gcc bug 105593); targets that instantiate Eigen's float kernels turn just those off.
 set(QUADCRL_EIGEN_WARNING_FLAGS -Wno-maybe-uninitialized -Wno-uninitialized)

@@ -52,6 +52,18 @@ void tanh_backward(const Matrix<S>& y, Matrix<S>& d) {
   d.array() *= S(1) - y.array().square();
 }
 
+// The recurrent state step t starts from, reset to zero where an episode starts: the initial
+// state at t = 0, else step t − 1 of `sequence`. Into `out` (sized once, then reused; a
+// conditional expression of the two would build a temporary matrix every step).
+template <class S, class Keep>
+void masked_previous(const Matrix<S>& initial, const Matrix<S>& sequence, int t, int batch, const Keep& keep_t,
+                     Matrix<S>& out) {
+  if (t == 0)
+    out = initial.array().rowwise() * keep_t;
+  else
+    out = sequence.middleCols((t - 1) * batch, batch).array().rowwise() * keep_t;
+}
+
 }  // namespace
 
 Trunk parse_trunk(const std::string& name) {
@@ -150,8 +162,8 @@ void Network<S>::forward(const S* params, const Matrix<S>& input, int steps, int
     }
     for (int t = 0; t < steps; ++t) {
       const auto keep_t = c.keep.segment(static_cast<std::int64_t>(t) * batch, batch);
-      c.previous_h = (t == 0 ? c.initial.h : c.trunk_out.middleCols((t - 1) * batch, batch)).array().rowwise() * keep_t;
-      c.previous_c = (t == 0 ? c.initial.c : c.cell.middleCols((t - 1) * batch, batch)).array().rowwise() * keep_t;
+      masked_previous(c.initial.h, c.trunk_out, t, batch, keep_t, c.previous_h);
+      masked_previous(c.initial.c, c.cell, t, batch, keep_t, c.previous_c);
       auto g = c.gates.middleCols(t * batch, batch);
       g.noalias() += wh * c.previous_h;
       g.topRows(2 * h) = g.topRows(2 * h).array().logistic();
@@ -190,8 +202,8 @@ void Network<S>::backward(const S* params, NetworkCache<S>& c, const Matrix<S>& 
     c.d_step_c.setZero(h, batch);
     for (int t = c.steps - 1; t >= 0; --t) {
       const auto keep_t = c.keep.segment(static_cast<std::int64_t>(t) * batch, batch);
-      c.previous_h = (t == 0 ? c.initial.h : c.trunk_out.middleCols((t - 1) * batch, batch)).array().rowwise() * keep_t;
-      c.previous_c = (t == 0 ? c.initial.c : c.cell.middleCols((t - 1) * batch, batch)).array().rowwise() * keep_t;
+      masked_previous(c.initial.h, c.trunk_out, t, batch, keep_t, c.previous_h);
+      masked_previous(c.initial.c, c.cell, t, batch, keep_t, c.previous_c);
       const auto g = c.gates.middleCols(t * batch, batch).array();
       const auto i = g.topRows(h), f = g.middleRows(h, h), gg = g.middleRows(2 * h, h), o = g.bottomRows(h);
       const auto ct = c.cell_tanh.middleCols(t * batch, batch).array();
@@ -252,8 +264,8 @@ void Network<S>::jvp(const S* params, NetworkCache<S>& c, const S* tangent, Matr
     c.d_step_c.setZero(h, batch);
     for (int t = 0; t < c.steps; ++t) {
       const auto keep_t = c.keep.segment(static_cast<std::int64_t>(t) * batch, batch);
-      c.previous_h = (t == 0 ? c.initial.h : c.trunk_out.middleCols((t - 1) * batch, batch)).array().rowwise() * keep_t;
-      c.previous_c = (t == 0 ? c.initial.c : c.cell.middleCols((t - 1) * batch, batch)).array().rowwise() * keep_t;
+      masked_previous(c.initial.h, c.trunk_out, t, batch, keep_t, c.previous_h);
+      masked_previous(c.initial.c, c.cell, t, batch, keep_t, c.previous_c);
       c.d_step_h.array().rowwise() *= keep_t;
       c.d_step_c.array().rowwise() *= keep_t;
       auto dz = c.d_gates.middleCols(t * batch, batch);

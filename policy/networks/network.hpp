@@ -68,6 +68,7 @@ struct NetworkCache {
   Matrix<S> output;                 // output_size × N
   // Scratch reused by backward() and jvp().
   Matrix<S> d_trunk, d_hidden, d_gates, d_step_h, d_step_c, previous_h, previous_c;
+  Matrix<S> d_output;  // scratch of a caller's loss: its ∂L/∂output (the value loss)
 };
 
 template <class S>

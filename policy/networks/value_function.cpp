@@ -32,43 +32,57 @@ double ValueFunction::loss_gradient(const float* phi, const ValueBatch& b, Netwo
   const Eigen::Index n = cache.output.cols();
   const Eigen::Map<const Eigen::RowVectorXf> w(b.weights.data(), n), target(b.targets.data(), n);
   const double total = w.sum();
-  const Eigen::RowVectorXf error = cache.output.row(0) - target;
-  const Matrix<float> d_output = (2.0f / static_cast<float>(total)) * error.cwiseProduct(w);
+  // The error, then ∂L/∂output in place, in the cache's scratch (a row vector, as it is
+  // summed): no temporaries.
+  cache.d_output.resize(1, n);
+  Eigen::Map<Eigen::RowVectorXf> error(cache.d_output.data(), n);
+  error = cache.output.row(0) - target;
+  const double loss = static_cast<double>(error.cwiseProduct(error).cwiseProduct(w).sum()) / total;
+  error = (2.0f / static_cast<float>(total)) * error.cwiseProduct(w);
   std::fill(gradient, gradient + net_.parameter_count(), 0.0f);
-  net_.backward(phi, cache, d_output, gradient, truncation_steps);
-  return static_cast<double>(error.cwiseProduct(error).cwiseProduct(w).sum()) / total;
+  net_.backward(phi, cache, cache.d_output, gradient, truncation_steps);
+  return loss;
+}
+
+ValueFitObjective::ValueFitObjective(const ValueFunction& value, const ValueBatch& batch, const ValueFitConfig& config,
+                                     Reducer* reducer)
+    : value_(value),
+      batch_(batch),
+      config_(config),
+      reducer_(reducer),
+      phi32_(value.parameter_count()),
+      grad32_(value.parameter_count()),
+      loss_and_gradient_(value.parameter_count() + 1),
+      best_x_(value.parameter_count()),
+      best_loss_(std::numeric_limits<double>::infinity()) {
+  for (float w : batch.weights) weight_ += w;
+}
+
+double ValueFitObjective::operator()(const Eigen::VectorXd& x, Eigen::VectorXd& grad) {
+  const Eigen::Index n = value_.parameter_count();
+  phi32_ = x.cast<float>();
+  loss_and_gradient_[n] = value_.loss_gradient(phi32_.data(), batch_, cache_, grad32_.data(), config_.bptt_truncation);
+  loss_and_gradient_.head(n) = grad32_.cast<double>();
+  weighted_mean(reducer_, loss_and_gradient_, weight_);
+  double loss = loss_and_gradient_[n];
+  grad = loss_and_gradient_.head(n);
+  if (config_.l2 > 0) {
+    loss += config_.l2 * x.squaredNorm();
+    grad += 2.0 * config_.l2 * x;
+  }
+  if (evaluations_++ == 0) first_loss_ = loss;
+  if (std::isfinite(loss) && loss < best_loss_) {
+    best_loss_ = loss;
+    best_x_ = x;
+  }
+  return std::isfinite(loss) ? loss : std::numeric_limits<double>::max();
 }
 
 ValueFitStats ValueFunction::fit(std::span<float> phi, const ValueBatch& batch, const ValueFitConfig& config,
                                  Reducer* reducer) const {
   config.validate();
   const Eigen::Index n = net_.parameter_count();
-  NetworkCache<float> cache;
-  Vector<float> phi32(n), grad32(n);
-  Eigen::VectorXd loss_and_gradient(n + 1);
-  double weight = 0;
-  for (float w : batch.weights) weight += w;
-  ValueFitStats stats;
-  double best = std::numeric_limits<double>::infinity();
-  Eigen::VectorXd best_x;
-  auto objective = [&](const Eigen::VectorXd& x, Eigen::VectorXd& grad) {
-    phi32 = x.cast<float>();
-    loss_and_gradient[n] = loss_gradient(phi32.data(), batch, cache, grad32.data(), config.bptt_truncation);
-    loss_and_gradient.head(n) = grad32.cast<double>();
-    weighted_mean(reducer, loss_and_gradient, weight);
-    double loss = loss_and_gradient[n];
-    grad = loss_and_gradient.head(n);
-    if (config.l2 > 0) {
-      loss += config.l2 * x.squaredNorm();
-      grad += 2.0 * config.l2 * x;
-    }
-    if (stats.evaluations++ == 0) stats.loss_before = loss;
-    if (std::isfinite(loss) && loss < best) {
-      best = loss;
-      best_x = x;
-    }
-    return std::isfinite(loss) ? loss : std::numeric_limits<double>::max();
-  };
+  ValueFitObjective objective(*this, batch, config, reducer);
   LBFGSpp::LBFGSParam<double> param;
   param.max_iterations = config.max_iterations;
   param.epsilon = 1e-8;
@@ -81,9 +95,8 @@ ValueFitStats ValueFunction::fit(std::span<float> phi, const ValueBatch& batch, 
   } catch (const std::exception&) {
     // LBFGSpp throws when its line search cannot make progress; the best point stands.
   }
-  if (best_x.size() == n) Eigen::Map<Vector<float>>(phi.data(), n) = best_x.cast<float>();
-  stats.loss_after = best;
-  return stats;
+  if (std::isfinite(objective.best_loss())) Eigen::Map<Vector<float>>(phi.data(), n) = objective.best_x().cast<float>();
+  return {objective.first_loss(), objective.best_loss(), objective.evaluations()};
 }
 
 }  // namespace quadcrl::policy

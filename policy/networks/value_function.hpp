@@ -55,4 +55,31 @@ class ValueFunction {
   Network<float> net_;
 };
 
+// What fit() hands L-BFGS: the loss at x (φ in double) and its gradient, reduced over the
+// workers, plus the L2 term; it keeps the best point it evaluated. Its buffers are sized at
+// construction (the network cache on the first evaluation), so evaluations allocate nothing.
+class ValueFitObjective {
+ public:
+  ValueFitObjective(const ValueFunction& value, const ValueBatch& batch, const ValueFitConfig& config, Reducer* reducer);
+
+  double operator()(const Eigen::VectorXd& x, Eigen::VectorXd& grad);
+
+  int evaluations() const { return evaluations_; }
+  double first_loss() const { return first_loss_; }
+  double best_loss() const { return best_loss_; }  // +∞ until a finite loss is evaluated
+  const Eigen::VectorXd& best_x() const { return best_x_; }
+
+ private:
+  const ValueFunction& value_;
+  const ValueBatch& batch_;
+  const ValueFitConfig& config_;
+  Reducer* reducer_;
+  double weight_ = 0.0;
+  NetworkCache<float> cache_;
+  Vector<float> phi32_, grad32_;
+  Eigen::VectorXd loss_and_gradient_, best_x_;
+  int evaluations_ = 0;
+  double first_loss_ = 0.0, best_loss_;
+};
+
 }  // namespace quadcrl::policy

@@ -5,6 +5,8 @@
 
 #include <gtest/gtest.h>
 
+#include "test/allocation_counter.hpp"
+
 namespace quadcrl::policy {
 namespace {
 
@@ -34,6 +36,46 @@ TEST(ValueFunction, LbfgsLowersTheLossOnAFixedBatch) {
 }
 
 TEST(ValueFunction, RequiresOneOutput) { EXPECT_THROW(ValueFunction({Trunk::kMlp, 2, 4, 4, 2}), std::invalid_argument); }
+
+// A batch of `batch` sequences of `steps` steps with episode starts, in the shape rollouts pack.
+ValueBatch sequences(int inputs, int steps, int batch, std::uint64_t seed) {
+  ValueBatch b;
+  b.steps = steps;
+  b.batch = batch;
+  const int n = steps * batch;
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<float> normal;
+  b.observations = Matrix<float>::NullaryExpr(inputs, n, [&] { return normal(rng); });
+  for (int k = 0; k < n; ++k) {
+    b.keep.push_back(k < batch || k % 37 == 0 ? 0.0f : 1.0f);
+    b.weights.push_back(k % 11 == 0 ? 0.0f : 1.0f);
+    b.targets.push_back(3.0f * std::tanh(b.observations(0, k)) + normal(rng));
+  }
+  return b;
+}
+
+// L-BFGS evaluates the loss and gradient over and over: after the first evaluation (which
+// sizes the network cache), none allocates. (LBFGSpp itself allocates per iteration.)
+TEST(ValueFunction, FitsEvaluationsAllocateNothing) {
+  const ValueFunction value({Trunk::kLstm, 11, 128, 128, 1});
+  const ValueBatch b = sequences(11, 100, 8, 3);
+  std::vector<float> phi(value.parameter_count());
+  value.initialize(phi, 1);
+  const ValueFitConfig config{20, 1e-6, 0};
+  ValueFitObjective objective(value, b, config, nullptr);
+  Eigen::VectorXd x = Eigen::Map<const Vector<float>>(phi.data(), value.parameter_count()).cast<double>();
+  Eigen::VectorXd grad(x.size());
+  objective(x, grad);
+  EXPECT_EQ(quadcrl::testing::allocations_during([&] {
+              for (int k = 0; k < 3; ++k) {
+                x -= 1e-3 * grad;  // a lower loss each time, so the best point is copied too
+                objective(x, grad);
+              }
+            }),
+            0);
+  EXPECT_EQ(objective.evaluations(), 4);
+  EXPECT_LT(objective.best_loss(), objective.first_loss());
+}
 
 }  // namespace
 }  // namespace quadcrl::policy

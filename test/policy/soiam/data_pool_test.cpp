@@ -2,9 +2,12 @@
 // range, and a pool saved and loaded through the memory file.
 #include "policy/soiam/data_pool.hpp"
 
+#include <cmath>
 #include <vector>
 
 #include <gtest/gtest.h>
+
+#include "test/allocation_counter.hpp"
 
 namespace quadcrl::policy::soiam {
 namespace {
@@ -94,6 +97,30 @@ TEST(DataPool, ADemonstrationTeachesOnlyItsPlaneAndFillsTheFineSetNearTheTarget)
   EXPECT_EQ(r.vertical, 0.0f);  // nothing learned on z: it answers 0
   EXPECT_THROW(parse_planes("up"), std::invalid_argument);
   EXPECT_EQ(parse_planes(planes_name(Planes::kZ)), Planes::kZ);
+}
+
+// Recall runs every control step of a SOIAM flight: from both sets, with several neighbours.
+TEST(DataPool, RecallAllocatesNothing) {
+  PoolConfig config;
+  config.neighbours = 4;
+  DataPool pool(config);
+  std::vector<Sample> spiral;  // closing in on the target from 2 m, so both sets learn
+  for (int k = 0; k < 400; ++k) {
+    const float r = 2.0f * (1.0f - k / 400.0f), a = 0.05f * k;
+    spiral.push_back({r * std::cos(a), r * std::sin(a), 0.5f * r - 0.2f, 0.1f * std::sin(a), -0.1f * r, 0.05f});
+  }
+  pool.learn_demonstration(spiral, Planes::kBoth);
+  Recalled r;
+  ASSERT_TRUE(pool.recall(window_at(1.0f, 0.5f, 0.1f), r));
+  int fine = 0;
+  EXPECT_EQ(quadcrl::testing::allocations_during([&] {
+              for (int k = 0; k < 1000; ++k) {
+                pool.recall(window_at(2.0f - 0.002f * k, 1.0f - 0.001f * k, 0.1f), r);
+                fine += r.fine_xy;
+              }
+            }),
+            0);
+  EXPECT_GT(fine, 0);  // the fine set answered too
 }
 
 }  // namespace
