@@ -78,7 +78,7 @@ UpdateReport SerialTrainer::iterate() {
   const policy::PolicyBatch& batch = rollout.batch;
 
   // 3. Policy step, 4. value fit.
-  report.trpo = policy::trpo_update(policy_, theta_, batch, config_.trpo, reducer_);
+  report.trpo = policy::trpo_update(policy_, theta_, batch, config_.trpo, reducer_, trpo_workspace_);
   const policy::ValueBatch value_batch{batch.observations, batch.steps, batch.batch, batch.keep, batch.weights, targets};
   report.value_loss = value_.fit(phi_, value_batch, config_.value_fit, reducer_).loss_after;
   normalizer_.update(rollout.raw_observations, reducer_);

@@ -81,6 +81,7 @@ class SerialTrainer {
   RolloutCollector collector_;
   policy::GaussianPolicy<float> policy_;
   policy::ValueFunction value_;
+  policy::TrpoWorkspace trpo_workspace_;
   std::vector<float> theta_, phi_;
   policy::ObservationNormalizer normalizer_;
   policy::TrainingCounters counters_;

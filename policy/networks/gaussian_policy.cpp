@@ -80,7 +80,8 @@ void GaussianPolicy<S>::evaluate(const S* theta, const Matrix<S>& observations, 
     c.sigma_slope = z.logistic().matrix();
   } else {
     const Eigen::Map<const Vector<S>> log_sigma(theta + net_.parameter_count(), a);
-    c.sigma = log_sigma.array().exp().matrix().replicate(1, c.mean.cols());
+    c.sigma_column = log_sigma.array().exp();  // replicating the expression would evaluate it into a temporary
+    c.sigma = c.sigma_column.replicate(1, c.mean.cols());
     c.sigma_slope = c.sigma;
   }
 }
@@ -104,18 +105,17 @@ template <class S>
 double GaussianPolicy<S>::surrogate_gradient(const S* theta, PolicyCache<S>& c, const Matrix<S>& actions,
                                              std::span<const S> advantages, std::span<const S> weights,
                                              std::span<const S> old_log_prob, S* gradient, int truncation_steps) const {
-  const Eigen::Index n = actions.cols();
-  std::vector<S> log_prob(n);
-  gaussian_log_prob<S>(c.mean, c.sigma, actions, log_prob);
+  c.sample_values.resize(actions.cols());
+  gaussian_log_prob<S>(c.mean, c.sigma, actions, c.sample_values);
   const S total = weight_sum(weights);
   // coefficient per sample: w·A·ratio / Σw
-  const Eigen::Array<S, 1, Eigen::Dynamic> coef =
-      row(weights) * row(advantages) * (row<S>(log_prob) - row(old_log_prob)).exp() / total;
+  auto& coef = c.sample_coefficients;
+  coef = row(weights) * row(advantages) * (row<S>(c.sample_values) - row(old_log_prob)).exp() / total;
   const auto diff = (actions - c.mean).array();
   const auto var = c.sigma.array().square();
-  const Matrix<S> d_mean = (diff / var).rowwise() * coef;
-  const Matrix<S> d_sigma = ((diff.square() / (var * c.sigma.array()) - c.sigma.array().inverse())).rowwise() * coef;
-  backward_through_heads(theta, c, d_mean, d_sigma, gradient, truncation_steps);
+  c.d_mean = (diff / var).rowwise() * coef;
+  c.d_sigma = ((diff.square() / (var * c.sigma.array()) - c.sigma.array().inverse())).rowwise() * coef;
+  backward_through_heads(theta, c, c.d_mean, c.d_sigma, gradient, truncation_steps);
   return coef.sum();
 }
 
@@ -123,39 +123,38 @@ template <class S>
 double GaussianPolicy<S>::kl_gradient(const S* theta, PolicyCache<S>& c, const Matrix<S>& old_mean,
                                       const Matrix<S>& old_sigma, std::span<const S> weights, S* gradient) const {
   const S total = weight_sum(weights);
-  std::vector<S> kl(old_mean.cols());
-  gaussian_kl<S>(old_mean, old_sigma, c.mean, c.sigma, kl);
-  const auto w = row(weights) / total;
+  c.sample_values.resize(old_mean.cols());
+  gaussian_kl<S>(old_mean, old_sigma, c.mean, c.sigma, c.sample_values);
+  auto& w = c.sample_coefficients;
+  w = row(weights) / total;
   const auto var = c.sigma.array().square();
-  const Matrix<S> d_mean = ((c.mean - old_mean).array() / var).rowwise() * w;
-  const Matrix<S> d_sigma = (c.sigma.array().inverse() -
-                             (old_sigma.array().square() + (old_mean - c.mean).array().square()) / (var * c.sigma.array()))
-                                .rowwise() *
-                            w;
-  backward_through_heads(theta, c, d_mean, d_sigma, gradient);
-  return (row<S>(kl) * w).sum();
+  c.d_mean = ((c.mean - old_mean).array() / var).rowwise() * w;
+  c.d_sigma = (c.sigma.array().inverse() -
+               (old_sigma.array().square() + (old_mean - c.mean).array().square()) / (var * c.sigma.array()))
+                  .rowwise() *
+              w;
+  backward_through_heads(theta, c, c.d_mean, c.d_sigma, gradient);
+  return (row<S>(c.sample_values) * w).sum();
 }
 
 template <class S>
 void GaussianPolicy<S>::fisher_vector_product(const S* theta, PolicyCache<S>& c, std::span<const S> weights,
                                               const S* v, S* out) const {
   const int a = spec_.action_size;
-  Matrix<S> jv;
-  net_.jvp(theta, c.net, v, jv);
-  Matrix<S> d_mean = jv.topRows(a);
-  Matrix<S> d_sigma;
+  net_.jvp(theta, c.net, v, c.jv);
   if (spec_.sigma_head == SigmaHead::kSoftplus) {
-    d_sigma = jv.bottomRows(a).cwiseProduct(c.sigma_slope);
+    c.d_sigma = c.jv.bottomRows(a).cwiseProduct(c.sigma_slope);
   } else {
     const Eigen::Map<const Vector<S>> v_log_sigma(v + net_.parameter_count(), a);
-    d_sigma = c.sigma_slope.array().colwise() * v_log_sigma.array();
+    c.d_sigma = c.sigma_slope.array().colwise() * v_log_sigma.array();
   }
-  const auto w = row(weights) / weight_sum(weights);
+  auto& w = c.sample_coefficients;
+  w = row(weights) / weight_sum(weights);
   const auto inv_var = c.sigma.array().square().inverse();
-  d_mean = (d_mean.array() * inv_var).rowwise() * w;
-  d_sigma = (S(2) * d_sigma.array() * inv_var).rowwise() * w;
+  c.d_mean = (c.jv.topRows(a).array() * inv_var).rowwise() * w;
+  c.d_sigma = (S(2) * c.d_sigma.array() * inv_var).rowwise() * w;
   std::fill(out, out + parameter_count(), S(0));
-  backward_through_heads(theta, c, d_mean, d_sigma, out);
+  backward_through_heads(theta, c, c.d_mean, c.d_sigma, out);
 }
 
 template <class S>

@@ -10,6 +10,7 @@
 
 #include <cstdint>
 #include <span>
+#include <vector>
 
 #include "policy/networks/network.hpp"
 
@@ -37,12 +38,19 @@ struct PolicySpec {
 PolicySpec thesis_policy(int observation_size, int action_size);
 PolicySpec mlp_policy(int observation_size, int action_size);
 
+// Per caller. Its buffers are sized by the first call and reused, so calls on batches of
+// one shape allocate nothing.
 template <class S>
 struct PolicyCache {
   NetworkCache<S> net;
   Matrix<S> mean, sigma;  // action_size × N
   Matrix<S> sigma_slope;  // dσ/d(head output): sigmoid(z) or σ
-  Matrix<S> d_output;     // scratch
+  // Scratch: the head's output derivative, the Jacobian-vector product, the derivatives
+  // by μ and σ, a value and a coefficient per sample, the state-independent σ.
+  Matrix<S> d_output, jv, d_mean, d_sigma;
+  std::vector<S> sample_values;
+  Eigen::Array<S, 1, Eigen::Dynamic> sample_coefficients;
+  Vector<S> sigma_column;
 };
 
 template <class S>

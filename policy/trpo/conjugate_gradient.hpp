@@ -2,6 +2,9 @@
 // product x ↦ A x (TRPO's damped Fisher matrix). Header-only: the product is a template.
 #pragma once
 
+#include <cmath>
+#include <utility>
+
 #include <Eigen/Core>
 
 namespace quadcrl::policy {
@@ -10,14 +13,21 @@ struct CgResult {
   Eigen::VectorXd x;
   int iterations = 0;
   double residual_norm = 0.0;
+  Eigen::VectorXd r, p, ap;  // scratch: a result reused for the next solve allocates nothing
 };
 
-// Runs at most `iterations` steps from x = 0, stopping early once ‖r‖² < tolerance.
+// Runs at most `iterations` steps from x = 0, stopping early once ‖r‖² < tolerance; into `out`.
 template <class Product>
-CgResult conjugate_gradient(Product&& product, const Eigen::VectorXd& b, int iterations, double tolerance = 1e-10) {
-  CgResult out;
-  out.x = Eigen::VectorXd::Zero(b.size());
-  Eigen::VectorXd r = b, p = b, ap(b.size());
+void conjugate_gradient(Product&& product, const Eigen::VectorXd& b, int iterations, CgResult& out,
+                        double tolerance = 1e-10) {
+  out.iterations = 0;
+  out.x.setZero(b.size());
+  // The scratch moved in and back out (no copies): GCC misreads the loop over references
+  // into `out` (a false -Waggressive-loop-optimizations).
+  Eigen::VectorXd r = std::move(out.r), p = std::move(out.p), ap = std::move(out.ap);
+  r = b;
+  p = b;
+  ap.resize(b.size());
   double rr = r.squaredNorm();
   for (; out.iterations < iterations && rr >= tolerance; ++out.iterations) {
     product(p, ap);
@@ -29,7 +39,9 @@ CgResult conjugate_gradient(Product&& product, const Eigen::VectorXd& b, int ite
     rr = rr_next;
   }
   out.residual_norm = std::sqrt(rr);
-  return out;
+  out.r = std::move(r);
+  out.p = std::move(p);
+  out.ap = std::move(ap);
 }
 
 }  // namespace quadcrl::policy

@@ -2,10 +2,7 @@
 
 #include <chrono>
 #include <cmath>
-#include <optional>
 #include <stdexcept>
-
-#include "policy/trpo/conjugate_gradient.hpp"
 
 namespace quadcrl::policy {
 
@@ -19,20 +16,21 @@ struct SurrogateAndKl {
   double surrogate = 0.0, kl = 0.0;
 };
 
-// Forward pass at `theta` against the old distribution.
+// Forward pass at `theta` (into ws.trial) against the old distribution.
 SurrogateAndKl evaluate_step(const GaussianPolicy<float>& policy, const float* theta, const PolicyBatch& b,
-                             const PolicyCache<float>& old, std::span<const float> old_log_prob, PolicyCache<float>& c,
-                             Reducer* reducer) {
+                             TrpoWorkspace& ws, Reducer* reducer) {
+  PolicyCache<float>& c = ws.trial;
   policy.evaluate(theta, b.observations, b.steps, b.batch, b.keep, nullptr, c);
   const auto n = static_cast<std::size_t>(b.observations.cols());
-  std::vector<float> log_prob(n), kl(n);
-  gaussian_log_prob<float>(c.mean, c.sigma, b.actions, log_prob);
-  gaussian_kl<float>(old.mean, old.sigma, c.mean, c.sigma, kl);
+  ws.log_prob.resize(n);
+  ws.kl.resize(n);
+  gaussian_log_prob<float>(c.mean, c.sigma, b.actions, ws.log_prob);
+  gaussian_kl<float>(ws.old.mean, ws.old.sigma, c.mean, c.sigma, ws.kl);
   double w = 0, surrogate = 0, mean_kl = 0;
   for (std::size_t k = 0; k < n; ++k) {
     w += b.weights[k];
-    surrogate += b.weights[k] * b.advantages[k] * std::exp(static_cast<double>(log_prob[k]) - old_log_prob[k]);
-    mean_kl += b.weights[k] * kl[k];
+    surrogate += b.weights[k] * b.advantages[k] * std::exp(static_cast<double>(ws.log_prob[k]) - ws.old_log_prob[k]);
+    mean_kl += b.weights[k] * ws.kl[k];
   }
   double means[2] = {surrogate / w, mean_kl / w};
   weighted_mean(reducer, means, w);
@@ -57,93 +55,107 @@ void TrpoConfig::validate() const {
   if (bptt_truncation < 0) throw std::invalid_argument("trpo: bptt_truncation must be >= 0");
 }
 
-PolicyBatch every_kth_sequence(const PolicyBatch& b, int k) {
-  if (k <= 1) return b;
-  std::vector<int> columns;
-  for (int s = 0; s < b.batch; s += k) columns.push_back(s);
-  PolicyBatch out;
+void every_kth_sequence(const PolicyBatch& b, int k, PolicyBatch& out) {
+  if (k <= 1) {
+    out = b;
+    return;
+  }
   out.steps = b.steps;
-  out.batch = static_cast<int>(columns.size());
+  out.batch = (b.batch + k - 1) / k;  // sequences 0, k, 2k, …
   const Eigen::Index n = static_cast<Eigen::Index>(out.steps) * out.batch;
   out.observations.resize(b.observations.rows(), n);
   out.actions.resize(b.actions.rows(), n);
+  out.keep.resize(n);
+  out.weights.resize(n);
+  out.advantages.resize(n);
   for (int t = 0; t < b.steps; ++t)
     for (int j = 0; j < out.batch; ++j) {
-      const Eigen::Index from = static_cast<Eigen::Index>(t) * b.batch + columns[j];
-      out.observations.col(t * out.batch + j) = b.observations.col(from);
-      out.actions.col(t * out.batch + j) = b.actions.col(from);
-      out.keep.push_back(b.keep[from]);
-      out.weights.push_back(b.weights[from]);
-      out.advantages.push_back(b.advantages[from]);
+      const Eigen::Index from = static_cast<Eigen::Index>(t) * b.batch + static_cast<Eigen::Index>(j) * k;
+      const Eigen::Index to = static_cast<Eigen::Index>(t) * out.batch + j;
+      out.observations.col(to) = b.observations.col(from);
+      out.actions.col(to) = b.actions.col(from);
+      out.keep[to] = b.keep[from];
+      out.weights[to] = b.weights[from];
+      out.advantages[to] = b.advantages[from];
     }
+}
+
+PolicyBatch every_kth_sequence(const PolicyBatch& b, int k) {
+  PolicyBatch out;
+  every_kth_sequence(b, k, out);
   return out;
 }
 
 TrpoStats trpo_update(const GaussianPolicy<float>& policy, std::span<float> theta, const PolicyBatch& b,
                       const TrpoConfig& config, Reducer* reducer) {
+  TrpoWorkspace workspace;
+  return trpo_update(policy, theta, b, config, reducer, workspace);
+}
+
+TrpoStats trpo_update(const GaussianPolicy<float>& policy, std::span<float> theta, const PolicyBatch& b,
+                      const TrpoConfig& config, Reducer* reducer, TrpoWorkspace& ws) {
   config.validate();
   TrpoStats stats;
   const std::int64_t n_params = policy.parameter_count();
   auto start = Clock::now();
 
-  PolicyCache<float> old;
-  policy.evaluate(theta.data(), b.observations, b.steps, b.batch, b.keep, nullptr, old);
-  std::vector<float> old_log_prob(b.observations.cols());
-  gaussian_log_prob<float>(old.mean, old.sigma, b.actions, old_log_prob);
+  policy.evaluate(theta.data(), b.observations, b.steps, b.batch, b.keep, nullptr, ws.old);
+  ws.old_log_prob.resize(b.observations.cols());
+  gaussian_log_prob<float>(ws.old.mean, ws.old.sigma, b.actions, ws.old_log_prob);
   const double weight = total_weight(b.weights);
-  stats.entropy = gaussian_mean_entropy<float>(old.sigma, b.weights);
+  stats.entropy = gaussian_mean_entropy<float>(ws.old.sigma, b.weights);
   weighted_mean(reducer, {&stats.entropy, 1}, weight);
-  Vector<float> g = Vector<float>::Zero(n_params);
-  policy.surrogate_gradient(theta.data(), old, b.actions, b.advantages, b.weights, old_log_prob, g.data(),
+  ws.g.setZero(n_params);
+  policy.surrogate_gradient(theta.data(), ws.old, b.actions, b.advantages, b.weights, ws.old_log_prob, ws.g.data(),
                             config.bptt_truncation);
-  Eigen::VectorXd gradient = g.cast<double>();
+  Eigen::VectorXd& gradient = ws.gradient;
+  gradient = ws.g.cast<double>();
   weighted_mean(reducer, gradient, weight);
   stats.gradient_s = seconds_since(start);
   if (!gradient.allFinite()) throw std::runtime_error("trpo: the policy gradient is not finite");
   if (gradient.squaredNorm() == 0.0) return stats;
 
   start = Clock::now();
-  std::optional<PolicyBatch> subsample;
-  if (config.fisher_subsample > 1) subsample = every_kth_sequence(b, config.fisher_subsample);
-  const PolicyBatch& fisher_batch = subsample ? *subsample : b;
-  PolicyCache<float> fisher_cache;
+  const bool subsampled = config.fisher_subsample > 1;
+  if (subsampled) every_kth_sequence(b, config.fisher_subsample, ws.subsample);
+  const PolicyBatch& fisher_batch = subsampled ? ws.subsample : b;
   policy.evaluate(theta.data(), fisher_batch.observations, fisher_batch.steps, fisher_batch.batch, fisher_batch.keep,
-                  nullptr, fisher_cache);
+                  nullptr, ws.fisher);
   const double fisher_weight = total_weight(fisher_batch.weights);
-  Vector<float> v32(n_params), fv32(n_params);
+  ws.v32.resize(n_params);
+  ws.fv32.resize(n_params);
   auto damped_fisher = [&](const Eigen::VectorXd& v, Eigen::VectorXd& out) {
-    v32 = v.cast<float>();
-    policy.fisher_vector_product(theta.data(), fisher_cache, fisher_batch.weights, v32.data(), fv32.data());
-    out = fv32.cast<double>();
+    ws.v32 = v.cast<float>();
+    policy.fisher_vector_product(theta.data(), ws.fisher, fisher_batch.weights, ws.v32.data(), ws.fv32.data());
+    out = ws.fv32.cast<double>();
     weighted_mean(reducer, out, fisher_weight);
     out += config.cg_damping * v;
     ++stats.fisher_products;
   };
-  const CgResult cg = conjugate_gradient(damped_fisher, gradient, config.cg_iterations);
-  stats.cg_iterations = cg.iterations;
-  Eigen::VectorXd fx(n_params);
-  damped_fisher(cg.x, fx);
+  conjugate_gradient(damped_fisher, gradient, config.cg_iterations, ws.cg);
+  const Eigen::VectorXd& x = ws.cg.x;
+  stats.cg_iterations = ws.cg.iterations;
+  ws.fx.resize(n_params);
+  damped_fisher(x, ws.fx);
   stats.fisher_s = seconds_since(start);
-  const double shs = 0.5 * cg.x.dot(fx);
+  const double shs = 0.5 * x.dot(ws.fx);
   if (!(shs > 0.0) || !std::isfinite(shs)) return stats;
-  const Eigen::VectorXd full_step = cg.x * std::sqrt(config.max_kl / shs);
+  ws.full_step = x * std::sqrt(config.max_kl / shs);
 
   start = Clock::now();
-  const Vector<float> theta_old = Eigen::Map<const Vector<float>>(theta.data(), n_params);
-  PolicyCache<float> trial;
-  const double surrogate_old = evaluate_step(policy, theta_old.data(), b, old, old_log_prob, trial, reducer).surrogate;
+  ws.theta_old = Eigen::Map<const Vector<float>>(theta.data(), n_params);
+  const double surrogate_old = evaluate_step(policy, ws.theta_old.data(), b, ws, reducer).surrogate;
   double fraction = 1.0;
-  Vector<float> candidate(n_params);
   for (int k = 0; k < config.line_search_steps; ++k, fraction *= config.backtrack_ratio) {
-    candidate = theta_old + (fraction * full_step).cast<float>();
-    const SurrogateAndKl r = evaluate_step(policy, candidate.data(), b, old, old_log_prob, trial, reducer);
+    ws.candidate = ws.theta_old + (fraction * ws.full_step).cast<float>();
+    const SurrogateAndKl r = evaluate_step(policy, ws.candidate.data(), b, ws, reducer);
     if (std::isfinite(r.surrogate) && r.kl <= config.max_kl && r.surrogate > surrogate_old) {
-      Eigen::Map<Vector<float>>(theta.data(), n_params) = candidate;
+      Eigen::Map<Vector<float>>(theta.data(), n_params) = ws.candidate;
       stats.accepted = true;
       stats.step_fraction = fraction;
       stats.kl = r.kl;
       stats.surrogate_gain = r.surrogate - surrogate_old;
-      stats.expected_gain = fraction * gradient.dot(full_step);
+      stats.expected_gain = fraction * gradient.dot(ws.full_step);
       break;
     }
   }

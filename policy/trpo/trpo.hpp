@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "policy/networks/gaussian_policy.hpp"
+#include "policy/trpo/conjugate_gradient.hpp"
 #include "policy/trpo/reducer.hpp"
 
 namespace quadcrl::policy {
@@ -51,14 +52,29 @@ struct TrpoStats {
   double gradient_s = 0.0, fisher_s = 0.0, line_search_s = 0.0;
 };
 
+// The buffers of an update, sized by the first and reused: the next update on a batch of
+// the same shape allocates nothing (it runs once per batch, between allocation-free rollouts).
+struct TrpoWorkspace {
+  PolicyCache<float> old, fisher, trial;  // at θ_old, on the Fisher batch, at a line-search trial
+  std::vector<float> old_log_prob, log_prob, kl;
+  Vector<float> g, v32, fv32, theta_old, candidate;  // candidate: the line search's trial θ
+  Eigen::VectorXd gradient, fx, full_step;
+  CgResult cg;
+  PolicyBatch subsample;  // the Fisher subsample
+};
+
 // Updates θ in place. The old policy is θ as passed in. With a reducer, `batch` is this
 // worker's part of the batch and every worker takes the same step: the one a serial update
 // on the concatenated batch would take, up to float rounding. With a Fisher subsample, each
 // worker subsamples its own part.
 TrpoStats trpo_update(const GaussianPolicy<float>& policy, std::span<float> theta, const PolicyBatch& batch,
+                      const TrpoConfig& config, Reducer* reducer, TrpoWorkspace& workspace);
+// The same with a workspace of its own, for a single update.
+TrpoStats trpo_update(const GaussianPolicy<float>& policy, std::span<float> theta, const PolicyBatch& batch,
                       const TrpoConfig& config, Reducer* reducer = nullptr);
 
-// Every k-th sequence of `batch`, repacked (the Fisher subsample); k ≤ 1 copies it whole.
+// Every k-th sequence of `batch`, repacked into `out` (the Fisher subsample); k ≤ 1 copies it whole.
+void every_kth_sequence(const PolicyBatch& batch, int k, PolicyBatch& out);
 PolicyBatch every_kth_sequence(const PolicyBatch& batch, int k);
 
 }  // namespace quadcrl::policy

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include "policy/trpo/conjugate_gradient.hpp"
+#include "test/allocation_counter.hpp"
 
 namespace quadcrl::policy {
 namespace {
@@ -16,7 +17,8 @@ TEST(ConjugateGradient, SolvesARandomSpdSystem) {
   const Eigen::MatrixXd m = Eigen::MatrixXd::NullaryExpr(n, n, [&] { return normal(rng); });
   const Eigen::MatrixXd a = m * m.transpose() + 0.5 * Eigen::MatrixXd::Identity(n, n);
   const Eigen::VectorXd b = Eigen::VectorXd::NullaryExpr(n, [&] { return normal(rng); });
-  const CgResult r = conjugate_gradient([&](const Eigen::VectorXd& p, Eigen::VectorXd& out) { out = a * p; }, b, 200, 1e-20);
+  CgResult r;
+  conjugate_gradient([&](const Eigen::VectorXd& p, Eigen::VectorXd& out) { out = a * p; }, b, 200, r, 1e-20);
   EXPECT_LT((a * r.x - b).norm(), 1e-8 * b.norm());
   EXPECT_LE(r.iterations, 200);
 }
@@ -87,6 +89,47 @@ TEST(Trpo, EveryKthSequenceRepacksColumns) {
   const PolicyBatch sub = every_kth_sequence(b, 2);
   ASSERT_EQ(sub.batch, 1);
   for (int t = 0; t < b.steps; ++t) EXPECT_EQ(sub.observations.col(t), b.observations.col(t * 2));
+}
+
+// The shape of a rollout of the thesis's task: 8 environments, 100-step sequences with
+// episode starts inside, some padding; advantages that reward one action direction.
+PolicyBatch rollout_shaped_batch(int observations, int actions, std::uint64_t seed) {
+  PolicyBatch b;
+  b.steps = 100;
+  b.batch = 8;
+  const int n = b.steps * b.batch;
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<float> normal;
+  b.observations = Matrix<float>::NullaryExpr(observations, n, [&] { return normal(rng); });
+  b.actions = Matrix<float>::NullaryExpr(actions, n, [&] { return normal(rng); });
+  for (int k = 0; k < n; ++k) {
+    b.keep.push_back(k < b.batch || k % 61 == 0 ? 0.0f : 1.0f);
+    b.weights.push_back(k % 17 == 0 ? 0.0f : 1.0f);
+    b.advantages.push_back(b.actions(0, k) > 0 ? 1.0f : -1.0f);
+  }
+  return b;
+}
+
+// Steady state: the first update sizes the workspace; the next, on a batch of the same shape,
+// allocates nothing — its gradient, every Fisher-vector product of CG, every line-search trial.
+TEST(Trpo, UpdateWithAWorkspaceAllocatesNothing) {
+  const GaussianPolicy<float> policy(thesis_policy(11, 4));
+  std::vector<float> theta(policy.parameter_count());
+  policy.initialize(theta, 1);
+  const PolicyBatch b = rollout_shaped_batch(11, 4, 2);
+  for (int subsample : {1, 3}) {
+    TrpoConfig config;
+    config.fisher_subsample = subsample;
+    config.max_kl = 0.05;  // a long first step, so the line search backtracks
+    TrpoWorkspace workspace;
+    trpo_update(policy, theta, b, config, nullptr, workspace);
+    TrpoStats stats;
+    EXPECT_EQ(quadcrl::testing::allocations_during([&] { stats = trpo_update(policy, theta, b, config, nullptr, workspace); }),
+              0)
+        << "Fisher subsample " << subsample;
+    EXPECT_EQ(stats.fisher_products, config.cg_iterations + 1);
+    EXPECT_TRUE(stats.accepted);
+  }
 }
 
 TEST(TrpoConfig, RejectsNonsense) {
