@@ -27,13 +27,16 @@ Rollout& RolloutCollector::collect(const policy::GaussianPolicy<float>& policy, 
 
   reserve(min_steps, obs_size, act_size);
 
-  Eigen::MatrixXd obs(obs_size, n_envs);
-  policy::Matrix<float> input(obs_size, n_envs);
-  std::vector<float> keep(n_envs, 0.0f), noise(act_size);
-  std::vector<double> env_action(act_size);
-  std::vector<double> episode_return(n_envs, 0.0);
-  std::vector<std::int64_t> episode_length(n_envs, 0);
-  std::vector<bool> active(n_envs, true);
+  // The loop's state lives in step_ (sized once, then reused), under its usual names.
+  auto& [obs, input, keep, noise, env_action, episode_return, episode_length, active, cache, state] = step_;
+  obs.resize(obs_size, n_envs);
+  input.resize(obs_size, n_envs);
+  keep.assign(n_envs, 0.0f);
+  noise.resize(act_size);
+  env_action.resize(act_size);
+  episode_return.assign(n_envs, 0.0);
+  episode_length.assign(n_envs, 0);
+  active.assign(n_envs, true);
   auto start_episode = [&](int e) {
     const std::uint64_t episode_seed = seed_ + (static_cast<std::uint64_t>(e) << 32) + episodes_started_[e]++;
     envs_[e]->reset(episode_seed, {obs.col(e).data(), static_cast<std::size_t>(obs_size)});
@@ -43,8 +46,6 @@ Rollout& RolloutCollector::collect(const policy::GaussianPolicy<float>& policy, 
   };
   for (int e = 0; e < n_envs; ++e) start_episode(e);
 
-  policy::PolicyCache<float> cache;
-  policy::RecurrentState<float> state;
   state.h.setZero(policy.spec().trunk_size, n_envs);
   state.c.setZero(policy.spec().trunk_size, n_envs);
   int active_count = n_envs;

@@ -9,7 +9,8 @@
 //
 // One collector per process; not thread-safe. Buffers are reserved for an environment's
 // expected share of the batch and keep their capacity, so the step loop does not allocate
-// unless one environment takes far more than its share.
+// unless one environment takes far more than its share, and a batch of the same shape as
+// the last (the same longest sequence and number of steps) allocates nothing at all.
 #pragma once
 
 #include <cstdint>
@@ -75,6 +76,18 @@ class RolloutCollector {
     std::size_t length() const { return rewards.size(); }
   };
   std::vector<Sequence> sequences_;
+  // The step loop's state, sized by the first collect() and reused.
+  struct StepState {
+    Eigen::MatrixXd obs;          // raw, one column per environment
+    policy::Matrix<float> input;  // normalised
+    std::vector<float> keep, action;
+    std::vector<double> env_action, episode_return;
+    std::vector<std::int64_t> episode_length;
+    std::vector<bool> active;
+    policy::PolicyCache<float> cache;
+    policy::RecurrentState<float> recurrent;
+  };
+  StepState step_;
   Rollout rollout_;
 };
 

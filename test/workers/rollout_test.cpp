@@ -4,6 +4,7 @@
 
 #include "sim/cartpole/cartpole.hpp"
 #include "sim/env_factory.hpp"
+#include "test/allocation_counter.hpp"
 
 namespace quadcrl::workers {
 namespace {
@@ -64,6 +65,25 @@ TEST(Rollout, SameSeedSameBatch) {
   EXPECT_EQ(ra.batch.observations, rb.batch.observations);
   EXPECT_EQ(ra.batch.actions, rb.batch.actions);
   EXPECT_EQ(ra.rewards, rb.rewards);
+}
+
+// Steady state: after a first batch, the next of the same shape allocates nothing — no policy
+// step, environment step, episode restart or packing.
+TEST(Rollout, CollectAllocatesNothingOnceSized) {
+  sim::EnvOptions short_hover;
+  short_hover.episode_s = 5.0;  // 100 steps: too short to crash, so every batch has one shape
+  RolloutCollector collector([&] { return sim::make_env("hover", short_hover); }, 8, 5);
+  const sim::EnvSpec& spec = collector.spec();
+  const policy::GaussianPolicy<float> policy(policy::thesis_policy(spec.observation_size, spec.action_size));
+  std::vector<float> theta(policy.parameter_count());
+  policy.initialize(theta, 1);
+  const policy::ObservationNormalizer normalizer(spec.observation_size);
+  const Rollout& first = collector.collect(policy, theta.data(), normalizer, 1600);
+  const int steps = first.batch.steps;
+  const std::int64_t env_steps = first.env_steps;
+  EXPECT_EQ(quadcrl::testing::allocations_during([&] { collector.collect(policy, theta.data(), normalizer, 1600); }), 0);
+  EXPECT_EQ(collector.last().batch.steps, steps);
+  EXPECT_EQ(collector.last().env_steps, env_steps);
 }
 
 TEST(ToEnvAction, MapsTheUnitBoxOntoTheBoundsAndClips) {
