@@ -6,26 +6,12 @@
 
 namespace quadcrl::workers {
 
-namespace {
-
-void merge_statistics(shm::ParameterStore& store, const Eigen::MatrixXd& batch, int size) {
-  store.with_statistics([&](double& count, std::span<double> mean, std::span<double> m2) {
-    policy::ObservationNormalizer merged(size);
-    merged.restore(count, Eigen::Map<const Eigen::VectorXd>(mean.data(), size), Eigen::Map<const Eigen::VectorXd>(m2.data(), size));
-    merged.update(batch);
-    count = merged.count();
-    Eigen::Map<Eigen::VectorXd>(mean.data(), size) = merged.mean();
-    Eigen::Map<Eigen::VectorXd>(m2.data(), size) = merged.sum_of_squares();
-  });
-}
-
-}  // namespace
-
 int run_async_worker(const std::string& job_id, const shm::StoreLayout& layout, const TrainerConfig& job, int worker,
                      std::int64_t max_steps) {
   return run_worker_process(job_id, layout, worker, [&](shm::ParameterStore& store, shm::WorkerSlot& slot) {
     SerialTrainer trainer(worker_config(job, worker, layout.worker_count));
     std::vector<float> theta_old(layout.theta_count), phi_old(layout.phi_count);
+    policy::ObservationMoments batch_moments;
     slot.state.store(shm::WorkerState::kRunning);
     while (!store.stop_requested() && store.env_steps().load() < max_steps) {
       load_shared(store, trainer);
@@ -40,7 +26,8 @@ int run_async_worker(const std::string& job_id, const shm::StoreLayout& layout, 
       for (std::size_t i = 0; i < phi_old.size(); ++i) phi_old[i] = scale * (trainer.phi()[i] - phi_old[i]);
       store.add_theta(theta_old);
       store.add_phi(phi_old);
-      merge_statistics(store, trainer.last_batch_observations(), layout.statistics_size);
+      batch_moments.compute(trainer.last_batch_observations());  // before the lock
+      merge_statistics(store, batch_moments);
       const std::int64_t steps = store.env_steps().fetch_add(r.batch_steps) + r.batch_steps;
       const std::int64_t updates = store.updates().fetch_add(1) + 1;
       store.version().fetch_add(1);

@@ -47,6 +47,11 @@ void store_statistics(shm::ParameterStore& store, const policy::ObservationNorma
   });
 }
 
+void merge_statistics(shm::ParameterStore& store, const policy::ObservationMoments& batch) {
+  store.with_statistics(
+      [&](double& count, std::span<double> mean, std::span<double> m2) { policy::merge_moments(count, mean, m2, batch); });
+}
+
 void load_shared(shm::ParameterStore& store, SerialTrainer& trainer) {
   store.read_theta(trainer.theta());
   store.read_phi(trainer.phi());

@@ -23,9 +23,11 @@ TrainerConfig worker_config(const TrainerConfig& job, int worker, int workers);
 int run_worker_process(const std::string& job_id, const shm::StoreLayout& layout, int worker,
                        const std::function<void(shm::ParameterStore&, shm::WorkerSlot&)>& loop);
 
-// The store's shared normaliser statistics, in and out.
+// The store's shared normaliser statistics, in and out, and a batch merged into them (an
+// asynchronous worker's). None allocates: the cross-process mutex is held only to copy or merge.
 void load_statistics(shm::ParameterStore& store, policy::ObservationNormalizer& normalizer);
 void store_statistics(shm::ParameterStore& store, const policy::ObservationNormalizer& normalizer);
+void merge_statistics(shm::ParameterStore& store, const policy::ObservationMoments& batch);
 
 // θ, φ and the normaliser statistics of the store into the trainer.
 void load_shared(shm::ParameterStore& store, SerialTrainer& trainer);

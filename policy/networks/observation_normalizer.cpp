@@ -6,6 +6,36 @@
 
 namespace quadcrl::policy {
 
+namespace {
+
+// Chan et al.'s merge of n samples into one dimension's (mean, m2) over `count` samples:
+// `delta` is their mean minus `mean`, `batch_m2` their Σ (x − their mean)².
+void merge_dimension(double count, double n, double delta, double batch_m2, double& mean, double& m2) {
+  const double total = count + n;
+  mean += delta * (n / total);
+  m2 += std::max(batch_m2, 0.0) + delta * delta * (count * n / total);
+}
+
+}  // namespace
+
+void ObservationMoments::compute(const Eigen::MatrixXd& x) {
+  count = static_cast<double>(x.cols());
+  if (x.cols() == 0) {
+    mean.setZero(x.rows());
+    m2.setZero(x.rows());
+    return;
+  }
+  mean = x.rowwise().mean();
+  m2 = (x.colwise() - mean).rowwise().squaredNorm();
+}
+
+void merge_moments(double& count, std::span<double> mean, std::span<double> m2, const ObservationMoments& batch) {
+  if (batch.count == 0) return;
+  for (std::size_t k = 0; k < mean.size(); ++k)
+    merge_dimension(count, batch.count, batch.mean[k] - mean[k], batch.m2[k], mean[k], m2[k]);
+  count += batch.count;
+}
+
 ObservationNormalizer::ObservationNormalizer(int size) : mean_(Eigen::VectorXd::Zero(size)), m2_(Eigen::VectorXd::Zero(size)) {}
 
 Eigen::VectorXd ObservationNormalizer::variance() const {
@@ -26,12 +56,11 @@ void ObservationNormalizer::update(const Eigen::MatrixXd& x, Reducer* reducer) {
   if (reducer) reducer->sum({sums.data(), static_cast<std::size_t>(sums.size())});
   const double n = sums[2 * d];
   if (n == 0) return;
-  const Eigen::VectorXd delta = sums.head(d) / n;  // batch mean − mean_
-  const Eigen::VectorXd batch_m2 = sums.segment(d, d) - n * delta.cwiseAbs2();
-  const double total = count_ + n;
-  mean_ += delta * (n / total);
-  m2_ += batch_m2.cwiseMax(0.0) + delta.cwiseAbs2() * (count_ * n / total);
-  count_ = total;
+  for (Eigen::Index k = 0; k < d; ++k) {
+    const double delta = sums[k] / n;  // batch mean − mean_
+    merge_dimension(count_, n, delta, sums[d + k] - n * (delta * delta), mean_[k], m2_[k]);
+  }
+  count_ += n;
 }
 
 void ObservationNormalizer::normalize(std::span<const double> o, std::span<float> out) const {
@@ -42,7 +71,8 @@ void ObservationNormalizer::normalize(std::span<const double> o, std::span<float
   }
 }
 
-void ObservationNormalizer::restore(double count, const Eigen::VectorXd& mean, const Eigen::VectorXd& m2) {
+void ObservationNormalizer::restore(double count, Eigen::Ref<const Eigen::VectorXd> mean,
+                                    Eigen::Ref<const Eigen::VectorXd> m2) {
   if (!(count >= 0) || !std::isfinite(count) || mean.size() != m2.size() || !mean.allFinite() || !m2.allFinite() ||
       (m2.array() < 0).any())
     throw std::invalid_argument("ObservationNormalizer::restore: inconsistent statistics");

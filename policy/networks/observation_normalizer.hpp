@@ -11,6 +11,18 @@
 
 namespace quadcrl::policy {
 
+// The count, mean and Σ (x − mean)² of one batch of observations (size × n), computed apart
+// from the statistics they are merged into: the shared ones are merged under a lock.
+struct ObservationMoments {
+  double count = 0.0;
+  Eigen::VectorXd mean, m2;
+  void compute(const Eigen::MatrixXd& observations);  // reuses its buffers
+};
+
+// Merges `batch` into the statistics (count, mean, m2) held elsewhere (Chan et al.'s update);
+// allocates nothing.
+void merge_moments(double& count, std::span<double> mean, std::span<double> m2, const ObservationMoments& batch);
+
 class ObservationNormalizer {
  public:
   static constexpr double kClip = 10.0;
@@ -28,8 +40,9 @@ class ObservationNormalizer {
   void update(const Eigen::MatrixXd& observations, Reducer* reducer = nullptr);
   void normalize(std::span<const double> observation, std::span<float> out) const;
 
-  // Restores saved statistics; throws std::invalid_argument if they are inconsistent.
-  void restore(double count, const Eigen::VectorXd& mean, const Eigen::VectorXd& m2);
+  // Restores saved statistics; throws std::invalid_argument if they are inconsistent. Takes
+  // views (of the shared statistics too) without copying them.
+  void restore(double count, Eigen::Ref<const Eigen::VectorXd> mean, Eigen::Ref<const Eigen::VectorXd> m2);
   const Eigen::VectorXd& sum_of_squares() const { return m2_; }
 
  private:
