@@ -24,7 +24,8 @@ extern "C" int __sanitizer_install_malloc_and_free_hooks(void (*on_malloc)(const
 
 namespace {
 void on_malloc(const volatile void*, std::size_t) { count_one(); }
-[[maybe_unused]] const int g_hooks_installed = __sanitizer_install_malloc_and_free_hooks(on_malloc, nullptr);
+void on_free(const volatile void*) {}  // required: the sanitizer installs no hook pair without one
+[[maybe_unused]] const int g_hooks_installed = __sanitizer_install_malloc_and_free_hooks(on_malloc, on_free);
 }  // namespace
 
 #else
