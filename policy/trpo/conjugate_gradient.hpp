@@ -22,8 +22,8 @@ void conjugate_gradient(Product&& product, const Eigen::VectorXd& b, int iterati
                         double tolerance = 1e-10) {
   out.iterations = 0;
   out.x.setZero(b.size());
-  // The scratch moved in and back out (no copies): GCC misreads the loop over references
-  // into `out` (a false -Waggressive-loop-optimizations).
+  // The scratch is worked on as locals, moved in and back out (no copies): on references into
+  // `out`, GCC 12 warns -Waggressive-loop-optimizations inside Eigen's dot product.
   Eigen::VectorXd r = std::move(out.r), p = std::move(out.p), ap = std::move(out.ap);
   r = b;
   p = b;

@@ -23,24 +23,27 @@ TEST(ConjugateGradient, SolvesARandomSpdSystem) {
   EXPECT_LE(r.iterations, 200);
 }
 
-// Two sequences: the first with informative observations, the second all zeros but for one
-// feature. Sequence 1 carries the advantage signal.
-PolicyBatch make_batch(std::uint64_t seed) {
+// Random observations and actions in `batch` sequences of `steps` steps; the advantages reward
+// positive first actions. With `restarts`, episodes also start inside the sequences and some
+// samples are padding, as rollouts pack them.
+PolicyBatch random_batch(int observations, int actions, int steps, int batch, std::uint64_t seed, bool restarts = false) {
   PolicyBatch b;
-  b.steps = 20;
-  b.batch = 2;
+  b.steps = steps;
+  b.batch = batch;
   const int n = b.steps * b.batch;
   std::mt19937_64 rng(seed);
   std::normal_distribution<float> normal;
-  b.observations = Matrix<float>::NullaryExpr(3, n, [&] { return normal(rng); });
-  b.actions = Matrix<float>::NullaryExpr(1, n, [&] { return normal(rng); });
+  b.observations = Matrix<float>::NullaryExpr(observations, n, [&] { return normal(rng); });
+  b.actions = Matrix<float>::NullaryExpr(actions, n, [&] { return normal(rng); });
   for (int k = 0; k < n; ++k) {
-    b.keep.push_back(k < b.batch ? 0.0f : 1.0f);
-    b.weights.push_back(1.0f);
+    b.keep.push_back(k < b.batch || (restarts && k % 61 == 0) ? 0.0f : 1.0f);
+    b.weights.push_back(restarts && k % 17 == 0 ? 0.0f : 1.0f);
     b.advantages.push_back(b.actions(0, k) > 0 ? 1.0f : -1.0f);  // reward positive actions
   }
   return b;
 }
+
+PolicyBatch make_batch(std::uint64_t seed) { return random_batch(3, 1, 20, 2, seed); }
 
 PolicySpec small_policy() { return {Trunk::kMlp, 3, 1, 8, 8, SigmaHead::kStateIndependent, 0.5, 1e-3}; }
 
@@ -91,32 +94,13 @@ TEST(Trpo, EveryKthSequenceRepacksColumns) {
   for (int t = 0; t < b.steps; ++t) EXPECT_EQ(sub.observations.col(t), b.observations.col(t * 2));
 }
 
-// The shape of a rollout of the thesis's task: 8 environments, 100-step sequences with
-// episode starts inside, some padding; advantages that reward one action direction.
-PolicyBatch rollout_shaped_batch(int observations, int actions, std::uint64_t seed) {
-  PolicyBatch b;
-  b.steps = 100;
-  b.batch = 8;
-  const int n = b.steps * b.batch;
-  std::mt19937_64 rng(seed);
-  std::normal_distribution<float> normal;
-  b.observations = Matrix<float>::NullaryExpr(observations, n, [&] { return normal(rng); });
-  b.actions = Matrix<float>::NullaryExpr(actions, n, [&] { return normal(rng); });
-  for (int k = 0; k < n; ++k) {
-    b.keep.push_back(k < b.batch || k % 61 == 0 ? 0.0f : 1.0f);
-    b.weights.push_back(k % 17 == 0 ? 0.0f : 1.0f);
-    b.advantages.push_back(b.actions(0, k) > 0 ? 1.0f : -1.0f);
-  }
-  return b;
-}
-
 // Steady state: the first update sizes the workspace; the next, on a batch of the same shape,
 // allocates nothing — its gradient, every Fisher-vector product of CG, every line-search trial.
 TEST(Trpo, UpdateWithAWorkspaceAllocatesNothing) {
   const GaussianPolicy<float> policy(thesis_policy(11, 4));
   std::vector<float> theta(policy.parameter_count());
   policy.initialize(theta, 1);
-  const PolicyBatch b = rollout_shaped_batch(11, 4, 2);
+  const PolicyBatch b = random_batch(11, 4, 100, 8, 2, true);  // a rollout's shape: 8 envs, 100 steps
   for (int subsample : {1, 3}) {
     TrpoConfig config;
     config.fisher_subsample = subsample;
