@@ -155,9 +155,9 @@ void OdeQuad::reset(const QuadState& state, double pole_tilt_x_rad, double pole_
     dBodySetForce(ode_->pole, 0, 0, 0);
     dBodySetTorque(ode_->pole, 0, 0, 0);
     if (mount_ == PoleMount::kJoint) {
-      // Joint anchors and axes are stored relative to the bodies when set, so rebuild it.
-      if (ode_->joint) dJointDestroy(ode_->joint);
-      ode_->joint = dJointCreateUniversal(ode_->world, nullptr);
+      // Joint anchors and axes are stored relative to the bodies when set, so set them anew —
+      // on the same joint: creating one allocates inside ODE, and episodes restart often.
+      if (!ode_->joint) ode_->joint = dJointCreateUniversal(ode_->world, nullptr);
       dJointAttach(ode_->joint, body, ode_->pole);
       dJointSetUniversalAnchor(ode_->joint, base.x(), base.y(), base.z());
       const Eigen::Vector3d axis1 = r_body.col(0);

@@ -73,16 +73,34 @@ TEST_P(TaskKinds, DimensionsAndBoundsFollowTheThesis) {
   EXPECT_DOUBLE_EQ(spec.control_period_s, 0.05);
 }
 
-TEST_P(TaskKinds, StepAllocatesNothing) {
-  QuadTask task(disturbed(GetParam()));
-  std::vector<double> obs(task.spec().observation_size);
+// Allocations of `steps` steps after a first one (the physics sizes its buffers then), with
+// varying actions and each episode restarted as it ends.
+long steady_state_allocations(QuadTask& task, int steps) {
+  std::vector<double> obs(task.spec().observation_size), action(task.spec().action_size, 0.1);
   task.reset(3, obs);
-  const double action[2] = {0.2, -0.1};
-  task.step(action, obs);  // warm-up: ODE sizes its arena on the first step
-  EXPECT_EQ(quadcrl::testing::allocations_during([&] {
-              for (int k = 0; k < 100; ++k) task.step(action, obs);
-            }),
-            0);
+  task.step(action, obs);
+  return quadcrl::testing::allocations_during([&] {
+    for (int k = 0; k < steps; ++k) {
+      action[k % action.size()] = 0.4 * std::sin(0.2 * k);
+      const StepResult r = task.step(action, obs);
+      if (r.terminated || r.truncated) task.reset(k, obs);
+    }
+  });
+}
+
+TEST_P(TaskKinds, StepAllocatesNothing) {
+  TaskConfig c = disturbed(GetParam());
+  c.episode_s = 5.0;  // 100 steps: restarts too
+  QuadTask task(c);
+  EXPECT_EQ(steady_state_allocations(task, 300), 0);
+}
+
+TEST(CvodeHover, StepAllocatesNothing) {
+  TaskConfig c = disturbed(TaskKind::kHover);
+  c.physics = PhysicsBackend::kCvode;
+  c.episode_s = 5.0;
+  QuadTask task(c);
+  EXPECT_EQ(steady_state_allocations(task, 300), 0);
 }
 
 TEST_P(TaskKinds, NonFiniteActionIsRefusedWithItsIndex) {
