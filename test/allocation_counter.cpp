@@ -14,7 +14,15 @@ void count_one() { g_allocations.fetch_add(1, std::memory_order_relaxed); }
 
 long quadcrl::testing::allocation_count() { return g_allocations.load(std::memory_order_relaxed); }
 
-#if defined(__SANITIZE_ADDRESS__)
+#if defined(__SANITIZE_ADDRESS__)  // GCC
+#define QUADCRL_ASAN 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)  // Clang
+#define QUADCRL_ASAN 1
+#endif
+#endif
+
+#ifdef QUADCRL_ASAN
 
 // ASan owns malloc (replacing it here would bypass its checks); it calls this hook for
 // every allocation it serves, from any library. Declared by hand: GCC ships no
