@@ -20,9 +20,13 @@ set(QUADCRL_TEST_LABEL unit)
 set(QUADCRL_TEST_LIBS "")
 quadcrl_test(layout_test layout_test.cpp)
 
-set(QUADCRL_TEST_LIBS quadcrl_sim)
+# Counts every heap allocation of the program it is linked into (allocation_counter.hpp).
+add_library(quadcrl_allocation_counter OBJECT allocation_counter.cpp)
+target_include_directories(quadcrl_allocation_counter PRIVATE ${PROJECT_SOURCE_DIR})
+
+set(QUADCRL_TEST_LIBS quadcrl_sim quadcrl_allocation_counter)
 quadcrl_test(sim_test
-  allocation_counter.cpp
+  allocation_counter_test.cpp
   sim/cartpole/cartpole_test.cpp
   sim/mujoco/mujoco_env_test.cpp
   sim/pilots/joystick_test.cpp
@@ -52,9 +56,11 @@ foreach(plugin no_factory wrong_abi checks_arguments)
 endforeach()
 quadcrl_test_plugin(old_string_abi ${PROJECT_SOURCE_DIR}/examples/plugin/point_mass.cpp)
 target_compile_definitions(quadcrl_test_plugin_old_string_abi PRIVATE _GLIBCXX_USE_CXX11_ABI=0)
+# allocation_counter_test.cpp calls ODE itself.
+target_link_libraries(sim_test PRIVATE PkgConfig::ODE)
 add_dependencies(sim_test quadcrl_point_mass)
 
-set(QUADCRL_TEST_LIBS quadcrl_policy quadcrl_soiam)
+set(QUADCRL_TEST_LIBS quadcrl_policy quadcrl_soiam quadcrl_allocation_counter)
 quadcrl_test(policy_test
   policy/checkpoint_test.cpp
   policy/io/atomic_file_test.cpp
@@ -75,7 +81,7 @@ quadcrl_test(shm_test
   shm/sync_group_test.cpp
 )
 
-set(QUADCRL_TEST_LIBS quadcrl_workers)
+set(QUADCRL_TEST_LIBS quadcrl_workers quadcrl_allocation_counter)
 quadcrl_test(workers_test
   workers/demos/demo_recorder_test.cpp
   workers/demos/demonstration_test.cpp
@@ -85,6 +91,7 @@ quadcrl_test(workers_test
   workers/serial_trainer_test.cpp
   workers/sync_reducer_test.cpp
   workers/training_run_test.cpp
+  workers/worker_process_test.cpp
 )
 add_dependencies(workers_test quadcrl_point_mass)
 

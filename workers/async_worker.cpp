@@ -9,17 +9,6 @@ namespace quadcrl::workers {
 
 namespace {
 
-void merge_statistics(shm::ParameterStore& store, const Eigen::MatrixXd& batch, int size) {
-  store.with_statistics([&](double& count, std::span<double> mean, std::span<double> m2) {
-    policy::ObservationNormalizer merged(size);
-    merged.restore(count, Eigen::Map<const Eigen::VectorXd>(mean.data(), size), Eigen::Map<const Eigen::VectorXd>(m2.data(), size));
-    merged.update(batch);
-    count = merged.count();
-    Eigen::Map<Eigen::VectorXd>(mean.data(), size) = merged.mean();
-    Eigen::Map<Eigen::VectorXd>(m2.data(), size) = merged.sum_of_squares();
-  });
-}
-
 // delta = scale · (now − start), element-wise.
 void scaled_change(std::span<const float> now, std::span<const float> start, float scale, std::span<float> delta) {
   for (std::size_t i = 0; i < delta.size(); ++i) delta[i] = scale * (now[i] - start[i]);
@@ -33,6 +22,7 @@ int run_async_worker(const std::string& job_id, const shm::StoreLayout& layout, 
     SerialTrainer trainer(worker_config(job, worker, layout.worker_count));
     std::vector<float> theta_start(layout.theta_count), phi_start(layout.phi_count);
     std::vector<float> theta_delta(layout.theta_count), phi_delta(layout.phi_count);
+    policy::ObservationMoments batch_moments;
     // Δ = (local − start) / N, added without locks. N workers step from nearly the same θ at
     // once; unscaled, their sum overshoots the trust region N-fold (measured: 4 unscaled
     // workers never learned the hover, scaled ones all did).
@@ -47,7 +37,8 @@ int run_async_worker(const std::string& job_id, const shm::StoreLayout& layout, 
       scaled_change(trainer.phi(), phi_start, scale, phi_delta);
       store.add_theta(theta_delta);
       store.add_phi(phi_delta);
-      merge_statistics(store, trainer.last_batch_observations(), layout.statistics_size);
+      batch_moments.compute(trainer.last_batch_observations());  // before the lock
+      merge_statistics(store, batch_moments);
       const std::int64_t steps = store.env_steps().fetch_add(r.batch_steps) + r.batch_steps;
       const std::int64_t updates = store.updates().fetch_add(1) + 1;
       store.version().fetch_add(1);

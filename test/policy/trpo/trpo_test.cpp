@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include "policy/trpo/conjugate_gradient.hpp"
+#include "test/allocation_counter.hpp"
 
 namespace quadcrl::policy {
 namespace {
@@ -16,29 +17,33 @@ TEST(ConjugateGradient, SolvesARandomSpdSystem) {
   const Eigen::MatrixXd m = Eigen::MatrixXd::NullaryExpr(n, n, [&] { return normal(rng); });
   const Eigen::MatrixXd a = m * m.transpose() + 0.5 * Eigen::MatrixXd::Identity(n, n);
   const Eigen::VectorXd b = Eigen::VectorXd::NullaryExpr(n, [&] { return normal(rng); });
-  const CgResult r = conjugate_gradient([&](const Eigen::VectorXd& p, Eigen::VectorXd& out) { out = a * p; }, b, 200, 1e-20);
+  CgResult r;
+  conjugate_gradient([&](const Eigen::VectorXd& p, Eigen::VectorXd& out) { out = a * p; }, b, 200, r, 1e-20);
   EXPECT_LT((a * r.x - b).norm(), 1e-8 * b.norm());
   EXPECT_LE(r.iterations, 200);
 }
 
-// Two sequences: the first with informative observations, the second all zeros but for one
-// feature. Sequence 1 carries the advantage signal.
-PolicyBatch make_batch(std::uint64_t seed) {
+// Random observations and actions in `batch` sequences of `steps` steps; the advantages reward
+// positive first actions. With `restarts`, episodes also start inside the sequences and some
+// samples are padding, as rollouts pack them.
+PolicyBatch random_batch(int observations, int actions, int steps, int batch, std::uint64_t seed, bool restarts = false) {
   PolicyBatch b;
-  b.steps = 20;
-  b.batch = 2;
+  b.steps = steps;
+  b.batch = batch;
   const int n = b.steps * b.batch;
   std::mt19937_64 rng(seed);
   std::normal_distribution<float> normal;
-  b.observations = Matrix<float>::NullaryExpr(3, n, [&] { return normal(rng); });
-  b.actions = Matrix<float>::NullaryExpr(1, n, [&] { return normal(rng); });
+  b.observations = Matrix<float>::NullaryExpr(observations, n, [&] { return normal(rng); });
+  b.actions = Matrix<float>::NullaryExpr(actions, n, [&] { return normal(rng); });
   for (int k = 0; k < n; ++k) {
-    b.continues.push_back(k < b.batch ? 0.0f : 1.0f);
-    b.weights.push_back(1.0f);
+    b.continues.push_back(k < b.batch || (restarts && k % 61 == 0) ? 0.0f : 1.0f);
+    b.weights.push_back(restarts && k % 17 == 0 ? 0.0f : 1.0f);
     b.advantages.push_back(b.actions(0, k) > 0 ? 1.0f : -1.0f);  // reward positive actions
   }
   return b;
 }
+
+PolicyBatch make_batch(std::uint64_t seed) { return random_batch(3, 1, 20, 2, seed); }
 
 PolicySpec small_policy() { return {Trunk::kMlp, 3, 1, 8, 8, SigmaHead::kStateIndependent, 0.5, 1e-3}; }
 
@@ -87,6 +92,28 @@ TEST(Trpo, EveryKthSequenceRepacksColumns) {
   const PolicyBatch sub = every_kth_sequence(b, 2);
   ASSERT_EQ(sub.batch, 1);
   for (int t = 0; t < b.steps; ++t) EXPECT_EQ(sub.observations.col(t), b.observations.col(t * 2));
+}
+
+// Steady state: the first update sizes the workspace; the next, on a batch of the same shape,
+// allocates nothing — its gradient, every Fisher-vector product of CG, every line-search trial.
+TEST(Trpo, UpdateWithAWorkspaceAllocatesNothing) {
+  const GaussianPolicy<float> policy(thesis_policy(11, 4));
+  std::vector<float> theta(policy.parameter_count());
+  policy.initialize(theta, 1);
+  const PolicyBatch b = random_batch(11, 4, 100, 8, 2, true);  // a rollout's shape: 8 envs, 100 steps
+  for (int subsample : {1, 3}) {
+    TrpoConfig config;
+    config.fisher_subsample = subsample;
+    config.max_kl = 0.05;  // a long first step, so the line search backtracks
+    TrpoWorkspace workspace;
+    trpo_update(policy, theta, b, config, nullptr, workspace);
+    TrpoStats stats;
+    EXPECT_EQ(quadcrl::testing::allocations_during([&] { stats = trpo_update(policy, theta, b, config, nullptr, workspace); }),
+              0)
+        << "Fisher subsample " << subsample;
+    EXPECT_EQ(stats.fisher_products, config.cg_iterations + 1);
+    EXPECT_TRUE(stats.accepted);
+  }
 }
 
 TEST(TrpoConfig, RejectsNonsense) {
