@@ -30,8 +30,8 @@ quadcrl_test(sim_test
   sim/cartpole/cartpole_test.cpp
   sim/mujoco/mujoco_env_test.cpp
   sim/pilots/joystick_test.cpp
+  sim/pilots/scripted_pilot_test.cpp
   sim/plugins/env_plugin_test.cpp
-  sim/quadcopter/chapter3_sim_test.cpp
   sim/quadcopter/cvode_quad_test.cpp
   sim/quadcopter/disturbance_test.cpp
   sim/quadcopter/flight_controller_test.cpp
@@ -41,6 +41,7 @@ quadcrl_test(sim_test
   sim/quadcopter/quad_state_test.cpp
   sim/quadcopter/quad_task_test.cpp
   sim/quadcopter/rotor_model_test.cpp
+  sim/quadcopter/waypoints_test.cpp
 )
 
 # Plugins for sim/plugins/env_plugin_test.cpp: ones quadcrl must refuse (no_factory,

@@ -1,11 +1,12 @@
-// Test helper: the flight controller driving a physics backend at the physics rate,
-// without a task around it.
+// Test helpers: the flight controller driving a physics backend at the physics rate,
+// without a task around it, and the hover task on the AR.Drone command interface.
 #pragma once
 
 #include <cmath>
 
 #include "sim/quadcopter/flight_controller.hpp"
 #include "sim/quadcopter/quad_physics.hpp"
+#include "sim/quadcopter/quad_task.hpp"
 
 namespace quadcrl::sim::testing {
 
@@ -26,6 +27,13 @@ int fly_for(QuadPhysics& physics, FlightController& controller, const Command& c
   for (int k = 0; k < steps; ++k)
     physics.step(controller.motor_commands(physics.state(), command, kPhysicsDt_s), Eigen::Vector3d::Zero(), kPhysicsDt_s);
   return steps;
+}
+
+// The hover task flown through the AR.Drone's [roll, pitch, yaw rate, vertical speed].
+inline TaskConfig drone_hover() {
+  TaskConfig c;
+  c.command = CommandInterface::kDrone;
+  return c;
 }
 
 }  // namespace quadcrl::sim::testing

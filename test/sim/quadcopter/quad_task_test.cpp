@@ -1,5 +1,6 @@
 // The tasks behind the Env interface: determinism, observations, rewards, terminal states,
-// bad input, and no allocation while stepping.
+// bad input, and no allocation while stepping; the AR.Drone command interface on the hover
+// task, a target that moves, and the state estimate the controller sees (sensing).
 #include <array>
 #include <cmath>
 #include <limits>
@@ -11,9 +12,12 @@
 
 #include "sim/quadcopter/quad_task.hpp"
 #include "test/allocation_counter.hpp"
+#include "test/sim/quadcopter/flight_rig.hpp"
 
 namespace quadcrl::sim {
 namespace {
+
+using testing::drone_hover;
 
 TaskConfig config_for(TaskKind kind) {
   TaskConfig c;
@@ -242,6 +246,166 @@ TEST(TaskNames, ParseAndRefuse) {
   EXPECT_EQ(parse_physics_backend("cvode"), PhysicsBackend::kCvode);
   EXPECT_THROW(parse_task_kind("hoover"), std::invalid_argument);
   EXPECT_THROW(parse_physics_backend("bullet"), std::invalid_argument);
+}
+
+TEST(DroneInterface, HoverTaskTakesTheFourAxisCommandAndReportsAltitude) {
+  QuadTask task(drone_hover());
+  EXPECT_EQ(task.spec().action_size, 4);
+  EXPECT_EQ(task.spec().observation_size, 11);
+  for (int k = 0; k < 4; ++k) {
+    EXPECT_EQ(task.spec().action_low[k], -1.0);
+    EXPECT_EQ(task.spec().action_high[k], 1.0);
+  }
+  std::vector<double> obs(11);
+  task.reset(1, obs);
+  // Full climb for 2 s: 0.7 m/s at most, so between 0.8 and 1.4 m up, and the climb rate shows.
+  const std::array<double, 4> climb{0, 0, 0, 1};
+  for (int k = 0; k < 40; ++k) task.step(climb, obs);
+  EXPECT_GT(obs[kDroneAltitude], 0.8);
+  EXPECT_LT(obs[kDroneAltitude], 1.4);
+  EXPECT_NEAR(obs[kDroneClimbRate], 0.7, 0.07);  // the vertical-speed loop is proportional: within 10%
+  EXPECT_NEAR(obs[kDroneHeading], 0.0, 0.01);
+  // Pitch forward (< 0) flies towards +x, roll right (> 0) towards +y.
+  task.reset(1, obs);
+  const std::array<double, 4> forward_right{0.5, -0.5, 0, 0};
+  for (int k = 0; k < 20; ++k) task.step(forward_right, obs);
+  EXPECT_GT(obs[0], 0.2);
+  EXPECT_GT(obs[1], 0.2);
+  const std::array<double, 4> nan{0, std::nan(""), 0, 0};
+  EXPECT_THROW(task.step(nan, obs), std::invalid_argument);
+}
+
+TEST(MovingTarget, ObservationFollowsTheTargetAndResetRestoresIt) {
+  QuadTask task(drone_hover());
+  std::vector<double> obs(11);
+  task.reset(1, obs);
+  const double x0 = obs[0];
+  task.set_target(1.0, -2.0, task.config().controller.target_altitude_m + 0.5);
+  task.observe(obs);
+  EXPECT_NEAR(obs[0], x0 - 1.0, 1e-12);
+  EXPECT_NEAR(obs[kDroneAltitude], -0.5, 0.05);
+  EXPECT_THROW(task.set_target(0, 0, -1), std::invalid_argument);
+  EXPECT_THROW(task.set_target(std::nan(""), 0, 1), std::invalid_argument);
+  task.reset(1, obs);
+  EXPECT_DOUBLE_EQ(obs[0], x0);
+}
+
+TEST(Sensing, OffMeansTheTrueStateAndLatencyDelaysItByWholeSteps) {
+  TaskConfig late = drone_hover();
+  late.sensing.latency_s = 0.1;  // two control periods at 20 Hz
+  QuadTask truth(drone_hover()), delayed(late);
+  std::vector<double> a(11), b(11);
+  truth.reset(3, a);
+  delayed.reset(3, b);
+  EXPECT_EQ(a, b);
+  std::vector<std::vector<double>> seen{a};
+  const std::array<double, 4> command{0.3, -0.2, 0, 0.5};
+  for (int k = 1; k <= 10; ++k) {
+    truth.step(command, a);
+    delayed.step(command, b);
+    seen.push_back(a);
+    const std::vector<double>& expected = seen[k >= 2 ? k - 2 : 0];
+    for (int i = 0; i < 11; ++i) EXPECT_NEAR(b[i], expected[i], 1e-12) << "step " << k << " value " << i;
+  }
+}
+
+TEST(Sensing, PositionErrorHasTheConfiguredSpreadAndMovesSmoothly) {
+  TaskConfig c = drone_hover();
+  c.episode_s = 1000;
+  c.sensing.position_sigma_m = 0.04;
+  c.sensing.position_smoothing_s = 0.5;
+  QuadTask truth(drone_hover()), sensed(c);
+  std::vector<double> a(11), b(11);
+  double sum2 = 0, step2 = 0, previous = 0;
+  const int steps = 20000;
+  for (std::uint64_t seed = 1; seed <= 4; ++seed) {
+    truth.reset(seed, a);
+    sensed.reset(seed, b);
+    previous = b[0] - a[0];
+    for (int k = 0; k < steps / 4; ++k) {
+      const std::array<double, 4> hold{0, 0, 0, 0};
+      truth.step(hold, a);
+      sensed.step(hold, b);
+      const double error = b[0] - a[0];
+      sum2 += error * error;
+      step2 += (error - previous) * (error - previous);
+      previous = error;
+    }
+  }
+  // Per control period Δ = 0.05 s the OU error w moves as w' = a·w + σ·√(1 − a²)·n with
+  // a = e^(−Δ/τ), τ = 1 s, and the estimate follows it as p' = p + s·(w' − p) with
+  // s = 1 − b, b = e^(−Δ/T), T = 0.5 s. Summing the geometric series of that filter over the
+  // OU's autocovariance σ²·a^|i−j| gives the stationary spread and step size:
+  //   Var p = σ²·(1 − b)(1 + ab) / ((1 + b)(1 − ab)),
+  //   E (p' − p)² = s²·σ²·(1 + Var p / σ² − 2·s·a / (1 − ab)).
+  const double a_ou = std::exp(-0.05 / 1.0), b_lp = std::exp(-0.05 / 0.5), s_gain = 1 - b_lp, sigma_ou = 0.04;
+  const double expected_var = sigma_ou * sigma_ou * (1 - b_lp) * (1 + a_ou * b_lp) / ((1 + b_lp) * (1 - a_ou * b_lp));
+  const double expected_step2 =
+      s_gain * s_gain * (sigma_ou * sigma_ou + expected_var - 2 * sigma_ou * sigma_ou * s_gain * a_ou / (1 - a_ou * b_lp));
+  // 20,000 samples with a correlation time of ≈ 30 steps: ≈ 800 independent ones, so the
+  // estimates scatter by ≈ 2.5 % (1 s.e.); 8 % is three of them.
+  EXPECT_NEAR(std::sqrt(sum2 / steps) / std::sqrt(expected_var), 1.0, 0.08);  // ≈ 0.0327 m
+  EXPECT_NEAR(std::sqrt(step2 / steps) / std::sqrt(expected_step2), 1.0, 0.08);  // ≈ 2.3 mm
+  RecordProperty("sigma_m", std::to_string(std::sqrt(sum2 / steps)));
+  RecordProperty("step_rms_m", std::to_string(std::sqrt(step2 / steps)));
+}
+
+TEST(Sensing, ATargetChangeAppliesAtOnceThroughTheLatencyAndVelocitiesAreNoisy) {
+  TaskConfig c = drone_hover();
+  c.sensing.latency_s = 0.15;
+  c.sensing.velocity_sigma_mps = 0.05;
+  QuadTask task(c);
+  std::vector<double> obs(11), before(11);
+  task.reset(2, obs);
+  const std::array<double, 4> command{0.2, 0.1, 0, 0.3};
+  for (int k = 0; k < 5; ++k) task.step(command, obs);
+  before = obs;
+  const QuadTask::Target t = task.target();
+  task.set_target(t.x_m + 1.0, t.y_m - 0.5, t.altitude_m + 0.25);
+  task.observe(obs);  // the same (old) estimate, seen against the new target
+  EXPECT_NEAR(obs[0], before[0] - 1.0, 1e-12);
+  EXPECT_NEAR(obs[1], before[1] + 0.5, 1e-12);
+  EXPECT_NEAR(obs[kDroneAltitude], before[kDroneAltitude] - 0.25, 1e-12);
+  EXPECT_EQ(obs[4], before[4]);  // velocities are not re-drawn by observe()
+  // White velocity noise: the estimate's velocity differs from the truth by ~0.05 m/s.
+  QuadTask truth(drone_hover());
+  TaskConfig noisy = drone_hover();
+  noisy.sensing.velocity_sigma_mps = 0.05;
+  QuadTask sensed(noisy);
+  std::vector<double> a(11), b(11);
+  truth.reset(3, a);
+  sensed.reset(3, b);
+  double sum2 = 0;
+  for (int k = 0; k < 400; ++k) {
+    truth.step(command, a);
+    sensed.step(command, b);
+    sum2 += (b[4] - a[4]) * (b[4] - a[4]);
+    EXPECT_DOUBLE_EQ(b[0], a[0]);  // positions untouched
+  }
+  EXPECT_NEAR(std::sqrt(sum2 / 400), 0.05, 0.01);
+}
+
+TEST(Sensing, BadConfigurationIsRefusedByName) {
+  TaskConfig c = drone_hover();
+  c.sensing.latency_s = 3;
+  EXPECT_THROW({ QuadTask t(c); }, std::invalid_argument);
+  c = drone_hover();
+  c.sensing.position_sigma_m = -1;
+  EXPECT_THROW({ QuadTask t(c); }, std::invalid_argument);
+}
+
+TEST(Sensing, StepAllocatesNothing) {
+  TaskConfig c = drone_hover();
+  c.sensing = {0.04, 1.0, 0.5, 0.05, 0.1};
+  QuadTask task(c);
+  std::vector<double> obs(11);
+  task.reset(1, obs);
+  const std::array<double, 4> hold{0, 0, 0, 0};
+  task.step(hold, obs);  // warm-up: ODE sizes its arena on the first step
+  EXPECT_EQ(quadcrl::testing::allocations_during([&] {
+              for (int k = 0; k < 100; ++k) task.step(hold, obs);
+            }),
+            0);
 }
 
 }  // namespace
