@@ -12,6 +12,14 @@ endif()
 option(QUADCRL_NATIVE "Compile for this machine's CPU (-march=native); ~3x faster float GEMM" ON)
 option(QUADCRL_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(QUADCRL_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
+option(QUADCRL_CCACHE "Compile through ccache when it is installed" ON)
+
+# ccache with the source tree as its base directory, so that builds in other folders and other
+# clones of the same sources share its objects.
+find_program(QUADCRL_CCACHE_PROGRAM ccache)
+if(QUADCRL_CCACHE AND QUADCRL_CCACHE_PROGRAM AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
+  set(CMAKE_CXX_COMPILER_LAUNCHER env CCACHE_BASEDIR=${PROJECT_SOURCE_DIR} ${QUADCRL_CCACHE_PROGRAM})
+endif()
 
 add_compile_options(-Wall -Wextra -Wpedantic)
 if(QUADCRL_NATIVE)
