@@ -3,6 +3,7 @@
 #include <signal.h>
 #include <sys/signalfd.h>
 #include <sys/socket.h>
+#include <sys/stat.h>
 #include <systemd/sd-daemon.h>
 
 #include <cerrno>
@@ -23,6 +24,7 @@ void parse_daemon_command_line(CLI::App& app, int argc, char** argv) {
 }
 
 int run_daemon(const std::string& daemon, const Log& log, const std::function<int()>& body) {
+  ::umask(027);  // what the daemon writes is its own and its group's: folders 0750, files 0640
   try {
     return body();
   } catch (const std::invalid_argument& e) {

@@ -21,7 +21,8 @@ int create_signal_fd(std::initializer_list<int> signals, std::initializer_list<i
 // std::invalid_argument (the daemons' exit code 2).
 void parse_daemon_command_line(CLI::App& app, int argc, char** argv);
 
-// Runs a daemon's main body and turns what it throws into the daemons' exit codes, logged:
+// Runs a daemon's main body with umask 027 (nothing it creates is open to other users) and
+// turns what it throws into the daemons' exit codes, logged:
 // std::invalid_argument 2 (bad options or configuration), any other exception 1 (also told
 // to systemd as STATUS=failed). Otherwise returns what `body` returns.
 int run_daemon(const std::string& daemon, const Log& log, const std::function<int()>& body);

@@ -139,6 +139,18 @@ inline bool wait_for_socket(const std::string& socket, double seconds) {
   return true;
 }
 
+// The paths under `root` (itself included) that other users may read, write or enter.
+inline std::vector<std::string> open_to_others(const std::filesystem::path& root) {
+  std::vector<std::string> open;
+  const auto check = [&](const std::filesystem::path& p) {
+    if ((std::filesystem::status(p).permissions() & std::filesystem::perms::others_all) != std::filesystem::perms::none)
+      open.push_back(p.string());
+  };
+  check(root);
+  for (const auto& entry : std::filesystem::recursive_directory_iterator(root)) check(entry.path());
+  return open;
+}
+
 inline std::vector<pid_t> children_of(pid_t parent) {
   std::vector<pid_t> out;
   for (const auto& entry : std::filesystem::directory_iterator("/proc")) {

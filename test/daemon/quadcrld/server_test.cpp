@@ -121,6 +121,22 @@ TEST(Daemon, RunsASubmittedJobLikeTrain) {
   fs::remove_all(dir);
 }
 
+// Its state — the job table, each job's spec, checkpoints, metrics and log — is the daemon's
+// and its group's: nothing there is open to other users.
+TEST(Daemon, StateIsPrivateToItsUserAndGroup) {
+  const fs::path dir = fresh_dir("private");
+  Daemon daemon(dir);
+  Connection c(daemon.socket());
+  json spec = cartpole_job("serial", 4'000);
+  spec["eval_every"] = 1;
+  const std::string job = submit(c, spec);
+  EXPECT_EQ(watch_to_end(daemon.socket(), job).value("state", ""), "done");
+  EXPECT_TRUE(fs::exists(daemon.job_dir(job) / "best.qcrl"));
+  EXPECT_EQ(quadcrl::test::open_to_others(dir / "state"), std::vector<std::string>{});
+  EXPECT_EQ(daemon.stop(), 0);
+  fs::remove_all(dir);
+}
+
 TEST(Daemon, TwoDaemonsRunTheirJobsSideBySide) {
   // Both name their first job job-1: their shared-memory segments must not collide.
   const fs::path a_dir = fresh_dir("side_a"), b_dir = fresh_dir("side_b");

@@ -237,6 +237,17 @@ TEST(Soiamd, SaysWhenItsMemoryIsEmpty) {
   fs::remove_all(dir);
 }
 
+TEST(Soiamd, ItsMemoryFileIsPrivateToItsUserAndGroup) {
+  const fs::path dir = fresh_dir("private");
+  Soiamd d(dir, {}, dir / "memories" / "memory.soim");
+  Connection c(d.socket());
+  learn_two_demonstrations(c);
+  ASSERT_TRUE(c.request({{"cmd", "save"}}).value("ok", false));
+  EXPECT_EQ(quadcrl::test::open_to_others(dir / "memories"), std::vector<std::string>{});
+  EXPECT_EQ(d.stop(), 0);
+  fs::remove_all(dir);
+}
+
 TEST(Soiamd, KeepsTheLastSaveThroughKill9) {
   const fs::path dir = fresh_dir("kill9");
   Soiamd d(dir);
