@@ -72,8 +72,6 @@ Trunk parse_trunk(const std::string& name) {
   throw std::invalid_argument("unknown policy network '" + name + "' (expected lstm or mlp)");
 }
 
-std::string trunk_name(Trunk trunk) { return trunk == Trunk::kLstm ? "lstm" : "mlp"; }
-
 void NetworkSpec::validate() const {
   constexpr int kMaxWidth = 4096;
   auto check = [](int v, const char* what) {

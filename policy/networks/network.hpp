@@ -36,7 +36,7 @@ enum class Trunk {
 
 // Parses "lstm" | "mlp"; throws std::invalid_argument otherwise.
 Trunk parse_trunk(const std::string& name);
-std::string trunk_name(Trunk trunk);
+inline std::string trunk_name(Trunk trunk) { return trunk == Trunk::kLstm ? "lstm" : "mlp"; }
 
 struct NetworkSpec {
   Trunk trunk = Trunk::kLstm;
