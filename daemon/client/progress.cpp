@@ -6,6 +6,8 @@
 #include <cstdio>
 #include <string>
 
+#include "daemon/common/clock.hpp"
+
 namespace quadcrl::daemon {
 
 namespace {
@@ -24,12 +26,11 @@ ProgressBar::ProgressBar(std::int64_t total_steps, std::int64_t start_steps, dou
       start_steps_(start_steps),
       max_seconds_(max_seconds),
       terminal_(::isatty(STDERR_FILENO) == 1),
-      start_(std::chrono::steady_clock::now()),
-      last_line_(start_) {}
+      start_s_(monotonic_s()),
+      last_line_s_(start_s_) {}
 
 void ProgressBar::update(const workers::UpdateReport& r) {
-  const auto now = std::chrono::steady_clock::now();
-  const double elapsed = std::chrono::duration<double>(now - start_).count();
+  const double now = monotonic_s(), elapsed = now - start_s_;
   const double by_steps = static_cast<double>(r.counters.env_steps - start_steps_) /
                           static_cast<double>(std::max<std::int64_t>(total_steps_ - start_steps_, 1));
   const double fraction = std::clamp(max_seconds_ > 0 ? std::max(by_steps, elapsed / max_seconds_) : by_steps, 0.0, 1.0);
@@ -43,11 +44,11 @@ void ProgressBar::update(const workers::UpdateReport& r) {
                  static_cast<long long>(r.counters.env_steps), static_cast<long long>(r.counters.updates), r.mean_return,
                  rate, clock_text(eta).c_str());
     drawn_ = true;
-  } else if (std::chrono::duration<double>(now - last_line_).count() >= 2.0) {
+  } else if (now - last_line_s_ >= 2.0) {
     std::fprintf(stderr, "train: %lld steps (%.0f%%), update %lld, return %.3f, %.0f steps/s, ETA %s\n",
                  static_cast<long long>(r.counters.env_steps), 100 * fraction, static_cast<long long>(r.counters.updates),
                  r.mean_return, rate, clock_text(eta).c_str());
-    last_line_ = now;
+    last_line_s_ = now;
   }
   std::fflush(stderr);
 }

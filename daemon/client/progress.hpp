@@ -2,7 +2,6 @@
 // one every few seconds) when stderr is a file or pipe.
 #pragma once
 
-#include <chrono>
 #include <cstdint>
 
 #include "workers/serial_trainer.hpp"
@@ -19,7 +18,7 @@ class ProgressBar {
   std::int64_t total_steps_, start_steps_;
   double max_seconds_;
   bool terminal_;
-  std::chrono::steady_clock::time_point start_, last_line_;
+  double start_s_, last_line_s_;  // monotonic_s()
   bool drawn_ = false;
 };
 

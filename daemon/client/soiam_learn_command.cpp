@@ -1,9 +1,9 @@
 #include "daemon/client/soiam_learn_command.hpp"
 
-#include <chrono>
 #include <cstdio>
 #include <filesystem>
 
+#include "daemon/common/clock.hpp"
 #include "daemon/soiamd/soiam_client.hpp"
 #include "daemon/client/soiam_local.hpp"
 #include "workers/demos/demonstration.hpp"
@@ -43,7 +43,7 @@ std::vector<DemoEpisode> slice(std::vector<DemoEpisode> episodes, std::int64_t s
 
 void run_learn(const LearnOptions& o) {
   const auto episodes = slice(workers::load_demonstration(o.demo), o.skip, o.max_samples);
-  const auto start = std::chrono::steady_clock::now();
+  const double start_s = monotonic_s();
   policy::soiam::DemonstrationLearned total;
   std::int64_t samples = 0;
   auto add = [&](const policy::soiam::DemonstrationLearned& l) {
@@ -69,7 +69,7 @@ void run_learn(const LearnOptions& o) {
     std::printf("quadcrl soiam learn: %lld samples of %s → %d windows (%d also fine) into soiamd\n",
                 static_cast<long long>(samples), o.demo.c_str(), total.windows, total.fine);
   }
-  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  const double seconds = monotonic_s() - start_s;
   std::printf("  %.3f s\n", seconds);
 }
 
