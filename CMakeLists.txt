@@ -55,6 +55,7 @@ if(QUADCRL_FUZZ)
   return()
 endif()
 
+add_subdirectory(faults)
 add_subdirectory(sim)
 add_subdirectory(policy)
 add_subdirectory(shm)

@@ -1,7 +1,7 @@
 # Files written atomically and framed binary files (magic, version, CRC): below every user.
 add_library(quadcrl_io io/atomic_file.cpp)
 target_include_directories(quadcrl_io PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(quadcrl_io PUBLIC Boost::headers Eigen3::Eigen)
+target_link_libraries(quadcrl_io PUBLIC Boost::headers Eigen3::Eigen quadcrl_faults)
 
 # SOINN and SOIAM (chapter 3): what soiamd needs, and nothing of the networks.
 add_library(quadcrl_soiam

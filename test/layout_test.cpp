@@ -25,24 +25,26 @@ std::string room_of(const std::string& path) {
 }
 
 const std::map<std::string, std::set<std::string>> kMayUse = {
-    {"sim", {}},
-    {"policy/io", {}},
-    {"policy/soiam", {"policy/io"}},
-    {"policy", {"policy/io"}},
-    {"shm", {}},
-    {"workers", {"sim", "policy", "policy/io", "policy/soiam", "shm"}},
-    {"daemon/common", {}},
-    {"daemon/soiamd", {"daemon/common", "policy/soiam", "policy/io"}},
-    {"daemon/quadcrld", {"daemon/common", "workers", "sim", "policy", "policy/io", "policy/soiam", "shm"}},
+    // Crash points sit below everything: every room may name the windows it can die in.
+    {"faults", {}},
+    {"sim", {"faults"}},
+    {"policy/io", {"faults"}},
+    {"policy/soiam", {"faults", "policy/io"}},
+    {"policy", {"faults", "policy/io"}},
+    {"shm", {"faults"}},
+    {"workers", {"faults", "sim", "policy", "policy/io", "policy/soiam", "shm"}},
+    {"daemon/common", {"faults"}},
+    {"daemon/soiamd", {"faults", "daemon/common", "policy/soiam", "policy/io"}},
+    {"daemon/quadcrld", {"faults", "daemon/common", "workers", "sim", "policy", "policy/io", "policy/soiam", "shm"}},
     // The client speaks quadcrld's protocol (its requests' definitions, header only).
-    {"daemon/client", {"daemon/common", "daemon/quadcrld", "daemon/soiamd", "workers", "sim", "policy", "policy/io", "policy/soiam", "shm"}},
+    {"daemon/client", {"faults", "daemon/common", "daemon/quadcrld", "daemon/soiamd", "workers", "sim", "policy", "policy/io", "policy/soiam", "shm"}},
 };
 
 TEST(Layout, NoRoomIncludesARoomAboveIt) {
   const fs::path root = QUADCRL_SOURCE_DIR;
   const std::regex include(R"(#include\s+"([^"]+)\")");
   int sources = 0;
-  for (const char* top : {"sim", "policy", "shm", "workers", "daemon"}) {
+  for (const char* top : {"faults", "sim", "policy", "shm", "workers", "daemon"}) {
     for (const auto& entry : fs::recursive_directory_iterator(root / top)) {
       const std::string ext = entry.path().extension();
       if (ext != ".cpp" && ext != ".hpp") continue;

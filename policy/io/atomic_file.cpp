@@ -25,6 +25,16 @@ void fsync_directory_of(const std::filesystem::path& path) {
   if (rc != 0) throw_errno(error, "fsync directory", dir);
 }
 
+bool write_all(int fd, std::string_view data) {
+  for (std::size_t done = 0; done < data.size();) {
+    const ssize_t n = ::write(fd, data.data() + done, data.size() - done);
+    if (n < 0 && errno == EINTR) continue;
+    if (n < 0) return false;
+    done += static_cast<std::size_t>(n);
+  }
+  return true;
+}
+
 }  // namespace
 
 std::filesystem::path temporary_sibling(const std::filesystem::path& path) {
@@ -42,7 +52,8 @@ void commit_file(const std::filesystem::path& from, const std::filesystem::path&
   fsync_directory_of(to);
 }
 
-void write_file_atomically(const std::filesystem::path& path, std::string_view content) {
+void write_file_atomically(const std::filesystem::path& path, std::string_view content,
+                           std::optional<faults::CrashPoint> midway) {
   const std::filesystem::path tmp = temporary_sibling(path);
   const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
   if (fd < 0) throw_errno(errno, "create", tmp);
@@ -52,12 +63,11 @@ void write_file_atomically(const std::filesystem::path& path, std::string_view c
     ::unlink(tmp.c_str());
     throw_errno(error, call, tmp);
   };
-  for (std::size_t done = 0; done < content.size();) {
-    const ssize_t n = ::write(fd, content.data() + done, content.size() - done);
-    if (n < 0 && errno == EINTR) continue;
-    if (n < 0) fail("write");
-    done += static_cast<std::size_t>(n);
-  }
+  // Two halves, so that a crash point between them leaves a torn temporary file behind.
+  const std::size_t half = content.size() / 2;
+  if (!write_all(fd, content.substr(0, half))) fail("write");
+  if (midway) faults::crash_point(*midway);
+  if (!write_all(fd, content.substr(half))) fail("write");
   if (::fsync(fd) != 0) fail("fsync");
   if (::close(fd) != 0) {
     const int error = errno;

@@ -4,13 +4,18 @@
 #pragma once
 
 #include <filesystem>
+#include <optional>
 #include <string_view>
+
+#include "faults/crash_point.hpp"
 
 namespace quadcrl::policy {
 
 // Throws std::system_error naming the path and the failed call (ENOSPC on a full disk, ...);
-// the previous file, if any, is left untouched and the temporary file removed.
-void write_file_atomically(const std::filesystem::path& path, std::string_view content);
+// the previous file, if any, is left untouched and the temporary file removed. `midway`
+// names the crash point passed with half of the temporary file written (a torn write).
+void write_file_atomically(const std::filesystem::path& path, std::string_view content,
+                           std::optional<faults::CrashPoint> midway = std::nullopt);
 
 // A temporary name in the same directory as `path`, for writers (like gnuplot) that need
 // to write the file themselves before it is renamed into place.

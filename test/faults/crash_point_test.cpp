@@ -1,0 +1,93 @@
+// The crash points themselves: a process dies by SIGKILL on exactly the pass it was told,
+// at the point it was told, once across processes when asked; a typo arms nothing. Each case
+// runs in a forked child, because the variable is read once per process.
+#include "faults/crash_point.hpp"
+
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <functional>
+#include <string>
+
+#include <gtest/gtest.h>
+
+namespace quadcrl::faults {
+namespace {
+
+// Runs `body` in a child with QUADCRL_CRASH_AT=at; returns its wait status.
+int run_child(const std::string& at, const std::string& once_file, const std::function<void()>& body) {
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    ::setenv("QUADCRL_CRASH_AT", at.c_str(), 1);
+    if (!once_file.empty()) ::setenv("QUADCRL_CRASH_ONCE", once_file.c_str(), 1);
+    body();
+    ::_exit(0);
+  }
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  return status;
+}
+
+bool killed(int status) { return WIFSIGNALED(status) && WTERMSIG(status) == SIGKILL; }
+
+// Passes `point` `times` times, writing the count reached to the pipe before each pass.
+std::function<void()> passes(CrashPoint point, int times, int report_fd) {
+  return [=] {
+    for (int i = 1; i <= times; ++i) {
+      const char count = static_cast<char>(i);
+      (void)!::write(report_fd, &count, 1);
+      crash_point(point);
+    }
+  };
+}
+
+int last_count(int read_fd) {
+  char c = 0, last = 0;
+  while (::read(read_fd, &c, 1) == 1) last = c;
+  return last;
+}
+
+TEST(CrashPoint, DiesOnTheNthPassAndNotBefore) {
+  int fds[2];
+  ASSERT_EQ(::pipe(fds), 0);
+  const int status = run_child("checkpoint-write:3", "", passes(CrashPoint::kCheckpointWrite, 5, fds[1]));
+  ::close(fds[1]);
+  EXPECT_TRUE(killed(status));
+  EXPECT_EQ(last_count(fds[0]), 3);
+  ::close(fds[0]);
+}
+
+TEST(CrashPoint, OtherPointsAndAnUnarmedProcessGoOn) {
+  EXPECT_EQ(run_child("sync-publish", "", [] { crash_point(CrashPoint::kCheckpointWrite); }), 0);
+  EXPECT_EQ(run_child("", "", [] { crash_point(CrashPoint::kSyncPublish); }), 0);
+}
+
+TEST(CrashPoint, AMalformedVariableArmsNothing) {
+  for (const char* at : {"sync-publsh", "sync-publish:0", "sync-publish:x", "sync-publish:2x"}) {
+    EXPECT_EQ(run_child(at, "", [] { crash_point(CrashPoint::kSyncPublish); }), 0) << at;
+  }
+}
+
+TEST(CrashPoint, OnceFileLetsOnlyTheFirstProcessDie) {
+  const std::filesystem::path once = std::filesystem::temp_directory_path() / ("crash-once-" + std::to_string(::getpid()));
+  std::filesystem::remove(once);
+  const auto body = [] { crash_point(CrashPoint::kParameterAdd); };
+  EXPECT_TRUE(killed(run_child("parameter-add", once, body)));
+  EXPECT_TRUE(std::filesystem::exists(once));
+  EXPECT_EQ(run_child("parameter-add", once, body), 0);
+  std::filesystem::remove(once);
+}
+
+TEST(CrashPoint, EveryPointHasAUniqueNameThatMapsBack) {
+  for (const CrashPointName& entry : kCrashPoints) {
+    EXPECT_EQ(crash_point_name(entry.point), entry.name);
+    ASSERT_TRUE(crash_point_named(entry.name));
+    EXPECT_EQ(*crash_point_named(entry.name), entry.point);
+  }
+  EXPECT_FALSE(crash_point_named("nowhere"));
+}
+
+}  // namespace
+}  // namespace quadcrl::faults
