@@ -103,14 +103,22 @@ set(QUADCRL_TEST_LIBS quadcrl_quadcrld)
 quadcrl_test(protocol_test daemon/quadcrld/protocol_test.cpp)
 
 set(QUADCRL_TEST_LABEL integration)
-set(QUADCRL_TEST_LIBS quadcrl_quadcrld quadcrl_client)
+set(QUADCRL_TEST_LIBS quadcrl_quadcrld quadcrl_client quadcrl_faults)
 quadcrl_test(daemon_test
   daemon/client/fly_command_test.cpp
   daemon/client/train_command_test.cpp
+  daemon/crash_points_test.cpp
   daemon/quadcrld/server_test.cpp
   daemon/soiamd/soiam_server_test.cpp
 )
 add_dependencies(daemon_test quadcrl quadcrld soiamd)
+
+# scripts/fault-soak's engine (a program, not a test: its rounds take minutes).
+add_executable(fault_soak soak/fault_soak.cpp)
+target_link_libraries(fault_soak PRIVATE GTest::gtest quadcrl_policy CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_include_directories(fault_soak PRIVATE ${PROJECT_SOURCE_DIR})
+target_compile_definitions(fault_soak PRIVATE QUADCRL_BINARY_DIR="${PROJECT_BINARY_DIR}")
+add_dependencies(fault_soak quadcrld)
 
 # The docs against the programs and the field table (run after the programs are built).
 set(QUADCRL_TEST_LIBS quadcrl_workers)

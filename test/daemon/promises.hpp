@@ -1,0 +1,91 @@
+// The promises the daemons make under crashes (docs/reliability.md), as checks that list what
+// broke them — shared by the crash-point tests (which expect an empty list) and
+// scripts/fault-soak (which counts them).
+#pragma once
+
+#include <sys/types.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cstdint>
+#include <exception>
+#include <filesystem>
+#include <set>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "policy/checkpoint.hpp"
+#include "test/daemon/process_helpers.hpp"
+
+namespace quadcrl::test {
+
+// Live processes (this one aside) whose environment holds `marker`: every process a daemon
+// starts inherits its environment, so a unique variable finds what outlived it.
+inline std::vector<pid_t> processes_carrying(const std::string& marker) {
+  std::vector<pid_t> found;
+  for (const auto& entry : std::filesystem::directory_iterator("/proc")) {
+    const std::string name = entry.path().filename();
+    if (name.find_first_not_of("0123456789") != std::string::npos || std::stoi(name) == ::getpid()) continue;
+    if (file_text(entry.path() / "environ").find(marker) != std::string::npos) found.push_back(std::stoi(name));
+  }
+  return found;
+}
+
+// Those of `pids` that are not in `family`, described.
+inline std::vector<std::string> strangers(const std::vector<pid_t>& pids, const std::vector<pid_t>& family = {}) {
+  std::vector<std::string> found;
+  for (pid_t pid : pids)
+    if (std::find(family.begin(), family.end(), pid) == family.end())
+      found.push_back("process " + std::to_string(pid) + " outlived its daemon");
+  return found;
+}
+
+inline std::vector<std::string> leaked_processes(const std::string& marker) { return strangers(processes_carrying(marker)); }
+
+// Shared-memory segments of the daemons with these pids (their names carry "d<pid>-").
+inline std::vector<std::string> leaked_segments(const std::vector<pid_t>& daemons) {
+  std::vector<std::string> found;
+  for (const auto& entry : std::filesystem::directory_iterator("/dev/shm")) {
+    const std::string name = entry.path().filename();
+    for (pid_t pid : daemons)
+      if (name.find(".d" + std::to_string(pid) + "-") != std::string::npos) found.push_back("segment " + name + " outlived its daemon");
+  }
+  return found;
+}
+
+// The ids in quadcrld's jobs.json against the folders in jobs/.
+inline std::vector<std::string> table_disagreements(const std::filesystem::path& state) {
+  std::set<std::string> in_table, folders;
+  if (std::filesystem::exists(state / "jobs.json")) {
+    const nlohmann::json table = nlohmann::json::parse(file_text(state / "jobs.json"));
+    for (const nlohmann::json& record : table["jobs"]) in_table.insert(record["id"].get<std::string>());
+  }
+  if (std::filesystem::exists(state / "jobs"))
+    for (const auto& entry : std::filesystem::directory_iterator(state / "jobs")) folders.insert(entry.path().filename());
+  std::vector<std::string> found;
+  for (const std::string& id : in_table)
+    if (!folders.count(id)) found.push_back("job " + id + " is in the table but has no folder");
+  for (const std::string& id : folders)
+    if (!in_table.count(id)) found.push_back("job folder " + id + " is not in the table");
+  return found;
+}
+
+// A job's checkpoint.qcrl: present, intact (it loads, CRC checked), at least `min_updates`
+// updates (what an earlier look saw: a checkpoint never goes back). Its updates go to `updates`.
+inline std::vector<std::string> checkpoint_problems(const std::filesystem::path& job_dir, std::int64_t min_updates,
+                                                    std::int64_t* updates = nullptr) {
+  const std::filesystem::path path = job_dir / "checkpoint.qcrl";
+  try {
+    const policy::Checkpoint c = policy::load_checkpoint(path);
+    if (updates) *updates = c.counters.updates;
+    if (c.counters.updates < min_updates)
+      return {path.string() + " went back from update " + std::to_string(min_updates) + " to " + std::to_string(c.counters.updates)};
+    return {};
+  } catch (const std::exception& e) {
+    return {path.string() + ": " + e.what()};
+  }
+}
+
+}  // namespace quadcrl::test
