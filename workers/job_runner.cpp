@@ -91,6 +91,9 @@ class Supervisor {
       }
       std::this_thread::sleep_for(std::chrono::milliseconds(20));
     }
+    // The workers are gone, the last of their records maybe still in the ring (published
+    // after this round's drain, or more than one drain takes).
+    metrics.drain_all(on_update);
     return finish(signals, metrics, checkpoints, evals);
   }
 

@@ -23,6 +23,11 @@ std::int64_t MetricsDrain::drain(const std::function<void(const UpdateReport&)>&
   return updates;
 }
 
+void MetricsDrain::drain_all(const std::function<void(const UpdateReport&)>& on_update) {
+  while (drain(on_update) >= 0) {
+  }
+}
+
 UpdateReport MetricsDrain::update_report_from(const shm::MetricsRecord& m) const {
   UpdateReport r;
   const double elapsed = std::chrono::duration<double>(Clock::now() - start_).count();

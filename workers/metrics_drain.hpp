@@ -31,6 +31,9 @@ class MetricsDrain {
   // Drains a bounded batch of records (so fast workers never keep the runner from its other
   // duties) and returns the highest update count among them, or −1 when there was none.
   std::int64_t drain(const std::function<void(const UpdateReport&)>& on_update);
+  // Drains until the ring is empty: once the workers have exited, every update they counted
+  // is in metrics.csv.
+  void drain_all(const std::function<void(const UpdateReport&)>& on_update);
   double last_mean_return() const { return last_mean_return_; }
 
  private:
