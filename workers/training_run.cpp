@@ -3,11 +3,14 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <fstream>
 #include <functional>
 #include <limits>
 #include <memory>
 #include <numeric>
 #include <optional>
+#include <stdexcept>
+#include <string>
 #include <system_error>
 #include <vector>
 
@@ -36,6 +39,30 @@ double mean_of_best_half(std::vector<double> returns) {
   return std::accumulate(returns.begin(), returns.begin() + static_cast<std::ptrdiff_t>(half), 0.0) / static_cast<double>(half);
 }
 
+// The score of the policy in best.qcrl, so that a resumed run replaces it only with a better
+// one: eval.csv holds the scores, best.qcrl's counters say whose it is (its row is written
+// before it, so it always has one; rows of the same update from a run resumed further back
+// scored lower, or they would have replaced it). −∞ without a readable best.qcrl or its row.
+double restored_best(const std::filesystem::path& dir) {
+  double best = -std::numeric_limits<double>::infinity();
+  if (!std::filesystem::exists(dir / "best.qcrl")) return best;
+  std::int64_t best_updates = 0;
+  try {
+    best_updates = policy::load_checkpoint(dir / "best.qcrl").counters.updates;
+  } catch (const std::runtime_error&) {
+    return best;  // damaged: the next evaluation replaces it
+  }
+  std::ifstream csv(dir / "eval.csv");
+  for (std::string line; std::getline(csv, line);) {
+    long long updates = 0;
+    double score = 0.0;
+    // wall_s, env_steps, updates, eval_mean_return, …; the header and a torn row do not parse.
+    if (std::sscanf(line.c_str(), "%*[^,],%*[^,],%lld,%lf", &updates, &score) == 2 && updates == best_updates)
+      best = std::max(best, score);
+  }
+  return best;
+}
+
 }  // namespace
 
 MetricsLog::MetricsLog(const std::filesystem::path& path) : path_(path), file_(open_csv(path, kMetricsHeader)) {}
@@ -49,7 +76,7 @@ void MetricsLog::append(const UpdateReport& r) {
 
 EvalLog::EvalLog(const std::filesystem::path& out_dir, int episodes)
     : dir_(out_dir), episodes_(episodes), file_(open_csv(out_dir / "eval.csv", kEvalHeader)),
-      best_(-std::numeric_limits<double>::infinity()) {}
+      best_(restored_best(out_dir)) {}
 
 double EvalLog::evaluate(const policy::Checkpoint& checkpoint, const std::string& task, const sim::EnvOptions& env) {
   return record(checkpoint, measure(checkpoint, task, env));

@@ -67,6 +67,8 @@ struct EvalSummary {
 };
 
 // eval.csv and best.qcrl: flies a checkpoint's mean action on fixed seeds and keeps the best.
+// A run that continues a folder (a resumed job) starts from the score of its best.qcrl, read
+// from eval.csv's row of best.qcrl's update, so no worse evaluation replaces it.
 // The two halves of evaluate() can run in different processes: measure() only flies (it
 // touches no file), record() only writes.
 class EvalLog {

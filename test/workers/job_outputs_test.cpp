@@ -8,6 +8,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <set>
 #include <sstream>
 #include <string>
@@ -104,6 +105,36 @@ TEST(WorkerJobOutputs, MetricsHoldEveryUpdateTheWorkersCounted) {
   const std::multiset<std::int64_t> logged = logged_updates(dir / "metrics.csv");
   EXPECT_EQ(logged.size(), expected.size()) << "metrics.csv rows against the updates counted";
   EXPECT_TRUE(logged == expected) << "metrics.csv does not hold the updates 1.." << r.counters.updates << " once each";
+  std::filesystem::remove_all(dir);
+}
+
+std::string file_bytes(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
+// A best.qcrl that scored far above anything cart-pole can return (1,000 at most), with its
+// row in eval.csv: the resumed job's evaluations all score lower and must leave it alone.
+TEST(WorkerJobOutputs, AResumedJobKeepsABetterBest) {
+  WorkerJobConfig job = tiny_updates_job("test-best", 2'000);
+  job.workers = 1;
+  const auto dir = std::filesystem::temp_directory_path() / job.job_id;
+  std::filesystem::remove_all(dir);
+  RunSignals signals;
+  const auto quiet = [](const std::string&) {};
+  const RunResult first = run_worker_training(job, std::nullopt, dir, signals, nullptr, quiet);
+  const policy::Checkpoint resume = policy::load_checkpoint(first.checkpoint);
+  std::filesystem::copy_file(first.checkpoint, dir / "best.qcrl");
+  std::ofstream(dir / "eval.csv") << kEvalHeader << "\n0.1," << resume.counters.env_steps << ","
+                                  << resume.counters.updates << ",1e+06,1e+06,40,1e+06\n";
+  const std::string best_before = file_bytes(dir / "best.qcrl");
+
+  job.budget.max_steps = resume.counters.env_steps + 500;
+  job.budget.eval_every = 1;
+  const RunResult resumed = run_worker_training(job, resume, dir, signals, nullptr, quiet);
+  ASSERT_GE(quadcrl::testing::csv_rows(dir / "eval.csv"), 2) << "the resumed job did not evaluate";
+  EXPECT_TRUE(file_bytes(dir / "best.qcrl") == best_before) << "a worse evaluation replaced best.qcrl";
+  EXPECT_EQ(resumed.best_eval_return, 1e6);
   std::filesystem::remove_all(dir);
 }
 
