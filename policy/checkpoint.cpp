@@ -1,7 +1,9 @@
 #include "policy/checkpoint.hpp"
 
 #include <stdexcept>
+#include <string>
 
+#include "faults/crash_point.hpp"
 #include "policy/io/atomic_file.hpp"
 #include "policy/io/binary_io.hpp"
 
@@ -107,16 +109,31 @@ std::filesystem::path older_checkpoint(const std::filesystem::path& path, int k)
   return older;
 }
 
+namespace {
+
+// One step of the rotation: `to` becomes another name of `from`, through a hard link under a
+// temporary name renamed over `to`, so `to` is its old or its new version at every moment.
+// Skipped when `to` already is `from` (a save that died after this step).
+void link_over(const std::filesystem::path& from, const std::filesystem::path& to) {
+  if (std::filesystem::exists(to) && std::filesystem::equivalent(from, to)) return;
+  std::filesystem::path link = to;
+  link += ".link";
+  std::filesystem::remove(link);  // left by a save that died in this step
+  std::filesystem::create_hard_link(from, link);
+  faults::crash_point(faults::CrashPoint::kCheckpointRotate);
+  std::filesystem::rename(link, to);
+}
+
+}  // namespace
+
 void save_checkpoint(const std::filesystem::path& path, const Checkpoint& checkpoint, int keep) {
   const std::string bytes = serialize_checkpoint(checkpoint);
-  if (keep > 1 && std::filesystem::exists(path)) {
-    for (int k = keep - 1; k >= 2; --k)
-      if (std::filesystem::exists(older_checkpoint(path, k - 1)))
-        std::filesystem::rename(older_checkpoint(path, k - 1), older_checkpoint(path, k));
-    std::filesystem::remove(older_checkpoint(path, 1));
-    std::filesystem::create_hard_link(path, older_checkpoint(path, 1));
+  // Oldest first: checkpoint.{keep−1} ← checkpoint.{keep−2}, …, checkpoint.1 ← checkpoint.qcrl.
+  for (int k = keep - 1; k >= 1; --k) {
+    const std::filesystem::path newer = k == 1 ? path : older_checkpoint(path, k - 1);
+    if (std::filesystem::exists(newer)) link_over(newer, older_checkpoint(path, k));
   }
-  write_file_atomically(path, bytes);
+  write_file_atomically(path, bytes, faults::CrashPoint::kCheckpointWrite);
 }
 
 Checkpoint load_checkpoint(const std::filesystem::path& path) {

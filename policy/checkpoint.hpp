@@ -39,8 +39,13 @@ struct Checkpoint {
 };
 
 // Throws std::system_error (with the path) when the file cannot be written. With keep > 1
-// the previous keep − 1 versions stay beside it, newest first: checkpoint.1.qcrl, … — moved
-// by rename and hard link before the new one is written, so `path` itself is never missing.
+// the previous keep − 1 versions stay beside it, newest first: checkpoint.1.qcrl, … Before
+// the new one is written they move up one place, oldest first, each step a hard link under a
+// temporary name renamed over the older name; so a kill at any moment leaves `path` whole
+// and every older name holding a whole version (a save killed after its rotation leaves one
+// version under two names). Crash points: checkpoint-rotate:n dies in the n-th step of the
+// process's rotations (keep − 1 per save), with the link made and not yet renamed;
+// checkpoint-write dies with half of the new file's temporary file written.
 void save_checkpoint(const std::filesystem::path& path, const Checkpoint& checkpoint, int keep);
 // The k-th older version save_checkpoint keeps: checkpoint.qcrl → checkpoint.k.qcrl.
 std::filesystem::path older_checkpoint(const std::filesystem::path& path, int k);
