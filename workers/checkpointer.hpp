@@ -15,7 +15,8 @@ namespace quadcrl::workers {
 
 class Checkpointer {
  public:
-  // `updates`: the count the job starts from.
+  // `updates`: the count the job starts from. Removes what checkpoint writes killed half-way
+  // left beside `path` (their temporary files).
   Checkpointer(std::filesystem::path path, int every, int keep, std::int64_t updates);
 
   // When the schedule (`updates`: the newest drained count) or `asked` calls for

@@ -1,7 +1,7 @@
 // A job killed anywhere in a checkpoint save (kill -9 at checkpoint-rotate:n, inside the n-th
 // step of the rotation, or at checkpoint-write, with half of the new file written) leaves
-// checkpoint.qcrl whole and loadable and every older version in place, and the next save
-// after a restart puts everything in order again.
+// checkpoint.qcrl whole and loadable and every older version in place, and the restarted
+// job's first save puts everything in order again, its temporary files gone.
 //
 // The save runs in a fresh process: this test program exec'd again with a filter that picks
 // the child's test below, because QUADCRL_CRASH_AT is read once per process (and this one
@@ -17,6 +17,7 @@
 #include <gtest/gtest.h>
 
 #include "policy/checkpoint.hpp"
+#include "workers/checkpointer.hpp"
 
 namespace quadcrl::policy {
 namespace {
@@ -100,13 +101,11 @@ TEST_P(CheckpointCrash, LeavesEveryVersionWholeAndTheNextSaveInOrder) {
   const std::int64_t oldest = updates_in(older_checkpoint(checkpoint_in(dir), 2));
   EXPECT_TRUE(oldest == 1 || oldest == 2) << "checkpoint.2.qcrl holds update " << oldest;
 
-  save_checkpoint(checkpoint_in(dir), checkpoint_at(5), kKeep);
+  const workers::Checkpointer restarted(checkpoint_in(dir), 1, kKeep, 3);
+  restarted.save(checkpoint_at(5));
   EXPECT_EQ(updates_in(checkpoint_in(dir)), 5);
   EXPECT_EQ(updates_in(older_checkpoint(checkpoint_in(dir), 1)), 3);
-  // The killed write's temporary file is ignored (it has the dead process's name); nothing
-  // of the rotation is left.
-  for (const std::string& name : leftovers(dir))
-    EXPECT_TRUE(name.starts_with("checkpoint.qcrl.tmp.")) << name << " was left behind";
+  EXPECT_EQ(leftovers(dir), std::vector<std::string>{}) << "temporary files of the killed save were left behind";
   std::filesystem::remove_all(dir);
 }
 
