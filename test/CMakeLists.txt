@@ -97,6 +97,7 @@ quadcrl_test(workers_test
   workers/serial_trainer_test.cpp
   workers/sync_reducer_test.cpp
   workers/training_run_test.cpp
+  workers/worker_pool_test.cpp
   workers/worker_process_test.cpp
 )
 add_dependencies(workers_test quadcrl_point_mass)

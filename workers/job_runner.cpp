@@ -106,7 +106,12 @@ class Supervisor {
   }
 
   static WorkerPoolConfig pool_config(const WorkerJobConfig& c) {
-    return {c.workers, c.mode == WorkerMode::kSync, c.max_respawns, c.heartbeat_timeout_s, c.budget.max_steps};
+    return {.workers = c.workers,
+            .sync_group = c.mode == WorkerMode::kSync,
+            .max_respawns = c.max_respawns,
+            .respawn_window_s = c.respawn_window_s,
+            .heartbeat_timeout_s = c.heartbeat_timeout_s,
+            .max_steps = c.budget.max_steps};
   }
 
   int run_worker(int k) {

@@ -6,7 +6,7 @@
 //
 // The supervision is split by duty, each part in its own file and driven from one loop
 // (a round every ~20 ms; no step of it waits for a child process):
-//   workers/worker_pool.hpp          fork, reap, respawn (bounded) and kill on heartbeat loss
+//   workers/worker_pool.hpp          fork, reap, respawn (at a bounded rate) and kill on heartbeat loss
 //   workers/metrics_drain.hpp        the metrics ring into metrics.csv and progress reports
 //   workers/checkpointer.hpp         checkpoint.qcrl from consistent copies (shared_state.hpp)
 //   workers/background_evaluator.hpp eval.csv and best.qcrl, each evaluation in a forked child
@@ -32,7 +32,8 @@ struct WorkerJobConfig {
   int workers = 2;
   RunBudget budget;
   std::string job_id;  // the segment is quadcrl.<job_id>; empty: "train-<pid>"
-  int max_respawns = 3;
+  int max_respawns = 3;            // respawns of dead workers within any
+  double respawn_window_s = 60.0;  // seconds; one more ends the job
   double heartbeat_timeout_s = 600.0;  // no finished update for this long: the worker is killed
 };
 

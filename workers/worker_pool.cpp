@@ -3,6 +3,7 @@
 #include <signal.h>
 #include <sys/wait.h>
 
+#include <sstream>
 #include <stdexcept>
 #include <string>
 
@@ -11,9 +12,34 @@
 
 namespace quadcrl::workers {
 
+namespace {
+
+std::string seconds_text(double s) {
+  std::ostringstream out;
+  out << s;
+  return out.str();
+}
+
+}  // namespace
+
+RespawnBudget::RespawnBudget(int max_respawns, double window_s)
+    : max_respawns_(max_respawns), window_ns_(static_cast<std::int64_t>(window_s * 1e9)) {}
+
+bool RespawnBudget::take(std::int64_t now_ns) {
+  while (!times_.empty() && now_ns - times_.front() >= window_ns_) times_.pop_front();
+  if (static_cast<int>(times_.size()) >= max_respawns_) return false;
+  times_.push_back(now_ns);
+  return true;
+}
+
 WorkerPool::WorkerPool(const WorkerPoolConfig& config, shm::ParameterStore& store, std::function<int(int)> run_worker,
                        const LogLine& log)
-    : config_(config), store_(store), run_worker_(std::move(run_worker)), log_(log), pids_(config.workers, 0) {}
+    : config_(config),
+      store_(store),
+      run_worker_(std::move(run_worker)),
+      log_(log),
+      pids_(config.workers, 0),
+      respawns_(config.max_respawns, config.respawn_window_s) {}
 
 WorkerPool::~WorkerPool() { kill_all(); }
 
@@ -54,12 +80,14 @@ void WorkerPool::on_exit(int k, pid_t pid, int status, bool stopping) {
     if (config_.sync_group) kill_all();
     return;
   }
-  if (respawns_ >= config_.max_respawns) {
+  const std::string window = seconds_text(config_.respawn_window_s) + " s";
+  if (!respawns_.take(config_.respawn_clock())) {
     store_.request_stop();
-    throw std::runtime_error(why + "; giving up after " + std::to_string(respawns_) + " respawns");
+    throw std::runtime_error(why + "; giving up: " + std::to_string(config_.max_respawns) + " respawns in the last " +
+                             window + " already (max_respawns per respawn_window)");
   }
-  ++respawns_;
-  log_(why + "; respawning (" + std::to_string(respawns_) + " of " + std::to_string(config_.max_respawns) + ")");
+  log_(why + "; respawning (" + std::to_string(respawns_.in_window()) + " of " + std::to_string(config_.max_respawns) +
+       ") in the last " + window);
   if (config_.sync_group) restart_round_without(k);
   spawn(k);
 }

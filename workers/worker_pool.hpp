@@ -1,7 +1,9 @@
 // The job's rollout worker processes: forks them, reaps the ones that exit, respawns one
-// that died (a bounded number of times, then the job fails with the reason; in sync mode the
-// group's round is aborted first so the survivors do not wait for the dead one), and kills
-// one whose heartbeat in the store stopped. The destructor kills and reaps every worker.
+// that died (at most `max_respawns` times within any `respawn_window_s` seconds, so that a
+// long job survives a death now and then while a worker that keeps dying fails the job with
+// the reason; in sync mode the group's round is aborted first so the survivors do not wait
+// for the dead one), and kills one whose heartbeat in the store stopped. The destructor
+// kills and reaps every worker.
 //
 // It reaps only its own workers (waitpid by pid), so other children of the runner, such as
 // a background evaluation, are left to their owners. Used by the runner's thread only; not
@@ -11,6 +13,7 @@
 #include <sys/types.h>
 
 #include <cstdint>
+#include <deque>
 #include <functional>
 #include <vector>
 
@@ -22,9 +25,26 @@ namespace quadcrl::workers {
 struct WorkerPoolConfig {
   int workers = 2;
   bool sync_group = false;  // the workers are one sync group (workers/sync_worker.hpp)
-  int max_respawns = 3;
+  int max_respawns = 3;            // respawns allowed within any
+  double respawn_window_s = 60.0;  // seconds (RespawnBudget)
   double heartbeat_timeout_s = 600.0;  // no finished update for this long: the worker is killed
   std::int64_t max_steps = 0;          // a clean exit once the store reaches it is the end, not a death
+  std::function<std::int64_t()> respawn_clock = shm::monotonic_ns;  // nanoseconds; tests step their own
+};
+
+// The respawns of the last `window_s` seconds, at most `max_respawns` of them.
+class RespawnBudget {
+ public:
+  RespawnBudget(int max_respawns, double window_s);
+  // Counts a respawn at `now_ns` and returns true if fewer than `max_respawns` happened in the
+  // window before it; false (counting nothing) otherwise.
+  bool take(std::int64_t now_ns);
+  int in_window() const { return static_cast<int>(times_.size()); }  // as of the last take()
+
+ private:
+  const int max_respawns_;
+  const std::int64_t window_ns_;
+  std::deque<std::int64_t> times_;  // the respawns within the window, oldest first
 };
 
 class WorkerPool {
@@ -39,7 +59,7 @@ class WorkerPool {
 
   void spawn_all();
   // Collects every exited worker; respawns one that died unless `stopping`. Throws
-  // std::runtime_error (after asking the store to stop) when the respawns are used up.
+  // std::runtime_error (after asking the store to stop) when the respawn budget is spent.
   void reap(bool stopping);
   // Kills (SIGKILL) the workers whose heartbeat is older than the timeout; the next reap()
   // respawns them. Does nothing while `stopping`.
@@ -57,7 +77,7 @@ class WorkerPool {
   const std::function<int(int)> run_worker_;
   const LogLine& log_;
   std::vector<pid_t> pids_;
-  int respawns_ = 0;
+  RespawnBudget respawns_;
 };
 
 }  // namespace quadcrl::workers

@@ -22,6 +22,8 @@ struct JobSpec {
   EnvCliOptions env;
   std::string mode = "serial";
   int workers = WorkerJobConfig{}.workers;
+  int max_respawns = WorkerJobConfig{}.max_respawns;
+  double respawn_window = WorkerJobConfig{}.respawn_window_s;
   std::string policy = policy::trunk_name(TrainerConfig{}.network);
   std::int64_t seed = static_cast<std::int64_t>(TrainerConfig{}.seed);
   std::int64_t batch_steps = TrainerConfig{}.batch_steps;
@@ -46,6 +48,9 @@ void visit_job_fields(Spec& s, Visitor& v) {
            "Training mode (sync: forked workers compute one update data-parallel; async: forked workers share θ, φ "
            "HOGWILD-style)");
   v.integer("workers", s.workers, 1, 256, "Rollout worker processes (sync, async)");
+  v.integer("max_respawns", s.max_respawns, 0, 1000,
+            "Dead workers respawned within any respawn_window seconds; one more ends the job (sync, async)");
+  v.number("respawn_window", s.respawn_window, 1.0, 1e7, "Seconds over which max_respawns counts (sync, async)");
   v.choice("policy", s.policy, {"lstm", "mlp"}, "Policy (lstm: the thesis's dense 128 → LSTM 128; mlp: 64-64)");
   v.integer("seed", s.seed, std::int64_t{0}, std::int64_t{1} << 53, "Seed of the parameters and the environments");
   v.integer("batch_steps", s.batch_steps, std::int64_t{1}, std::int64_t{10'000'000},

@@ -35,7 +35,13 @@ workers::RunResult run_training_job(const JobSpec& spec, const std::filesystem::
     return workers::run_training(trainer, budget, out_dir, signals, callbacks.on_update);
   }
   const auto mode = spec.mode == "sync" ? workers::WorkerMode::kSync : workers::WorkerMode::kAsync;
-  const workers::WorkerJobConfig job{.trainer = config, .mode = mode, .workers = spec.workers, .budget = budget, .job_id = job_id};
+  const workers::WorkerJobConfig job{.trainer = config,
+                                     .mode = mode,
+                                     .workers = spec.workers,
+                                     .budget = budget,
+                                     .job_id = job_id,
+                                     .max_respawns = spec.max_respawns,
+                                     .respawn_window_s = spec.respawn_window};
   return workers::run_worker_training(job, std::move(resume), out_dir, signals, callbacks.on_update, callbacks.log);
 }
 
