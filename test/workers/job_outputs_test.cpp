@@ -87,7 +87,7 @@ WorkerJobConfig tiny_updates_job(const std::string& name, std::int64_t max_steps
 // exited, so every later record is in the ring when the runner next looks — and the
 // workers are gone by then. None may be lost.
 TEST(WorkerJobOutputs, MetricsHoldEveryUpdateTheWorkersCounted) {
-  const WorkerJobConfig job = tiny_updates_job("test-drain", 45'000);
+  const WorkerJobConfig job = tiny_updates_job("test-drain", 55'000);
   const auto dir = std::filesystem::temp_directory_path() / job.job_id;
   std::filesystem::remove_all(dir);
   RunSignals signals;
@@ -98,7 +98,7 @@ TEST(WorkerJobOutputs, MetricsHoldEveryUpdateTheWorkersCounted) {
     wait_until_children_exited();
   };
   const RunResult r = run_worker_training(job, std::nullopt, dir, signals, hold_first_drain, [](const std::string&) {});
-  ASSERT_GT(r.counters.updates, 1100) << "too few updates to outlast one drain";
+  ASSERT_GT(r.counters.updates, 1024) << "too few updates to outlast one drain (1,024 records)";
   ASSERT_LT(r.counters.updates, 4000) << "more updates than the metrics ring holds";
   std::multiset<std::int64_t> expected;
   for (std::int64_t u = 1; u <= r.counters.updates; ++u) expected.insert(u);
