@@ -87,14 +87,17 @@ quadcrl_test(shm_test
 
 set(QUADCRL_TEST_LIBS quadcrl_workers quadcrl_allocation_counter)
 quadcrl_test(workers_test
+  workers/checkpoint_rotation_test.cpp
   workers/demos/demo_recorder_test.cpp
   workers/demos/demonstration_test.cpp
   workers/demos/soiam_controller_test.cpp
+  workers/job_outputs_test.cpp
   workers/job_runner_test.cpp
   workers/rollout_test.cpp
   workers/serial_trainer_test.cpp
   workers/sync_reducer_test.cpp
   workers/training_run_test.cpp
+  workers/worker_pool_test.cpp
   workers/worker_process_test.cpp
 )
 add_dependencies(workers_test quadcrl_point_mass)

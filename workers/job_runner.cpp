@@ -91,6 +91,9 @@ class Supervisor {
       }
       std::this_thread::sleep_for(std::chrono::milliseconds(20));
     }
+    // The workers are gone, the last of their records maybe still in the ring (published
+    // after this round's drain, or more than one drain takes).
+    metrics.drain_all(on_update);
     return finish(signals, metrics, checkpoints, evals);
   }
 
@@ -103,7 +106,12 @@ class Supervisor {
   }
 
   static WorkerPoolConfig pool_config(const WorkerJobConfig& c) {
-    return {c.workers, c.mode == WorkerMode::kSync, c.max_respawns, c.heartbeat_timeout_s, c.budget.max_steps};
+    return {.workers = c.workers,
+            .sync_group = c.mode == WorkerMode::kSync,
+            .max_respawns = c.max_respawns,
+            .respawn_window_s = c.respawn_window_s,
+            .heartbeat_timeout_s = c.heartbeat_timeout_s,
+            .max_steps = c.budget.max_steps};
   }
 
   int run_worker(int k) {
