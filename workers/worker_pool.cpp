@@ -23,13 +23,21 @@ std::string seconds_text(double s) {
 }  // namespace
 
 RespawnBudget::RespawnBudget(int max_respawns, double window_s)
-    : max_respawns_(max_respawns), window_ns_(static_cast<std::int64_t>(window_s * 1e9)) {}
+    : max_respawns_(max_respawns), window_s_(window_s), window_ns_(static_cast<std::int64_t>(window_s * 1e9)) {}
 
 bool RespawnBudget::take(std::int64_t now_ns) {
   while (!times_.empty() && now_ns - times_.front() >= window_ns_) times_.pop_front();
   if (static_cast<int>(times_.size()) >= max_respawns_) return false;
   times_.push_back(now_ns);
   return true;
+}
+
+std::string RespawnBudget::taken_text() const {
+  return "(" + std::to_string(in_window()) + " of " + std::to_string(max_respawns_) + " in the last " + seconds_text(window_s_) + " s)";
+}
+
+std::string RespawnBudget::exhausted_text(const std::string& what) const {
+  return std::to_string(max_respawns_) + " " + what + " in the last " + seconds_text(window_s_) + " s already (max_respawns per respawn_window)";
 }
 
 WorkerPool::WorkerPool(const WorkerPoolConfig& config, shm::ParameterStore& store, std::function<int(int)> run_worker,
@@ -80,14 +88,11 @@ void WorkerPool::on_exit(int k, pid_t pid, int status, bool stopping) {
     if (config_.sync_group) kill_all();
     return;
   }
-  const std::string window = seconds_text(config_.respawn_window_s) + " s";
   if (!respawns_.take(config_.respawn_clock())) {
     store_.request_stop();
-    throw std::runtime_error(why + "; giving up: " + std::to_string(config_.max_respawns) + " respawns in the last " +
-                             window + " already (max_respawns per respawn_window)");
+    throw std::runtime_error(why + "; giving up: " + respawns_.exhausted_text("respawns"));
   }
-  log_(why + "; respawning (" + std::to_string(respawns_.in_window()) + " of " + std::to_string(config_.max_respawns) +
-       ") in the last " + window);
+  log_(why + "; respawning " + respawns_.taken_text());
   if (config_.sync_group) restart_round_without(k);
   spawn(k);
 }

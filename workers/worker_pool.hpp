@@ -14,6 +14,7 @@
 
 #include <cstdint>
 #include <deque>
+#include <string>
 #include <functional>
 #include <vector>
 
@@ -40,9 +41,14 @@ class RespawnBudget {
   // window before it; false (counting nothing) otherwise.
   bool take(std::int64_t now_ns);
   int in_window() const { return static_cast<int>(times_.size()); }  // as of the last take()
+  // "(2 of 3 in the last 60 s)", after a take() that allowed one.
+  std::string taken_text() const;
+  // "3 respawns in the last 60 s already (max_respawns per respawn_window)", after one that did not.
+  std::string exhausted_text(const std::string& what) const;
 
  private:
   const int max_respawns_;
+  const double window_s_;
   const std::int64_t window_ns_;
   std::deque<std::int64_t> times_;  // the respawns within the window, oldest first
 };

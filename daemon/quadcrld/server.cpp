@@ -21,6 +21,7 @@
 #include "daemon/quadcrld/job_process.hpp"
 #include "policy/io/atomic_file.hpp"
 #include "policy/checkpoint.hpp"
+#include "shm/parameter_store.hpp"
 #include "shm/process_identity.hpp"
 
 namespace quadcrl::daemon {
@@ -394,7 +395,7 @@ void Server::finish_job(JobRecord& job, int status) {
     job.state = JobState::kDone;
   } else if (running->cancel) {
     job.state = JobState::kCancelled;
-  } else if (running->interrupt || (exited && code == kRunnerStopped)) {
+  } else if (running->interrupt || (exited && code == kRunnerStopped) || (!exited && restart_after_crash(job, WTERMSIG(status)))) {
     job.state = JobState::kQueued;  // resumes from its checkpoint
   } else {
     job.state = JobState::kFailed;
@@ -415,6 +416,17 @@ void Server::finish_job(JobRecord& job, int status) {
                                 {"env_steps", job.env_steps},
                                 {"updates", job.updates},
                                 {"mean_return", job.mean_return}}));
+}
+
+bool Server::restart_after_crash(JobRecord& job, int signal) {
+  auto [budget, _] = restarts_.try_emplace(job.id, job.spec.max_respawns, job.spec.respawn_window);
+  const std::string why = "the job process was killed by signal " + std::to_string(signal);
+  const bool allowed = budget->second.take(shm::monotonic_ns());
+  if (allowed)
+    log_.error("job " + job.id + ": " + why + "; restarting it from its checkpoint " + budget->second.taken_text());
+  else
+    job.error = why + "; giving up: " + budget->second.exhausted_text("restarts") + "; its last checkpoint is kept";
+  return allowed;
 }
 
 void Server::recover_jobs() {

@@ -17,6 +17,7 @@
 #include "daemon/quadcrld/job_table.hpp"
 #include "daemon/common/line_server.hpp"
 #include "daemon/common/log.hpp"
+#include "workers/worker_pool.hpp"
 #include "daemon/quadcrld/protocol.hpp"
 
 namespace quadcrl::daemon {
@@ -70,6 +71,7 @@ class Server {
   void start_job(JobRecord& job);
   void reap_jobs();
   void finish_job(JobRecord& job, int status);
+  bool restart_after_crash(JobRecord& job, int signal);
   void follow_metrics(JobRecord& job, RunningJob& running);
   void notify_watchers(const JobRecord& job, const std::string& line);
   void recover_jobs();
@@ -87,6 +89,9 @@ class Server {
   std::unique_ptr<LineServer> lines_;  // created after the jobs are recovered
   bool stopping_ = false;
   std::map<std::string, std::unique_ptr<RunningJob>> running_;  // by job id
+  // A job process killed by a signal restarts from its checkpoint within its spec's
+  // max_respawns per respawn_window, like a worker (by job id, for this daemon's life).
+  std::map<std::string, workers::RespawnBudget> restarts_;
   double last_checkpoint_request_ = 0;
 };
 

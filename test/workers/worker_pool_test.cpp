@@ -73,7 +73,7 @@ TEST_F(RespawnRate, DeathsFasterThanTheRateEndTheJobNamingIt) {
     now_ns_ += kSecond;
     reap_next_death(pool);
     ASSERT_FALSE(HasFatalFailure());
-    EXPECT_NE(lines_.back().find("respawning (" + std::to_string(death) + " of 3) in the last 60 s"), std::string::npos)
+    EXPECT_NE(lines_.back().find("respawning (" + std::to_string(death) + " of 3 in the last 60 s)"), std::string::npos)
         << lines_.back();
   }
   now_ns_ += kSecond;  // the 4th death within 4 s

@@ -304,6 +304,36 @@ TEST(Daemon, KilledWorkerIsRespawnedAndTheJobCompletes) {
   fs::remove_all(dir);
 }
 
+// The job process's pid once the job runs under a process other than `previous`.
+pid_t runner_other_than(const std::string& socket, const std::string& job, pid_t previous) {
+  const auto deadline = Clock::now() + std::chrono::seconds(60);
+  for (pid_t runner = 0; Clock::now() < deadline; std::this_thread::sleep_for(std::chrono::milliseconds(20)))
+    if ((runner = job_status(socket, job).value("runner_pid", 0)) > 0 && runner != previous) return runner;
+  return 0;
+}
+
+TEST(Daemon, KilledJobProcessRestartsFromItsCheckpointWithinItsBudget) {
+  const fs::path dir = fresh_dir("runner");
+  Daemon daemon(dir);
+  Connection c(daemon.socket());
+  json spec = cartpole_job("async", 100'000'000);
+  spec["max_respawns"] = 1;
+  const std::string job = submit(c, spec);
+  ASSERT_TRUE(wait_for_updates(daemon.socket(), job, 2));
+  const pid_t first = runner_other_than(daemon.socket(), job, 0);
+  ASSERT_EQ(::kill(first, SIGKILL), 0);
+  const pid_t second = runner_other_than(daemon.socket(), job, first);
+  ASSERT_GT(second, 0) << daemon.log();
+  EXPECT_NE(daemon.log().find("killed by signal 9; restarting it from its checkpoint (1 of 1 in the last 60 s)"), std::string::npos) << daemon.log();
+  EXPECT_EQ(job_status(daemon.socket(), job)["starts"], 2);
+  ASSERT_EQ(::kill(second, SIGKILL), 0);  // the second within the window: one more than the budget
+  const json end = watch_to_end(daemon.socket(), job);
+  EXPECT_EQ(end.value("state", ""), "failed");
+  EXPECT_NE(end.value("error", "").find("giving up: 1 restarts in the last 60 s already"), std::string::npos) << end.dump();
+  EXPECT_EQ(daemon.stop(), 0);
+  fs::remove_all(dir);
+}
+
 // The budget the job's record holds in the state directory: lowered while the daemon is down,
 // the restarted job resumes at its budget and makes no update.
 void set_persisted_budget(const fs::path& state_dir, const std::string& job, std::int64_t max_steps) {
