@@ -100,7 +100,7 @@ NamedMemories parse_memories(const std::string& bytes) {
 }
 
 void save_memory_file(const std::filesystem::path& path, const NamedMemories& memories) {
-  policy::write_file_atomically(path, serialize_memories(memories));
+  policy::write_file_atomically(path, serialize_memories(memories), faults::CrashPoint::kMemorySave);
 }
 
 NamedMemories load_memory_file(const std::filesystem::path& path) {

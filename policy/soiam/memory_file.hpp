@@ -4,7 +4,8 @@
 // Format (little-endian): magic "QCRLSOIM", u32 version, u32 memory count, per memory its
 // name, shape, SOINN configuration, inputs seen, nodes (weights, wins) and edges (each once,
 // with its age); then a CRC-32 of all preceding bytes. Written atomically (temporary file,
-// fsync, rename): a crash leaves the previous file.
+// fsync, rename): a crash leaves the previous file (faults::CrashPoint::kMemorySave dies with
+// half the temporary file written).
 #pragma once
 
 #include <filesystem>

@@ -1,5 +1,6 @@
 // What the end-to-end tests of the binaries share: a line-protocol connection, starting a
-// daemon, reading files and finding a process's children (the workers of a job, to kill one).
+// daemon (with an environment), reading files, finding a process's children (the workers of a
+// job, to kill one) and waiting for a process to end.
 #pragma once
 
 #include <poll.h>
@@ -11,6 +12,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cstdlib>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -129,6 +131,32 @@ class Process {
  private:
   pid_t pid_ = 0;
 };
+
+// Sets an environment variable for the programs started while it lives (e.g.
+// QUADCRL_CRASH_AT, see faults/crash_point.hpp), then removes it.
+class ScopedEnvironment {
+ public:
+  ScopedEnvironment(const std::string& name, const std::string& value) : name_(name) { ::setenv(name.c_str(), value.c_str(), 1); }
+  ScopedEnvironment(const ScopedEnvironment&) = delete;
+  ScopedEnvironment& operator=(const ScopedEnvironment&) = delete;
+  ~ScopedEnvironment() { ::unsetenv(name_.c_str()); }
+
+ private:
+  std::string name_;
+};
+
+// Whether `pid` is gone (or a zombie) within `seconds`: processes that die on their own, like
+// workers whose parent died (PR_SET_PDEATHSIG), are given a moment.
+inline bool exits_within(pid_t pid, double seconds) {
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
+  for (;;) {
+    const std::string stat = file_text("/proc/" + std::to_string(pid) + "/stat");
+    const auto close = stat.rfind(')');
+    if (close == std::string::npos || stat.compare(close + 2, 1, "Z") == 0) return true;
+    if (std::chrono::steady_clock::now() > deadline) return false;
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+}
 
 // Waits until something accepts connections on `socket`; false after `seconds`.
 inline bool wait_for_socket(const std::string& socket, double seconds) {

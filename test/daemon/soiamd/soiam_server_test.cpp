@@ -11,6 +11,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <memory>
 #include <set>
 #include <sstream>
 #include <vector>
@@ -20,6 +21,7 @@
 
 #include "daemon/common/daemon_connection.hpp"
 #include "daemon/soiamd/soiam_client.hpp"
+#include "policy/soiam/memory_file.hpp"
 #include "test/daemon/process_helpers.hpp"
 
 namespace {
@@ -264,6 +266,30 @@ TEST(Soiamd, KeepsTheLastSaveThroughKill9) {
   d.start();
   EXPECT_EQ(networks(d.socket()), before) << d.log();
   EXPECT_EQ(d.stop(), 0);
+  fs::remove_all(dir);
+}
+
+// Dies half-way through writing the memory file (QUADCRL_CRASH_AT=memory-save, the second
+// save): the file keeps the first save, whole, and the restarted daemon loads it.
+TEST(Soiamd, KeepsThePreviousSaveThroughACrashMidSave) {
+  const fs::path dir = fresh_dir("crash_save");
+  std::unique_ptr<Soiamd> d;
+  {
+    const quadcrl::test::ScopedEnvironment crash("QUADCRL_CRASH_AT", "memory-save:2");
+    d = std::make_unique<Soiamd>(dir);
+  }
+  Connection c(d->socket());
+  learn_two_demonstrations(c);
+  ASSERT_TRUE(c.request({{"cmd", "save"}}).value("ok", false));
+  const json before = networks(d->socket());
+  c.request({{"cmd", "learn"}, {"samples", steady_samples(10, 5.0, 1.0)}});
+  ASSERT_TRUE(c.request({{"cmd", "save"}}).is_null()) << "did not die";
+  const int status = d->wait();
+  ASSERT_TRUE(WIFSIGNALED(status) && WTERMSIG(status) == SIGKILL) << d->log();
+  EXPECT_NO_THROW(soiam::load_memory_file(d->memory()));
+  d->start();
+  EXPECT_EQ(networks(d->socket()), before) << d->log();
+  EXPECT_EQ(d->stop(), 0);
   fs::remove_all(dir);
 }
 
