@@ -38,6 +38,14 @@ JobRecord record_from_json(const nlohmann::json& j) {
   return r;
 }
 
+// jobs.json.tmp.<pid>: what policy::write_file_atomically leaves when its writer dies mid-save.
+void remove_torn_saves(const std::filesystem::path& table) {
+  const std::string prefix = table.filename().string() + ".tmp.";
+  std::error_code error;
+  for (const auto& entry : std::filesystem::directory_iterator(table.parent_path(), error))
+    if (entry.path().filename().string().starts_with(prefix)) std::filesystem::remove(entry.path(), error);
+}
+
 }  // namespace
 
 const char* to_string(JobState state) { return kStateNames[static_cast<std::size_t>(state)]; }
@@ -63,6 +71,7 @@ nlohmann::json to_json(const JobRecord& r) {
 }
 
 JobTable::JobTable(std::filesystem::path path) : path_(std::move(path)) {
+  remove_torn_saves(path_);
   std::ifstream in(path_);
   if (!in) return;  // a first start
   try {
@@ -81,6 +90,13 @@ JobRecord& JobTable::add(const workers::JobSpec& spec, double now_unix) {
   r.spec = spec;
   r.submitted_unix = now_unix;
   jobs_.push_back(std::move(r));
+  try {
+    save();
+  } catch (...) {
+    jobs_.pop_back();
+    --next_id_;
+    throw;
+  }
   return jobs_.back();
 }
 
@@ -93,7 +109,7 @@ JobRecord* JobTable::find(const std::string& id) {
 void JobTable::save() const {
   nlohmann::json table{{"version", 1}, {"next_id", next_id_}, {"jobs", nlohmann::json::array()}};
   for (const JobRecord& r : jobs_) table["jobs"].push_back(to_json(r));
-  policy::write_file_atomically(path_, table.dump(1) + "\n");
+  policy::write_file_atomically(path_, table.dump(1) + "\n", faults::CrashPoint::kJobTableSave);
 }
 
 }  // namespace quadcrl::daemon

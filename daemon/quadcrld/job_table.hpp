@@ -43,9 +43,12 @@ nlohmann::json to_json(const JobRecord& job);
 class JobTable {
  public:
   // Reads `path` if it exists; throws std::runtime_error naming the file if it is damaged.
+  // Removes the temporary files of saves that a crash cut short.
   explicit JobTable(std::filesystem::path path);
 
-  JobRecord& add(const workers::JobSpec& spec, double now_unix);  // a new queued job with a fresh id
+  // A new queued job with a fresh id, saved before it returns. If the save fails (it throws
+  // std::system_error) the table is as it was: no job added, no id used.
+  JobRecord& add(const workers::JobSpec& spec, double now_unix);
   JobRecord* find(const std::string& id);
   std::vector<JobRecord>& jobs() { return jobs_; }
   void save() const;  // atomically; throws std::system_error (ENOSPC, ...) and keeps the old file

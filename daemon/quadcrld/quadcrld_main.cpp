@@ -4,7 +4,8 @@
 // activation; daemon/systemd/).
 //
 // Exit codes: 0 after SIGTERM, SIGINT or a shutdown request (running jobs checkpointed and
-// stopped, to resume at the next start); 1 a runtime failure; 2 bad options or configuration.
+// stopped, to resume at the next start); 1 a runtime failure, or a job table that could not be
+// saved at the end (jobs.json holds an older state); 2 bad options or configuration.
 
 #include <CLI/CLI.hpp>
 
@@ -58,7 +59,6 @@ int main(int argc, char** argv) {
       return c;
     };
     quadcrl::daemon::Server server(config, log, quadcrl::daemon::socket_from_systemd(), reload);
-    server.run();
-    return 0;
+    return server.run() ? 0 : 1;
   });
 }

@@ -19,8 +19,10 @@
 #include "daemon/common/clock.hpp"
 #include "daemon/common/daemon_runtime.hpp"
 #include "daemon/quadcrld/job_process.hpp"
+#include "daemon/quadcrld/job_segments.hpp"
 #include "policy/io/atomic_file.hpp"
 #include "policy/checkpoint.hpp"
+#include "shm/parameter_store.hpp"
 #include "shm/process_identity.hpp"
 
 namespace quadcrl::daemon {
@@ -59,6 +61,33 @@ std::vector<double> csv_numbers(const std::string& line) {
   return out;
 }
 
+// The last line of a text file (from its last 4 KiB); empty if there is none.
+std::string last_line(const std::filesystem::path& p) {
+  std::ifstream in(p, std::ios::binary | std::ios::ate);
+  const std::streamoff size = in ? static_cast<std::streamoff>(in.tellg()) : 0;
+  const std::streamoff start = std::max<std::streamoff>(0, size - 4096);
+  std::string tail(static_cast<std::size_t>(size - start), '\0');
+  in.seekg(start);
+  in.read(tail.data(), static_cast<std::streamsize>(tail.size()));
+  while (!tail.empty() && tail.back() == '\n') tail.pop_back();
+  return tail.substr(tail.rfind('\n') + 1);  // npos + 1: all of it
+}
+
+// Whether the job process in `dir` ended its last run finished (not stopped, not failed): the
+// last line it writes to its log says so (daemon/quadcrld/job_process.cpp).
+bool finished_by_its_log(const std::filesystem::path& dir) { return last_line(dir / "log").starts_with("finished after "); }
+
+// Where a submitted job's folder is written before the table records the job.
+std::filesystem::path staged_submit(const std::filesystem::path& state_dir) { return state_dir / "jobs" / ".submit"; }
+
+// A change the table could not record, as the client is told: disk_full when the disk is
+// (ENOSPC, EDQUOT), io_error otherwise.
+ProtocolError unrecorded(const std::filesystem::path& state_dir, const std::system_error& e) {
+  const int error = e.code().default_error_condition().value();
+  return ProtocolError(error == ENOSPC || error == EDQUOT ? "disk_full" : "io_error",
+                       "cannot record the job in " + state_dir.string() + ": " + e.what());
+}
+
 nlohmann::json progress_of(const JobRecord& j) {
   return {{"job", j.id},          {"state", to_string(j.state)},   {"env_steps", j.env_steps},
           {"max_steps", j.spec.max_steps}, {"max_seconds", j.spec.max_seconds}, {"updates", j.updates},
@@ -79,6 +108,7 @@ void DaemonConfig::validate() const {
 
 struct Server::RunningJob {
   pid_t pid = 0;
+  std::string store;  // its shared-memory store (job_segments.hpp)
   int report_fd = -1;  // the read end of the job process's report pipe
   std::streamoff metrics_offset = 0;
   bool cancel = false;     // stop it and mark it cancelled
@@ -97,6 +127,7 @@ Server::Server(const DaemonConfig& config, Log& log, int listen_fd, std::functio
   signal_fd_ = create_signal_fd({SIGCHLD, SIGTERM, SIGINT, SIGHUP}, {SIGUSR1});
   last_checkpoint_request_ = monotonic_s();
   recover_jobs();
+  remove_leftovers();
   const LineServerConfig lines{"quadcrld", config_.socket_path, config_.group, config_.max_clients, config_.idle_timeout_s, kMaxLineBytes};
   lines_ = std::make_unique<LineServer>(lines, log_, listen_fd, [this](Client& c, const std::string& line) { return handle(c, line); });
   log_.info("listening on " + (lines_->owns_socket_file() ? config_.socket_path : std::string("the socket passed by systemd")) +
@@ -121,7 +152,7 @@ void Server::reconfigure(const DaemonConfig& c) {
             std::to_string(config_.max_workers) + " workers");
 }
 
-void Server::run() {
+bool Server::run() {
   start_queued_jobs();
   sd_notify(0, "READY=1\nSTATUS=serving");
   while (!stopping_) {
@@ -133,7 +164,13 @@ void Server::run() {
   sd_notify(0, "STOPPING=1\nSTATUS=stopping: checkpointing the running jobs");
   log_.info("stopping: no new requests; checkpointing and stopping " + std::to_string(running_.size()) + " running jobs");
   shutdown_jobs();
+  if (table_unsaved_ && !save_table()) {
+    log_.error("stopped, but the job table could not be saved: " + (state_dir_ / "jobs.json").string() +
+               " holds an older state (jobs it shows running resume at the next start)");
+    return false;
+  }
   log_.info("stopped");
+  return true;
 }
 
 nlohmann::json Server::handle(Client& c, const std::string& line) {
@@ -174,20 +211,34 @@ nlohmann::json Server::submit(const workers::JobSpec& spec) {
       throw ProtocolError("bad_field", std::string("spec.resume: ") + e.what());
     }
   }
-  JobRecord& job = table_.add(spec, wall_clock_s());
-  const std::string id = job.id;
-  try {
-    std::filesystem::create_directories(job_dir(job));
-    policy::write_file_atomically(job_dir(job) / "spec.json", to_json(spec).dump(1) + "\n");
-    table_.save();
-  } catch (const std::exception& e) {
-    table_.jobs().pop_back();
-    throw ProtocolError("io_error", std::string("could not record the job: ") + e.what());
-  }
+  const std::string id = record_submit(spec);
   log_.info("job " + id + " queued: " + spec.env.task + ", " + spec.mode + ", " + std::to_string(job_workers(spec)) +
             " workers, " + std::to_string(spec.max_steps) + " steps");
   start_queued_jobs();
-  return {{"job", id}, {"state", to_string(existing_job(id).state)}, {"dir", (state_dir_ / "jobs" / id).string()}};
+  const JobRecord& job = existing_job(id);
+  return {{"job", id}, {"state", to_string(job.state)}, {"dir", job_dir(job).string()}};
+}
+
+// The job's folder (with its spec.json) is written aside and moved to its name only once the
+// table records the job: a job folder never exists without its table entry, and a submit that
+// cannot be recorded leaves nothing behind (no folder, no id used).
+std::string Server::record_submit(const workers::JobSpec& spec) {
+  const std::filesystem::path staged = staged_submit(state_dir_);
+  std::string id;
+  try {
+    std::filesystem::remove_all(staged);
+    std::filesystem::create_directory(staged);
+    policy::write_file_atomically(staged / "spec.json", to_json(spec).dump(1) + "\n");
+    id = table_.add(spec, wall_clock_s()).id;
+  } catch (const std::system_error& e) {
+    std::error_code ignored;
+    std::filesystem::remove_all(staged, ignored);
+    throw unrecorded(state_dir_, e);
+  }
+  std::error_code error;
+  std::filesystem::rename(staged, job_dir(existing_job(id)), error);
+  if (error) log_.warning("job " + id + ": its folder stays unnamed (" + error.message() + "); the job creates it when it starts");
+  return id;
 }
 
 nlohmann::json Server::status(const std::string& id) {
@@ -290,6 +341,7 @@ void Server::reload() {
 
 void Server::tick() {
   reap_jobs();  // a SIGCHLD may be merged with another
+  if (table_unsaved_) save_table();
   for (auto& [id, running] : running_)
     if (JobRecord* j = table_.find(id)) follow_metrics(*j, *running);
   const double now = monotonic_s();
@@ -322,7 +374,7 @@ void Server::follow_metrics(JobRecord& job, RunningJob& running) {
 }
 
 void Server::start_queued_jobs() {
-  if (stopping_) return;
+  if (stopping_ || table_unsaved_) return;
   int workers = 0;
   for (const auto& [id, r] : running_) workers += job_workers(table_.find(id)->spec);
   for (JobRecord& j : table_.jobs()) {
@@ -336,9 +388,7 @@ void Server::start_queued_jobs() {
 void Server::start_job(JobRecord& job) {
   const std::filesystem::path dir = job_dir(job);
   std::filesystem::create_directories(dir);
-  // Names the job's shared-memory segment: unique across daemons on one machine and across
-  // the job's starts.
-  const std::string run_id = "d" + std::to_string(::getpid()) + "-" + job.id + "-" + std::to_string(job.starts + 1);
+  const std::string run_id = job_store_name(job.id, job.starts + 1);
   int report[2];
   if (::pipe2(report, O_CLOEXEC | O_NONBLOCK) != 0) {
     log_.error("job " + job.id + ": pipe failed: " + std::strerror(errno) + "; it stays queued");
@@ -358,6 +408,7 @@ void Server::start_job(JobRecord& job) {
   ::close(report[1]);
   auto running = std::make_unique<RunningJob>();
   running->pid = pid;
+  running->store = run_id;
   running->report_fd = report[0];
   running_[job.id] = std::move(running);
   job.state = JobState::kRunning;
@@ -388,6 +439,9 @@ void Server::finish_job(JobRecord& job, int status) {
   char reason[4096];
   const ssize_t reason_size = ::read(running->report_fd, reason, sizeof reason);
   ::close(running->report_fd);
+  // A job process that ends removes its segment; one killed leaves it (its workers die with it).
+  if (shm::ParameterStore::remove(running->store))
+    log_.warning("job " + job.id + ": removed /dev/shm/" + shm::ParameterStore::segment_name(running->store) + ", left by its process");
   const bool exited = WIFEXITED(status);
   const int code = exited ? WEXITSTATUS(status) : -1;
   if (exited && code == kRunnerFinished) {
@@ -430,12 +484,34 @@ void Server::recover_jobs() {
         std::this_thread::sleep_for(std::chrono::milliseconds(50));
       if (shm::process_alive(j.runner_pid, j.runner_start_ticks)) ::kill(j.runner_pid, SIGKILL);
     }
-    j.state = JobState::kQueued;
     j.runner_pid = 0;
+    j.runner_start_ticks = 0;
     changed = true;
-    log_.info("job " + j.id + " was running when the previous daemon stopped; it resumes from its last checkpoint");
+    if (finished_by_its_log(job_dir(j))) {  // the save that would have said so failed, or never came
+      j.state = JobState::kDone;
+      j.finished_unix = wall_clock_s();
+      log_.info("job " + j.id + " finished before the previous daemon could record it; it is done");
+    } else {
+      j.state = JobState::kQueued;
+      log_.info("job " + j.id + " was running when the previous daemon stopped; it resumes from its last checkpoint");
+    }
   }
-  if (changed) table_.save();
+  if (changed) save_table();
+}
+
+// What a daemon that died left: the folder of a submit it had not recorded, and the segments of
+// its killed job processes (or any dead daemon's). A job folder the table does not know (not
+// the work of a daemon) is reported and left alone.
+void Server::remove_leftovers() {
+  const std::filesystem::path staged = staged_submit(state_dir_);
+  std::error_code error;
+  if (std::filesystem::remove_all(staged, error) > 0)
+    log_.warning("removed " + staged.string() + ": the folder of a submit the previous daemon did not record");
+  for (const std::string& segment : remove_segments_of_dead_daemons())
+    log_.warning("removed /dev/shm/" + segment + ": left by a job process of a daemon that is gone");
+  for (const auto& entry : std::filesystem::directory_iterator(state_dir_ / "jobs", error))
+    if (!table_.find(entry.path().filename()))
+      log_.warning("job folder " + entry.path().string() + " belongs to no job in " + (state_dir_ / "jobs.json").string());
 }
 
 void Server::shutdown_jobs() {
@@ -454,13 +530,18 @@ void Server::shutdown_jobs() {
   }
 }
 
-void Server::save_table() {
+bool Server::save_table() {
   try {
     table_.save();
   } catch (const std::exception& e) {
-    // Kept in memory; the next change tries again. The previous file stays intact.
-    log_.error(std::string("could not save the job table: ") + e.what());
+    // Kept in memory; every tick tries again. The previous file stays intact.
+    if (!table_unsaved_) log_.error(std::string("could not save the job table (no job starts until it is saved): ") + e.what());
+    table_unsaved_ = true;
+    return false;
   }
+  if (table_unsaved_) log_.info("the job table is saved again");
+  table_unsaved_ = false;
+  return true;
 }
 
 }  // namespace quadcrl::daemon

@@ -45,8 +45,9 @@ class Server {
   ~Server();
 
   // Serves until SIGTERM, SIGINT or a shutdown request; then checkpoints and stops the
-  // running jobs (they resume when a daemon starts again) and returns.
-  void run();
+  // running jobs (they resume when a daemon starts again) and returns whether the job table
+  // holds how they ended (false: its last save failed, jobs.json holds an older state).
+  bool run();
   // The new limits (socket, state directory and group stay as they were).
   void reconfigure(const DaemonConfig& config);
 
@@ -73,8 +74,10 @@ class Server {
   void follow_metrics(JobRecord& job, RunningJob& running);
   void notify_watchers(const JobRecord& job, const std::string& line);
   void recover_jobs();
+  void remove_leftovers();
   void shutdown_jobs();
-  void save_table();
+  bool save_table();
+  std::string record_submit(const workers::JobSpec& spec);  // the new job's id
   JobRecord& existing_job(const std::string& id);
   std::filesystem::path job_dir(const JobRecord& job) const;
 
@@ -86,6 +89,9 @@ class Server {
   int signal_fd_ = -1;
   std::unique_ptr<LineServer> lines_;  // created after the jobs are recovered
   bool stopping_ = false;
+  // The last save of the table failed: no job starts (its start could not be recorded) and
+  // every tick tries again.
+  bool table_unsaved_ = false;
   std::map<std::string, std::unique_ptr<RunningJob>> running_;  // by job id
   double last_checkpoint_request_ = 0;
 };

@@ -11,6 +11,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstring>
 #include <filesystem>
@@ -99,6 +100,15 @@ json watch_to_end(const std::string& socket, const std::string& job) {
   json event = c.request({{"cmd", "watch"}, {"job", job}});
   while (!event.is_null() && event.value("event", "") != "end") event = c.reply(120);
   return event;
+}
+
+// The shared-memory segments in /dev/shm of the jobs the daemon of `pid` started.
+std::vector<std::string> segments_of(pid_t daemon) {
+  const std::string prefix = "quadcrl.d" + std::to_string(daemon) + "-";
+  std::vector<std::string> names;
+  for (const auto& entry : fs::directory_iterator("/dev/shm"))
+    if (entry.path().filename().string().starts_with(prefix)) names.push_back(entry.path().filename());
+  return names;
 }
 
 TEST(Daemon, RunsASubmittedJobLikeTrain) {
@@ -347,12 +357,40 @@ TEST(Daemon, KilledDaemonRestartsAndTheJobResumesFromItsCheckpoint) {
   fs::remove_all(dir);
 }
 
+// A small tmpfs mounted on a daemon's state directory, to fill to the last page (root only:
+// the tests that use it skip where mount is not permitted).
+class SmallDisk {
+ public:
+  explicit SmallDisk(const fs::path& dir) : dir_(dir) {
+    fs::create_directories(dir_);
+    mounted_ = std::system(("mount -t tmpfs -o size=4m tmpfs " + dir_.string() + " 2>/dev/null").c_str()) == 0;
+  }
+  SmallDisk(const SmallDisk&) = delete;
+  SmallDisk& operator=(const SmallDisk&) = delete;
+  ~SmallDisk() { unmount(); }
+  bool mounted() const { return mounted_; }
+  void unmount() {
+    if (mounted_) std::system(("umount -l " + dir_.string()).c_str());
+    mounted_ = false;
+  }
+  void fill() {  // a short write, then ENOSPC
+    const int filler = ::open((dir_ / "filler").c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0600);
+    const std::string block(1 << 16, 'x');
+    while (::write(filler, block.data(), block.size()) > 0) {
+    }
+    ::close(filler);
+  }
+  void free() { fs::remove(dir_ / "filler"); }
+
+ private:
+  fs::path dir_;
+  bool mounted_ = false;
+};
+
 TEST(Daemon, FullDiskFailsTheJobClearlyAndKeepsTheLastCheckpoint) {
   const fs::path dir = fresh_dir("disk");
-  const fs::path state = dir / "state";
-  fs::create_directories(state);
-  if (std::system(("mount -t tmpfs -o size=4m tmpfs " + state.string() + " 2>/dev/null").c_str()) != 0)
-    GTEST_SKIP() << "cannot mount a small tmpfs here";
+  SmallDisk disk(dir / "state");
+  if (!disk.mounted()) GTEST_SKIP() << "cannot mount a small tmpfs here";
   {
     Daemon daemon(dir);
     Connection c(daemon.socket());
@@ -361,13 +399,7 @@ TEST(Daemon, FullDiskFailsTheJobClearlyAndKeepsTheLastCheckpoint) {
     spec["keep_checkpoints"] = 1;
     const std::string job = submit(c, spec);
     ASSERT_TRUE(wait_for_updates(daemon.socket(), job, 4));
-    {  // fill the disk to the last page (a short write, then ENOSPC)
-      const int filler = ::open((state / "filler").c_str(), O_WRONLY | O_CREAT | O_CLOEXEC, 0600);
-      const std::string block(1 << 16, 'x');
-      while (::write(filler, block.data(), block.size()) > 0) {
-      }
-      ::close(filler);
-    }
+    disk.fill();
     std::this_thread::sleep_for(std::chrono::milliseconds(300));  // a write begun before the disk filled lands
     const fs::path checkpoint = daemon.job_dir(job) / "checkpoint.qcrl";
     const std::uint32_t before = quadcrl::policy::parameters_crc(quadcrl::policy::load_checkpoint(checkpoint).theta);
@@ -380,9 +412,159 @@ TEST(Daemon, FullDiskFailsTheJobClearlyAndKeepsTheLastCheckpoint) {
     for (const auto& entry : fs::directory_iterator(daemon.job_dir(job)))
       EXPECT_EQ(entry.path().string().find(".tmp."), std::string::npos) << "left behind: " << entry.path();
     EXPECT_EQ(job_status(daemon.socket(), job)["state"], "failed");  // the daemon is still up
+    disk.free();  // room to record the failure: a table left unsaved would be an error exit
     EXPECT_EQ(daemon.stop(), 0);
   }
-  std::system(("umount " + state.string()).c_str());
+  disk.unmount();
+  fs::remove_all(dir);
+}
+
+std::vector<std::string> folder_names(const fs::path& dir) {
+  std::vector<std::string> names;
+  for (const auto& entry : fs::directory_iterator(dir)) names.push_back(entry.path().filename());
+  std::sort(names.begin(), names.end());
+  return names;
+}
+
+// Kills the daemon and waits for its job process, which checkpoints and stops: the table is
+// left saying `running`, as after a crash.
+void kill_daemon_and_wait_for_its_job(Daemon& daemon, const std::string& job) {
+  const pid_t runner = job_status(daemon.socket(), job)["runner_pid"];
+  daemon.kill9();
+  ASSERT_TRUE(quadcrl::test::exits_within(runner, 60)) << "the job process outlived its daemon";
+}
+
+// Whether `file` comes to hold `text` (within a minute).
+bool eventually_contains(const fs::path& file, const std::string& text) {
+  const auto deadline = Clock::now() + std::chrono::seconds(60);
+  while (file_text(file).find(text) == std::string::npos)
+    if (Clock::now() > deadline) return false;
+    else std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  return true;
+}
+
+bool exited_with_error(int status) { return WIFEXITED(status) && WEXITSTATUS(status) != 0; }
+
+TEST(Daemon, OnAFullDiskStartsServesAndRefusesSubmitsLeavingNothing) {
+  const fs::path dir = fresh_dir("full_start");
+  SmallDisk disk(dir / "state");
+  if (!disk.mounted()) GTEST_SKIP() << "cannot mount a small tmpfs here";
+  Daemon daemon(dir);
+  std::string job;
+  {
+    Connection c(daemon.socket());
+    job = submit(c, cartpole_job("async", 100'000'000));
+  }
+  ASSERT_TRUE(wait_for_updates(daemon.socket(), job, 1));
+  kill_daemon_and_wait_for_its_job(daemon, job);
+  disk.fill();
+  daemon.start();  // recovering the running job needs a table save, which fails
+  Connection c(daemon.socket());
+  const json listed = c.request({{"cmd", "list"}});
+  ASSERT_TRUE(listed.is_object() && listed.value("ok", false)) << "not serving on a full disk:\n" << daemon.log();
+  EXPECT_EQ(listed["jobs"].size(), 1u) << listed.dump();
+  EXPECT_TRUE(c.request({{"cmd", "status"}, {"job", job}}).value("ok", false));
+  const json refused = c.request({{"cmd", "submit"}, {"spec", cartpole_job("serial", 4'000)}});
+  EXPECT_EQ(refused["error"].value("code", ""), "disk_full") << refused.dump();
+  const std::string message = refused["error"].value("message", "");
+  EXPECT_NE(message.find((dir / "state").string()), std::string::npos) << message;
+  EXPECT_NE(message.find("No space left on device"), std::string::npos) << message;
+  EXPECT_EQ(folder_names(dir / "state" / "jobs"), std::vector<std::string>{job});
+  disk.free();
+  EXPECT_EQ(submit(c, cartpole_job("serial", 4'000)), "job-2");  // the refused submit used no id
+  for (const std::string& id : {job, std::string("job-2")}) c.request({{"cmd", "cancel"}, {"job", id}});
+  EXPECT_EQ(daemon.stop(), 0);
+  disk.unmount();
+  fs::remove_all(dir);
+}
+
+TEST(Daemon, AJobTableUnsavedAtShutdownIsAnErrorExitAndTheJobResumesAfter) {
+  const fs::path dir = fresh_dir("full_stop");
+  SmallDisk disk(dir / "state");
+  if (!disk.mounted()) GTEST_SKIP() << "cannot mount a small tmpfs here";
+  Daemon daemon(dir);
+  std::string job;
+  {
+    Connection c(daemon.socket());
+    job = submit(c, cartpole_job("async", 100'000'000));
+  }
+  ASSERT_TRUE(wait_for_updates(daemon.socket(), job, 2));
+  disk.fill();
+  // The job's next or last checkpoint fails, and so does the table's save of how it ended.
+  EXPECT_TRUE(exited_with_error(daemon.stop())) << daemon.log();
+  EXPECT_NE(daemon.log().find("could not save the job table"), std::string::npos) << daemon.log();
+  const auto saved = quadcrl::policy::load_checkpoint(daemon.job_dir(job) / "checkpoint.qcrl");
+  disk.free();
+  daemon.start();
+  EXPECT_TRUE(eventually_contains(daemon.job_dir(job) / "log", "resuming from " + (daemon.job_dir(job) / "checkpoint.qcrl").string() +
+                                                                   ": " + std::to_string(saved.counters.updates) + " updates"))
+      << daemon.log();
+  EXPECT_EQ(job_status(daemon.socket(), job)["starts"], 2);
+  Connection(daemon.socket()).request({{"cmd", "cancel"}, {"job", job}});
+  EXPECT_EQ(daemon.stop(), 0);
+  disk.unmount();
+  fs::remove_all(dir);
+}
+
+// A job whose end the table did not record (its save failed, or the daemon died first) but
+// whose folder holds its final checkpoint, its step budget spent, is done: not run again.
+TEST(Daemon, AJobThatFinishedIsNotRunAgainWhenItsEndWentUnrecorded) {
+  const fs::path dir = fresh_dir("unrecorded_end");
+  Daemon daemon(dir);
+  Connection c(daemon.socket());
+  const std::string job = submit(c, cartpole_job("serial", 4'000));
+  ASSERT_EQ(watch_to_end(daemon.socket(), job)["state"], "done");
+  EXPECT_EQ(daemon.stop(), 0);
+  const pid_t gone = ::fork();  // a pid that no process has
+  if (gone == 0) ::_exit(0);
+  ::waitpid(gone, nullptr, 0);
+  json table = json::parse(file_text(dir / "state" / "jobs.json"));
+  table["jobs"][0]["state"] = "running";  // as the table was while the job ran
+  table["jobs"][0]["runner_pid"] = gone;
+  table["jobs"][0]["runner_start_ticks"] = 1;
+  std::ofstream(dir / "state" / "jobs.json") << table.dump();
+  daemon.start();
+  const json status = job_status(daemon.socket(), job);
+  EXPECT_EQ(status["state"], "done") << status.dump() << daemon.log();
+  EXPECT_EQ(status["starts"], 1) << "run again";
+  EXPECT_EQ(daemon.stop(), 0);
+  fs::remove_all(dir);
+}
+
+// Dies half-way through writing the job table (QUADCRL_CRASH_AT=job-table-save, the save of
+// the second submit): the restarted daemon loads the table as it was, removes what the
+// unrecorded submit left, and nothing of the dead daemon stays (segments, processes).
+TEST(Daemon, KilledMidTableSaveRestartsFromTheIntactTable) {
+  const fs::path dir = fresh_dir("crash_save");
+  const fs::path state = dir / "state";
+  std::unique_ptr<Daemon> daemon;
+  {  // saves: the first submit, its job's start, then the second submit
+    const quadcrl::test::ScopedEnvironment crash("QUADCRL_CRASH_AT", "job-table-save:3");
+    daemon = std::make_unique<Daemon>(dir);
+  }
+  Connection c(daemon->socket());
+  const std::string job = submit(c, cartpole_job("async", 100'000'000));
+  const pid_t runner = job_status(daemon->socket(), job)["runner_pid"];
+  ASSERT_TRUE(c.request({{"cmd", "submit"}, {"spec", cartpole_job("serial", 4'000)}}).is_null()) << "did not die";
+  const pid_t crashed = daemon->pid();
+  const int status = daemon->wait();
+  ASSERT_TRUE(WIFSIGNALED(status) && WTERMSIG(status) == SIGKILL) << daemon->log();
+  bool torn = false;
+  for (const auto& entry : fs::directory_iterator(state)) torn = torn || entry.path().filename().string().starts_with("jobs.json.tmp.");
+  EXPECT_TRUE(torn) << "no temporary table left: not killed mid-save";
+  ASSERT_TRUE(quadcrl::test::exits_within(runner, 60)) << "the job process outlived its daemon";
+
+  daemon->start();
+  Connection after(daemon->socket());
+  const json listed = after.request({{"cmd", "list"}});
+  ASSERT_EQ(listed["jobs"].size(), 1u) << listed.dump() << daemon->log();
+  EXPECT_EQ(listed["jobs"][0]["job"], job);
+  EXPECT_EQ(folder_names(state), (std::vector<std::string>{"jobs", "jobs.json"}));
+  EXPECT_EQ(folder_names(state / "jobs"), std::vector<std::string>{job});
+  EXPECT_EQ(segments_of(crashed), std::vector<std::string>{});
+  EXPECT_EQ(submit(after, cartpole_job("serial", 4'000)), "job-2");
+  for (const std::string& id : {job, std::string("job-2")}) after.request({{"cmd", "cancel"}, {"job", id}});
+  EXPECT_EQ(daemon->stop(), 0);
   fs::remove_all(dir);
 }
 
@@ -395,12 +577,11 @@ TEST(Daemon, SigtermCheckpointsRunningJobsThatResumeAtTheNextStart) {
     job = submit(c, cartpole_job("sync", 120'000));
   }
   ASSERT_TRUE(wait_for_updates(daemon.socket(), job, 2));
-  const std::string segment = "quadcrl.d" + std::to_string(daemon.pid()) + "-";  // + <job>-<start>
+  const pid_t stopped = daemon.pid();
   EXPECT_EQ(daemon.stop(), 0);
   const json table = json::parse(file_text(dir / "state" / "jobs.json"));
   EXPECT_EQ(table["jobs"][0]["state"], "queued") << table.dump();
-  for (const auto& entry : fs::directory_iterator("/dev/shm"))
-    EXPECT_NE(entry.path().filename().string().rfind(segment, 0), 0u) << "left behind: " << entry.path();
+  EXPECT_EQ(segments_of(stopped), std::vector<std::string>{});
   const auto saved = quadcrl::policy::load_checkpoint(daemon.job_dir(job) / "checkpoint.qcrl");
   EXPECT_GE(saved.counters.updates, 2);
   daemon.start();
@@ -408,6 +589,68 @@ TEST(Daemon, SigtermCheckpointsRunningJobsThatResumeAtTheNextStart) {
   EXPECT_EQ(job_status(daemon.socket(), job)["starts"], 2);
   EXPECT_EQ(daemon.stop(), 0);
   fs::remove_all(dir);
+}
+
+// A kill -9 of the job process: the daemon reaps it, fails the job (as it does for any job
+// process that dies: its workers' last published state cannot be trusted) and removes the
+// segment the process could not; its workers die with it.
+TEST(Daemon, AKilledJobProcessLeavesNoSegmentAndNoWorkerBehind) {
+  const fs::path dir = fresh_dir("killed_runner");
+  Daemon daemon(dir);
+  Connection c(daemon.socket());
+  const std::string job = submit(c, cartpole_job("async", 100'000'000));
+  ASSERT_TRUE(wait_for_updates(daemon.socket(), job, 1));  // the workers attached to its segment
+  ASSERT_EQ(segments_of(daemon.pid()).size(), 1u);
+  const pid_t runner = job_status(daemon.socket(), job)["runner_pid"];
+  const std::vector<pid_t> workers = children_of(runner);
+  ASSERT_EQ(workers.size(), 2u);
+  ASSERT_EQ(::kill(runner, SIGKILL), 0);
+  const json end = watch_to_end(daemon.socket(), job);
+  EXPECT_EQ(end.value("state", ""), "failed") << end.dump();
+  EXPECT_NE(end.value("error", "").find("killed by signal 9"), std::string::npos) << end.dump();
+  EXPECT_EQ(segments_of(daemon.pid()), std::vector<std::string>{}) << daemon.log();
+  for (const pid_t worker : workers) EXPECT_TRUE(quadcrl::test::exits_within(worker, 10)) << "worker " << worker << " outlived its job process";
+  EXPECT_EQ(daemon.stop(), 0);
+  fs::remove_all(dir);
+}
+
+// The daemon killed with its job process (stopped first, so that it cannot reap it): the next
+// daemon on its state directory removes the segment left; another live daemon's stays.
+TEST(Daemon, StartRemovesTheSegmentsOfDeadDaemonsOnly) {
+  const fs::path dir = fresh_dir("dead_daemon"), other_dir = fresh_dir("live_daemon");
+  Daemon other(other_dir);
+  Connection co(other.socket());
+  const std::string other_job = submit(co, cartpole_job("async", 100'000'000));
+  ASSERT_TRUE(wait_for_updates(other.socket(), other_job, 1));
+  const std::vector<std::string> other_segments = segments_of(other.pid());
+  ASSERT_EQ(other_segments.size(), 1u);
+
+  Daemon daemon(dir);
+  std::string job;
+  {
+    Connection c(daemon.socket());
+    job = submit(c, cartpole_job("async", 100'000'000));
+  }
+  ASSERT_TRUE(wait_for_updates(daemon.socket(), job, 1));
+  const pid_t runner = job_status(daemon.socket(), job)["runner_pid"];
+  const pid_t dead = daemon.pid();
+  const std::vector<std::string> left = segments_of(dead);
+  ASSERT_EQ(left.size(), 1u);
+  daemon.signal(SIGSTOP);
+  ASSERT_EQ(::kill(runner, SIGKILL), 0);
+  daemon.kill9();
+  ASSERT_TRUE(quadcrl::test::exits_within(runner, 10));
+  ASSERT_EQ(segments_of(dead), left);
+
+  daemon.start();
+  EXPECT_EQ(segments_of(dead), std::vector<std::string>{}) << daemon.log();
+  EXPECT_EQ(segments_of(other.pid()), other_segments);
+  Connection(daemon.socket()).request({{"cmd", "cancel"}, {"job", job}});
+  co.request({{"cmd", "cancel"}, {"job", other_job}});
+  EXPECT_EQ(daemon.stop(), 0);
+  EXPECT_EQ(other.stop(), 0);
+  fs::remove_all(dir);
+  fs::remove_all(other_dir);
 }
 
 TEST(Daemon, CutsOffExcessIdleAndSlowClients) {
