@@ -53,8 +53,13 @@ bool alive(const DaemonIdentity& d) {
 }  // namespace
 
 std::string job_store_name(const std::string& job, int start) {
-  static const std::string daemon =
-      "d" + std::to_string(::getpid()) + "-" + std::to_string(shm::process_start_ticks(::getpid())) + "-";
+  static const std::string daemon = [] {
+    std::string name = "d";  // appended piece by piece: GCC 12 warns (-Wrestrict) on "d" + string
+    name += std::to_string(::getpid());
+    name += '-';
+    name += std::to_string(shm::process_start_ticks(::getpid()));
+    return name + '-';
+  }();
   return daemon + job + "-" + std::to_string(start);
 }
 
