@@ -1,7 +1,8 @@
 // quadcrld end to end, with the real daemon and job processes on a private socket and state
 // directory: jobs run and finish, hostile input is refused without harm, many clients are
-// served at once, killed workers and a killed daemon are recovered from, strangers are
-// refused, and the systemd units (quadcrld's and soiamd's) verify.
+// served at once, killed workers, job processes and daemons are recovered from (no segment or
+// process left), a full disk and a death mid-save of the job table lose nothing, strangers
+// are refused, and the systemd units (quadcrld's and soiamd's) verify.
 #include <fcntl.h>
 #include <poll.h>
 #include <signal.h>
@@ -486,7 +487,9 @@ TEST(Daemon, AJobTableUnsavedAtShutdownIsAnErrorExitAndTheJobResumesAfter) {
   std::string job;
   {
     Connection c(daemon.socket());
-    job = submit(c, cartpole_job("async", 100'000'000));
+    json spec = cartpole_job("async", 100'000'000);
+    spec["keep_checkpoints"] = 1;  // no older checkpoint to rotate out and make room
+    job = submit(c, spec);
   }
   ASSERT_TRUE(wait_for_updates(daemon.socket(), job, 2));
   disk.fill();
