@@ -8,6 +8,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "daemon/common/line_server.hpp"
 #include "daemon/common/log.hpp"
 
 namespace quadcrl::daemon {
@@ -16,6 +17,9 @@ namespace quadcrl::daemon {
 // a child installs its handler waits instead of killing it) and returns a non-blocking,
 // close-on-exec signalfd for `signals`. Throws std::system_error.
 int create_signal_fd(std::initializer_list<int> signals, std::initializer_list<int> also_blocked = {});
+
+// Adds --max-clients, --max-clients-per-uid, --idle-timeout and --line-deadline.
+void add_client_limit_options(CLI::App& app, ClientLimits& limits);
 
 // Parses a daemon's command line: --help prints and exits 0; bad options throw
 // std::invalid_argument (the daemons' exit code 2).

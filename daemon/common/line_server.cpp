@@ -10,10 +10,12 @@
 #include <systemd/sd-daemon.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <chrono>
 #include <cstdlib>
 #include <filesystem>
+#include <sstream>
 #include <stdexcept>
 #include <system_error>
 
@@ -65,7 +67,27 @@ void send_and_close(int fd, const std::string& line) {
   ::close(fd);
 }
 
+std::string seconds_text(double s) {
+  std::ostringstream out;
+  out << s << " s";
+  return out.str();
+}
+
+// Since when a client has been waiting to complete a request: the first byte of its
+// unfinished line (the accept, for its first), else its last byte.
+double waiting_since(const LineServer::Client& c) { return c.line_started >= 0 ? c.line_started : c.last_active; }
+
 }  // namespace
+
+void ClientLimits::validate() const {
+  if (max_clients < 1 || max_clients > 10000) throw std::invalid_argument("max-clients must be in [1, 10000]");
+  if (max_clients_per_uid < 1 || max_clients_per_uid > 10000) throw std::invalid_argument("max-clients-per-uid must be in [1, 10000]");
+  if (!(idle_timeout_s > 0 && idle_timeout_s <= 1e6)) throw std::invalid_argument("idle-timeout must be in (0, 10^6] s");
+  if (!(line_deadline_s > 0 && line_deadline_s <= 1e6)) throw std::invalid_argument("line-deadline must be in (0, 10^6] s");
+}
+
+// Long enough for a client just accepted, or just answered, to send its next line.
+double ClientLimits::eviction_grace_s() const { return std::min(1.0, line_deadline_s / 4); }
 
 LineServer::LineServer(const LineServerConfig& config, Log& log, int listen_fd, Handler handler)
     : config_(config), log_(log), handler_(std::move(handler)) {
@@ -82,17 +104,20 @@ LineServer::LineServer(const LineServerConfig& config, Log& log, int listen_fd, 
     listen_fd_ = create_listen_socket(config_.socket_path, config_.daemon);
     own_socket_ = true;
   }
+  reserve_descriptor();
 }
 
 LineServer::~LineServer() {
   for (auto& [fd, c] : clients_) ::close(fd);
   if (listen_fd_ >= 0) ::close(listen_fd_);
+  if (reserved_fd_ >= 0) ::close(reserved_fd_);
   if (own_socket_) ::unlink(config_.socket_path.c_str());
 }
 
-void LineServer::set_limits(int max_clients, double idle_timeout_s) {
-  config_.max_clients = max_clients;
-  config_.idle_timeout_s = idle_timeout_s;
+void LineServer::set_limits(const ClientLimits& limits) { config_.limits = limits; }
+
+void LineServer::reserve_descriptor() {
+  if (reserved_fd_ < 0) reserved_fd_ = ::open("/dev/null", O_RDONLY | O_CLOEXEC);
 }
 
 void LineServer::serve(std::span<pollfd> extra, int timeout_ms) {
@@ -112,29 +137,69 @@ void LineServer::serve(std::span<pollfd> extra, int timeout_ms) {
     if (poll_fds_[k].revents & (POLLIN | POLLHUP | POLLERR)) read_client(c);
     if (clients_.count(poll_fds_[k].fd) && (poll_fds_[k].revents & POLLOUT)) write_client(c);
   }
-  close_idle_clients();
+  close_expired_clients();
 }
 
 void LineServer::accept_clients() {
   for (;;) {
     const int fd = ::accept4(listen_fd_, nullptr, nullptr, SOCK_NONBLOCK | SOCK_CLOEXEC);
-    if (fd < 0) return;  // EAGAIN: no more
-    uid_t uid = 0;
-    if (!peer_allowed(fd, uid)) {
-      log_.warning("refused a client of uid " + std::to_string(uid) + " (not the daemon's user, root or the allowed group)");
-      send_and_close(fd, error_line("forbidden", "this user may not use " + config_.daemon));
-      continue;
-    }
-    if (static_cast<int>(clients_.size()) >= config_.max_clients) {
-      send_and_close(fd, error_line("busy", "too many clients; try again later"));
-      continue;
-    }
-    auto c = std::make_unique<Client>();
-    c->fd = fd;
-    c->uid = uid;
-    c->last_active = monotonic_s();
-    clients_[fd] = std::move(c);
+    if (fd >= 0) admit(fd);
+    else if (errno == EMFILE || errno == ENFILE) {
+      if (!accept_without_descriptors()) return;
+    } else if (errno != ECONNABORTED && errno != EINTR) return;  // EAGAIN: no more
   }
+}
+
+// Out of descriptors: the reserved one makes room to accept a waiting client and tell it
+// `busy`, so that the listening socket does not stay readable (poll would not wait).
+bool LineServer::accept_without_descriptors() {
+  if (reserved_fd_ < 0) return false;
+  ::close(reserved_fd_);
+  reserved_fd_ = -1;
+  const int fd = ::accept4(listen_fd_, nullptr, nullptr, SOCK_CLOEXEC);
+  if (fd >= 0) send_and_close(fd, error_line("busy", config_.daemon + " is out of file descriptors; try again later"));
+  reserve_descriptor();
+  return fd >= 0;
+}
+
+void LineServer::admit(int fd) {
+  uid_t uid = 0;
+  if (!peer_allowed(fd, uid)) {
+    log_.warning("refused a client of uid " + std::to_string(uid) + " (not the daemon's user, root or the allowed group)");
+    send_and_close(fd, error_line("forbidden", "this user may not use " + config_.daemon));
+    return;
+  }
+  const ClientLimits& limits = config_.limits;
+  const auto held = clients_of_uid_.find(uid);
+  const bool uid_full = held != clients_of_uid_.end() && held->second >= std::min(limits.max_clients_per_uid, limits.max_clients);
+  if (uid_full || static_cast<int>(clients_.size()) >= limits.max_clients) {
+    Client* victim = eviction_candidate(uid_full ? &uid : nullptr);
+    if (!victim) {
+      send_and_close(fd, error_line("busy", uid_full ? "too many clients of this user; try again later" : "too many clients; try again later"));
+      return;
+    }
+    log_.info("closed a client of uid " + std::to_string(victim->uid) + " that had waited " +
+              seconds_text(monotonic_s() - waiting_since(*victim)) + " for a line, to make room for a client of uid " + std::to_string(uid));
+    drop_client(*victim, error_line("busy", "closed to make room for another client: this one was idle or sending its line slowly"));
+  }
+  auto c = std::make_unique<Client>();
+  c->fd = fd;
+  c->uid = uid;
+  c->last_active = c->line_started = monotonic_s();
+  clients_[fd] = std::move(c);
+  ++clients_of_uid_[uid];
+}
+
+// The client that has waited longest for a line, among those of `uid` (all if null), if it
+// has waited the grace, follows nothing and has no reply waiting; else null.
+LineServer::Client* LineServer::eviction_candidate(const uid_t* uid) const {
+  const double latest = monotonic_s() - config_.limits.eviction_grace_s();
+  Client* oldest = nullptr;
+  for (const auto& [fd, c] : clients_) {
+    if ((uid && c->uid != *uid) || !c->following.empty() || !c->out.empty() || c->close_after_flush) continue;
+    if (waiting_since(*c) <= latest && (!oldest || waiting_since(*c) < waiting_since(*oldest))) oldest = c.get();
+  }
+  return oldest;
 }
 
 bool LineServer::peer_allowed(int fd, uid_t& uid) const {
@@ -147,7 +212,8 @@ bool LineServer::peer_allowed(int fd, uid_t& uid) const {
 
 // At most kReadsPerServe reads per client and serve(), so that one client that keeps sending
 // cannot starve the others, the signals and the daemon's ticks. On end of input the replies
-// already queued are still sent (a client may half-close after its last request).
+// already queued are still sent (a client may half-close after its last request). A line's
+// deadline runs from its first byte; blank lines do not end it.
 void LineServer::read_client(Client& c) {
   constexpr int kReadsPerServe = 8;
   char buffer[16384];
@@ -166,13 +232,16 @@ void LineServer::read_client(Client& c) {
     const std::size_t searched = c.in.size();  // holds no newline: search only what arrived
     c.in.append(buffer, static_cast<std::size_t>(n));
     c.last_active = monotonic_s();
+    if (c.line_started < 0) c.line_started = c.last_active;
     std::size_t start = 0;
+    bool requested = false;
     for (std::size_t end = c.in.find('\n', searched); !c.close_after_flush && end != std::string::npos;
          end = c.in.find('\n', start)) {
-      handle_line(c, c.in.substr(start, end - start));
+      requested |= handle_line(c, c.in.substr(start, end - start));
       start = end + 1;
     }
     c.in.erase(0, start);
+    if (requested) c.line_started = c.in.empty() ? -1 : c.last_active;
     if (c.in.size() > config_.max_line_bytes) {
       send(c, error_line("line_too_long", "a request line is at most " + std::to_string(config_.max_line_bytes) +
                                               " bytes; closing the connection"));
@@ -204,8 +273,8 @@ void LineServer::send(Client& c, const std::string& line) {
   c.out += line;
 }
 
-void LineServer::handle_line(Client& c, const std::string& line) {
-  if (line.find_first_not_of(" \t\r") == std::string::npos) return;
+bool LineServer::handle_line(Client& c, const std::string& line) {
+  if (line.find_first_not_of(" \t\r") == std::string::npos) return false;
   try {
     const nlohmann::json reply = handler_(c, line);
     if (!reply.is_null()) send(c, ok_line(reply));
@@ -215,19 +284,34 @@ void LineServer::handle_line(Client& c, const std::string& line) {
     log_.error(std::string("request failed: ") + e.what());
     send(c, error_line("internal", e.what()));
   }
+  return true;
+}
+
+// Tells a client why it is closed, as far as its socket takes it at once, and closes it.
+void LineServer::drop_client(Client& c, const std::string& line) {
+  c.out += line;
+  [[maybe_unused]] const ssize_t n = ::send(c.fd, c.out.data(), c.out.size(), MSG_NOSIGNAL);
+  close_client(c.fd);
 }
 
 void LineServer::close_client(int fd) {
+  const auto it = clients_.find(fd);
+  if (--clients_of_uid_[it->second->uid] == 0) clients_of_uid_.erase(it->second->uid);
   ::close(fd);
-  clients_.erase(fd);
+  clients_.erase(it);
 }
 
-void LineServer::close_idle_clients() {
+void LineServer::close_expired_clients() {
   const double now = monotonic_s();
-  std::vector<int> idle;
+  const ClientLimits& limits = config_.limits;
+  std::vector<int> idle, late;
   for (auto& [fd, c] : clients_)
-    if (c->following.empty() && c->out.empty() && now - c->last_active > config_.idle_timeout_s) idle.push_back(fd);
+    if (c->line_started >= 0 && now - c->line_started > limits.line_deadline_s) late.push_back(fd);
+    else if (c->following.empty() && c->out.empty() && now - c->last_active > limits.idle_timeout_s) idle.push_back(fd);
   for (int fd : idle) close_client(fd);
+  for (int fd : late)
+    drop_client(*clients_.at(fd), error_line("timeout", "a request line must be complete within " + seconds_text(limits.line_deadline_s) +
+                                                         " of its first byte; closing the connection"));
 }
 
 }  // namespace quadcrl::daemon

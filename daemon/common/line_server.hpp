@@ -1,10 +1,28 @@
 // The socket side that quadcrld and soiamd share: a Unix stream socket serving
 // newline-delimited JSON requests (docs/protocol.md) to non-blocking clients, from one
 // thread. It accepts only peers whose SO_PEERCRED user is the daemon's, root, or whose
-// primary group is the allowed one; refuses clients beyond the limit; bounds each client's
-// input line and unread output; and closes idle clients. The daemon owns the loop: it calls
-// serve() with its own descriptors (a signalfd, pipes), acts on their events, and answers
-// each complete line through the handler it gave at construction.
+// primary group is the allowed one; bounds each client's input line and unread output; and
+// closes idle clients. The daemon owns the loop: it calls serve() with its own descriptors
+// (a signalfd, pipes), acts on their events, and answers each complete line through the
+// handler it gave at construction.
+//
+// Slow clients cannot starve the others (ClientLimits):
+// - A request line must be complete within line_deadline_s of its first byte (of the
+//   accept, for a client's first line); trickling bytes does not extend it. A client past
+//   it gets a `timeout` error line and is closed.
+// - Each uid (root and the daemon's own included) holds at most max_clients_per_uid
+//   connections, so one user's connections leave room for the others.
+// - A new client that finds its uid at its cap, or the table full, takes the place of the
+//   client that has waited longest for a line (since the first byte of its unfinished line,
+//   else since its last byte; blank lines do not count as lines) — evictable once it has
+//   waited eviction_grace_s(), and only if it follows nothing and has no reply waiting;
+//   among its own uid's clients when the uid is at its cap, else among all. That client gets
+//   a `busy` error line and is closed; only when none is evictable does the new client get
+//   `busy`. So one uid's tricklers neither lock out other users nor that uid's own next
+//   request, and a busy reply cannot be starved by slow clients.
+// - One descriptor is kept in reserve: when the process is out of descriptors (EMFILE,
+//   ENFILE) it is closed to accept the new client, which gets `busy` and is closed, and is
+//   then reserved again. The listening socket never stays readable unanswered (no busy loop).
 //
 // Not thread-safe: one thread owns a LineServer and everything it calls back.
 #pragma once
@@ -26,12 +44,23 @@
 
 namespace quadcrl::daemon {
 
+// The daemons' --max-clients, --max-clients-per-uid, --idle-timeout and --line-deadline.
+struct ClientLimits {
+  int max_clients = 128;
+  int max_clients_per_uid = 32;   // more than max_clients means max_clients
+  double idle_timeout_s = 600.0;  // a client silent this long (and following nothing) is closed
+  double line_deadline_s = 10.0;  // to complete one request line, from its first byte
+
+  void validate() const;  // throws std::invalid_argument naming the option
+  // How long a client must have waited for a line before a new client may take its place.
+  double eviction_grace_s() const;
+};
+
 struct LineServerConfig {
   std::string daemon;       // the daemon's name, for messages ("quadcrld")
   std::string socket_path;  // created 0660 unless systemd passes a socket
   std::string group;        // its members may connect too; empty: none
-  int max_clients = 128;
-  double idle_timeout_s = 600.0;       // a client silent this long (and following nothing) is closed
+  ClientLimits limits;
   std::size_t max_line_bytes = 65536;  // a request line, newline excluded
 };
 
@@ -42,6 +71,7 @@ class LineServer {
     uid_t uid = 0;
     std::string in, out;
     double last_active = 0;  // monotonic s
+    double line_started = 0;  // when the line being received began (accept, for the first); < 0: none
     std::string following;   // what the client follows (quadcrld: a watched job); never idle then
     bool close_after_flush = false;
   };
@@ -67,16 +97,21 @@ class LineServer {
   std::map<int, std::unique_ptr<Client>>& clients() { return clients_; }
   bool owns_socket_file() const { return own_socket_; }
   // New limits (the socket and the group stay as they were).
-  void set_limits(int max_clients, double idle_timeout_s);
+  void set_limits(const ClientLimits& limits);
 
  private:
   void accept_clients();
+  bool accept_without_descriptors();
+  void admit(int fd);
+  Client* eviction_candidate(const uid_t* uid) const;
   bool peer_allowed(int fd, uid_t& uid) const;
   void read_client(Client& c);
   void write_client(Client& c);
-  void handle_line(Client& c, const std::string& line);
+  bool handle_line(Client& c, const std::string& line);  // false for a blank line
+  void drop_client(Client& c, const std::string& line);
   void close_client(int fd);
-  void close_idle_clients();
+  void close_expired_clients();
+  void reserve_descriptor();
 
   LineServerConfig config_;
   Log& log_;
@@ -84,7 +119,9 @@ class LineServer {
   int listen_fd_ = -1;
   bool own_socket_ = false;
   gid_t allowed_gid_ = static_cast<gid_t>(-1);
+  int reserved_fd_ = -1;  // closed to accept a client when out of descriptors
   std::map<int, std::unique_ptr<Client>> clients_;
+  std::map<uid_t, int> clients_of_uid_;
   std::vector<pollfd> poll_fds_;  // reused by serve()
 };
 

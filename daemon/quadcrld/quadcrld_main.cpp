@@ -29,9 +29,7 @@ void add_options(CLI::App& app, DaemonConfig& c) {
       ->check(CLI::IsMember({"debug", "info", "warning", "error"}));
   app.add_option("--log-file", c.log_file, "Log here instead of stderr (SIGHUP reopens it)");
   app.add_option("--group", c.group, "Members of this group (as their primary group) may connect too");
-  app.add_option("--max-clients", c.max_clients, "Connected clients at once")->capture_default_str()->check(CLI::Range(1, 10000));
-  app.add_option("--idle-timeout", c.idle_timeout_s, "Close a client idle this long (s)")->capture_default_str()
-      ->check(CLI::Range(1.0, 1e6));
+  quadcrl::daemon::add_client_limit_options(app, c.clients);
 }
 
 DaemonConfig parse(int argc, char** argv) {

@@ -71,8 +71,7 @@ void DaemonConfig::validate() const {
   if (max_jobs < 1 || max_jobs > 1024) throw std::invalid_argument("max-jobs must be in [1, 1024]");
   if (max_workers < 0 || max_workers > 4096) throw std::invalid_argument("max-workers must be in [0, 4096]");
   if (!(checkpoint_seconds >= 0 && checkpoint_seconds <= 1e6)) throw std::invalid_argument("checkpoint-seconds must be in [0, 10^6]");
-  if (max_clients < 1 || max_clients > 10000) throw std::invalid_argument("max-clients must be in [1, 10000]");
-  if (!(idle_timeout_s > 0 && idle_timeout_s <= 1e6)) throw std::invalid_argument("idle-timeout must be in (0, 10^6] s");
+  clients.validate();
   parse_log_level(log_level);
   if (state_dir.empty()) throw std::invalid_argument("no state directory (--state-dir, or STATE_DIRECTORY from systemd)");
 }
@@ -97,7 +96,7 @@ Server::Server(const DaemonConfig& config, Log& log, int listen_fd, std::functio
   signal_fd_ = create_signal_fd({SIGCHLD, SIGTERM, SIGINT, SIGHUP}, {SIGUSR1});
   last_checkpoint_request_ = monotonic_s();
   recover_jobs();
-  const LineServerConfig lines{"quadcrld", config_.socket_path, config_.group, config_.max_clients, config_.idle_timeout_s, kMaxLineBytes};
+  const LineServerConfig lines{"quadcrld", config_.socket_path, config_.group, config_.clients, kMaxLineBytes};
   lines_ = std::make_unique<LineServer>(lines, log_, listen_fd, [this](Client& c, const std::string& line) { return handle(c, line); });
   log_.info("listening on " + (lines_->owns_socket_file() ? config_.socket_path : std::string("the socket passed by systemd")) +
             "; state in " + state_dir_.string() + "; up to " + std::to_string(config_.max_jobs) + " jobs and " +
@@ -114,9 +113,8 @@ void Server::reconfigure(const DaemonConfig& c) {
   config_.max_jobs = c.max_jobs;
   config_.max_workers = c.max_workers == 0 ? static_cast<int>(std::max(1u, std::thread::hardware_concurrency())) : c.max_workers;
   config_.checkpoint_seconds = c.checkpoint_seconds;
-  config_.max_clients = c.max_clients;
-  config_.idle_timeout_s = c.idle_timeout_s;
-  lines_->set_limits(c.max_clients, c.idle_timeout_s);
+  config_.clients = c.clients;
+  lines_->set_limits(c.clients);
   log_.info("configuration reloaded: up to " + std::to_string(config_.max_jobs) + " jobs and " +
             std::to_string(config_.max_workers) + " workers");
 }

@@ -30,8 +30,7 @@ struct DaemonConfig {
   std::string log_level = "info";
   std::string log_file;      // empty: stderr (the journal under systemd)
   std::string group;         // clients of this group may connect too (besides the daemon's user and root)
-  int max_clients = 128;
-  double idle_timeout_s = 600.0;  // a client that sends nothing (and watches nothing) is closed
+  ClientLimits clients;
 
   void validate() const;  // throws std::invalid_argument
 };

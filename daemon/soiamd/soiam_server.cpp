@@ -64,8 +64,7 @@ void SoiamConfig::validate() const {
   parse_soiam_mode(mode);
   if (neighbours < 1 || neighbours > 64) throw std::invalid_argument("neighbours must be in [1, 64]");
   soinn.validate();
-  if (max_clients < 1 || max_clients > 10000) throw std::invalid_argument("max-clients must be in [1, 10000]");
-  if (!(idle_timeout_s > 0 && idle_timeout_s <= 1e6)) throw std::invalid_argument("idle-timeout must be in (0, 10^6] s");
+  clients.validate();
   parse_log_level(log_level);
 }
 
@@ -77,8 +76,7 @@ SoiamServer::SoiamServer(const SoiamConfig& config, Log& log, int listen_fd)
   pool_ = exists ? load_pool(pool_config_, config_.memory_path) : std::make_unique<DataPool>(pool_config_);
   signal_fd_ = create_signal_fd({SIGTERM, SIGINT});
   last_save_attempt_ = monotonic_s();
-  const LineServerConfig lines{"soiamd", config_.socket_path, config_.group, config_.max_clients, config_.idle_timeout_s,
-                               kMaxSoiamLineBytes};
+  const LineServerConfig lines{"soiamd", config_.socket_path, config_.group, config_.clients, kMaxSoiamLineBytes};
   lines_ = std::make_unique<LineServer>(lines, log_, listen_fd, [this](Client& c, const std::string& line) { return handle(c, line); });
   log_.info("listening on " + (lines_->owns_socket_file() ? config_.socket_path : std::string("the socket passed by systemd")) +
             "; memory " + config_.memory_path + (exists ? " (loaded, " : " (new, ") +

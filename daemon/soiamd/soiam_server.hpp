@@ -26,8 +26,7 @@ struct SoiamConfig {
   int neighbours = 1;         // recall from the k nearest nodes
   policy::soiam::SoinnConfig soinn;  // of a new memory (a loaded one keeps its own)
   std::string group;          // clients of this group may connect too (besides the daemon's user and root)
-  int max_clients = 128;
-  double idle_timeout_s = 600.0;
+  ClientLimits clients;
   std::string log_level = "info";
 
   void validate() const;  // throws std::invalid_argument
