@@ -105,7 +105,7 @@ quadcrl_test(protocol_test daemon/quadcrld/protocol_test.cpp)
 set(QUADCRL_TEST_LABEL integration)
 set(QUADCRL_TEST_LIBS quadcrl_quadcrld quadcrl_client)
 quadcrl_test(daemon_test
-  daemon/client_limits_test.cpp
+  daemon/common/client_limits_test.cpp
   daemon/client/fly_command_test.cpp
   daemon/client/train_command_test.cpp
   daemon/quadcrld/server_test.cpp

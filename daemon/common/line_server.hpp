@@ -47,7 +47,7 @@ namespace quadcrl::daemon {
 // The daemons' --max-clients, --max-clients-per-uid, --idle-timeout and --line-deadline.
 struct ClientLimits {
   int max_clients = 128;
-  int max_clients_per_uid = 32;   // more than max_clients means max_clients
+  int max_clients_per_uid = 64;   // half the default table; more than max_clients means max_clients
   double idle_timeout_s = 600.0;  // a client silent this long (and following nothing) is closed
   double line_deadline_s = 10.0;  // to complete one request line, from its first byte
 
