@@ -3,8 +3,7 @@
 // byte neither lock out another user nor their own user's next request, and are closed at
 // the line deadline however they trickle; at the descriptor limit a new client is told
 // `busy` and the daemon does not spin.
-#include <fcntl.h>
-#include <poll.h>
+#include <grp.h>
 #include <sys/socket.h>
 #include <sys/stat.h>
 #include <sys/un.h>
@@ -166,10 +165,11 @@ class ClientLimits : public testing::TestWithParam<DaemonKind> {
 // one of its tricklers (or, on a slow machine, of one the deadline closed); every trickler,
 // trickling on, is told busy or timeout and closed.
 TEST_P(ClientLimits, TricklersLockOutNeitherAnotherUserNorTheirOwn) {
-  if (::geteuid() != 0) GTEST_SKIP() << "switching uid needs root";
+  const group* nobody_group = ::getgrgid(65534);  // nogroup on Debian, nobody elsewhere
+  if (::geteuid() != 0 || !nobody_group) GTEST_SKIP() << "switching uid needs root and a group 65534";
   const fs::path dir = fresh_dir("trickle");
   LimitedDaemon daemon(GetParam(), dir,
-                       {"--max-clients", "6", "--max-clients-per-uid", "4", "--line-deadline", "1", "--group", "nogroup"});
+                       {"--max-clients", "6", "--max-clients-per-uid", "4", "--line-deadline", "1", "--group", nobody_group->gr_name});
   ::chmod(daemon.socket().c_str(), 0666);  // let nobody reach the credentials check
   ::chmod(dir.c_str(), 0755);
   std::vector<std::unique_ptr<Trickler>> tricklers;
@@ -188,7 +188,7 @@ TEST_P(ClientLimits, TricklersLockOutNeitherAnotherUserNorTheirOwn) {
     EXPECT_TRUE(t->code() == "busy" || t->code() == "timeout") << "told '" << t->code() << "'";
     timeouts += t->code() == "timeout";
   }
-  EXPECT_GE(timeouts, 3);  // 4 let in, at most one of them evicted (by root's request)
+  EXPECT_GE(timeouts, 3);  // root's 4 places: its tricklers' (and wait_for_socket's probe's); its request takes one
   EXPECT_EQ(daemon.stop(), 0);
   fs::remove_all(dir);
 }
