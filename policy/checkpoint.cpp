@@ -101,6 +101,13 @@ Checkpoint parse_checkpoint(const std::string& bytes) {
   return c;
 }
 
+std::string checkpoint_task(const std::string& head) {
+  check_header(head, kMagic, kCheckpointVersion, "quadcrl checkpoint");
+  Reader r(head, head.size());
+  for (std::size_t k = 0; k < kFrameHeaderBytes; ++k) r.get<char>();
+  return r.get_string(kMaxTaskName);
+}
+
 std::filesystem::path older_checkpoint(const std::filesystem::path& path, int k) {
   std::filesystem::path older = path;
   older.replace_extension(std::to_string(k) + path.extension().string());

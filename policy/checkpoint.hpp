@@ -54,4 +54,10 @@ std::string serialize_checkpoint(const Checkpoint& checkpoint);
 std::uint32_t parameters_crc(std::span<const float> parameters);
 Checkpoint parse_checkpoint(const std::string& bytes);  // throws std::runtime_error
 
+// The task a checkpoint was trained on, from the file's first kCheckpointHeadBytes (or all of
+// a shorter file): checks the magic, the version and the task's name only — what a daemon
+// checks before the job process reads the whole file. Throws std::runtime_error.
+inline constexpr std::size_t kCheckpointHeadBytes = 4096;
+std::string checkpoint_task(const std::string& head);
+
 }  // namespace quadcrl::policy

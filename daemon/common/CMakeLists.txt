@@ -1,6 +1,7 @@
 # What quadcrld, soiamd and the client share: the line server, the daemon runtime, the log,
 # the JSON-lines conventions and the socket client. Nothing of the simulator or the workers.
 add_library(quadcrl_daemon_common
+  credentials.cpp
   daemon_connection.cpp
   daemon_runtime.cpp
   json_lines.cpp

@@ -10,6 +10,7 @@
 #include <sstream>
 #include <stdexcept>
 #include <string>
+#include <string_view>
 #include <type_traits>
 #include <vector>
 
@@ -116,16 +117,26 @@ class Reader {
 };
 
 // Every quadcrl binary file is framed alike: an 8-byte magic, a u32 format version, the body,
-// and a CRC-32 of everything before it. check_frame() verifies the frame (a foreign file,
-// another version, damage) and returns a Reader positioned at the body.
-inline Reader check_frame(const std::string& bytes, const char (&magic)[8], std::uint32_t version, const std::string& kind) {
-  if (bytes.size() < sizeof magic + 2 * sizeof(std::uint32_t) || std::memcmp(bytes.data(), magic, sizeof magic) != 0)
+// and a CRC-32 of everything before it. check_header() verifies the magic and the version
+// from the file's first bytes alone (what a daemon checks before it reads a whole file);
+// check_frame() verifies the whole frame (a foreign file, another version, damage) and
+// returns a Reader positioned at the body.
+inline constexpr std::size_t kFrameHeaderBytes = 8 + sizeof(std::uint32_t);
+
+inline void check_header(std::string_view head, const char (&magic)[8], std::uint32_t version, const std::string& kind) {
+  if (head.size() < kFrameHeaderBytes || std::memcmp(head.data(), magic, sizeof magic) != 0)
     throw std::runtime_error("not a " + kind + " (bad magic)");
-  std::uint32_t stored_version, stored_crc;
-  std::memcpy(&stored_version, bytes.data() + sizeof magic, sizeof stored_version);
+  std::uint32_t stored_version;
+  std::memcpy(&stored_version, head.data() + sizeof magic, sizeof stored_version);
   if (stored_version != version)
     throw std::runtime_error(kind + " format version " + std::to_string(stored_version) + ", this build reads version " +
                              std::to_string(version));
+}
+
+inline Reader check_frame(const std::string& bytes, const char (&magic)[8], std::uint32_t version, const std::string& kind) {
+  check_header(bytes, magic, version, kind);
+  std::uint32_t stored_crc;
+  if (bytes.size() < kFrameHeaderBytes + sizeof stored_crc) throw std::runtime_error("truncated");
   const std::size_t body = bytes.size() - sizeof stored_crc;
   std::memcpy(&stored_crc, bytes.data() + body, sizeof stored_crc);
   if (crc32(bytes.data(), body) != stored_crc) throw std::runtime_error("damaged (CRC-32 mismatch)");

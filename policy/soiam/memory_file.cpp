@@ -81,6 +81,8 @@ std::string serialize_memories(const NamedMemories& memories) {
   return w.bytes();
 }
 
+void check_memory_file_head(const std::string& head) { check_header(head, kMagic, kMemoryFileVersion, "SOIAM memory file"); }
+
 NamedMemories parse_memories(const std::string& bytes) {
   Reader r = check_frame(bytes, kMagic, kMemoryFileVersion, "SOIAM memory file");
   const auto count = r.get<std::uint32_t>();

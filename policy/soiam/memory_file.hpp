@@ -25,6 +25,10 @@ std::string serialize_memories(const NamedMemories& memories);
 // truncated, damaged (CRC mismatch), inconsistent.
 NamedMemories parse_memories(const std::string& bytes);
 
+// Checks the magic and the version from a file's first policy::kFrameHeaderBytes (what a
+// daemon checks before it reads a whole file); throws std::runtime_error.
+void check_memory_file_head(const std::string& head);
+
 // Throws std::system_error naming the path (ENOSPC, …); the previous file stays.
 void save_memory_file(const std::filesystem::path& path, const NamedMemories& memories);
 // Throws std::runtime_error naming the path and the problem.
