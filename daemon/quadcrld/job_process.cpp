@@ -6,7 +6,10 @@
 #include <unistd.h>
 
 #include <csignal>
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
+#include <string>
 
 #include "policy/checkpoint.hpp"
 
@@ -37,9 +40,26 @@ void install_handlers() {
   sigprocmask(SIG_UNBLOCK, &all, nullptr);
 }
 
-// stdout and stderr into DIR/log; nothing else of the daemon's stays open but the report pipe.
+// Nothing of the daemon's stays open but the report pipe.
+void close_daemon_descriptors() { ::close_range(kReportFd + 1, ~0U, 0); }
+
+[[noreturn]] void fail_before_the_log(const std::string& reason) {
+  [[maybe_unused]] const ssize_t n = ::write(kReportFd, reason.data(), reason.size());
+  ::_exit(kRunnerFailed);
+}
+
+// Becomes the job's owner for good, in its folder: the folder is the owner's (the daemon
+// handed it over), the state directory above it is not open to them, so the job reaches its
+// files relative to its working directory, and everything it opens — the plugin, the model,
+// the checkpoint to resume from — it opens as the owner.
+void become_owner(const Credentials& owner, const std::filesystem::path& dir) {
+  if (::chdir(dir.c_str()) != 0) fail_before_the_log("cannot enter the job folder " + dir.string() + ": " + std::strerror(errno));
+  if (const int e = drop_to(owner); e != 0)
+    fail_before_the_log("cannot switch to the job's owner (uid " + std::to_string(owner.uid) + "): " + std::strerror(e));
+}
+
+// stdout and stderr into DIR/log.
 void redirect_output(const std::filesystem::path& dir) {
-  ::close_range(kReportFd + 1, ~0U, 0);
   const int log = ::open((dir / "log").c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0640);
   const int null = ::open("/dev/null", O_RDONLY | O_CLOEXEC);
   if (log < 0 || null < 0) ::_exit(kRunnerFailed);
@@ -63,9 +83,16 @@ workers::JobSpec spec_for_this_start(workers::JobSpec spec, const std::filesyste
 
 }  // namespace
 
-void run_job_process(const workers::JobSpec& job_spec, const std::filesystem::path& dir, const std::string& run_id) {
+void run_job_process(const workers::JobSpec& job_spec, const std::filesystem::path& job_dir, const std::string& run_id,
+                     const Credentials& owner) {
   const pid_t daemon = ::getppid();
-  ::prctl(PR_SET_PDEATHSIG, SIGTERM);
+  close_daemon_descriptors();
+  std::filesystem::path dir = job_dir;
+  if (switches_to(owner)) {
+    become_owner(owner, job_dir);
+    dir = ".";
+  }
+  ::prctl(PR_SET_PDEATHSIG, SIGTERM);  // after the switch: a change of credentials clears it
   if (::getppid() != daemon) ::_exit(kRunnerStopped);  // the daemon died before the prctl
   install_handlers();
   redirect_output(dir);

@@ -3,12 +3,13 @@
 // job's workers itself, so the daemon's event loop never blocks on training. It dies with
 // the daemon (PR_SET_PDEATHSIG: SIGTERM, then a final checkpoint), resumes from the folder's
 // checkpoint when there is one, and answers SIGTERM (stop, with a checkpoint) and SIGUSR1
-// (checkpoint now).
+// (checkpoint now). It runs as the job's owner (README, "Security").
 #pragma once
 
 #include <filesystem>
 #include <string>
 
+#include "daemon/common/credentials.hpp"
 #include "workers/jobs/training_job.hpp"
 
 namespace quadcrl::daemon {
@@ -22,7 +23,11 @@ inline constexpr int kRunnerStopped = 3;   // stopped on request after a final c
 inline constexpr int kReportFd = 3;
 
 // Called in the child right after fork(), with the report pipe's write end on kReportFd;
-// never returns. `run_id` names the job's shared-memory segment for this start.
-[[noreturn]] void run_job_process(const workers::JobSpec& spec, const std::filesystem::path& dir, const std::string& run_id);
+// never returns. `run_id` names the job's shared-memory segment for this start. A daemon
+// running as root has handed `dir` over to `owner` (Server::start_job): the process
+// drops to `owner` — before it opens anything the spec names or loads a plugin — and
+// works in `dir` as its working directory.
+[[noreturn]] void run_job_process(const workers::JobSpec& spec, const std::filesystem::path& dir, const std::string& run_id,
+                                  const Credentials& owner);
 
 }  // namespace quadcrl::daemon

@@ -1,5 +1,7 @@
 #include "daemon/quadcrld/job_table.hpp"
 
+#include <unistd.h>
+
 #include <array>
 #include <fstream>
 #include <stdexcept>
@@ -22,6 +24,8 @@ JobRecord record_from_json(const nlohmann::json& j) {
   JobRecord r;
   r.id = j.at("id").get<std::string>();
   r.spec = workers::job_spec_from_json(j.at("spec"));
+  // A table of a daemon before owners were recorded: its jobs run as the daemon, as then.
+  r.owner = j.contains("owner") ? credentials_from_json(j.at("owner")) : Credentials{::geteuid(), ::getegid(), {}};
   r.state = parse_state(j.at("state").get<std::string>());
   r.error = j.value("error", "");
   r.submitted_unix = j.value("submitted_unix", 0.0);
@@ -47,6 +51,7 @@ bool is_final(JobState s) { return s == JobState::kDone || s == JobState::kFaile
 nlohmann::json to_json(const JobRecord& r) {
   return {{"id", r.id},
           {"spec", to_json(r.spec)},
+          {"owner", to_json(r.owner)},
           {"state", to_string(r.state)},
           {"error", r.error},
           {"submitted_unix", r.submitted_unix},
@@ -75,10 +80,11 @@ JobTable::JobTable(std::filesystem::path path) : path_(std::move(path)) {
   }
 }
 
-JobRecord& JobTable::add(const workers::JobSpec& spec, double now_unix) {
+JobRecord& JobTable::add(const workers::JobSpec& spec, const Credentials& owner, double now_unix) {
   JobRecord r;
   r.id = "job-" + std::to_string(next_id_++);
   r.spec = spec;
+  r.owner = owner;
   r.submitted_unix = now_unix;
   jobs_.push_back(std::move(r));
   return jobs_.back();

@@ -15,6 +15,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "daemon/common/credentials.hpp"
 #include "workers/jobs/training_job.hpp"
 
 namespace quadcrl::daemon {
@@ -27,6 +28,7 @@ bool is_final(JobState state);
 struct JobRecord {
   std::string id;
   workers::JobSpec spec;
+  Credentials owner;  // who submitted it: its job process runs as them (README, "Security")
   JobState state = JobState::kQueued;
   std::string error;  // why it failed
   double submitted_unix = 0, started_unix = 0, finished_unix = 0;
@@ -45,7 +47,7 @@ class JobTable {
   // Reads `path` if it exists; throws std::runtime_error naming the file if it is damaged.
   explicit JobTable(std::filesystem::path path);
 
-  JobRecord& add(const workers::JobSpec& spec, double now_unix);  // a new queued job with a fresh id
+  JobRecord& add(const workers::JobSpec& spec, const Credentials& owner, double now_unix);  // a new queued job with a fresh id
   JobRecord* find(const std::string& id);
   std::vector<JobRecord>& jobs() { return jobs_; }
   void save() const;  // atomically; throws std::system_error (ENOSPC, ...) and keeps the old file

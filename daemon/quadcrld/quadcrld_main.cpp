@@ -29,6 +29,11 @@ void add_options(CLI::App& app, DaemonConfig& c) {
       ->check(CLI::IsMember({"debug", "info", "warning", "error"}));
   app.add_option("--log-file", c.log_file, "Log here instead of stderr (SIGHUP reopens it)");
   app.add_option("--group", c.group, "Members of this group (as their primary group) may connect too");
+  app.add_option("--admin-group", c.admin_group,
+                 "Members of this group (primary or supplementary) may also shut the daemon down and cancel anyone's jobs");
+  app.add_option("--plugin-dir", c.plugin_dir,
+                 "A daemon that is not root runs plugin tasks of other users only from libraries in this folder "
+                 "(owned by root or the daemon's user, writable by no one else)");
   app.add_option("--max-clients", c.max_clients, "Connected clients at once")->capture_default_str()->check(CLI::Range(1, 10000));
   app.add_option("--idle-timeout", c.idle_timeout_s, "Close a client idle this long (s)")->capture_default_str()
       ->check(CLI::Range(1.0, 1e6));

@@ -1,16 +1,17 @@
 #include "daemon/quadcrld/server.hpp"
 
 #include <fcntl.h>
+#include <grp.h>
 #include <poll.h>
 #include <signal.h>
 #include <sys/signalfd.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
 #include <systemd/sd-daemon.h>
 #include <unistd.h>
 
 #include <chrono>
 #include <cstring>
-#include <fstream>
 #include <sstream>
 #include <system_error>
 #include <thread>
@@ -20,8 +21,10 @@
 #include "daemon/common/daemon_runtime.hpp"
 #include "daemon/quadcrld/job_process.hpp"
 #include "policy/io/atomic_file.hpp"
+#include "policy/io/binary_io.hpp"
 #include "policy/checkpoint.hpp"
 #include "shm/process_identity.hpp"
+#include "sim/plugins/env_plugin.hpp"
 
 namespace quadcrl::daemon {
 
@@ -34,14 +37,24 @@ constexpr double kStopTimeoutS = 120.0;
 int job_workers(const workers::JobSpec& s) { return s.mode == "serial" ? 1 : s.workers; }
 
 
+constexpr std::size_t kMaxMetricsBytesPerTick = 1 << 20;
+
+// A file of a job's folder, or an invalid descriptor: the folder is the job owner's, so no
+// symbolic link is followed, no FIFO blocks the loop, and only a regular file is read.
+OwnedFd open_job_file(const std::filesystem::path& p) {
+  OwnedFd file(::open(p.c_str(), O_RDONLY | O_NOFOLLOW | O_NONBLOCK | O_NOCTTY | O_CLOEXEC));
+  struct stat st {};
+  if (file.get() >= 0 && (::fstat(file.get(), &st) != 0 || !S_ISREG(st.st_mode))) return OwnedFd();
+  return file;
+}
+
 // The last `rows` lines of a CSV file (at most 4 MiB of it), header excluded.
 std::vector<std::string> last_lines(const std::filesystem::path& p, int rows) {
-  std::ifstream in(p, std::ios::binary);
-  if (!in) return {};
-  in.seekg(0, std::ios::end);
-  const std::streamoff size = in.tellg();
-  const std::streamoff start = std::max<std::streamoff>(0, size - std::min<std::streamoff>(4 << 20, (rows + 2) * 256));
-  in.seekg(start);
+  const OwnedFd file = open_job_file(p);
+  if (file.get() < 0) return {};
+  const std::uintmax_t size = file_size(file);
+  const std::uintmax_t start = size - std::min<std::uintmax_t>(size, std::min(4 << 20, (rows + 2) * 256));
+  std::istringstream in(read_at(file, start, static_cast<std::size_t>(size - start)));
   std::vector<std::string> lines;
   std::string line;
   if (start > 0) std::getline(in, line);  // a partial line
@@ -65,6 +78,29 @@ nlohmann::json progress_of(const JobRecord& j) {
           {"wall_s", j.wall_s},   {"mean_return", j.mean_return},  {"steps_per_s", j.steps_per_s}};
 }
 
+// Checks what the first bytes of the checkpoint tell — opened as the client, read no further:
+// the job process, running as the client, reads the whole file.
+void check_resume(const Credentials& peer, const workers::JobSpec& spec) {
+  try {
+    const OwnedFd file = open_as(peer, spec.resume);
+    try {
+      if (file_size(file) > policy::kMaxBinaryFileBytes) throw std::runtime_error("larger than 1 GiB");
+      const std::string task = policy::checkpoint_task(read_at(file, 0, policy::kCheckpointHeadBytes));
+      if (task != spec.env.task) throw std::runtime_error("it was trained on '" + task + "'");
+    } catch (const std::exception& e) {
+      throw std::runtime_error("checkpoint " + spec.resume + ": " + e.what());
+    }
+  } catch (const std::exception& e) {
+    throw ProtocolError("bad_field", std::string("spec.resume: ") + e.what());
+  }
+}
+
+gid_t group_id(const std::string& name, const char* option) {
+  const group* g = ::getgrnam(name.c_str());
+  if (!g) throw std::invalid_argument(std::string(option) + ": group '" + name + "' does not exist");
+  return g->gr_gid;
+}
+
 }  // namespace
 
 void DaemonConfig::validate() const {
@@ -80,7 +116,7 @@ void DaemonConfig::validate() const {
 struct Server::RunningJob {
   pid_t pid = 0;
   int report_fd = -1;  // the read end of the job process's report pipe
-  std::streamoff metrics_offset = 0;
+  std::uintmax_t metrics_offset = 0;
   bool cancel = false;     // stop it and mark it cancelled
   bool interrupt = false;  // stop it and resume it later (daemon shutdown)
 };
@@ -94,6 +130,13 @@ Server::Server(const DaemonConfig& config, Log& log, int listen_fd, std::functio
   if (config_.max_workers == 0) config_.max_workers = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   // SIGUSR1 is blocked too (and never read): job processes inherit the mask, so a checkpoint
   // request that reaches one before its handler is installed waits instead of killing it.
+  if (!config_.admin_group.empty()) admin_gid_ = group_id(config_.admin_group, "--admin-group");
+  if (!config_.plugin_dir.empty()) {
+    std::error_code error;
+    plugin_dir_ = std::filesystem::canonical(config_.plugin_dir, error);
+    if (error || !std::filesystem::is_directory(plugin_dir_))
+      throw std::invalid_argument("--plugin-dir: " + config_.plugin_dir + " is not a directory");
+  }
   signal_fd_ = create_signal_fd({SIGCHLD, SIGTERM, SIGINT, SIGHUP}, {SIGUSR1});
   last_checkpoint_request_ = monotonic_s();
   recover_jobs();
@@ -139,19 +182,53 @@ void Server::run() {
 nlohmann::json Server::handle(Client& c, const std::string& line) {
   const Request r = parse_request(line);
   switch (r.command) {
-    case Command::kSubmit: return submit(r.spec);
+    case Command::kSubmit: return submit(peer_credentials(c.fd), r.spec);
     case Command::kStatus: return r.job.empty() ? list() : status(r.job);
     case Command::kList: return list();
-    case Command::kCancel: return cancel(r.job);
+    case Command::kCancel: return cancel(peer_credentials(c.fd), r.job);
     case Command::kWatch: watch(c, r.job); return nullptr;
     case Command::kMetrics: return metrics(r.job, r.rows);
-    case Command::kCheckpoint: return checkpoint(r.job);
-    case Command::kShutdown:
-      log_.info("shutdown requested by a client (uid " + std::to_string(c.uid) + ")");
-      stopping_ = true;
-      return {{"stopping", true}};
+    case Command::kCheckpoint: return checkpoint(peer_credentials(c.fd), r.job);
+    case Command::kShutdown: return shutdown(peer_credentials(c.fd));
   }
   throw ProtocolError("unknown_command", "unknown command");
+}
+
+bool Server::is_admin(const Credentials& peer) const {
+  return peer.uid == ::geteuid() || peer.uid == 0 || (admin_gid_ != static_cast<gid_t>(-1) && peer.in_group(admin_gid_));
+}
+
+nlohmann::json Server::shutdown(const Credentials& peer) {
+  if (!is_admin(peer))
+    throw ProtocolError("forbidden", "only the daemon's user, root or the --admin-group may shut quadcrld down");
+  log_.info("shutdown requested by a client (uid " + std::to_string(peer.uid) + ")");
+  stopping_ = true;
+  return {{"stopping", true}};
+}
+
+// A job the peer may act on: its own, or anyone's for an admin.
+JobRecord& Server::own_job(const Credentials& peer, const std::string& id, const char* action) {
+  JobRecord& j = existing_job(id);
+  if (j.owner.uid != peer.uid && !is_admin(peer))
+    throw ProtocolError("forbidden", std::string("job ") + id + " is another user's; only its owner, the daemon's user, root or the "
+                                     "--admin-group may " + action + " it");
+  return j;
+}
+
+// A plugin runs as its submitter when the daemon can act as them (it is root, or they are
+// the daemon's user or root). A daemon that is not root would run another user's plugin as
+// itself: it takes those only from --plugin-dir, files of its own user or root that no one
+// else may change.
+void Server::check_plugin(const Credentials& peer, const std::string& task) const {
+  if (!sim::is_plugin_task(task) || switches_to(peer) || peer.uid == ::geteuid() || peer.uid == 0) return;
+  const std::string refusal = "spec.task: this daemon is not root and runs plugins of other users only from its --plugin-dir" +
+                              (plugin_dir_.empty() ? std::string(" (it has none)") : " " + plugin_dir_.string());
+  std::error_code error;
+  const std::filesystem::path library = std::filesystem::canonical(task.substr(std::string(sim::kPluginTaskPrefix).size()), error);
+  struct stat st {};
+  const bool vetted = !error && !plugin_dir_.empty() && library.parent_path() == plugin_dir_ && ::stat(library.c_str(), &st) == 0 &&
+                      S_ISREG(st.st_mode) && (st.st_uid == 0 || st.st_uid == ::geteuid()) && !(st.st_mode & (S_IWGRP | S_IWOTH));
+  if (!vetted) throw ProtocolError("forbidden", refusal);
 }
 
 JobRecord& Server::existing_job(const std::string& id) {
@@ -162,19 +239,13 @@ JobRecord& Server::existing_job(const std::string& id) {
 
 std::filesystem::path Server::job_dir(const JobRecord& job) const { return state_dir_ / "jobs" / job.id; }
 
-nlohmann::json Server::submit(const workers::JobSpec& spec) {
+nlohmann::json Server::submit(const Credentials& peer, const workers::JobSpec& spec) {
   if (job_workers(spec) > config_.max_workers)
     throw ProtocolError("bad_field", "spec.workers: " + std::to_string(spec.workers) + " exceeds this daemon's " +
                                          std::to_string(config_.max_workers) + " workers");
-  if (!spec.resume.empty()) {
-    try {
-      const policy::Checkpoint c = policy::load_checkpoint(spec.resume);
-      if (c.task != spec.env.task) throw std::runtime_error("it was trained on '" + c.task + "'");
-    } catch (const std::exception& e) {
-      throw ProtocolError("bad_field", std::string("spec.resume: ") + e.what());
-    }
-  }
-  JobRecord& job = table_.add(spec, wall_clock_s());
+  check_plugin(peer, spec.env.task);
+  if (!spec.resume.empty()) check_resume(peer, spec);
+  JobRecord& job = table_.add(spec, peer, wall_clock_s());
   const std::string id = job.id;
   try {
     std::filesystem::create_directories(job_dir(job));
@@ -211,8 +282,8 @@ nlohmann::json Server::list() {
   return {{"jobs", jobs}};
 }
 
-nlohmann::json Server::cancel(const std::string& id) {
-  JobRecord& j = existing_job(id);
+nlohmann::json Server::cancel(const Credentials& peer, const std::string& id) {
+  JobRecord& j = own_job(peer, id, "cancel");
   if (is_final(j.state)) throw ProtocolError("invalid_state", "job " + id + " is already " + to_string(j.state));
   if (j.state == JobState::kQueued) {
     j.state = JobState::kCancelled;
@@ -239,8 +310,8 @@ nlohmann::json Server::metrics(const std::string& id, int rows) {
   return {{"job", id}, {"columns", columns}, {"rows", out}};
 }
 
-nlohmann::json Server::checkpoint(const std::string& id) {
-  const JobRecord& j = existing_job(id);
+nlohmann::json Server::checkpoint(const Credentials& peer, const std::string& id) {
+  const JobRecord& j = own_job(peer, id, "checkpoint");
   if (j.state != JobState::kRunning) throw ProtocolError("invalid_state", "job " + id + " is " + to_string(j.state) + ", not running");
   ::kill(running_.at(id)->pid, SIGUSR1);
   return {{"job", id}, {"requested", true}, {"checkpoint", (job_dir(j) / "checkpoint.qcrl").string()}};
@@ -301,12 +372,12 @@ void Server::tick() {
 }
 
 void Server::follow_metrics(JobRecord& job, RunningJob& running) {
-  std::ifstream in(job_dir(job) / "metrics.csv", std::ios::binary);
-  if (!in) return;
-  in.seekg(running.metrics_offset);
-  std::string line;
-  while (std::getline(in, line) && !in.eof()) {  // only complete lines (ending in '\n')
-    running.metrics_offset = in.tellg();
+  const OwnedFd file = open_job_file(job_dir(job) / "metrics.csv");
+  if (file.get() < 0) return;
+  const std::string text = read_at(file, running.metrics_offset, kMaxMetricsBytesPerTick);  // the rest at the next tick
+  for (std::size_t start = 0, end; (end = text.find('\n', start)) != std::string::npos; start = end + 1) {  // complete lines only
+    running.metrics_offset += end + 1 - start;
+    const std::string line = text.substr(start, end - start);
     if (line.rfind("wall_s", 0) == 0) continue;  // the header
     const std::vector<double> v = csv_numbers(line);
     if (v.size() < 9) continue;
@@ -336,6 +407,13 @@ void Server::start_queued_jobs() {
 void Server::start_job(JobRecord& job) {
   const std::filesystem::path dir = job_dir(job);
   std::filesystem::create_directories(dir);
+  // The job process runs as the owner and writes its folder: the folder (0750) becomes theirs,
+  // the state directory above it stays the daemon's. The daemon reads only metrics.csv there.
+  if (switches_to(job.owner) && ::chown(dir.c_str(), job.owner.uid, job.owner.gid) != 0) {
+    log_.error("job " + job.id + ": cannot hand its folder over to uid " + std::to_string(job.owner.uid) + ": " +
+               std::strerror(errno) + "; it stays queued");
+    return;
+  }
   // Names the job's shared-memory segment: unique across daemons on one machine and across
   // the job's starts.
   const std::string run_id = "d" + std::to_string(::getpid()) + "-" + job.id + "-" + std::to_string(job.starts + 1);
@@ -353,7 +431,7 @@ void Server::start_job(JobRecord& job) {
   }
   if (pid == 0) {
     ::dup2(report[1], kReportFd);  // dup2 clears FD_CLOEXEC
-    run_job_process(job.spec, dir, run_id);
+    run_job_process(job.spec, dir, run_id, job.owner);
   }
   ::close(report[1]);
   auto running = std::make_unique<RunningJob>();

@@ -14,6 +14,7 @@
 #include <memory>
 #include <string>
 
+#include "daemon/common/credentials.hpp"
 #include "daemon/quadcrld/job_table.hpp"
 #include "daemon/common/line_server.hpp"
 #include "daemon/common/log.hpp"
@@ -30,6 +31,8 @@ struct DaemonConfig {
   std::string log_level = "info";
   std::string log_file;      // empty: stderr (the journal under systemd)
   std::string group;         // clients of this group may connect too (besides the daemon's user and root)
+  std::string admin_group;   // its members may also stop the daemon and cancel anyone's jobs
+  std::string plugin_dir;    // a daemon that is not root runs other users' plugins only from here
   int max_clients = 128;
   double idle_timeout_s = 600.0;  // a client that sends nothing (and watches nothing) is closed
 
@@ -47,7 +50,7 @@ class Server {
   // Serves until SIGTERM, SIGINT or a shutdown request; then checkpoints and stops the
   // running jobs (they resume when a daemon starts again) and returns.
   void run();
-  // The new limits (socket, state directory and group stay as they were).
+  // The new limits (socket, state directory, groups and plugin folder stay as they were).
   void reconfigure(const DaemonConfig& config);
 
  private:
@@ -55,12 +58,16 @@ class Server {
   struct RunningJob;
 
   nlohmann::json handle(Client& c, const std::string& line);
-  nlohmann::json submit(const workers::JobSpec& spec);
+  nlohmann::json submit(const Credentials& peer, const workers::JobSpec& spec);
   nlohmann::json status(const std::string& id);
   nlohmann::json list();
-  nlohmann::json cancel(const std::string& id);
+  nlohmann::json cancel(const Credentials& peer, const std::string& id);
   nlohmann::json metrics(const std::string& id, int rows);
-  nlohmann::json checkpoint(const std::string& id);
+  nlohmann::json checkpoint(const Credentials& peer, const std::string& id);
+  nlohmann::json shutdown(const Credentials& peer);
+  bool is_admin(const Credentials& peer) const;
+  JobRecord& own_job(const Credentials& peer, const std::string& id, const char* action);
+  void check_plugin(const Credentials& peer, const std::string& task) const;
   void watch(Client& c, const std::string& id);
 
   void handle_signals();
@@ -83,6 +90,8 @@ class Server {
   std::function<DaemonConfig()> reload_;
   std::filesystem::path state_dir_;
   JobTable table_;
+  gid_t admin_gid_ = static_cast<gid_t>(-1);  // none
+  std::filesystem::path plugin_dir_;           // canonical; empty: none
   int signal_fd_ = -1;
   std::unique_ptr<LineServer> lines_;  // created after the jobs are recovered
   bool stopping_ = false;

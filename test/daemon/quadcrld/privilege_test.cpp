@@ -1,0 +1,160 @@
+// quadcrld's privilege model (README, "Security"), with a root daemon and a client of its
+// --group that is nobody: the client's plugin runs as the client, the errors about a path do
+// not tell a file the client may not read from a missing one, shutting down and other users'
+// jobs need an admin, and a client-named file is never read whole in the event loop.
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "test/daemon/process_helpers.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+using quadcrl::test::as_nobody;
+using quadcrl::test::Connection;
+using quadcrl::test::file_text;
+
+constexpr gid_t kUsers = 100;  // the admin group of these tests ("users")
+
+const std::string kQuadcrld = std::string(QUADCRL_BINARY_DIR) + "/bin/quadcrld";
+const fs::path kRecordsEuid = fs::path(QUADCRL_BINARY_DIR) / "test" / "libquadcrl_test_plugin_records_euid.so";
+
+// A root quadcrld whose --group is nogroup (nobody's), its socket open for nobody to reach.
+class RootDaemon : public quadcrl::test::Process {
+ public:
+  RootDaemon(const fs::path& dir, std::vector<std::string> options = {}) : dir_(dir) {
+    fs::create_directories(dir_);
+    fs::permissions(dir_, fs::perms(0755));
+    std::vector<std::string> args = {kQuadcrld, "--socket", socket(), "--state-dir", (dir_ / "state").string(),
+                                     "--max-workers", "2", "--group", "nogroup"};
+    args.insert(args.end(), options.begin(), options.end());
+    start(args, dir_ / "daemon.log");
+    quadcrl::test::wait_for_socket(socket(), 20);
+    ::chmod(socket().c_str(), 0666);
+  }
+  std::string socket() const { return (dir_ / "sock").string(); }
+  std::string log() const { return file_text(dir_ / "daemon.log"); }
+
+ private:
+  fs::path dir_;
+};
+
+json serial_cartpole(std::int64_t max_steps) {
+  return {{"task", "cartpole"}, {"mode", "serial"}, {"policy", "mlp"}, {"batch_steps", 1000}, {"max_steps", max_steps}};
+}
+
+// One request as nobody (with `groups`); its reply.
+json request_as_nobody(const std::string& socket, const json& request, const std::vector<gid_t>& groups = {}) {
+  const std::string reply = as_nobody(groups, [&] { return Connection(socket).request(request).dump(); });
+  return json::parse(reply, nullptr, false);
+}
+
+json resume_from(const fs::path& checkpoint) {
+  json spec = serial_cartpole(1000);
+  spec["resume"] = checkpoint.string();
+  return {{"cmd", "submit"}, {"spec", spec}};
+}
+
+json watch_to_end(const std::string& socket, const std::string& job) {
+  Connection c(socket);
+  json event = c.request({{"cmd", "watch"}, {"job", job}});
+  while (!event.is_null() && event.value("event", "") != "end") event = c.reply(60);
+  return event;
+}
+
+class QuadcrldPrivilege : public testing::Test {
+ protected:
+  void SetUp() override {
+    if (::geteuid() != 0) GTEST_SKIP() << "being another user needs root";
+    dir_ = quadcrl::test::fresh_dir("qd_privilege");
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  fs::path dir_;
+};
+
+TEST_F(QuadcrldPrivilege, AClientsPluginRunsAsTheClient) {
+  fs::create_directories(dir_ / "out");
+  fs::permissions(dir_ / "out", fs::perms::all);
+  fs::copy_file(kRecordsEuid, dir_ / "librecords_euid.so");
+  fs::permissions(dir_ / "librecords_euid.so", fs::perms(0644));
+  ::setenv("QUADCRL_TEST_EUID_FILE", (dir_ / "out" / "euid").c_str(), 1);  // the daemon and its jobs inherit it
+  RootDaemon daemon(dir_);
+  ::unsetenv("QUADCRL_TEST_EUID_FILE");
+  json spec = serial_cartpole(1000);
+  spec["task"] = "plugin:" + (dir_ / "librecords_euid.so").string();
+  const json submitted = request_as_nobody(daemon.socket(), {{"cmd", "submit"}, {"spec", spec}});
+  ASSERT_TRUE(submitted.value("ok", false)) << submitted.dump();
+  const json end = watch_to_end(daemon.socket(), submitted["job"]);
+  EXPECT_EQ(end.value("state", ""), "failed") << end.dump();
+  EXPECT_NE(end.value("error", "").find("quadcrl_create_env"), std::string::npos) << end.dump() << daemon.log();
+  EXPECT_EQ(file_text(dir_ / "out" / "euid"), "65534\n") << "the plugin's constructor ran as another user than the client";
+  EXPECT_EQ(daemon.stop(), 0);
+}
+
+TEST_F(QuadcrldPrivilege, AFileTheClientMayNotReadLooksMissing) {
+  RootDaemon daemon(dir_);
+  const fs::path secret = dir_ / "secret.qcrl", missing = dir_ / "missing.qcrl";
+  std::ofstream(secret) << "root's, not a checkpoint";
+  fs::permissions(secret, fs::perms(0600));
+  const json unreadable = request_as_nobody(daemon.socket(), resume_from(secret));
+  const json absent = request_as_nobody(daemon.socket(), resume_from(missing));
+  EXPECT_EQ(unreadable["error"].value("code", ""), "bad_field") << unreadable.dump();
+  std::string told = unreadable["error"].value("message", "");
+  ASSERT_NE(told.find(secret.string()), std::string::npos) << told;
+  told.replace(told.find(secret.string()), secret.string().size(), missing.string());
+  EXPECT_EQ(told, absent["error"].value("message", "")) << absent.dump();
+  EXPECT_NE(told.find("cannot read"), std::string::npos) << told;
+  EXPECT_EQ(daemon.stop(), 0);
+}
+
+TEST_F(QuadcrldPrivilege, ShutdownAndOtherUsersJobsNeedAnAdmin) {
+  RootDaemon daemon(dir_, {"--admin-group", "users"});
+  Connection root(daemon.socket());
+  const json submitted = root.request({{"cmd", "submit"}, {"spec", serial_cartpole(100'000'000)}});
+  ASSERT_TRUE(submitted.value("ok", false)) << submitted.dump();
+  const std::string job = submitted["job"];
+  for (const std::string command : {"cancel", "checkpoint"}) {
+    const json refused = request_as_nobody(daemon.socket(), {{"cmd", command}, {"job", job}});
+    EXPECT_EQ(refused["error"].value("code", ""), "forbidden") << command << ": " << refused.dump();
+  }
+  const json not_stopped = request_as_nobody(daemon.socket(), {{"cmd", "shutdown"}});
+  EXPECT_EQ(not_stopped["error"].value("code", ""), "forbidden") << not_stopped.dump();
+  EXPECT_TRUE(root.request({{"cmd", "list"}}).value("ok", false)) << "the daemon stopped for a client that is no admin";
+  const json cancelled = request_as_nobody(daemon.socket(), {{"cmd", "cancel"}, {"job", job}}, {kUsers});
+  EXPECT_TRUE(cancelled.value("ok", false)) << cancelled.dump();
+  EXPECT_EQ(watch_to_end(daemon.socket(), job).value("state", ""), "cancelled");
+  const json stopped = request_as_nobody(daemon.socket(), {{"cmd", "shutdown"}}, {kUsers});
+  EXPECT_TRUE(stopped.value("stopping", false)) << stopped.dump();
+  const int status = daemon.wait();
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << daemon.log();
+}
+
+// A gigabyte named for resume is refused from its first bytes: the daemon's memory stays
+// small (reading it whole took 2 GB and 7.5 s of its event loop) and it serves on.
+TEST_F(QuadcrldPrivilege, AHugeResumeFileIsRefusedFromItsHeader) {
+  RootDaemon daemon(dir_);
+  const fs::path huge = dir_ / "huge.qcrl";
+  {
+    const int fd = ::open(huge.c_str(), O_WRONLY | O_CREAT | O_CLOEXEC, 0644);
+    ASSERT_EQ(::ftruncate(fd, (off_t{1} << 30) - 1), 0);  // sparse: no disk, all zeros
+    ::close(fd);
+  }
+  const json refused = request_as_nobody(daemon.socket(), resume_from(huge));
+  EXPECT_NE(refused["error"].value("message", "").find("bad magic"), std::string::npos) << refused.dump();
+  EXPECT_TRUE(Connection(daemon.socket()).request({{"cmd", "list"}}).value("ok", false));
+  EXPECT_LT(quadcrl::test::peak_rss_kib(daemon.pid()), 64 * 1024) << "the daemon read the file";
+  EXPECT_EQ(daemon.stop(), 0);
+}
+
+}  // namespace
