@@ -107,10 +107,15 @@ set(QUADCRL_TEST_LIBS quadcrl_quadcrld quadcrl_client)
 quadcrl_test(daemon_test
   daemon/client/fly_command_test.cpp
   daemon/client/train_command_test.cpp
+  daemon/quadcrld/privilege_test.cpp
   daemon/quadcrld/server_test.cpp
+  daemon/soiamd/soiam_privilege_test.cpp
   daemon/soiamd/soiam_server_test.cpp
 )
 add_dependencies(daemon_test quadcrl quadcrld soiamd)
+# For daemon/quadcrld/privilege_test.cpp: a plugin that records the uid it was loaded as.
+quadcrl_test_plugin(records_euid daemon/quadcrld/records_euid.cpp)
+add_dependencies(daemon_test quadcrl_test_plugin_records_euid)
 
 # The docs against the programs and the field table (run after the programs are built).
 set(QUADCRL_TEST_LIBS quadcrl_workers)

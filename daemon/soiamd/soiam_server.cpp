@@ -1,5 +1,6 @@
 #include "daemon/soiamd/soiam_server.hpp"
 
+#include <fcntl.h>
 #include <signal.h>
 #include <sys/signalfd.h>
 #include <systemd/sd-daemon.h>
@@ -9,9 +10,13 @@
 #include <cstdint>
 #include <cstring>
 #include <stdexcept>
+#include <system_error>
+#include <thread>
 
 #include "daemon/common/clock.hpp"
+#include "daemon/common/credentials.hpp"
 #include "daemon/common/daemon_runtime.hpp"
+#include "policy/io/binary_io.hpp"
 #include "policy/soiam/memory_file.hpp"
 
 namespace quadcrl::daemon {
@@ -36,6 +41,9 @@ std::unique_ptr<DataPool> load_pool(const policy::soiam::PoolConfig& config, con
   }
 }
 
+// What a client's `load` follows until its loader thread is done (never idle meanwhile).
+constexpr const char* kLoading = "load";
+
 bool is_fine(const std::string& network) { return network.ends_with("_fine"); }
 
 // What the coarse networks (those a demonstration always teaches) have seen.
@@ -58,6 +66,26 @@ json recalled_json(const Recalled& r) {
 
 }  // namespace
 
+// A load in flight: its thread checks the file's first bytes, then reads and parses it
+// whole — never the event loop — into `pool`, or says in `error` why not.
+struct SoiamServer::Load {
+  std::filesystem::path path;
+  std::thread thread;
+  std::unique_ptr<DataPool> pool;
+  std::string error;
+
+  void read(const policy::soiam::PoolConfig& config, const OwnedFd& file) {
+    try {
+      const std::uintmax_t size = file_size(file);
+      if (size > policy::kMaxBinaryFileBytes) throw std::runtime_error("larger than 1 GiB");
+      policy::soiam::check_memory_file_head(read_at(file, 0, policy::kFrameHeaderBytes));  // a foreign file is read no further
+      pool = std::make_unique<DataPool>(config, policy::soiam::parse_memories(read_at(file, 0, static_cast<std::size_t>(size))));
+    } catch (const std::exception& e) {  // damaged, or a sound file of another shape
+      error = "memory file " + path.string() + ": " + e.what();
+    }
+  }
+};
+
 void SoiamConfig::validate() const {
   if (memory_path.empty()) throw std::invalid_argument("no memory file (--memory, or STATE_DIRECTORY from systemd)");
   if (!(save_every_s >= 0 && save_every_s <= 1e6)) throw std::invalid_argument("save-every must be in [0, 10^6] s");
@@ -76,6 +104,7 @@ SoiamServer::SoiamServer(const SoiamConfig& config, Log& log, int listen_fd)
   const bool exists = std::filesystem::exists(config_.memory_path);
   pool_ = exists ? load_pool(pool_config_, config_.memory_path) : std::make_unique<DataPool>(pool_config_);
   signal_fd_ = create_signal_fd({SIGTERM, SIGINT});
+  if (::pipe2(load_done_, O_CLOEXEC | O_NONBLOCK) != 0) throw std::system_error(errno, std::generic_category(), "pipe");
   last_save_attempt_ = monotonic_s();
   const LineServerConfig lines{"soiamd", config_.socket_path, config_.group, config_.max_clients, config_.idle_timeout_s,
                                kMaxSoiamLineBytes};
@@ -86,16 +115,19 @@ SoiamServer::SoiamServer(const SoiamConfig& config, Log& log, int listen_fd)
 }
 
 SoiamServer::~SoiamServer() {
+  if (load_) load_->thread.join();  // stopped while loading: the load is dropped
   lines_.reset();
-  if (signal_fd_ >= 0) ::close(signal_fd_);
+  for (int fd : {signal_fd_, load_done_[0], load_done_[1]})
+    if (fd >= 0) ::close(fd);
 }
 
 bool SoiamServer::run() {
   sd_notify(0, "READY=1\nSTATUS=serving");
   while (!stopping_) {
-    pollfd signals{signal_fd_, POLLIN, 0};
-    lines_->serve({&signals, 1}, kTickMs);
-    if (signals.revents) handle_signals();
+    pollfd extra[] = {{signal_fd_, POLLIN, 0}, {load_done_[0], POLLIN, 0}};
+    lines_->serve(extra, kTickMs);
+    if (extra[0].revents) handle_signals();
+    if (extra[1].revents) finish_load();
     save_if_due();
   }
   sd_notify(0, "STOPPING=1\nSTATUS=stopping: saving the memory");
@@ -125,7 +157,7 @@ json SoiamServer::handle(Client& c, const std::string& line) {
     case SoiamCommand::kRecall: return recall();
     case SoiamCommand::kStats: return stats();
     case SoiamCommand::kSave: return save();
-    case SoiamCommand::kLoad: return load(request_.path.empty() ? config_.memory_path : request_.path);
+    case SoiamCommand::kLoad: return load(c);
     case SoiamCommand::kReset:
       pool_ = std::make_unique<DataPool>(pool_config_);
       unsaved_ = true;
@@ -207,15 +239,48 @@ void SoiamServer::save_if_due() {
   }
 }
 
-json SoiamServer::load(const std::filesystem::path& path) {
+// The memory file is opened as the daemon, a file the client names as the client; the
+// reply follows when the loader thread is done (finish_load).
+json SoiamServer::load(Client& c) {
+  if (load_) throw ProtocolError("busy", "another load is in progress; try again when it is answered");
+  const bool own = request_.path.empty();
+  auto load = std::make_unique<Load>();
+  load->path = own ? config_.memory_path : request_.path;
+  OwnedFd file;
   try {
-    pool_ = load_pool(pool_config_, path);
-  } catch (const std::exception& e) {
+    file = open_as(own ? own_credentials() : peer_credentials(c.fd), load->path);
+  } catch (const UnreadableFile& e) {
     throw ProtocolError("bad_memory_file", std::string(e.what()) + "; the memory is unchanged");
   }
-  unsaved_ = path != config_.memory_path;
-  log_.info("memory loaded from " + path.string());
-  return {{"loaded", path.string()}};
+  load->thread = std::thread([this, file = std::move(file), &loading = *load] {
+    loading.read(pool_config_, file);
+    [[maybe_unused]] const ssize_t n = ::write(load_done_[1], "x", 1);
+  });
+  load_ = std::move(load);
+  c.following = kLoading;
+  return nullptr;
+}
+
+void SoiamServer::finish_load() {
+  char byte;
+  while (::read(load_done_[0], &byte, 1) > 0) {
+  }
+  load_->thread.join();
+  const std::unique_ptr<Load> done = std::move(load_);
+  std::string reply;
+  if (done->pool) {
+    pool_ = std::move(done->pool);
+    unsaved_ = done->path != config_.memory_path;
+    log_.info("memory loaded from " + done->path.string());
+    reply = ok_line({{"loaded", done->path.string()}});
+  } else {
+    reply = error_line("bad_memory_file", done->error + "; the memory is unchanged");
+  }
+  for (auto& [fd, client] : lines_->clients())
+    if (client->following == kLoading) {
+      lines_->send(*client, reply);
+      client->following.clear();
+    }
 }
 
 json SoiamServer::set_mode() {

@@ -4,7 +4,9 @@
 // over the socket, its clients and a signalfd (SIGTERM, SIGINT). The pool is loaded from the
 // memory file at start (a damaged file is an error, never overwritten), saved atomically
 // every save-every seconds when it changed, on a save request and on the way out; a failed
-// save is logged and reported, the previous file stays, and serving goes on.
+// save is logged and reported, the previous file stays, and serving goes on. A `load` opens
+// its file as the client (daemon/common/credentials.hpp) and reads it in a thread of its own:
+// the loop serves on and answers the load when the thread is done.
 #pragma once
 
 #include <filesystem>
@@ -53,11 +55,14 @@ class SoiamServer {
   nlohmann::json recall();
   nlohmann::json stats() const;
   nlohmann::json save();
-  nlohmann::json load(const std::filesystem::path& path);
+  nlohmann::json load(Client& c);
+  void finish_load();
   nlohmann::json set_mode();
   void save_memory();  // throws (std::system_error, …); the previous file stays
   void save_if_due();
   void handle_signals();
+
+  struct Load;
 
   SoiamConfig config_;
   Log& log_;
@@ -69,6 +74,8 @@ class SoiamServer {
   double last_save_unix_ = 0;      // 0: not saved by this process
   double last_save_attempt_ = 0;   // monotonic s
   int signal_fd_ = -1;
+  std::unique_ptr<Load> load_;  // the load in flight, if any
+  int load_done_[2] = {-1, -1};  // a pipe: its loader thread writes a byte when it is done
   std::unique_ptr<LineServer> lines_;
   bool stopping_ = false;
 };

@@ -1,7 +1,9 @@
 // What the end-to-end tests of the binaries share: a line-protocol connection, starting a
-// daemon, reading files and finding a process's children (the workers of a job, to kill one).
+// daemon, reading files, finding a process's children (the workers of a job, to kill one), and
+// being another user (a daemon's client that is not root).
 #pragma once
 
+#include <grp.h>
 #include <poll.h>
 #include <signal.h>
 #include <sys/socket.h>
@@ -14,6 +16,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <sstream>
 #include <string>
 #include <thread>
@@ -149,6 +152,42 @@ inline std::vector<std::string> open_to_others(const std::filesystem::path& root
   check(root);
   for (const auto& entry : std::filesystem::recursive_directory_iterator(root)) check(entry.path());
   return open;
+}
+
+// Runs `client` in a child process as nobody (uid and gid 65534) with `groups` as its
+// supplementary groups, and returns what it returned ("switch failed" if it could not
+// become nobody). Needs root.
+inline std::string as_nobody(const std::vector<gid_t>& groups, const std::function<std::string()>& client) {
+  int out[2];
+  if (::pipe(out) != 0) return "pipe failed";
+  const pid_t child = ::fork();
+  if (child == 0) {
+    ::close(out[0]);
+    const bool switched = ::setgroups(groups.size(), groups.data()) == 0 && ::setresgid(65534, 65534, 65534) == 0 &&
+                          ::setresuid(65534, 65534, 65534) == 0;
+    const std::string result = switched ? client() : "switch failed";
+    for (std::size_t sent = 0; sent < result.size();) {
+      const ssize_t n = ::write(out[1], result.data() + sent, result.size() - sent);
+      if (n <= 0) break;
+      sent += static_cast<std::size_t>(n);
+    }
+    ::_exit(0);
+  }
+  ::close(out[1]);
+  std::string result;
+  char chunk[4096];
+  for (ssize_t n; (n = ::read(out[0], chunk, sizeof chunk)) > 0;) result.append(chunk, static_cast<std::size_t>(n));
+  ::close(out[0]);
+  ::waitpid(child, nullptr, 0);
+  return result;
+}
+
+// The peak resident memory of a process (VmHWM), in KiB; -1 if it cannot be read.
+inline long peak_rss_kib(pid_t pid) {
+  std::istringstream status(file_text("/proc/" + std::to_string(pid) + "/status"));
+  for (std::string line; std::getline(status, line);)
+    if (line.rfind("VmHWM:", 0) == 0) return std::stol(line.substr(6));
+  return -1;
 }
 
 inline std::vector<pid_t> children_of(pid_t parent) {
