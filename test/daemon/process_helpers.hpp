@@ -88,6 +88,14 @@ class Connection {
   std::string buffer_;
 };
 
+// An error reply's code and message; empty for anything else (an "ok" reply, no reply).
+inline std::string reply_error_code(const nlohmann::json& r) {
+  return r.is_object() && r.contains("error") ? r["error"].value("code", "") : "";
+}
+inline std::string reply_error_message(const nlohmann::json& r) {
+  return r.is_object() && r.contains("error") ? r["error"].value("message", "") : "";
+}
+
 // Starts a program (args[0]: its path) with stderr into `log`; returns its pid.
 inline pid_t spawn(std::vector<std::string> args, const std::filesystem::path& log) {
   const pid_t pid = ::fork();

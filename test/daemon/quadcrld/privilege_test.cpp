@@ -24,6 +24,8 @@ using nlohmann::json;
 using quadcrl::test::as_nobody;
 using quadcrl::test::Connection;
 using quadcrl::test::file_text;
+using quadcrl::test::reply_error_code;
+using quadcrl::test::reply_error_message;
 
 constexpr gid_t kUsers = 100;  // the admin group of these tests ("users")
 
@@ -109,11 +111,11 @@ TEST_F(QuadcrldPrivilege, AFileTheClientMayNotReadLooksMissing) {
   fs::permissions(secret, fs::perms(0600));
   const json unreadable = request_as_nobody(daemon.socket(), resume_from(secret));
   const json absent = request_as_nobody(daemon.socket(), resume_from(missing));
-  EXPECT_EQ(unreadable["error"].value("code", ""), "bad_field") << unreadable.dump();
-  std::string told = unreadable["error"].value("message", "");
+  EXPECT_EQ(reply_error_code(unreadable), "bad_field") << unreadable.dump();
+  std::string told = reply_error_message(unreadable);
   ASSERT_NE(told.find(secret.string()), std::string::npos) << told;
   told.replace(told.find(secret.string()), secret.string().size(), missing.string());
-  EXPECT_EQ(told, absent["error"].value("message", "")) << absent.dump();
+  EXPECT_EQ(told, reply_error_message(absent)) << absent.dump();
   EXPECT_NE(told.find("cannot read"), std::string::npos) << told;
   EXPECT_EQ(daemon.stop(), 0);
 }
@@ -126,10 +128,10 @@ TEST_F(QuadcrldPrivilege, ShutdownAndOtherUsersJobsNeedAnAdmin) {
   const std::string job = submitted["job"];
   for (const std::string command : {"cancel", "checkpoint"}) {
     const json refused = request_as_nobody(daemon.socket(), {{"cmd", command}, {"job", job}});
-    EXPECT_EQ(refused["error"].value("code", ""), "forbidden") << command << ": " << refused.dump();
+    EXPECT_EQ(reply_error_code(refused), "forbidden") << command << ": " << refused.dump();
   }
   const json not_stopped = request_as_nobody(daemon.socket(), {{"cmd", "shutdown"}});
-  EXPECT_EQ(not_stopped["error"].value("code", ""), "forbidden") << not_stopped.dump();
+  EXPECT_EQ(reply_error_code(not_stopped), "forbidden") << not_stopped.dump();
   EXPECT_TRUE(root.request({{"cmd", "list"}}).value("ok", false)) << "the daemon stopped for a client that is no admin";
   const json cancelled = request_as_nobody(daemon.socket(), {{"cmd", "cancel"}, {"job", job}}, {kUsers});
   EXPECT_TRUE(cancelled.value("ok", false)) << cancelled.dump();
@@ -151,7 +153,7 @@ TEST_F(QuadcrldPrivilege, AHugeResumeFileIsRefusedFromItsHeader) {
     ::close(fd);
   }
   const json refused = request_as_nobody(daemon.socket(), resume_from(huge));
-  EXPECT_NE(refused["error"].value("message", "").find("bad magic"), std::string::npos) << refused.dump();
+  EXPECT_NE(reply_error_message(refused).find("bad magic"), std::string::npos) << refused.dump();
   EXPECT_TRUE(Connection(daemon.socket()).request({{"cmd", "list"}}).value("ok", false));
   EXPECT_LT(quadcrl::test::peak_rss_kib(daemon.pid()), 64 * 1024) << "the daemon read the file";
   EXPECT_EQ(daemon.stop(), 0);

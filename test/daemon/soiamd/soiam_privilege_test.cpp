@@ -23,6 +23,8 @@ using nlohmann::json;
 using quadcrl::test::as_nobody;
 using quadcrl::test::Connection;
 using quadcrl::test::file_text;
+using quadcrl::test::reply_error_code;
+using quadcrl::test::reply_error_message;
 
 const std::string kSoiamd = std::string(QUADCRL_BINARY_DIR) + "/bin/soiamd";
 
@@ -60,11 +62,11 @@ TEST_F(SoiamdPrivilege, AFileTheClientMayNotReadLooksMissing) {
   std::ofstream(secret) << "root's, not a memory file";
   fs::permissions(secret, fs::perms(0600));
   const json unreadable = load_as_nobody(secret), absent = load_as_nobody(missing);
-  EXPECT_EQ(unreadable["error"].value("code", ""), "bad_memory_file") << unreadable.dump();
-  std::string told = unreadable["error"].value("message", "");
+  EXPECT_EQ(reply_error_code(unreadable), "bad_memory_file") << unreadable.dump();
+  std::string told = reply_error_message(unreadable);
   ASSERT_NE(told.find(secret.string()), std::string::npos) << told;
   told.replace(told.find(secret.string()), secret.string().size(), missing.string());
-  EXPECT_EQ(told, absent["error"].value("message", "")) << absent.dump();
+  EXPECT_EQ(told, reply_error_message(absent)) << absent.dump();
   EXPECT_NE(told.find("cannot read"), std::string::npos) << told;
 }
 
@@ -76,7 +78,7 @@ TEST_F(SoiamdPrivilege, AHugeFileIsRefusedFromItsHeader) {
     ::close(fd);
   }
   const json refused = load_as_nobody(huge);
-  EXPECT_NE(refused["error"].value("message", "").find("bad magic"), std::string::npos) << refused.dump();
+  EXPECT_NE(reply_error_message(refused).find("bad magic"), std::string::npos) << refused.dump();
   EXPECT_TRUE(Connection(socket()).request({{"cmd", "stats"}}).value("ok", false));
   EXPECT_LT(quadcrl::test::peak_rss_kib(daemon_.pid()), 64 * 1024) << "the daemon read the file";
 }
