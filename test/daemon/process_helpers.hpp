@@ -162,17 +162,17 @@ inline std::vector<std::string> open_to_others(const std::filesystem::path& root
   return open;
 }
 
-// Runs `client` in a child process as nobody (uid and gid 65534) with `groups` as its
+// Runs `client` in a child process as `uid` with gid 65534 (nogroup) and `groups` as its
 // supplementary groups, and returns what it returned ("switch failed" if it could not
-// become nobody). Needs root.
-inline std::string as_nobody(const std::vector<gid_t>& groups, const std::function<std::string()>& client) {
+// switch). Needs root.
+inline std::string as_user(uid_t uid, const std::vector<gid_t>& groups, const std::function<std::string()>& client) {
   int out[2];
   if (::pipe(out) != 0) return "pipe failed";
   const pid_t child = ::fork();
   if (child == 0) {
     ::close(out[0]);
     const bool switched = ::setgroups(groups.size(), groups.data()) == 0 && ::setresgid(65534, 65534, 65534) == 0 &&
-                          ::setresuid(65534, 65534, 65534) == 0;
+                          ::setresuid(uid, uid, uid) == 0;
     const std::string result = switched ? client() : "switch failed";
     for (std::size_t sent = 0; sent < result.size();) {
       const ssize_t n = ::write(out[1], result.data() + sent, result.size() - sent);
@@ -188,6 +188,11 @@ inline std::string as_nobody(const std::vector<gid_t>& groups, const std::functi
   ::close(out[0]);
   ::waitpid(child, nullptr, 0);
   return result;
+}
+
+// As nobody (uid and gid 65534).
+inline std::string as_nobody(const std::vector<gid_t>& groups, const std::function<std::string()>& client) {
+  return as_user(65534, groups, client);
 }
 
 // The peak resident memory of a process (VmHWM), in KiB; -1 if it cannot be read.

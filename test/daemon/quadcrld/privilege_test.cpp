@@ -3,9 +3,13 @@
 // not tell a file the client may not read from a missing one, shutting down and other users'
 // jobs need an admin, and a client-named file is never read whole in the event loop.
 #include <fcntl.h>
+#include <grp.h>
+#include <signal.h>
 #include <sys/stat.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -157,6 +161,43 @@ TEST_F(QuadcrldPrivilege, AHugeResumeFileIsRefusedFromItsHeader) {
   EXPECT_TRUE(Connection(daemon.socket()).request({{"cmd", "list"}}).value("ok", false));
   EXPECT_LT(quadcrl::test::peak_rss_kib(daemon.pid()), 64 * 1024) << "the daemon read the file";
   EXPECT_EQ(daemon.stop(), 0);
+}
+
+// A daemon that is not root (nobody here) cannot run another user's plugin as them: it takes
+// it only from --plugin-dir, never from anywhere the client names.
+TEST_F(QuadcrldPrivilege, ADaemonThatIsNotRootRunsOtherUsersPluginsOnlyFromItsPluginDir) {
+  fs::create_directories(dir_ / "plugins");
+  fs::copy_file(kRecordsEuid, dir_ / "plugins" / "librecords_euid.so");
+  fs::copy_file(kRecordsEuid, dir_ / "librecords_euid.so");
+  for (const fs::path& p : {dir_ / "plugins" / "librecords_euid.so", dir_ / "librecords_euid.so"}) fs::permissions(p, fs::perms(0644));
+  ASSERT_EQ(::chown(dir_.c_str(), 65534, 65534), 0);  // the daemon's socket and state go there
+  const std::string socket = (dir_ / "sock").string();
+  const pid_t daemon = ::fork();
+  if (daemon == 0) {
+    std::freopen((dir_ / "daemon.log").c_str(), "a", stderr);
+    if (::setgroups(0, nullptr) != 0 || ::setresgid(65534, 65534, 65534) != 0 || ::setresuid(65534, 65534, 65534) != 0) ::_exit(126);
+    ::execl(kQuadcrld.c_str(), kQuadcrld.c_str(), "--socket", socket.c_str(), "--state-dir", (dir_ / "state").c_str(), "--group",
+            "nogroup", "--plugin-dir", (dir_ / "plugins").c_str(), nullptr);
+    ::_exit(127);
+  }
+  ASSERT_TRUE(quadcrl::test::wait_for_socket(socket, 20)) << file_text(dir_ / "daemon.log");
+  const auto submit_plugin = [&](const fs::path& library) {
+    json spec = serial_cartpole(1000);
+    spec["task"] = "plugin:" + library.string();
+    // Another user than the daemon's, of its --group.
+    return json::parse(quadcrl::test::as_user(65533, {}, [&] {
+      return Connection(socket).request({{"cmd", "submit"}, {"spec", spec}}).dump();
+    }), nullptr, false);
+  };
+  const json elsewhere = submit_plugin(dir_ / "librecords_euid.so");
+  EXPECT_EQ(reply_error_code(elsewhere), "forbidden") << elsewhere.dump();
+  EXPECT_NE(reply_error_message(elsewhere).find("--plugin-dir"), std::string::npos) << elsewhere.dump();
+  const json vetted = submit_plugin(dir_ / "plugins" / "librecords_euid.so");
+  EXPECT_TRUE(vetted.value("ok", false)) << vetted.dump() << file_text(dir_ / "daemon.log");
+  ::kill(daemon, SIGTERM);
+  int status = 0;
+  ::waitpid(daemon, &status, 0);
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << file_text(dir_ / "daemon.log");
 }
 
 }  // namespace
