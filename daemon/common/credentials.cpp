@@ -128,6 +128,17 @@ Credentials own_credentials() {
   return {::geteuid(), ::getegid(), groups};
 }
 
+gid_t admin_group_id(const std::string& name) {
+  if (name.empty()) return kNoGroup;
+  const group* g = ::getgrnam(name.c_str());
+  if (!g) throw std::invalid_argument("--admin-group: group '" + name + "' does not exist");
+  return g->gr_gid;
+}
+
+bool is_admin(const Credentials& peer, gid_t admin_group) {
+  return peer.uid == ::geteuid() || peer.uid == 0 || (admin_group != kNoGroup && peer.in_group(admin_group));
+}
+
 bool switches_to(const Credentials& c) { return ::geteuid() == 0 && c.uid != 0; }
 
 int drop_to(const Credentials& c) {

@@ -36,6 +36,14 @@ Credentials peer_credentials(int fd);
 // This process's own.
 Credentials own_credentials();
 
+// The --admin-group: its members may also stop the daemon (and, for quadcrld, act on anyone's
+// jobs). The group's id, or kNoGroup for an empty name; throws std::invalid_argument for a
+// group that does not exist.
+inline constexpr gid_t kNoGroup = static_cast<gid_t>(-1);
+gid_t admin_group_id(const std::string& name);
+// The daemon's own user, root, or a member (primary or supplementary) of `admin_group`.
+bool is_admin(const Credentials& peer, gid_t admin_group);
+
 // Whether acting as `c` means switching users: this process is root and `c` is not.
 bool switches_to(const Credentials& c);
 

@@ -1,7 +1,6 @@
 #include "daemon/quadcrld/server.hpp"
 
 #include <fcntl.h>
-#include <grp.h>
 #include <poll.h>
 #include <signal.h>
 #include <sys/signalfd.h>
@@ -95,12 +94,6 @@ void check_resume(const Credentials& peer, const workers::JobSpec& spec) {
   }
 }
 
-gid_t group_id(const std::string& name, const char* option) {
-  const group* g = ::getgrnam(name.c_str());
-  if (!g) throw std::invalid_argument(std::string(option) + ": group '" + name + "' does not exist");
-  return g->gr_gid;
-}
-
 }  // namespace
 
 void DaemonConfig::validate() const {
@@ -130,7 +123,7 @@ Server::Server(const DaemonConfig& config, Log& log, int listen_fd, std::functio
   if (config_.max_workers == 0) config_.max_workers = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   // SIGUSR1 is blocked too (and never read): job processes inherit the mask, so a checkpoint
   // request that reaches one before its handler is installed waits instead of killing it.
-  if (!config_.admin_group.empty()) admin_gid_ = group_id(config_.admin_group, "--admin-group");
+  admin_gid_ = admin_group_id(config_.admin_group);
   if (!config_.plugin_dir.empty()) {
     std::error_code error;
     plugin_dir_ = std::filesystem::canonical(config_.plugin_dir, error);
@@ -194,12 +187,8 @@ nlohmann::json Server::handle(Client& c, const std::string& line) {
   throw ProtocolError("unknown_command", "unknown command");
 }
 
-bool Server::is_admin(const Credentials& peer) const {
-  return peer.uid == ::geteuid() || peer.uid == 0 || (admin_gid_ != static_cast<gid_t>(-1) && peer.in_group(admin_gid_));
-}
-
 nlohmann::json Server::shutdown(const Credentials& peer) {
-  if (!is_admin(peer))
+  if (!is_admin(peer, admin_gid_))
     throw ProtocolError("forbidden", "only the daemon's user, root or the --admin-group may shut quadcrld down");
   log_.info("shutdown requested by a client (uid " + std::to_string(peer.uid) + ")");
   stopping_ = true;
@@ -209,7 +198,7 @@ nlohmann::json Server::shutdown(const Credentials& peer) {
 // A job the peer may act on: its own, or anyone's for an admin.
 JobRecord& Server::own_job(const Credentials& peer, const std::string& id, const char* action) {
   JobRecord& j = existing_job(id);
-  if (j.owner.uid != peer.uid && !is_admin(peer))
+  if (j.owner.uid != peer.uid && !is_admin(peer, admin_gid_))
     throw ProtocolError("forbidden", std::string("job ") + id + " is another user's; only its owner, the daemon's user, root or the "
                                      "--admin-group may " + action + " it");
   return j;

@@ -65,7 +65,6 @@ class Server {
   nlohmann::json metrics(const std::string& id, int rows);
   nlohmann::json checkpoint(const Credentials& peer, const std::string& id);
   nlohmann::json shutdown(const Credentials& peer);
-  bool is_admin(const Credentials& peer) const;
   JobRecord& own_job(const Credentials& peer, const std::string& id, const char* action);
   void check_plugin(const Credentials& peer, const std::string& task) const;
   void watch(Client& c, const std::string& id);
@@ -90,7 +89,7 @@ class Server {
   std::function<DaemonConfig()> reload_;
   std::filesystem::path state_dir_;
   JobTable table_;
-  gid_t admin_gid_ = static_cast<gid_t>(-1);  // none
+  gid_t admin_gid_ = kNoGroup;
   std::filesystem::path plugin_dir_;           // canonical; empty: none
   int signal_fd_ = -1;
   std::unique_ptr<LineServer> lines_;  // created after the jobs are recovered

@@ -103,6 +103,7 @@ SoiamServer::SoiamServer(const SoiamConfig& config, Log& log, int listen_fd)
   pool_config_.neighbours = config_.neighbours;
   const bool exists = std::filesystem::exists(config_.memory_path);
   pool_ = exists ? load_pool(pool_config_, config_.memory_path) : std::make_unique<DataPool>(pool_config_);
+  admin_gid_ = admin_group_id(config_.admin_group);
   signal_fd_ = create_signal_fd({SIGTERM, SIGINT});
   if (::pipe2(load_done_, O_CLOEXEC | O_NONBLOCK) != 0) throw std::system_error(errno, std::generic_category(), "pipe");
   last_save_attempt_ = monotonic_s();
@@ -165,6 +166,8 @@ json SoiamServer::handle(Client& c, const std::string& line) {
       return {{"reset", true}};
     case SoiamCommand::kMode: return set_mode();
     case SoiamCommand::kShutdown:
+      if (!is_admin(peer_credentials(c.fd), admin_gid_))
+        throw ProtocolError("forbidden", "only the daemon's user, root or the --admin-group may shut soiamd down");
       log_.info("shutdown requested by a client (uid " + std::to_string(c.uid) + ")");
       stopping_ = true;
       return {{"stopping", true}};

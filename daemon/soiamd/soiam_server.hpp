@@ -13,6 +13,7 @@
 #include <memory>
 #include <string>
 
+#include "daemon/common/credentials.hpp"
 #include "daemon/common/line_server.hpp"
 #include "daemon/common/log.hpp"
 #include "daemon/soiamd/soiam_protocol.hpp"
@@ -28,6 +29,7 @@ struct SoiamConfig {
   int neighbours = 1;         // recall from the k nearest nodes
   policy::soiam::SoinnConfig soinn;  // of a new memory (a loaded one keeps its own)
   std::string group;          // clients of this group may connect too (besides the daemon's user and root)
+  std::string admin_group;    // its members may also shut soiamd down
   int max_clients = 128;
   double idle_timeout_s = 600.0;
   std::string log_level = "info";
@@ -74,6 +76,7 @@ class SoiamServer {
   double last_save_unix_ = 0;      // 0: not saved by this process
   double last_save_attempt_ = 0;   // monotonic s
   int signal_fd_ = -1;
+  gid_t admin_gid_ = kNoGroup;
   std::unique_ptr<Load> load_;  // the load in flight, if any
   int load_done_[2] = {-1, -1};  // a pipe: its loader thread writes a byte when it is done
   std::unique_ptr<LineServer> lines_;

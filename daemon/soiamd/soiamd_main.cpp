@@ -31,6 +31,7 @@ void add_options(CLI::App& app, SoiamConfig& c) {
   app.add_option("--lambda", c.soinn.lambda, "SOINN: sparse nodes are deleted every this many inputs")->capture_default_str();
   app.add_option("--eta", c.soinn.eta, "SOINN: nodes with fewer neighbours than this are the sparse ones")->capture_default_str();
   app.add_option("--group", c.group, "Members of this group (as their primary group) may connect too");
+  app.add_option("--admin-group", c.admin_group, "Members of this group (primary or supplementary) may also shut soiamd down");
   app.add_option("--max-clients", c.max_clients, "Connected clients at once")->capture_default_str()->check(CLI::Range(1, 10000));
   app.add_option("--idle-timeout", c.idle_timeout_s, "Close a client idle this long (s)")->capture_default_str()
       ->check(CLI::Range(1.0, 1e6));

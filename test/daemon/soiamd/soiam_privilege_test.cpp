@@ -1,9 +1,10 @@
 // soiamd's side of the privilege model (README, "Security"), with a root soiamd and a client
 // of its --group that is nobody: `load` opens the file as the client, so a file the client
-// may not read looks missing, and a huge file is refused from its first bytes without the
-// daemon reading it.
+// may not read looks missing; a huge file is refused from its first bytes without the daemon
+// reading it; and only an admin may shut it down.
 #include <fcntl.h>
 #include <sys/stat.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <filesystem>
@@ -36,7 +37,7 @@ class SoiamdPrivilege : public testing::Test {
     fs::create_directories(dir_);
     fs::permissions(dir_, fs::perms(0755));
     daemon_.start({kSoiamd, "--socket", socket(), "--memory", (dir_ / "memory.soim").string(), "--save-every", "0", "--group",
-                   "nogroup"},
+                   "nogroup", "--admin-group", "users"},
                   dir_ / "soiamd.log");
     quadcrl::test::wait_for_socket(socket(), 10);
     ::chmod(socket().c_str(), 0666);
@@ -81,6 +82,19 @@ TEST_F(SoiamdPrivilege, AHugeFileIsRefusedFromItsHeader) {
   EXPECT_NE(reply_error_message(refused).find("bad magic"), std::string::npos) << refused.dump();
   EXPECT_TRUE(Connection(socket()).request({{"cmd", "stats"}}).value("ok", false));
   EXPECT_LT(quadcrl::test::peak_rss_kib(daemon_.pid()), 64 * 1024) << "the daemon read the file";
+}
+
+TEST_F(SoiamdPrivilege, ShutdownNeedsAnAdmin) {
+  const auto shutdown_as_nobody = [&](const std::vector<gid_t>& groups) {
+    return json::parse(as_nobody(groups, [&] { return Connection(socket()).request({{"cmd", "shutdown"}}).dump(); }), nullptr, false);
+  };
+  const json refused = shutdown_as_nobody({});
+  EXPECT_EQ(reply_error_code(refused), "forbidden") << refused.dump();
+  EXPECT_TRUE(Connection(socket()).request({{"cmd", "stats"}}).value("ok", false)) << "soiamd stopped for a client that is no admin";
+  const json stopped = shutdown_as_nobody({100});  // "users", the --admin-group
+  EXPECT_TRUE(stopped.value("stopping", false)) << stopped.dump();
+  const int status = daemon_.wait();
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << file_text(dir_ / "soiamd.log");
 }
 
 }  // namespace
