@@ -112,10 +112,15 @@ quadcrl_test(daemon_test
   daemon/client/fly_command_test.cpp
   daemon/client/train_command_test.cpp
   daemon/crash_points_test.cpp
+  daemon/quadcrld/privilege_test.cpp
   daemon/quadcrld/server_test.cpp
+  daemon/soiamd/soiam_privilege_test.cpp
   daemon/soiamd/soiam_server_test.cpp
 )
 add_dependencies(daemon_test quadcrl quadcrld soiamd)
+# For daemon/quadcrld/privilege_test.cpp: a plugin that records the uid it was loaded as.
+quadcrl_test_plugin(records_euid daemon/quadcrld/records_euid.cpp)
+add_dependencies(daemon_test quadcrl_test_plugin_records_euid)
 
 # scripts/fault-soak's engine (a program, not a test: its rounds take minutes).
 add_executable(fault_soak soak/fault_soak.cpp)

@@ -30,6 +30,11 @@ void add_options(CLI::App& app, DaemonConfig& c) {
       ->check(CLI::IsMember({"debug", "info", "warning", "error"}));
   app.add_option("--log-file", c.log_file, "Log here instead of stderr (SIGHUP reopens it)");
   app.add_option("--group", c.group, "Members of this group (as their primary group) may connect too");
+  app.add_option("--admin-group", c.admin_group,
+                 "Members of this group (primary or supplementary) may also shut the daemon down and cancel anyone's jobs");
+  app.add_option("--plugin-dir", c.plugin_dir,
+                 "A daemon that is not root runs plugin tasks of other users only from libraries in this folder "
+                 "(owned by root or the daemon's user, writable by no one else)");
   quadcrl::daemon::add_client_limit_options(app, c.clients);
 }
 

@@ -4,13 +4,13 @@
 #include <poll.h>
 #include <signal.h>
 #include <sys/signalfd.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
 #include <systemd/sd-daemon.h>
 #include <unistd.h>
 
 #include <chrono>
 #include <cstring>
-#include <fstream>
 #include <sstream>
 #include <system_error>
 #include <thread>
@@ -21,9 +21,11 @@
 #include "daemon/quadcrld/job_process.hpp"
 #include "daemon/quadcrld/job_segments.hpp"
 #include "policy/io/atomic_file.hpp"
+#include "policy/io/binary_io.hpp"
 #include "policy/checkpoint.hpp"
 #include "shm/parameter_store.hpp"
 #include "shm/process_identity.hpp"
+#include "sim/plugins/env_plugin.hpp"
 
 namespace quadcrl::daemon {
 
@@ -36,18 +38,32 @@ constexpr double kStopTimeoutS = 120.0;
 int job_workers(const workers::JobSpec& s) { return s.mode == "serial" ? 1 : s.workers; }
 
 
+constexpr std::size_t kMaxMetricsBytesPerTick = 1 << 20;
+
+// A file of a job's folder, or an invalid descriptor: the folder is the job owner's, so no
+// symbolic link is followed, no FIFO blocks the loop, and only a regular file is read.
+OwnedFd open_job_file(const std::filesystem::path& p) {
+  OwnedFd file(::open(p.c_str(), O_RDONLY | O_NOFOLLOW | O_NONBLOCK | O_NOCTTY | O_CLOEXEC));
+  struct stat st {};
+  if (file.get() >= 0 && (::fstat(file.get(), &st) != 0 || !S_ISREG(st.st_mode))) return OwnedFd();
+  return file;
+}
+
+// The last `max_bytes` of a job's file; empty if it cannot be read.
+std::string tail_of(const std::filesystem::path& p, std::uintmax_t max_bytes) {
+  const OwnedFd file = open_job_file(p);
+  if (file.get() < 0) return "";
+  const std::uintmax_t size = file_size(file);
+  const std::uintmax_t start = size - std::min(size, max_bytes);
+  return read_at(file, start, static_cast<std::size_t>(size - start));
+}
+
 // The last `rows` lines of a CSV file (at most 4 MiB of it), header excluded.
 std::vector<std::string> last_lines(const std::filesystem::path& p, int rows) {
-  std::ifstream in(p, std::ios::binary);
-  if (!in) return {};
-  in.seekg(0, std::ios::end);
-  const std::streamoff size = in.tellg();
-  const std::streamoff start = std::max<std::streamoff>(0, size - std::min<std::streamoff>(4 << 20, (rows + 2) * 256));
-  in.seekg(start);
+  std::istringstream in(tail_of(p, std::min(4 << 20, (rows + 2) * 256)));
   std::vector<std::string> lines;
   std::string line;
-  if (start > 0) std::getline(in, line);  // a partial line
-  else std::getline(in, line);            // the header
+  std::getline(in, line);  // the header, or a partial line
   while (std::getline(in, line))
     if (!line.empty()) lines.push_back(line);
   if (lines.size() > static_cast<std::size_t>(rows)) lines.erase(lines.begin(), lines.end() - rows);
@@ -61,14 +77,9 @@ std::vector<double> csv_numbers(const std::string& line) {
   return out;
 }
 
-// The last line of a text file (from its last 4 KiB); empty if there is none.
+// The last line of a job's text file (from its last 4 KiB); empty if there is none.
 std::string last_line(const std::filesystem::path& p) {
-  std::ifstream in(p, std::ios::binary | std::ios::ate);
-  const std::streamoff size = in ? static_cast<std::streamoff>(in.tellg()) : 0;
-  const std::streamoff start = std::max<std::streamoff>(0, size - 4096);
-  std::string tail(static_cast<std::size_t>(size - start), '\0');
-  in.seekg(start);
-  in.read(tail.data(), static_cast<std::streamsize>(tail.size()));
+  std::string tail = tail_of(p, 4096);
   while (!tail.empty() && tail.back() == '\n') tail.pop_back();
   return tail.substr(tail.rfind('\n') + 1);  // npos + 1: all of it
 }
@@ -94,6 +105,23 @@ nlohmann::json progress_of(const JobRecord& j) {
           {"wall_s", j.wall_s},   {"mean_return", j.mean_return},  {"steps_per_s", j.steps_per_s}};
 }
 
+// Checks what the first bytes of the checkpoint tell — opened as the client, read no further:
+// the job process, running as the client, reads the whole file.
+void check_resume(const Credentials& peer, const workers::JobSpec& spec) {
+  try {
+    const OwnedFd file = open_as(peer, spec.resume);
+    try {
+      if (file_size(file) > policy::kMaxBinaryFileBytes) throw std::runtime_error("larger than 1 GiB");
+      const std::string task = policy::checkpoint_task(read_at(file, 0, policy::kCheckpointHeadBytes));
+      if (task != spec.env.task) throw std::runtime_error("it was trained on '" + task + "'");
+    } catch (const std::exception& e) {
+      throw std::runtime_error("checkpoint " + spec.resume + ": " + e.what());
+    }
+  } catch (const std::exception& e) {
+    throw ProtocolError("bad_field", std::string("spec.resume: ") + e.what());
+  }
+}
+
 }  // namespace
 
 void DaemonConfig::validate() const {
@@ -109,7 +137,7 @@ struct Server::RunningJob {
   pid_t pid = 0;
   std::string store;  // its shared-memory store (job_segments.hpp)
   int report_fd = -1;  // the read end of the job process's report pipe
-  std::streamoff metrics_offset = 0;
+  std::uintmax_t metrics_offset = 0;
   bool cancel = false;     // stop it and mark it cancelled
   bool interrupt = false;  // stop it and resume it later (daemon shutdown)
 };
@@ -123,6 +151,13 @@ Server::Server(const DaemonConfig& config, Log& log, int listen_fd, std::functio
   if (config_.max_workers == 0) config_.max_workers = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   // SIGUSR1 is blocked too (and never read): job processes inherit the mask, so a checkpoint
   // request that reaches one before its handler is installed waits instead of killing it.
+  admin_gid_ = admin_group_id(config_.admin_group);
+  if (!config_.plugin_dir.empty()) {
+    std::error_code error;
+    plugin_dir_ = std::filesystem::canonical(config_.plugin_dir, error);
+    if (error || !std::filesystem::is_directory(plugin_dir_))
+      throw std::invalid_argument("--plugin-dir: " + config_.plugin_dir + " is not a directory");
+  }
   signal_fd_ = create_signal_fd({SIGCHLD, SIGTERM, SIGINT, SIGHUP}, {SIGUSR1});
   last_checkpoint_request_ = monotonic_s();
   recover_jobs();
@@ -174,19 +209,49 @@ bool Server::run() {
 nlohmann::json Server::handle(Client& c, const std::string& line) {
   const Request r = parse_request(line);
   switch (r.command) {
-    case Command::kSubmit: return submit(r.spec);
+    case Command::kSubmit: return submit(peer_credentials(c.fd), r.spec);
     case Command::kStatus: return r.job.empty() ? list() : status(r.job);
     case Command::kList: return list();
-    case Command::kCancel: return cancel(r.job);
+    case Command::kCancel: return cancel(peer_credentials(c.fd), r.job);
     case Command::kWatch: watch(c, r.job); return nullptr;
     case Command::kMetrics: return metrics(r.job, r.rows);
-    case Command::kCheckpoint: return checkpoint(r.job);
-    case Command::kShutdown:
-      log_.info("shutdown requested by a client (uid " + std::to_string(c.uid) + ")");
-      stopping_ = true;
-      return {{"stopping", true}};
+    case Command::kCheckpoint: return checkpoint(peer_credentials(c.fd), r.job);
+    case Command::kShutdown: return shutdown(peer_credentials(c.fd));
   }
   throw ProtocolError("unknown_command", "unknown command");
+}
+
+nlohmann::json Server::shutdown(const Credentials& peer) {
+  if (!is_admin(peer, admin_gid_))
+    throw ProtocolError("forbidden", "only the daemon's user, root or the --admin-group may shut quadcrld down");
+  log_.info("shutdown requested by a client (uid " + std::to_string(peer.uid) + ")");
+  stopping_ = true;
+  return {{"stopping", true}};
+}
+
+// A job the peer may act on: its own, or anyone's for an admin.
+JobRecord& Server::own_job(const Credentials& peer, const std::string& id, const char* action) {
+  JobRecord& j = existing_job(id);
+  if (j.owner.uid != peer.uid && !is_admin(peer, admin_gid_))
+    throw ProtocolError("forbidden", std::string("job ") + id + " is another user's; only its owner, the daemon's user, root or the "
+                                     "--admin-group may " + action + " it");
+  return j;
+}
+
+// A plugin runs as its submitter when the daemon can act as them (it is root, or they are
+// the daemon's user or root). A daemon that is not root would run another user's plugin as
+// itself: it takes those only from --plugin-dir, files of its own user or root that no one
+// else may change.
+void Server::check_plugin(const Credentials& peer, const std::string& task) const {
+  if (!sim::is_plugin_task(task) || switches_to(peer) || peer.uid == ::geteuid() || peer.uid == 0) return;
+  const std::string refusal = "spec.task: this daemon is not root and runs plugins of other users only from its --plugin-dir" +
+                              (plugin_dir_.empty() ? std::string(" (it has none)") : " " + plugin_dir_.string());
+  std::error_code error;
+  const std::filesystem::path library = std::filesystem::canonical(task.substr(std::string(sim::kPluginTaskPrefix).size()), error);
+  struct stat st {};
+  const bool vetted = !error && !plugin_dir_.empty() && library.parent_path() == plugin_dir_ && ::stat(library.c_str(), &st) == 0 &&
+                      S_ISREG(st.st_mode) && (st.st_uid == 0 || st.st_uid == ::geteuid()) && !(st.st_mode & (S_IWGRP | S_IWOTH));
+  if (!vetted) throw ProtocolError("forbidden", refusal);
 }
 
 JobRecord& Server::existing_job(const std::string& id) {
@@ -197,19 +262,13 @@ JobRecord& Server::existing_job(const std::string& id) {
 
 std::filesystem::path Server::job_dir(const JobRecord& job) const { return state_dir_ / "jobs" / job.id; }
 
-nlohmann::json Server::submit(const workers::JobSpec& spec) {
+nlohmann::json Server::submit(const Credentials& peer, const workers::JobSpec& spec) {
   if (job_workers(spec) > config_.max_workers)
     throw ProtocolError("bad_field", "spec.workers: " + std::to_string(spec.workers) + " exceeds this daemon's " +
                                          std::to_string(config_.max_workers) + " workers");
-  if (!spec.resume.empty()) {
-    try {
-      const policy::Checkpoint c = policy::load_checkpoint(spec.resume);
-      if (c.task != spec.env.task) throw std::runtime_error("it was trained on '" + c.task + "'");
-    } catch (const std::exception& e) {
-      throw ProtocolError("bad_field", std::string("spec.resume: ") + e.what());
-    }
-  }
-  const std::string id = record_submit(spec);
+  check_plugin(peer, spec.env.task);
+  if (!spec.resume.empty()) check_resume(peer, spec);
+  const std::string id = record_submit(spec, peer);
   log_.info("job " + id + " queued: " + spec.env.task + ", " + spec.mode + ", " + std::to_string(job_workers(spec)) +
             " workers, " + std::to_string(spec.max_steps) + " steps");
   start_queued_jobs();
@@ -220,14 +279,14 @@ nlohmann::json Server::submit(const workers::JobSpec& spec) {
 // The job's folder (with its spec.json) is written aside and moved to its name only once the
 // table records the job: a job folder never exists without its table entry, and a submit that
 // cannot be recorded leaves nothing behind (no folder, no id used).
-std::string Server::record_submit(const workers::JobSpec& spec) {
+std::string Server::record_submit(const workers::JobSpec& spec, const Credentials& owner) {
   const std::filesystem::path staged = staged_submit(state_dir_);
   std::string id;
   try {
     std::filesystem::remove_all(staged);
     std::filesystem::create_directory(staged);
     policy::write_file_atomically(staged / "spec.json", to_json(spec).dump(1) + "\n");
-    id = table_.add(spec, wall_clock_s()).id;
+    id = table_.add(spec, owner, wall_clock_s()).id;
   } catch (const std::system_error& e) {
     std::error_code ignored;
     std::filesystem::remove_all(staged, ignored);
@@ -260,8 +319,8 @@ nlohmann::json Server::list() {
   return {{"jobs", jobs}};
 }
 
-nlohmann::json Server::cancel(const std::string& id) {
-  JobRecord& j = existing_job(id);
+nlohmann::json Server::cancel(const Credentials& peer, const std::string& id) {
+  JobRecord& j = own_job(peer, id, "cancel");
   if (is_final(j.state)) throw ProtocolError("invalid_state", "job " + id + " is already " + to_string(j.state));
   if (j.state == JobState::kQueued) {
     j.state = JobState::kCancelled;
@@ -288,8 +347,8 @@ nlohmann::json Server::metrics(const std::string& id, int rows) {
   return {{"job", id}, {"columns", columns}, {"rows", out}};
 }
 
-nlohmann::json Server::checkpoint(const std::string& id) {
-  const JobRecord& j = existing_job(id);
+nlohmann::json Server::checkpoint(const Credentials& peer, const std::string& id) {
+  const JobRecord& j = own_job(peer, id, "checkpoint");
   if (j.state != JobState::kRunning) throw ProtocolError("invalid_state", "job " + id + " is " + to_string(j.state) + ", not running");
   ::kill(running_.at(id)->pid, SIGUSR1);
   return {{"job", id}, {"requested", true}, {"checkpoint", (job_dir(j) / "checkpoint.qcrl").string()}};
@@ -351,12 +410,12 @@ void Server::tick() {
 }
 
 void Server::follow_metrics(JobRecord& job, RunningJob& running) {
-  std::ifstream in(job_dir(job) / "metrics.csv", std::ios::binary);
-  if (!in) return;
-  in.seekg(running.metrics_offset);
-  std::string line;
-  while (std::getline(in, line) && !in.eof()) {  // only complete lines (ending in '\n')
-    running.metrics_offset = in.tellg();
+  const OwnedFd file = open_job_file(job_dir(job) / "metrics.csv");
+  if (file.get() < 0) return;
+  const std::string text = read_at(file, running.metrics_offset, kMaxMetricsBytesPerTick);  // the rest at the next tick
+  for (std::size_t start = 0, end; (end = text.find('\n', start)) != std::string::npos; start = end + 1) {  // complete lines only
+    running.metrics_offset += end + 1 - start;
+    const std::string line = text.substr(start, end - start);
     if (line.rfind("wall_s", 0) == 0) continue;  // the header
     const std::vector<double> v = csv_numbers(line);
     if (v.size() < 9) continue;
@@ -386,6 +445,13 @@ void Server::start_queued_jobs() {
 void Server::start_job(JobRecord& job) {
   const std::filesystem::path dir = job_dir(job);
   std::filesystem::create_directories(dir);
+  // The job process runs as the owner and writes its folder: the folder (0750) becomes theirs,
+  // the state directory above it stays the daemon's. The daemon reads only metrics.csv there.
+  if (switches_to(job.owner) && ::chown(dir.c_str(), job.owner.uid, job.owner.gid) != 0) {
+    log_.error("job " + job.id + ": cannot hand its folder over to uid " + std::to_string(job.owner.uid) + ": " +
+               std::strerror(errno) + "; it stays queued");
+    return;
+  }
   const std::string run_id = job_store_name(job.id, job.starts + 1);
   int report[2];
   if (::pipe2(report, O_CLOEXEC | O_NONBLOCK) != 0) {
@@ -401,7 +467,7 @@ void Server::start_job(JobRecord& job) {
   }
   if (pid == 0) {
     ::dup2(report[1], kReportFd);  // dup2 clears FD_CLOEXEC
-    run_job_process(job.spec, dir, run_id);
+    run_job_process(job.spec, dir, run_id, job.owner);
   }
   ::close(report[1]);
   auto running = std::make_unique<RunningJob>();

@@ -14,6 +14,7 @@
 #include <memory>
 #include <string>
 
+#include "daemon/common/credentials.hpp"
 #include "daemon/quadcrld/job_table.hpp"
 #include "daemon/common/line_server.hpp"
 #include "daemon/common/log.hpp"
@@ -31,6 +32,8 @@ struct DaemonConfig {
   std::string log_level = "info";
   std::string log_file;      // empty: stderr (the journal under systemd)
   std::string group;         // clients of this group may connect too (besides the daemon's user and root)
+  std::string admin_group;   // its members may also stop the daemon and cancel anyone's jobs
+  std::string plugin_dir;    // a daemon that is not root runs other users' plugins only from here
   ClientLimits clients;
 
   void validate() const;  // throws std::invalid_argument
@@ -48,7 +51,7 @@ class Server {
   // running jobs (they resume when a daemon starts again) and returns whether the job table
   // holds how they ended (false: its last save failed, jobs.json holds an older state).
   bool run();
-  // The new limits (socket, state directory and group stay as they were).
+  // The new limits (socket, state directory, groups and plugin folder stay as they were).
   void reconfigure(const DaemonConfig& config);
 
  private:
@@ -56,12 +59,15 @@ class Server {
   struct RunningJob;
 
   nlohmann::json handle(Client& c, const std::string& line);
-  nlohmann::json submit(const workers::JobSpec& spec);
+  nlohmann::json submit(const Credentials& peer, const workers::JobSpec& spec);
   nlohmann::json status(const std::string& id);
   nlohmann::json list();
-  nlohmann::json cancel(const std::string& id);
+  nlohmann::json cancel(const Credentials& peer, const std::string& id);
   nlohmann::json metrics(const std::string& id, int rows);
-  nlohmann::json checkpoint(const std::string& id);
+  nlohmann::json checkpoint(const Credentials& peer, const std::string& id);
+  nlohmann::json shutdown(const Credentials& peer);
+  JobRecord& own_job(const Credentials& peer, const std::string& id, const char* action);
+  void check_plugin(const Credentials& peer, const std::string& task) const;
   void watch(Client& c, const std::string& id);
 
   void handle_signals();
@@ -78,7 +84,7 @@ class Server {
   void remove_leftovers();
   void shutdown_jobs();
   bool save_table();
-  std::string record_submit(const workers::JobSpec& spec);  // the new job's id
+  std::string record_submit(const workers::JobSpec& spec, const Credentials& owner);  // the new job's id
   JobRecord& existing_job(const std::string& id);
   std::filesystem::path job_dir(const JobRecord& job) const;
 
@@ -87,6 +93,8 @@ class Server {
   std::function<DaemonConfig()> reload_;
   std::filesystem::path state_dir_;
   JobTable table_;
+  gid_t admin_gid_ = kNoGroup;
+  std::filesystem::path plugin_dir_;           // canonical; empty: none
   int signal_fd_ = -1;
   std::unique_ptr<LineServer> lines_;  // created after the jobs are recovered
   bool stopping_ = false;

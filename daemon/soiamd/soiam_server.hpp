@@ -4,13 +4,16 @@
 // over the socket, its clients and a signalfd (SIGTERM, SIGINT). The pool is loaded from the
 // memory file at start (a damaged file is an error, never overwritten), saved atomically
 // every save-every seconds when it changed, on a save request and on the way out; a failed
-// save is logged and reported, the previous file stays, and serving goes on.
+// save is logged and reported, the previous file stays, and serving goes on. A `load` opens
+// its file as the client (daemon/common/credentials.hpp) and reads it in a thread of its own:
+// the loop serves on and answers the load when the thread is done.
 #pragma once
 
 #include <filesystem>
 #include <memory>
 #include <string>
 
+#include "daemon/common/credentials.hpp"
 #include "daemon/common/line_server.hpp"
 #include "daemon/common/log.hpp"
 #include "daemon/soiamd/soiam_protocol.hpp"
@@ -26,6 +29,7 @@ struct SoiamConfig {
   int neighbours = 1;         // recall from the k nearest nodes
   policy::soiam::SoinnConfig soinn;  // of a new memory (a loaded one keeps its own)
   std::string group;          // clients of this group may connect too (besides the daemon's user and root)
+  std::string admin_group;    // its members may also shut soiamd down
   ClientLimits clients;
   std::string log_level = "info";
 
@@ -52,11 +56,14 @@ class SoiamServer {
   nlohmann::json recall();
   nlohmann::json stats() const;
   nlohmann::json save();
-  nlohmann::json load(const std::filesystem::path& path);
+  nlohmann::json load(Client& c);
+  void finish_load();
   nlohmann::json set_mode();
   void save_memory();  // throws (std::system_error, …); the previous file stays
   void save_if_due();
   void handle_signals();
+
+  struct Load;
 
   SoiamConfig config_;
   Log& log_;
@@ -68,6 +75,9 @@ class SoiamServer {
   double last_save_unix_ = 0;      // 0: not saved by this process
   double last_save_attempt_ = 0;   // monotonic s
   int signal_fd_ = -1;
+  gid_t admin_gid_ = kNoGroup;
+  std::unique_ptr<Load> load_;  // the load in flight, if any
+  int load_done_[2] = {-1, -1};  // a pipe: its loader thread writes a byte when it is done
   std::unique_ptr<LineServer> lines_;
   bool stopping_ = false;
 };
