@@ -1,19 +1,24 @@
 #include "shm/parameter_store.hpp"
 
+#include "faults/crash_point.hpp"
 #include "shm/process_identity.hpp"
 
+#include <pthread.h>
 #include <signal.h>
 #include <time.h>
 #include <unistd.h>
 
+#include <algorithm>
+#include <array>
 #include <cerrno>
 #include <cstring>
 #include <new>
+#include <optional>
+#include <type_traits>
 #include <stdexcept>
 #include <system_error>
 
 #include <boost/interprocess/mapped_region.hpp>
-#include <boost/interprocess/sync/interprocess_mutex.hpp>
 #include <boost/interprocess/shared_memory_object.hpp>
 
 namespace quadcrl::shm {
@@ -44,10 +49,21 @@ struct alignas(64) SegmentHeader {
   SyncControl sync;
 };
 
+// A record travels through the ring as relaxed atomic words, so that a reader copying it
+// while a later lap overwrites it reads stale or new words, never a torn one (the sequence
+// check then discards the copy) — and no plain access races with another.
+static_assert(std::is_trivially_copyable_v<MetricsRecord>);
+constexpr std::size_t kRecordWords = (sizeof(MetricsRecord) + 7) / 8;
+using RecordWords = std::array<std::uint64_t, kRecordWords>;
+
 struct RingEntry {
   // 2t+1 while ticket t is being written, 2t+2 once it is complete (a seqlock).
   std::atomic<std::int64_t> sequence{0};
-  MetricsRecord record;
+  // Who writes ticket t, set before the sequence turns odd: a reader that finds the entry
+  // odd and this process gone knows the record is torn for good.
+  std::atomic<std::int32_t> writer_pid{0};
+  std::atomic<std::uint64_t> writer_start_ticks{0};
+  std::array<std::atomic<std::uint64_t>, kRecordWords> words{};
 };
 
 static_assert(std::atomic<std::int64_t>::is_always_lock_free && std::atomic<double>::is_always_lock_free &&
@@ -56,11 +72,24 @@ static_assert(std::atomic<std::int64_t>::is_always_lock_free && std::atomic<doub
 
 std::size_t align_up(std::size_t n) { return (n + kAlign - 1) / kAlign * kAlign; }
 
+// Two copies of {count, mean[statistics_size], m2[statistics_size]} follow (64-byte aligned):
+// the committed one and the scratch one a holder of the mutex works on (with_statistics).
 struct Statistics {
-  bip::interprocess_mutex mutex;
-  double count = 0.0;
-  // followed by mean[statistics_size] and m2[statistics_size]
+  pthread_mutex_t mutex;  // PTHREAD_PROCESS_SHARED and PTHREAD_MUTEX_ROBUST
+  int committed = 0;      // which copy; read and written only under the mutex
 };
+
+std::size_t statistics_copy_doubles(const StoreLayout& l) { return 1 + 2 * static_cast<std::size_t>(l.statistics_size); }
+
+void init_robust_mutex(pthread_mutex_t& mutex, const std::string& name) {
+  pthread_mutexattr_t attributes;
+  int rc = ::pthread_mutexattr_init(&attributes);
+  if (rc == 0) rc = ::pthread_mutexattr_setpshared(&attributes, PTHREAD_PROCESS_SHARED);
+  if (rc == 0) rc = ::pthread_mutexattr_setrobust(&attributes, PTHREAD_MUTEX_ROBUST);
+  if (rc == 0) rc = ::pthread_mutex_init(&mutex, &attributes);
+  ::pthread_mutexattr_destroy(&attributes);
+  if (rc != 0) throw std::system_error(rc, std::generic_category(), "statistics mutex of " + name);
+}
 
 struct Offsets {
   std::size_t slots, ring, statistics, theta, phi, sync, total;
@@ -71,7 +100,7 @@ Offsets offsets_of(const StoreLayout& l) {
   o.slots = align_up(sizeof(SegmentHeader));
   o.ring = align_up(o.slots + sizeof(WorkerSlot) * static_cast<std::size_t>(l.worker_count));
   o.statistics = align_up(o.ring + sizeof(RingEntry) * static_cast<std::size_t>(l.metrics_capacity));
-  o.theta = align_up(o.statistics + sizeof(Statistics) + 2 * sizeof(double) * static_cast<std::size_t>(l.statistics_size));
+  o.theta = align_up(o.statistics + align_up(sizeof(Statistics)) + 2 * sizeof(double) * statistics_copy_doubles(l));
   o.phi = align_up(o.theta + sizeof(float) * static_cast<std::size_t>(l.theta_count));
   o.sync = align_up(o.phi + sizeof(float) * static_cast<std::size_t>(l.phi_count));
   o.total = align_up(o.sync + sizeof(double) * static_cast<std::size_t>(l.sync_buffer_size) * l.worker_count);
@@ -183,7 +212,7 @@ ParameterStore ParameterStore::create(const std::string& job_id, const StoreLayo
   auto* header = new (base) SegmentHeader{};
   for (int w = 0; w < layout.worker_count; ++w) new (base + off.slots + w * sizeof(WorkerSlot)) WorkerSlot{};
   for (int r = 0; r < layout.metrics_capacity; ++r) new (base + off.ring + r * sizeof(RingEntry)) RingEntry{};
-  new (base + off.statistics) Statistics{};
+  init_robust_mutex((new (base + off.statistics) Statistics{})->mutex, name);
   header->layout_version = kLayoutVersion;
   header->total_bytes = off.total;
   header->layout = layout;
@@ -267,45 +296,91 @@ void ParameterStore::add_phi(std::span<const float> d, Accumulate mode) {
   accumulate(floats(mapping_->base(), offsets_of(layout_).phi, layout_.phi_count), d, mode);
 }
 
-void ParameterStore::lock_statistics() {
-  reinterpret_cast<Statistics*>(mapping_->base() + offsets_of(layout_).statistics)->mutex.lock();
+ParameterStore::StatisticsView ParameterStore::statistics_copy(int which) {
+  char* statistics = mapping_->base() + offsets_of(layout_).statistics;
+  double* first = reinterpret_cast<double*>(statistics + align_up(sizeof(Statistics))) + which * statistics_copy_doubles(layout_);
+  const auto d = static_cast<std::size_t>(layout_.statistics_size);
+  return {first, {first + 1, d}, {first + 1 + d, d}};
 }
 
-void ParameterStore::unlock_statistics() {
-  reinterpret_cast<Statistics*>(mapping_->base() + offsets_of(layout_).statistics)->mutex.unlock();
+ParameterStore::StatisticsView ParameterStore::lock_statistics() {
+  auto& statistics = *reinterpret_cast<Statistics*>(mapping_->base() + offsets_of(layout_).statistics);
+  const int rc = ::pthread_mutex_lock(&statistics.mutex);
+  // EOWNERDEAD: the holder died; what it left half-merged is in the scratch copy, which is
+  // about to be overwritten, and the committed copy is whole.
+  if (rc == EOWNERDEAD) ::pthread_mutex_consistent(&statistics.mutex);
+  else if (rc != 0) throw std::system_error(rc, std::generic_category(), "lock the statistics of " + segment_name(job_id_));
+  const StatisticsView committed = statistics_copy(statistics.committed), scratch = statistics_copy(1 - statistics.committed);
+  std::copy_n(committed.count, statistics_copy_doubles(layout_), scratch.count);
+  return scratch;
 }
 
-double* ParameterStore::statistics_count() {
-  return &reinterpret_cast<Statistics*>(mapping_->base() + offsets_of(layout_).statistics)->count;
-}
-
-std::span<double> ParameterStore::statistics_array(int which) {
-  auto* first = reinterpret_cast<double*>(mapping_->base() + offsets_of(layout_).statistics + sizeof(Statistics));
-  return {first + which * layout_.statistics_size, static_cast<std::size_t>(layout_.statistics_size)};
+void ParameterStore::unlock_statistics(bool commit) {
+  auto& statistics = *reinterpret_cast<Statistics*>(mapping_->base() + offsets_of(layout_).statistics);
+  if (commit) {
+    faults::crash_point(faults::CrashPoint::kStatisticsLock);
+    statistics.committed = 1 - statistics.committed;
+  }
+  ::pthread_mutex_unlock(&statistics.mutex);
 }
 
 void ParameterStore::publish(const MetricsRecord& record) {
+  if (writer_pid_ != ::getpid()) {  // first publish, or in a forked child
+    writer_pid_ = ::getpid();
+    writer_start_ticks_ = process_start_ticks(writer_pid_);
+  }
+  RecordWords words{};
+  std::memcpy(words.data(), &record, sizeof record);
   SegmentHeader& h = mapping_->header();
   const std::int64_t ticket = h.ring_head.fetch_add(1, std::memory_order_relaxed);
   auto* entry = reinterpret_cast<RingEntry*>(mapping_->base() + offsets_of(layout_).ring) + ticket % layout_.metrics_capacity;
-  entry->sequence.store(2 * ticket + 1, std::memory_order_relaxed);
+  entry->writer_pid.store(writer_pid_, std::memory_order_relaxed);
+  entry->writer_start_ticks.store(writer_start_ticks_, std::memory_order_relaxed);
+  entry->sequence.store(2 * ticket + 1, std::memory_order_release);
   std::atomic_thread_fence(std::memory_order_release);
-  entry->record = record;
+  for (std::size_t i = 0; i < kRecordWords; ++i) {
+    if (i == kRecordWords / 2) faults::crash_point(faults::CrashPoint::kMetricsRingWrite);
+    entry->words[i].store(words[i], std::memory_order_relaxed);
+  }
   entry->sequence.store(2 * ticket + 2, std::memory_order_release);
 }
+
+namespace {
+
+// The record of `ticket` as complete in `entry`, or nullopt if the entry changed meanwhile.
+std::optional<MetricsRecord> copy_record(const RingEntry& entry, std::int64_t complete) {
+  RecordWords words;
+  for (std::size_t i = 0; i < kRecordWords; ++i) words[i] = entry.words[i].load(std::memory_order_relaxed);
+  std::atomic_thread_fence(std::memory_order_acquire);
+  if (entry.sequence.load(std::memory_order_relaxed) != complete) return std::nullopt;
+  MetricsRecord record;
+  std::memcpy(static_cast<void*>(&record), words.data(), sizeof record);  // trivially copyable (static_assert)
+  return record;
+}
+
+bool writer_died(const RingEntry& entry) {
+  return !process_alive(entry.writer_pid.load(std::memory_order_relaxed), entry.writer_start_ticks.load(std::memory_order_relaxed));
+}
+
+}  // namespace
 
 bool ParameterStore::drain_one(MetricsRecord& out, std::int64_t& dropped) {
   SegmentHeader& h = mapping_->header();
   auto* ring = reinterpret_cast<RingEntry*>(mapping_->base() + offsets_of(layout_).ring);
   for (;;) {
-    RingEntry& entry = ring[read_cursor_ % layout_.metrics_capacity];
+    const RingEntry& entry = ring[read_cursor_ % layout_.metrics_capacity];
+    const std::int64_t being_written = 2 * read_cursor_ + 1;
     const std::int64_t before = entry.sequence.load(std::memory_order_acquire);
-    if (before < 2 * read_cursor_ + 2) return false;  // not written yet (or being written)
-    if (before == 2 * read_cursor_ + 2) {
-      const MetricsRecord copy = entry.record;
-      std::atomic_thread_fence(std::memory_order_acquire);
-      if (entry.sequence.load(std::memory_order_relaxed) == before) {
-        out = copy;
+    if (before < being_written) return false;  // not written yet
+    if (before == being_written) {
+      if (!writer_died(entry)) return false;  // still being written
+      ++dropped;  // torn for good: its writer died half-way
+      ++read_cursor_;
+      continue;
+    }
+    if (before == being_written + 1) {
+      if (const std::optional<MetricsRecord> record = copy_record(entry, before)) {
+        out = *record;
         ++read_cursor_;
         return true;
       }
@@ -317,5 +392,15 @@ bool ParameterStore::drain_one(MetricsRecord& out, std::int64_t& dropped) {
     read_cursor_ = next;
   }
 }
+
+std::uint64_t begin_publish(SyncControl& sync) {
+  const std::uint64_t found = sync.publish_sequence.load(std::memory_order_relaxed);
+  const std::uint64_t begun = found % 2 == 0 ? found + 1 : found + 2;  // past a dead writer's odd value
+  sync.publish_sequence.store(begun, std::memory_order_relaxed);
+  std::atomic_thread_fence(std::memory_order_release);  // before any of the writes it guards
+  return begun;
+}
+
+void end_publish(SyncControl& sync, std::uint64_t begun) { sync.publish_sequence.store(begun + 1, std::memory_order_release); }
 
 }  // namespace quadcrl::shm

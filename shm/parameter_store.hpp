@@ -8,8 +8,9 @@
 //   WorkerSlot[n]  one per worker: pid, state, heartbeat, steps, episodes, last return,
 //                  last error — written by that worker, read by the job runner;
 //   MetricsRing    a bounded multi-producer ring of per-update records the runner drains;
-//   Statistics     a count and two arrays of doubles behind an interprocess mutex (the running
-//                  observation normaliser every worker merges its batches into);
+//   Statistics     a count and two arrays of doubles, twice, behind a robust process-shared
+//                  mutex (the running observation normaliser every worker merges its batches
+//                  into; see with_statistics for what a holder's death leaves);
 //   θ, φ           flat float arrays with exactly the layout of the learning core's vectors;
 //   sync buffers   (sync mode) one array of doubles per worker for the allreduce of
 //                  shm/sync_group.hpp, whose barrier lives in the header's SyncControl.
@@ -32,7 +33,7 @@
 
 namespace quadcrl::shm {
 
-inline constexpr std::uint32_t kLayoutVersion = 2;
+inline constexpr std::uint32_t kLayoutVersion = 3;
 inline constexpr int kMaxWorkers = 256;
 inline constexpr std::size_t kErrorTextSize = 200;
 
@@ -83,9 +84,19 @@ struct alignas(64) SyncControl {
   std::atomic<std::uint32_t> wake{0};     // futex word, bumped whenever waiters must look again
   std::atomic<std::int32_t> leader{0};    // the worker whose θ, φ and statistics every round starts from
   // Even while θ, φ and the statistics in the store are consistent, odd while the leader
-  // writes them (a seqlock, so a checkpoint never mixes two updates).
+  // writes them (a seqlock, so a checkpoint never mixes two updates); see begin_publish.
   std::atomic<std::uint64_t> publish_sequence{0};
 };
+
+// The writer's side of SyncControl::publish_sequence. Each value is derived from the one the
+// writer finds, not bumped blindly: begin_publish stores the next odd value above it and
+// returns it, end_publish stores the even one after. A writer that died in between left an
+// odd value; the next begin_publish moves past it and end_publish makes the sequence even
+// again, so one crash costs one round's snapshot, not every later one. Values only grow, so
+// a reader that sees the same even value before and after its copy read one publish whole
+// (a round republished after an abort gets new values). One writer at a time (the leader).
+std::uint64_t begin_publish(SyncControl& sync);
+void end_publish(SyncControl& sync, std::uint64_t begun);
 
 class ParameterStore {
  public:
@@ -126,37 +137,48 @@ class ParameterStore {
   void add_phi(std::span<const float> delta, Accumulate mode = Accumulate::kHogwild);
 
   // Runs `body(count, mean, m2)` on the shared statistics under their mutex (held briefly:
-  // copy out or merge, nothing slow).
+  // copy out or merge, nothing slow). The mutex is robust: a holder that dies (killed on a
+  // lost heartbeat, say) does not block the others; the next locker takes it over. Its
+  // half-done merge is rolled back, never seen: `body` works on a scratch copy of the
+  // committed statistics, which becomes the committed one only once `body` returned (one
+  // index store). A dead holder costs its own batch's merge, nothing else.
   template <class Body>
   void with_statistics(Body&& body) {
-    lock_statistics();
+    StatisticsView scratch = lock_statistics();
     try {
-      body(*statistics_count(), statistics_array(0), statistics_array(1));
+      body(*scratch.count, scratch.mean, scratch.m2);
     } catch (...) {
-      unlock_statistics();
+      unlock_statistics(false);
       throw;
     }
-    unlock_statistics();
+    unlock_statistics(true);
   }
 
   // Metrics ring: any process publishes; one reader drains in order. A record overwritten
-  // before it was drained (a reader too slow) is counted in `dropped`.
+  // before it was drained (a reader too slow) is counted in `dropped`, and so is one whose
+  // writer died half-way through it (it is skipped once that process is gone; until then
+  // the drain waits for it).
   void publish(const MetricsRecord& record);
   bool drain_one(MetricsRecord& out, std::int64_t& dropped);
 
  private:
   struct Mapping;
   ParameterStore(std::unique_ptr<Mapping> mapping, const StoreLayout& layout, bool owner, std::string job_id);
-  void lock_statistics();
-  void unlock_statistics();
-  double* statistics_count();
-  std::span<double> statistics_array(int which);
+  struct StatisticsView {
+    double* count;
+    std::span<double> mean, m2;
+  };
+  StatisticsView statistics_copy(int which);
+  StatisticsView lock_statistics();  // the scratch copy, filled from the committed one
+  void unlock_statistics(bool commit);
 
   std::unique_ptr<Mapping> mapping_;
   StoreLayout layout_;
   bool owner_ = false;
   std::string job_id_;
   std::int64_t read_cursor_ = 0;  // reader side of the ring
+  std::int32_t writer_pid_ = 0;   // this process as a ring writer (refreshed after a fork)
+  std::uint64_t writer_start_ticks_ = 0;
 };
 
 }  // namespace quadcrl::shm

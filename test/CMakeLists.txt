@@ -90,6 +90,7 @@ quadcrl_test(workers_test
   workers/demos/demo_recorder_test.cpp
   workers/demos/demonstration_test.cpp
   workers/demos/soiam_controller_test.cpp
+  workers/crash_recovery_test.cpp
   workers/job_runner_test.cpp
   workers/rollout_test.cpp
   workers/serial_trainer_test.cpp

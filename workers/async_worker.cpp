@@ -3,6 +3,7 @@
 #include <span>
 #include <vector>
 
+#include "faults/crash_point.hpp"
 #include "workers/worker_process.hpp"
 
 namespace quadcrl::workers {
@@ -37,6 +38,7 @@ int run_async_worker(const std::string& job_id, const shm::StoreLayout& layout, 
       scaled_change(trainer.phi(), phi_start, scale, phi_delta);
       store.add_theta(theta_delta);
       store.add_phi(phi_delta);
+      faults::crash_point(faults::CrashPoint::kParameterAdd);
       batch_moments.compute(trainer.last_batch_observations());  // before the lock
       merge_statistics(store, batch_moments);
       const std::int64_t steps = store.env_steps().fetch_add(r.batch_steps) + r.batch_steps;

@@ -19,7 +19,8 @@ void write_state(shm::ParameterStore& store, const policy::Checkpoint& state);
 // `base` (task, specs) with θ, φ, statistics and counters as they are in the store now and
 // wall-clock `wall_s`. In sync mode the copy is retried until no publish overlapped it
 // (async mode never publishes: HOGWILD adds land whenever they land); nullopt if the
-// publisher died halfway (the next round republishes).
+// publisher died halfway: the sequence stays odd until the next round's publish moves it
+// past the dead writer's value (shm::begin_publish), so only this copy is lost.
 std::optional<policy::Checkpoint> snapshot_state(shm::ParameterStore& store, const policy::Checkpoint& base, double wall_s);
 
 }  // namespace quadcrl::workers

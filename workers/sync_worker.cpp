@@ -2,6 +2,7 @@
 
 #include <algorithm>
 
+#include "faults/crash_point.hpp"
 #include "shm/sync_group.hpp"
 #include "workers/sync_reducer.hpp"
 #include "workers/worker_process.hpp"
@@ -11,12 +12,12 @@ namespace quadcrl::workers {
 namespace {
 
 void publish_state(shm::ParameterStore& store, SerialTrainer& trainer) {
-  std::atomic<std::uint64_t>& sequence = store.sync_control().publish_sequence;
-  sequence.fetch_add(1, std::memory_order_acq_rel);  // odd: being written
+  const std::uint64_t begun = shm::begin_publish(store.sync_control());  // odd: being written
   store.write_theta(trainer.theta());
+  faults::crash_point(faults::CrashPoint::kSyncPublish);
   store.write_phi(trainer.phi());
   store_statistics(store, trainer.normalizer());
-  sequence.fetch_add(1, std::memory_order_acq_rel);
+  shm::end_publish(store.sync_control(), begun);
 }
 
 bool group_agrees_to_stop(shm::ParameterStore& store, shm::SyncGroup& group, std::int64_t max_steps) {

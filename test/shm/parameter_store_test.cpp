@@ -1,5 +1,6 @@
 // The shared-memory store across real processes: permissions, attach checks, stale
-// segments of crashed creators, cleanup, lossless and HOGWILD accumulation, the metrics ring.
+// segments of crashed creators, cleanup, lossless and HOGWILD accumulation, the metrics ring,
+// and processes that die holding the statistics lock or half-way through a metrics record.
 #include "shm/parameter_store.hpp"
 
 #include <signal.h>
@@ -8,9 +9,12 @@
 #include <unistd.h>
 
 #include <cmath>
+#include <cstdlib>
 #include <vector>
 
 #include <gtest/gtest.h>
+
+#include "test/shm/fresh_process.hpp"
 
 namespace quadcrl::shm {
 namespace {
@@ -47,6 +51,22 @@ int in_children(int n, Body body) {
   }
   return ok;
 }
+
+// Runs `body` in one forked child and returns its wait status.
+template <class Body>
+int child_status(Body body) {
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    body();
+    ::_exit(0);
+  }
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  return status;
+}
+
+bool killed_by(int status, int signal) { return WIFSIGNALED(status) && WTERMSIG(status) == signal; }
+bool exited_cleanly(int status) { return WIFEXITED(status) && WEXITSTATUS(status) == 0; }
 
 const StoreLayout kLayout{1000, 300, 4, 64, 3};
 
@@ -184,6 +204,88 @@ TEST(ParameterStore, SharedStatisticsMergeUnderTheLock) {
     EXPECT_EQ(mean[2], 4000.0);
     EXPECT_EQ(m2.size(), 3u);
   });
+}
+
+// A worker killed while it holds the statistics lock (the heartbeat kill can land there):
+// another worker and the runner still get the lock, and the dead one's half-done merge is
+// not in the statistics. An alarm turns a lock that stays taken into a failure, not a hang.
+std::string a_dead_statistics_holder_blocks_no_one() {
+  quadcrl::testing::Failures failures;
+  const std::string id = unique_id("robust");
+  ParameterStore store = ParameterStore::create(id, kLayout);
+  const int holder = child_status([&] {
+    ::setenv("QUADCRL_CRASH_AT", "statistics-lock", 1);
+    ParameterStore child = ParameterStore::attach(id, kLayout);
+    child.with_statistics([](double& count, std::span<double> mean, std::span<double>) {
+      count += 1.0;
+      mean[0] = 99.0;
+    });
+  });
+  failures.expect(killed_by(holder, SIGKILL), "the holder did not die inside the statistics lock");
+  const int other = child_status([&] {
+    ::alarm(5);
+    ParameterStore child = ParameterStore::attach(id, kLayout);
+    child.with_statistics([](double& count, std::span<double> mean, std::span<double>) {
+      count += 1.0;
+      mean[1] = 7.0;
+    });
+  });
+  failures.expect(exited_cleanly(other), "another worker could not take the statistics lock its dead holder left (" +
+                                             std::string(killed_by(other, SIGALRM) ? "still waiting after 5 s" : "it failed") + ")");
+  if (!exited_cleanly(other)) return failures.text();
+  store.with_statistics([&](double& count, std::span<double> mean, std::span<double>) {
+    failures.expect(count == 1.0, "count " + std::to_string(count) + ", expected 1 (the survivor's merge only)");
+    failures.expect(mean[0] == 0.0, "the dead holder's half-done merge is in the statistics");
+    failures.expect(mean[1] == 7.0, "the survivor's merge is missing");
+  });
+  return failures.text();
+}
+
+TEST(ParameterStore, AHolderKilledInsideTheStatisticsLockBlocksNoOne) {
+  quadcrl::testing::expect_in_fresh_process(a_dead_statistics_holder_blocks_no_one);
+}
+
+// A worker killed half-way through writing a metrics record: the drain never returns the
+// torn record (it counts it as dropped once its writer is gone) and later records still come.
+std::string a_torn_metrics_record_is_skipped() {
+  quadcrl::testing::Failures failures;
+  const std::string id = unique_id("torn");
+  ParameterStore store = ParameterStore::create(id, kLayout);
+  const int writer = child_status([&] {
+    ::setenv("QUADCRL_CRASH_AT", "metrics-ring-write", 1);
+    ParameterStore::attach(id, kLayout).publish({1, 100, 1, 1.0});
+  });
+  failures.expect(killed_by(writer, SIGKILL), "the writer did not die half-way through its record");
+  store.publish({0, 200, 2, 2.0});
+  store.publish({0, 300, 3, 3.0});
+  MetricsRecord r;
+  std::int64_t dropped = 0;
+  std::vector<std::int64_t> drained;
+  while (store.drain_one(r, dropped)) drained.push_back(r.updates);
+  failures.expect(drained == std::vector<std::int64_t>{2, 3}, "drained " + std::to_string(drained.size()) +
+                                                                   " records, expected updates 2 and 3 after the torn one");
+  failures.expect(dropped == 1, "dropped " + std::to_string(dropped) + ", expected the torn record");
+  return failures.text();
+}
+
+TEST(ParameterStore, ARecordTornByItsWritersDeathIsSkippedAndLaterOnesDrain) {
+  quadcrl::testing::expect_in_fresh_process(a_torn_metrics_record_is_skipped);
+}
+
+// The sync leader's seqlock: a writer that died left the sequence odd; the next publish
+// moves past that value and ends even, and every publish gets values of its own.
+TEST(PublishSequence, TheNextPublishRepairsADeadWritersOddValue) {
+  SyncControl sync;
+  const std::uint64_t dead = begin_publish(sync);  // its writer never gets to end_publish
+  EXPECT_EQ(dead % 2, 1u);
+  const std::uint64_t next = begin_publish(sync);
+  EXPECT_EQ(next % 2, 1u);
+  EXPECT_GT(next, dead);
+  end_publish(sync, next);
+  const std::uint64_t repaired = sync.publish_sequence.load();
+  EXPECT_EQ(repaired % 2, 0u);
+  end_publish(sync, begin_publish(sync));
+  EXPECT_GT(sync.publish_sequence.load(), repaired) << "two publishes ended on the same value";
 }
 
 TEST(StoreLayout, RejectsAbsurdSizes) {
