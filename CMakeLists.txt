@@ -10,7 +10,9 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
 endif()
 
 option(QUADCRL_NATIVE "Compile for this machine's CPU (-march=native); ~3x faster float GEMM" ON)
-option(QUADCRL_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+# OFF, address (ASan + UBSan; ON means the same) or thread (ThreadSanitizer).
+set(QUADCRL_SANITIZE OFF CACHE STRING "Build with sanitizers: OFF, address (ASan + UBSan; or ON) or thread (TSan)")
+set_property(CACHE QUADCRL_SANITIZE PROPERTY STRINGS OFF ON address thread)
 option(QUADCRL_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
 option(QUADCRL_CCACHE "Compile through ccache when it is installed" ON)
 
@@ -25,9 +27,14 @@ add_compile_options(-Wall -Wextra -Wpedantic)
 if(QUADCRL_NATIVE)
   add_compile_options(-march=native)
 endif()
-if(QUADCRL_SANITIZE)
+if(QUADCRL_SANITIZE STREQUAL "thread")
+  add_compile_options(-fsanitize=thread -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=thread)
+elseif(QUADCRL_SANITIZE STREQUAL "address" OR QUADCRL_SANITIZE MATCHES "^(ON|on|On|1|TRUE|true|YES|yes)$")
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
+elseif(QUADCRL_SANITIZE)
+  message(FATAL_ERROR "QUADCRL_SANITIZE is '${QUADCRL_SANITIZE}': use OFF, address (or ON) or thread")
 endif()
 
 # Eigen's matrix products pack their operands into blocks on the stack up to this size and

@@ -332,6 +332,8 @@ void ParameterStore::publish(const MetricsRecord& record) {
   RecordWords words{};
   std::memcpy(words.data(), &record, sizeof record);
   SegmentHeader& h = mapping_->header();
+  // A writer killed between taking its ticket and the odd store below (two instructions,
+  // no crash point) would still stall the drain at that ticket: nothing names it yet.
   const std::int64_t ticket = h.ring_head.fetch_add(1, std::memory_order_relaxed);
   auto* entry = reinterpret_cast<RingEntry*>(mapping_->base() + offsets_of(layout_).ring) + ticket % layout_.metrics_capacity;
   entry->writer_pid.store(writer_pid_, std::memory_order_relaxed);

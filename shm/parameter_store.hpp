@@ -19,7 +19,8 @@
 // work across processes); θ and φ are accessed element-wise through std::atomic_ref —
 // relaxed loads and stores (HOGWILD: concurrent adds may lose one another's increments but
 // never tear a float) or, with Accumulate::kLossless, a compare-and-swap per element.
-// A ParameterStore object itself is used by one thread.
+// A ParameterStore object itself is used by one thread, except that one thread may publish
+// metrics while another drains them (the two share nothing of the object).
 //
 // Errors: std::system_error (with the segment name) for failed OS calls,
 // std::runtime_error for a segment that exists but is of another layout or in use.

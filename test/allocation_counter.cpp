@@ -14,18 +14,18 @@ void count_one() { g_allocations.fetch_add(1, std::memory_order_relaxed); }
 
 long quadcrl::testing::allocation_count() { return g_allocations.load(std::memory_order_relaxed); }
 
-#if defined(__SANITIZE_ADDRESS__)  // GCC
-#define QUADCRL_ASAN 1
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)  // GCC
+#define QUADCRL_SANITIZER_MALLOC 1
 #elif defined(__has_feature)
-#if __has_feature(address_sanitizer)  // Clang
-#define QUADCRL_ASAN 1
+#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer)  // Clang
+#define QUADCRL_SANITIZER_MALLOC 1
 #endif
 #endif
 
-#ifdef QUADCRL_ASAN
+#ifdef QUADCRL_SANITIZER_MALLOC
 
-// ASan owns malloc (replacing it here would bypass its checks); it calls this hook for
-// every allocation it serves, from any library. Declared by hand: GCC ships no
+// ASan and TSan own malloc (replacing it here would bypass their checks); they call this
+// hook for every allocation they serve, from any library. Declared by hand: GCC ships no
 // <sanitizer/allocator_interface.h>.
 extern "C" int __sanitizer_install_malloc_and_free_hooks(void (*on_malloc)(const volatile void*, std::size_t),
                                                          void (*on_free)(const volatile void*));

@@ -10,6 +10,7 @@
 
 #include <cmath>
 #include <cstdlib>
+#include <thread>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -204,6 +205,31 @@ TEST(ParameterStore, SharedStatisticsMergeUnderTheLock) {
     EXPECT_EQ(mean[2], 4000.0);
     EXPECT_EQ(m2.size(), 3u);
   });
+}
+
+// The ring's reader copies an entry while a writer may be overwriting it (a later lap): the
+// copy must be whole or discarded, never a mix. Writer and reader are threads of one mapping,
+// so that ThreadSanitizer sees both sides of every access.
+TEST(ParameterStore, MetricsRecordsCrossThreadsWholeWhileTheRingLaps) {
+  const std::string id = unique_id("lap");
+  ParameterStore store = ParameterStore::create(id, kLayout);
+  constexpr int kRecords = 5000;
+  std::jthread writer([&] {  // joined on the way out, also of a failed assertion
+    for (int k = 1; k <= kRecords; ++k) store.publish({0, 10 * k, k, static_cast<double>(k)});
+  });
+  MetricsRecord r;
+  std::int64_t dropped = 0, last = 0;
+  int drained = 0;
+  while (last < kRecords) {
+    if (!store.drain_one(r, dropped)) continue;
+    ASSERT_GT(r.updates, last) << "out of order";
+    ASSERT_EQ(r.env_steps, 10 * r.updates) << "a torn record";
+    ASSERT_EQ(r.mean_return, static_cast<double>(r.updates)) << "a torn record";
+    last = r.updates;
+    ++drained;
+  }
+  writer.join();
+  EXPECT_EQ(drained + dropped, kRecords);
 }
 
 // A worker killed while it holds the statistics lock (the heartbeat kill can land there):
