@@ -122,14 +122,18 @@ std::span<float> floats(void* base, std::size_t offset, std::int64_t count) {
   return {reinterpret_cast<float*>(static_cast<char*>(base) + offset), static_cast<std::size_t>(count)};
 }
 
+// Whole copies load with acquire and store with release (plain moves on x86, as relaxed
+// ones): that orders a publish's values after its odd sequence value and a snapshot's
+// second look at the sequence after its values (begin_publish) without fences, which
+// ThreadSanitizer does not model.
 void copy_out(std::span<float> from, std::span<float> out) {
   if (out.size() != from.size()) throw std::invalid_argument("parameter store: buffer size does not match the segment");
-  for (std::size_t i = 0; i < from.size(); ++i) out[i] = std::atomic_ref<float>(from[i]).load(std::memory_order_relaxed);
+  for (std::size_t i = 0; i < from.size(); ++i) out[i] = std::atomic_ref<float>(from[i]).load(std::memory_order_acquire);
 }
 
 void copy_in(std::span<float> to, std::span<const float> values) {
   if (values.size() != to.size()) throw std::invalid_argument("parameter store: buffer size does not match the segment");
-  for (std::size_t i = 0; i < to.size(); ++i) std::atomic_ref<float>(to[i]).store(values[i], std::memory_order_relaxed);
+  for (std::size_t i = 0; i < to.size(); ++i) std::atomic_ref<float>(to[i]).store(values[i], std::memory_order_release);
 }
 
 void accumulate(std::span<float> to, std::span<const float> delta, Accumulate mode) {
@@ -218,8 +222,8 @@ ParameterStore ParameterStore::create(const std::string& job_id, const StoreLayo
   header->layout = layout;
   header->creator_pid = ::getpid();
   header->creator_start_ticks = process_start_ticks(::getpid());
-  std::atomic_thread_fence(std::memory_order_release);
-  std::memcpy(header->magic, kMagic, sizeof kMagic);  // last: attachers check it first
+  // Last, each byte a release store (after everything above): attachers check it first.
+  for (std::size_t i = 0; i < sizeof kMagic; ++i) std::atomic_ref<char>(header->magic[i]).store(kMagic[i], std::memory_order_release);
   return ParameterStore(std::move(mapping), layout, true, job_id);
 }
 
@@ -339,10 +343,10 @@ void ParameterStore::publish(const MetricsRecord& record) {
   entry->writer_pid.store(writer_pid_, std::memory_order_relaxed);
   entry->writer_start_ticks.store(writer_start_ticks_, std::memory_order_relaxed);
   entry->sequence.store(2 * ticket + 1, std::memory_order_release);
-  std::atomic_thread_fence(std::memory_order_release);
+  // Release stores: a reader that sees one of these words sees the odd value above too.
   for (std::size_t i = 0; i < kRecordWords; ++i) {
     if (i == kRecordWords / 2) faults::crash_point(faults::CrashPoint::kMetricsRingWrite);
-    entry->words[i].store(words[i], std::memory_order_relaxed);
+    entry->words[i].store(words[i], std::memory_order_release);
   }
   entry->sequence.store(2 * ticket + 2, std::memory_order_release);
 }
@@ -352,8 +356,8 @@ namespace {
 // The record of `ticket` as complete in `entry`, or nullopt if the entry changed meanwhile.
 std::optional<MetricsRecord> copy_record(const RingEntry& entry, std::int64_t complete) {
   RecordWords words;
-  for (std::size_t i = 0; i < kRecordWords; ++i) words[i] = entry.words[i].load(std::memory_order_relaxed);
-  std::atomic_thread_fence(std::memory_order_acquire);
+  // Acquire loads keep the second look at the sequence after them.
+  for (std::size_t i = 0; i < kRecordWords; ++i) words[i] = entry.words[i].load(std::memory_order_acquire);
   if (entry.sequence.load(std::memory_order_relaxed) != complete) return std::nullopt;
   MetricsRecord record;
   std::memcpy(static_cast<void*>(&record), words.data(), sizeof record);  // trivially copyable (static_assert)
@@ -398,8 +402,9 @@ bool ParameterStore::drain_one(MetricsRecord& out, std::int64_t& dropped) {
 std::uint64_t begin_publish(SyncControl& sync) {
   const std::uint64_t found = sync.publish_sequence.load(std::memory_order_relaxed);
   const std::uint64_t begun = found % 2 == 0 ? found + 1 : found + 2;  // past a dead writer's odd value
+  // Relaxed: write_theta and write_phi store with release, which keeps this value before
+  // theirs; the statistics are written under their mutex.
   sync.publish_sequence.store(begun, std::memory_order_relaxed);
-  std::atomic_thread_fence(std::memory_order_release);  // before any of the writes it guards
   return begun;
 }
 

@@ -24,7 +24,8 @@ std::optional<policy::Checkpoint> snapshot_state(shm::ParameterStore& store, con
     store.read_theta(c.theta);
     store.read_phi(c.phi);
     load_statistics(store, c.normalizer);
-    std::atomic_thread_fence(std::memory_order_acquire);
+    // θ and φ are read with acquire loads and the statistics under their mutex: if this copy
+    // saw any value of a later publish, this second look sees that publish's odd value.
     if (before % 2 == 0 && sequence.load(std::memory_order_relaxed) == before) break;
     if (attempt == 100) return std::nullopt;
     std::this_thread::sleep_for(std::chrono::milliseconds(1));

@@ -8,6 +8,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <cmath>
 #include <cstdlib>
 #include <thread>
@@ -209,13 +210,19 @@ TEST(ParameterStore, SharedStatisticsMergeUnderTheLock) {
 
 // The ring's reader copies an entry while a writer may be overwriting it (a later lap): the
 // copy must be whole or discarded, never a mix. Writer and reader are threads of one mapping,
-// so that ThreadSanitizer sees both sides of every access.
+// so that ThreadSanitizer sees both sides of every access; the writer keeps at most a lap
+// and a half ahead (paced by a relaxed counter, which orders nothing), so that it overwrites
+// entries while the reader copies them.
 TEST(ParameterStore, MetricsRecordsCrossThreadsWholeWhileTheRingLaps) {
   const std::string id = unique_id("lap");
-  ParameterStore store = ParameterStore::create(id, kLayout);
-  constexpr int kRecords = 5000;
+  ParameterStore store = ParameterStore::create(id, {1, 0, 1, 2});  // a ring of 2: it laps all the time
+  constexpr int kRecords = 2000;
+  std::atomic<std::int64_t> reader_at{0};
   std::jthread writer([&] {  // joined on the way out, also of a failed assertion
-    for (int k = 1; k <= kRecords; ++k) store.publish({0, 10 * k, k, static_cast<double>(k)});
+    for (int k = 1; k <= kRecords; ++k) {
+      while (k - reader_at.load(std::memory_order_relaxed) > 3) std::this_thread::yield();
+      store.publish({0, 10 * k, k, static_cast<double>(k)});
+    }
   });
   MetricsRecord r;
   std::int64_t dropped = 0, last = 0;
@@ -226,6 +233,7 @@ TEST(ParameterStore, MetricsRecordsCrossThreadsWholeWhileTheRingLaps) {
     ASSERT_EQ(r.env_steps, 10 * r.updates) << "a torn record";
     ASSERT_EQ(r.mean_return, static_cast<double>(r.updates)) << "a torn record";
     last = r.updates;
+    reader_at.store(last, std::memory_order_relaxed);
     ++drained;
   }
   writer.join();
