@@ -49,9 +49,9 @@ struct alignas(64) SegmentHeader {
   SyncControl sync;
 };
 
-// A record travels through the ring as relaxed atomic words, so that a reader copying it
-// while a later lap overwrites it reads stale or new words, never a torn one (the sequence
-// check then discards the copy) — and no plain access races with another.
+// A record travels through the ring as atomic words, so that a reader copying it while a
+// later lap overwrites it reads stale or new words, never a torn one (the sequence check then
+// discards the copy) — and no plain access races with another.
 static_assert(std::is_trivially_copyable_v<MetricsRecord>);
 constexpr std::size_t kRecordWords = (sizeof(MetricsRecord) + 7) / 8;
 using RecordWords = std::array<std::uint64_t, kRecordWords>;
