@@ -88,10 +88,10 @@ quadcrl_test(shm_test
 set(QUADCRL_TEST_LIBS quadcrl_workers quadcrl_allocation_counter)
 quadcrl_test(workers_test
   workers/checkpoint_rotation_test.cpp
+  workers/crash_recovery_test.cpp
   workers/demos/demo_recorder_test.cpp
   workers/demos/demonstration_test.cpp
   workers/demos/soiam_controller_test.cpp
-  workers/crash_recovery_test.cpp
   workers/job_outputs_test.cpp
   workers/job_runner_test.cpp
   workers/rollout_test.cpp

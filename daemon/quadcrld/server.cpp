@@ -508,19 +508,24 @@ void Server::finish_job(JobRecord& job, int status) {
     log_.warning("job " + job.id + ": removed /dev/shm/" + shm::ParameterStore::segment_name(running->store) + ", left by its process");
   const bool exited = WIFEXITED(status);
   const int code = exited ? WEXITSTATUS(status) : -1;
+  std::string refused_restart;
   if (exited && code == kRunnerFinished) {
     job.state = JobState::kDone;
   } else if (running->cancel) {
     job.state = JobState::kCancelled;
-  } else if (running->interrupt || (exited && code == kRunnerStopped) || (!exited && restart_after_crash(job, WTERMSIG(status)))) {
+  } else if (running->interrupt || (exited && code == kRunnerStopped) || (!exited && restart_after_crash(job, WTERMSIG(status), refused_restart))) {
     job.state = JobState::kQueued;  // resumes from its checkpoint
   } else {
     job.state = JobState::kFailed;
-    job.error = reason_size > 0 ? std::string(reason, static_cast<std::size_t>(reason_size))
-                : exited        ? "the job process exited with code " + std::to_string(code) + " (see its log)"
-                                : "the job process was killed by signal " + std::to_string(WTERMSIG(status));
+    job.error = !refused_restart.empty() ? refused_restart
+                : reason_size > 0        ? std::string(reason, static_cast<std::size_t>(reason_size))
+                : exited                 ? "the job process exited with code " + std::to_string(code) + " (see its log)"
+                                         : "the job process was killed by signal " + std::to_string(WTERMSIG(status));
   }
-  if (is_final(job.state)) job.finished_unix = wall_clock_s();
+  if (is_final(job.state)) {
+    job.finished_unix = wall_clock_s();
+    restarts_.erase(job.id);
+  }
   job.runner_pid = 0;
   job.runner_start_ticks = 0;
   save_table();
@@ -535,14 +540,14 @@ void Server::finish_job(JobRecord& job, int status) {
                                 {"mean_return", job.mean_return}}));
 }
 
-bool Server::restart_after_crash(JobRecord& job, int signal) {
+bool Server::restart_after_crash(const JobRecord& job, int signal, std::string& refusal) {
   auto [budget, _] = restarts_.try_emplace(job.id, job.spec.max_respawns, job.spec.respawn_window);
   const std::string why = "the job process was killed by signal " + std::to_string(signal);
   const bool allowed = budget->second.take(shm::monotonic_ns());
   if (allowed)
     log_.error("job " + job.id + ": " + why + "; restarting it from its checkpoint " + budget->second.taken_text());
   else
-    job.error = why + "; giving up: " + budget->second.exhausted_text("restarts") + "; its last checkpoint is kept";
+    refusal = why + "; giving up: " + budget->second.exhausted_text("restarts") + "; its last checkpoint is kept";
   return allowed;
 }
 

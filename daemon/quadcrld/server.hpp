@@ -77,7 +77,8 @@ class Server {
   void start_job(JobRecord& job);
   void reap_jobs();
   void finish_job(JobRecord& job, int status);
-  bool restart_after_crash(JobRecord& job, int signal);
+  // Whether a job whose process `signal` killed may restart; if not, `refusal` says why.
+  bool restart_after_crash(const JobRecord& job, int signal, std::string& refusal);
   void follow_metrics(JobRecord& job, RunningJob& running);
   void notify_watchers(const JobRecord& job, const std::string& line);
   void recover_jobs();

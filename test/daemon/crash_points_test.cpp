@@ -102,7 +102,7 @@ void job_table_survives(const CrashPointName& point) {
     {
       Connection c(daemon.socket());
       const json reply = c.request({{"cmd", "submit"}, {"spec", cartpole_job("async", kBudget)}});
-      if (reply.value("ok", false)) watch_to_end(daemon.socket(), reply["job"]);
+      if (reply.is_object() && reply.value("ok", false)) watch_to_end(daemon.socket(), reply["job"]);
     }
     ASSERT_TRUE(crash.fired()) << "quadcrld saved its table fewer than " << pass << " times\n" << daemon.log();
     EXPECT_TRUE(killed_by_sigkill(daemon.wait()));

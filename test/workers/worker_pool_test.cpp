@@ -95,7 +95,7 @@ TEST_F(RespawnRate, OldDeathsLeaveTheWindow) {
   for (int death = 1; death <= 3; ++death) reap_next_death(pool);  // all at time 0
   now_ns_ = 60 * kSecond;  // the three are a window ago
   ASSERT_NO_THROW(reap_next_death(pool));
-  EXPECT_NE(lines_.back().find("respawning (1 of 3)"), std::string::npos) << lines_.back();
+  EXPECT_NE(lines_.back().find("respawning (1 of 3 in the last 60 s)"), std::string::npos) << lines_.back();
 }
 
 TEST(RespawnRateSpec, IsReadAndCheckedLikeEveryField) {

@@ -178,7 +178,7 @@ TEST_P(TrainCommandWorkers, KilledWorkerIsRespawnedAndTheJobCompletes) {
   const std::string log = file_text(dir / "log");
   ASSERT_TRUE(WIFEXITED(status)) << log;
   EXPECT_EQ(WEXITSTATUS(status), 0) << log;
-  EXPECT_NE(log.find("killed by signal 9; respawning (1 of 3)"), std::string::npos) << log;
+  EXPECT_NE(log.find("killed by signal 9; respawning (1 of 3 in the last"), std::string::npos) << log;
   const auto checkpoint = quadcrl::policy::load_checkpoint(dir / "checkpoint.qcrl");
   EXPECT_GE(checkpoint.counters.env_steps, 60000);
   for (float v : checkpoint.theta) ASSERT_TRUE(std::isfinite(v));

@@ -631,7 +631,9 @@ TEST(Daemon, AKilledJobProcessLeavesNoSegmentAndNoWorkerBehind) {
   const fs::path dir = fresh_dir("killed_runner");
   Daemon daemon(dir);
   Connection c(daemon.socket());
-  const std::string job = submit(c, cartpole_job("async", 100'000'000));
+  json spec = cartpole_job("async", 100'000'000);
+  spec["max_respawns"] = 0;  // the kill ends the job: its end is what is watched for
+  const std::string job = submit(c, spec);
   ASSERT_TRUE(wait_for_updates(daemon.socket(), job, 1));  // the workers attached to its segment
   ASSERT_EQ(segments_of(daemon.pid()).size(), 1u);
   const pid_t runner = job_status(daemon.socket(), job)["runner_pid"];
