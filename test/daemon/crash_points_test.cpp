@@ -11,6 +11,7 @@
 #include <sys/wait.h>
 
 #include <filesystem>
+#include <ostream>
 #include <string>
 #include <vector>
 
@@ -21,6 +22,11 @@
 #include "policy/checkpoint.hpp"
 #include "test/daemon/daemons.hpp"
 #include "test/daemon/promises.hpp"
+
+namespace quadcrl::faults {
+// Names the point in test output (instead of its bytes).
+void PrintTo(const CrashPointName& point, std::ostream* out) { *out << point.name; }
+}  // namespace quadcrl::faults
 
 namespace quadcrl::test {
 namespace {
