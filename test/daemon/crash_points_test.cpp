@@ -129,12 +129,6 @@ void job_table_survives(const CrashPointName& point) {
   }
 }
 
-json steady_samples(int n, double ex, double command) {
-  json rows = json::array();
-  for (int k = 0; k < n; ++k) rows.push_back({ex, 0.5 * ex, -ex, command, -command, 0.5 * command});
-  return rows;
-}
-
 // soiamd dies in its second save; restarted, it holds the first save, intact.
 void memory_survives(const CrashPointName& point) {
   const fs::path dir = fresh_dir("qc_" + std::string(point.name));

@@ -67,6 +67,13 @@ class Soiamd : public Process {
   std::vector<std::string> options_;
 };
 
+// soiamd's demonstration samples: `n` of a pilot holding one position error with one command.
+inline nlohmann::json steady_samples(int n, double ex, double command) {
+  nlohmann::json rows = nlohmann::json::array();
+  for (int k = 0; k < n; ++k) rows.push_back({ex, 0.5 * ex, -ex, command, -command, 0.5 * command});
+  return rows;
+}
+
 // A short cartpole job of two workers, checkpointed every other update.
 inline nlohmann::json cartpole_job(const std::string& mode, std::int64_t max_steps) {
   return {{"task", "cartpole"}, {"mode", mode},         {"workers", 2},

@@ -17,28 +17,12 @@
 #include <gtest/gtest.h>
 
 #include "test/csv_rows.hpp"
+#include "test/daemon/process_helpers.hpp"
 
 namespace quadcrl::workers {
 namespace {
 
-// This process's children (the job's workers), from /proc.
-std::vector<pid_t> children() {
-  std::vector<pid_t> pids;
-  for (const auto& entry : std::filesystem::directory_iterator("/proc")) {
-    const std::string name = entry.path().filename();
-    if (name.find_first_not_of("0123456789") != std::string::npos) continue;
-    std::ifstream stat(entry.path() / "stat");
-    std::string line;
-    std::getline(stat, line);
-    const auto command_end = line.rfind(')');
-    if (command_end == std::string::npos) continue;
-    std::istringstream fields(line.substr(command_end + 1));
-    char state = 0;
-    pid_t parent = 0;
-    if (fields >> state >> parent && parent == ::getpid()) pids.push_back(std::stoi(name));
-  }
-  return pids;
-}
+std::vector<pid_t> children() { return quadcrl::test::children_of(::getpid()); }
 
 // Blocks until every child has exited, leaving them to be reaped by their owner (WNOWAIT).
 void wait_until_children_exited() {

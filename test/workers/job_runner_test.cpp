@@ -20,30 +20,14 @@
 
 #include "test/policy/same_training_state.hpp"
 #include "test/csv_rows.hpp"
+#include "test/daemon/process_helpers.hpp"
 
 namespace quadcrl::workers {
 namespace {
 
 using Clock = std::chrono::steady_clock;
 
-// This process's children (the job's workers, and its evaluation while one runs), from /proc.
-std::vector<pid_t> children() {
-  std::vector<pid_t> pids;
-  for (const auto& entry : std::filesystem::directory_iterator("/proc")) {
-    const std::string name = entry.path().filename();
-    if (name.find_first_not_of("0123456789") != std::string::npos) continue;
-    std::ifstream stat(entry.path() / "stat");
-    std::string line;
-    std::getline(stat, line);
-    const auto command_end = line.rfind(')');  // the command may contain spaces and parentheses
-    if (command_end == std::string::npos) continue;
-    std::istringstream fields(line.substr(command_end + 1));
-    char state = 0;
-    pid_t parent = 0;
-    if (fields >> state >> parent && parent == ::getpid()) pids.push_back(std::stoi(name));
-  }
-  return pids;
-}
+std::vector<pid_t> children() { return quadcrl::test::children_of(::getpid()); }
 
 int eval_rows(const std::filesystem::path& dir) { return quadcrl::testing::csv_rows(dir / "eval.csv"); }
 

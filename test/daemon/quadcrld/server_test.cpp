@@ -27,6 +27,7 @@
 #include <nlohmann/json.hpp>
 
 #include "policy/checkpoint.hpp"
+#include "test/daemon/daemons.hpp"
 #include "test/daemon/process_helpers.hpp"
 #include "test/policy/same_training_state.hpp"
 
@@ -40,68 +41,15 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 using Clock = std::chrono::steady_clock;
 
-const std::string kQuadcrld = std::string(QUADCRL_BINARY_DIR) + "/bin/quadcrld";
-
-class Daemon : public quadcrl::test::Process {
- public:
-  explicit Daemon(const fs::path& dir, std::vector<std::string> options = {}) : dir_(dir), options_(std::move(options)) {
-    start();
-  }
-
-  void start() {
-    fs::create_directories(dir_);
-    std::vector<std::string> args = {kQuadcrld, "--socket", socket(), "--state-dir", (dir_ / "state").string(), "--max-workers", "4"};
-    args.insert(args.end(), options_.begin(), options_.end());
-    Process::start(args, dir_ / "daemon.log");
-    quadcrl::test::wait_for_socket(socket(), 20);
-  }
-  std::string socket() const { return (dir_ / "sock").string(); }
-  fs::path job_dir(const std::string& job) const { return dir_ / "state" / "jobs" / job; }
-  std::string log() const { return file_text(dir_ / "daemon.log"); }
-
- private:
-  fs::path dir_;
-  std::vector<std::string> options_;
-};
+using Daemon = quadcrl::test::Quadcrld;
+using quadcrl::test::kQuadcrld;
+using quadcrl::test::cartpole_job;
+using quadcrl::test::job_status;
+using quadcrl::test::submit;
+using quadcrl::test::wait_for_updates;
+using quadcrl::test::watch_to_end;
 
 fs::path fresh_dir(const std::string& name) { return quadcrl::test::fresh_dir("qd_" + name); }
-
-json cartpole_job(const std::string& mode, std::int64_t max_steps) {
-  return {{"task", "cartpole"}, {"mode", mode},         {"workers", 2},
-          {"policy", "mlp"},    {"batch_steps", 2000}, {"max_steps", max_steps},
-          {"checkpoint_every", 2}};
-}
-
-std::string submit(Connection& c, const json& spec) {
-  const json r = c.request({{"cmd", "submit"}, {"spec", spec}});
-  EXPECT_TRUE(r.value("ok", false)) << r.dump();
-  return r.value("job", "");
-}
-
-json job_status(const std::string& socket, const std::string& job) {
-  Connection c(socket);
-  return c.request({{"cmd", "status"}, {"job", job}})["job"];
-}
-
-// Waits until `job` has made `updates` updates; fails (with the job's record) if it ends first.
-testing::AssertionResult wait_for_updates(const std::string& socket, const std::string& job, int updates) {
-  const auto deadline = Clock::now() + std::chrono::seconds(120);
-  for (json status = job_status(socket, job); status.value("updates", 0) < updates; status = job_status(socket, job)) {
-    const std::string state = status.value("state", "");
-    if (Clock::now() > deadline || (state != "queued" && state != "running"))
-      return testing::AssertionFailure() << "job " << job << " did not reach " << updates << " updates: " << status.dump();
-    std::this_thread::sleep_for(std::chrono::milliseconds(50));
-  }
-  return testing::AssertionSuccess();
-}
-
-// Watches `job` to its end event; returns it.
-json watch_to_end(const std::string& socket, const std::string& job) {
-  Connection c(socket);
-  json event = c.request({{"cmd", "watch"}, {"job", job}});
-  while (!event.is_null() && event.value("event", "") != "end") event = c.reply(120);
-  return event;
-}
 
 // The shared-memory segments in /dev/shm of the jobs the daemon of `pid` started.
 std::vector<std::string> segments_of(pid_t daemon) {

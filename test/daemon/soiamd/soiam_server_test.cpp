@@ -22,6 +22,7 @@
 #include "daemon/common/daemon_connection.hpp"
 #include "daemon/soiamd/soiam_client.hpp"
 #include "policy/soiam/memory_file.hpp"
+#include "test/daemon/daemons.hpp"
 #include "test/daemon/process_helpers.hpp"
 
 namespace {
@@ -32,41 +33,12 @@ using quadcrl::test::Connection;
 using quadcrl::test::file_text;
 namespace soiam = quadcrl::policy::soiam;
 
-const std::string kSoiamd = std::string(QUADCRL_BINARY_DIR) + "/bin/soiamd";
 const std::string kQuadcrl = std::string(QUADCRL_BINARY_DIR) + "/bin/quadcrl";
-
-class Soiamd : public quadcrl::test::Process {
- public:
-  // `memory`: the memory file (default: memory.soim in `dir`).
-  explicit Soiamd(const fs::path& dir, std::vector<std::string> options = {}, const fs::path& memory = {})
-      : dir_(dir), memory_(memory.empty() ? dir / "memory.soim" : memory), options_(std::move(options)) {
-    fs::create_directories(dir_);
-    start();
-  }
-
-  void start() {
-    std::vector<std::string> args = {kSoiamd, "--socket", socket(), "--memory", memory().string(), "--save-every", "0"};
-    args.insert(args.end(), options_.begin(), options_.end());
-    Process::start(args, dir_ / "soiamd.log");
-    quadcrl::test::wait_for_socket(socket(), 10);
-  }
-  std::string socket() const { return (dir_ / "sock").string(); }
-  fs::path memory() const { return memory_; }
-  std::string log() const { return file_text(dir_ / "soiamd.log"); }
-
- private:
-  fs::path dir_, memory_;
-  std::vector<std::string> options_;
-};
+using quadcrl::test::kSoiamd;
+using quadcrl::test::Soiamd;
+using quadcrl::test::steady_samples;
 
 fs::path fresh_dir(const std::string& name) { return quadcrl::test::fresh_dir("qs_" + name); }
-
-// `n` samples of a pilot holding one position error with one command.
-json steady_samples(int n, double ex, double command) {
-  json rows = json::array();
-  for (int k = 0; k < n; ++k) rows.push_back({ex, 0.5 * ex, -ex, command, -command, 0.5 * command});
-  return rows;
-}
 
 json window_at(double ex) { return json::array({{ex, 0.5 * ex, -ex}, {ex, 0.5 * ex, -ex}, {ex, 0.5 * ex, -ex}}); }
 
