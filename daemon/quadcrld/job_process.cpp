@@ -83,9 +83,8 @@ workers::JobSpec spec_for_this_start(workers::JobSpec spec, const std::filesyste
 
 }  // namespace
 
-void run_job_process(const workers::JobSpec& job_spec, const std::filesystem::path& job_dir, const std::string& run_id,
+void run_job_process(pid_t daemon, const workers::JobSpec& job_spec, const std::filesystem::path& job_dir, const std::string& run_id,
                      const Credentials& owner) {
-  const pid_t daemon = ::getppid();
   close_daemon_descriptors();
   std::filesystem::path dir = job_dir;
   if (switches_to(owner)) {

@@ -458,6 +458,7 @@ void Server::start_job(JobRecord& job) {
     log_.error("job " + job.id + ": pipe failed: " + std::strerror(errno) + "; it stays queued");
     return;
   }
+  const pid_t daemon = ::getpid();
   const pid_t pid = ::fork();
   if (pid < 0) {
     log_.error("job " + job.id + ": fork failed: " + std::strerror(errno) + "; it stays queued");
@@ -467,7 +468,7 @@ void Server::start_job(JobRecord& job) {
   }
   if (pid == 0) {
     ::dup2(report[1], kReportFd);  // dup2 clears FD_CLOEXEC
-    run_job_process(job.spec, dir, run_id, job.owner);
+    run_job_process(daemon, job.spec, dir, run_id, job.owner);
   }
   ::close(report[1]);
   auto running = std::make_unique<RunningJob>();

@@ -86,7 +86,7 @@ void job_survives(const CrashPointName& point, const std::string& mode) {
   const json end = watch_to_end(daemon.socket(), job);
   const std::string job_log = file_text(daemon.job_dir(job) / "log");
   EXPECT_TRUE(crash.fired()) << "nothing passed through " << point.name << "\n" << job_log;
-  EXPECT_EQ(end.value("state", ""), "done") << end.dump() << "\n" << job_log << daemon.log();
+  EXPECT_EQ(state_of(end), "done") << end.dump() << "\n" << job_log << daemon.log();
   EXPECT_EQ(job_log.find("skipped"), std::string::npos) << job_log;
   expect_complete_checkpoint(daemon, job, kBudget);
   expect_table_agrees_with_folders(daemon.state_dir());
@@ -117,11 +117,11 @@ void job_table_survives(const CrashPointName& point) {
     expect_table_agrees_with_folders(daemon.state_dir());
     Connection c(daemon.socket());
     for (const json& record : list_jobs(daemon.socket())) {
-      EXPECT_EQ(watch_to_end(daemon.socket(), record["job"]).value("state", ""), "done") << daemon.log();
+      EXPECT_EQ(state_of(watch_to_end(daemon.socket(), record["job"])), "done") << daemon.log();
       expect_complete_checkpoint(daemon, record["job"], kBudget);
     }
     const std::string next = submit(c, cartpole_job("async", 4'000));
-    EXPECT_EQ(watch_to_end(daemon.socket(), next).value("state", ""), "done") << daemon.log();
+    EXPECT_EQ(state_of(watch_to_end(daemon.socket(), next)), "done") << daemon.log();
     expect_table_agrees_with_folders(daemon.state_dir());
     EXPECT_EQ(daemon.stop(), 0) << daemon.log();
     expect_nothing_leaked(crash, daemons);

@@ -30,7 +30,7 @@ class Quadcrld : public Process {
     std::vector<std::string> args = {kQuadcrld, "--socket", socket(), "--state-dir", state_dir().string(), "--max-workers", "4"};
     args.insert(args.end(), options_.begin(), options_.end());
     Process::start(args, dir_ / "daemon.log");
-    wait_for_socket(socket(), 20);
+    wait_for_answer(socket(), 20);
   }
   std::string socket() const { return (dir_ / "sock").string(); }
   std::filesystem::path state_dir() const { return dir_ / "state"; }
@@ -56,7 +56,7 @@ class Soiamd : public Process {
     std::vector<std::string> args = {kSoiamd, "--socket", socket(), "--memory", memory().string(), "--save-every", "0"};
     args.insert(args.end(), options_.begin(), options_.end());
     Process::start(args, dir_ / "soiamd.log");
-    wait_for_socket(socket(), 10);
+    wait_for_answer(socket(), 10);
   }
   std::string socket() const { return (dir_ / "sock").string(); }
   std::filesystem::path memory() const { return memory_; }
@@ -83,8 +83,8 @@ inline nlohmann::json cartpole_job(const std::string& mode, std::int64_t max_ste
 
 inline std::string submit(Connection& c, const nlohmann::json& spec) {
   const nlohmann::json r = c.request({{"cmd", "submit"}, {"spec", spec}});
-  EXPECT_TRUE(r.value("ok", false)) << r.dump();
-  return r.value("job", "");
+  EXPECT_TRUE(r.is_object() && r.value("ok", false)) << r.dump();
+  return r.is_object() ? r.value("job", "") : "";
 }
 
 inline nlohmann::json job_status(const std::string& socket, const std::string& job) {
@@ -109,6 +109,9 @@ inline testing::AssertionResult wait_for_updates(const std::string& socket, cons
   }
   return testing::AssertionSuccess();
 }
+
+// The state an event or record names; "(no reply)" for a daemon that went away.
+inline std::string state_of(const nlohmann::json& event) { return event.is_object() ? event.value("state", "") : "(no reply)"; }
 
 // Watches `job` to its end event; returns it (null if the daemon went away first).
 inline nlohmann::json watch_to_end(const std::string& socket, const std::string& job) {

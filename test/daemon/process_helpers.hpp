@@ -178,6 +178,18 @@ inline bool wait_for_socket(const std::string& socket, double seconds) {
   return true;
 }
 
+// Waits until a daemon answers on `socket` (any reply line: a stale socket file or one a
+// dying process still holds may accept a connection that no one answers); false after `seconds`.
+inline bool wait_for_answer(const std::string& socket, double seconds) {
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
+  while (std::chrono::steady_clock::now() < deadline) {
+    Connection c(socket);
+    if (c.connected() && c.send_raw("{}\n") && !c.reply(1).is_null()) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  return false;
+}
+
 // The paths under `root` (itself included) that other users may read, write or enter.
 inline std::vector<std::string> open_to_others(const std::filesystem::path& root) {
   std::vector<std::string> open;
