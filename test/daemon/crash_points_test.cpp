@@ -115,11 +115,11 @@ void job_table_survives(const CrashPointName& point) {
     daemon.start();
     daemons.push_back(daemon.pid());
     expect_table_agrees_with_folders(daemon.state_dir());
-    Connection c(daemon.socket());
     for (const json& record : list_jobs(daemon.socket())) {
       EXPECT_EQ(state_of(watch_to_end(daemon.socket(), record["job"])), "done") << daemon.log();
       expect_complete_checkpoint(daemon, record["job"], kBudget);
     }
+    Connection c(daemon.socket());  // now: a connection silent for --line-deadline is closed
     const std::string next = submit(c, cartpole_job("async", 4'000));
     EXPECT_EQ(state_of(watch_to_end(daemon.socket(), next)), "done") << daemon.log();
     expect_table_agrees_with_folders(daemon.state_dir());
