@@ -1,27 +1,12 @@
 #include "workers/checkpointer.hpp"
 
-#include <string>
-#include <system_error>
+#include "policy/io/atomic_file.hpp"
 
 namespace quadcrl::workers {
 
-namespace {
-
-// The temporary files of checkpoint writes killed half-way (policy::temporary_sibling names
-// them after the writing process, so no later write replaces them). Only the job's own
-// process writes its folder's checkpoint, and it has not started writing yet.
-void remove_killed_writes(const std::filesystem::path& path) {
-  const std::string prefix = path.filename().string() + ".tmp.";
-  std::error_code ignored;
-  for (const auto& entry : std::filesystem::directory_iterator(path.parent_path(), ignored))
-    if (entry.path().filename().string().starts_with(prefix)) std::filesystem::remove(entry.path(), ignored);
-}
-
-}  // namespace
-
 Checkpointer::Checkpointer(std::filesystem::path path, int every, int keep, std::int64_t updates)
     : path_(std::move(path)), keep_(keep), schedule_(every, updates) {
-  remove_killed_writes(path_);
+  policy::remove_abandoned_temporaries(path_);  // of checkpoint writes killed half-way
 }
 
 void Checkpointer::save_if_due(std::int64_t updates, bool asked,

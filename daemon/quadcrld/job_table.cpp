@@ -42,13 +42,6 @@ JobRecord record_from_json(const nlohmann::json& j) {
   return r;
 }
 
-// jobs.json.tmp.<pid>: what policy::write_file_atomically leaves when its writer dies mid-save.
-void remove_torn_saves(const std::filesystem::path& table) {
-  const std::string prefix = table.filename().string() + ".tmp.";
-  std::error_code error;
-  for (const auto& entry : std::filesystem::directory_iterator(table.parent_path(), error))
-    if (entry.path().filename().string().starts_with(prefix)) std::filesystem::remove(entry.path(), error);
-}
 
 }  // namespace
 
@@ -76,7 +69,7 @@ nlohmann::json to_json(const JobRecord& r) {
 }
 
 JobTable::JobTable(std::filesystem::path path) : path_(std::move(path)) {
-  remove_torn_saves(path_);
+  policy::remove_abandoned_temporaries(path_);  // jobs.json.tmp.<pid> of a writer that died mid-save
   std::ifstream in(path_);
   if (!in) return;  // a first start
   try {

@@ -17,6 +17,7 @@
 #include "daemon/common/credentials.hpp"
 #include "daemon/common/daemon_runtime.hpp"
 #include "policy/io/binary_io.hpp"
+#include "policy/io/atomic_file.hpp"
 #include "policy/soiam/memory_file.hpp"
 
 namespace quadcrl::daemon {
@@ -100,6 +101,8 @@ SoiamServer::SoiamServer(const SoiamConfig& config, Log& log, int listen_fd)
     : config_((config.validate(), config)), log_(log), mode_(parse_soiam_mode(config.mode)) {
   pool_config_.soinn = config_.soinn;
   pool_config_.neighbours = config_.neighbours;
+  if (const int torn = policy::remove_abandoned_temporaries(config_.memory_path))
+    log_.warning("removed " + std::to_string(torn) + " temporary file(s) beside " + config_.memory_path + ": saves killed half-way");
   const bool exists = std::filesystem::exists(config_.memory_path);
   pool_ = exists ? load_pool(pool_config_, config_.memory_path) : std::make_unique<DataPool>(pool_config_);
   admin_gid_ = admin_group_id(config_.admin_group);

@@ -1,6 +1,7 @@
 #include "policy/io/atomic_file.hpp"
 
 #include <fcntl.h>
+#include <signal.h>
 #include <unistd.h>
 
 #include <cerrno>
@@ -41,6 +42,23 @@ std::filesystem::path temporary_sibling(const std::filesystem::path& path) {
   std::filesystem::path tmp = path;
   tmp += ".tmp." + std::to_string(::getpid());
   return tmp;
+}
+
+int remove_abandoned_temporaries(const std::filesystem::path& path) {
+  const std::string prefix = temporary_sibling(path).filename().string();
+  const std::string stem = prefix.substr(0, prefix.rfind('.') + 1);  // "<name>.tmp."
+  const std::filesystem::path dir = path.has_parent_path() ? path.parent_path() : ".";
+  int removed = 0;
+  std::error_code error;
+  for (const auto& entry : std::filesystem::directory_iterator(dir, error)) {
+    const std::string name = entry.path().filename();
+    if (!name.starts_with(stem)) continue;
+    const std::string pid = name.substr(stem.size());
+    const bool writer_alive = !pid.empty() && pid.find_first_not_of("0123456789") == std::string::npos &&
+                              (::kill(std::stoi(pid), 0) == 0 || errno == EPERM);
+    if (!writer_alive && std::filesystem::remove(entry.path(), error)) ++removed;
+  }
+  return removed;
 }
 
 void commit_file(const std::filesystem::path& from, const std::filesystem::path& to) {

@@ -21,6 +21,11 @@ void write_file_atomically(const std::filesystem::path& path, std::string_view c
 // to write the file themselves before it is renamed into place.
 std::filesystem::path temporary_sibling(const std::filesystem::path& path);
 
+// Removes the temporary files that writers of `path` killed mid-write left beside it
+// (temporary_sibling names them after their process, so no later write replaces them); a
+// live writer's stays. Returns how many it removed.
+int remove_abandoned_temporaries(const std::filesystem::path& path);
+
 // Renames `from` over `to` and fsyncs the directory; throws std::system_error.
 void commit_file(const std::filesystem::path& from, const std::filesystem::path& to);
 

@@ -261,6 +261,8 @@ TEST(Soiamd, KeepsThePreviousSaveThroughACrashMidSave) {
   EXPECT_NO_THROW(soiam::load_memory_file(d->memory()));
   d->start();
   EXPECT_EQ(networks(d->socket()), before) << d->log();
+  for (const auto& entry : fs::directory_iterator(dir))
+    EXPECT_EQ(entry.path().filename().string().find("memory.soim.tmp."), std::string::npos) << "the torn save stayed: " << entry.path();
   EXPECT_EQ(d->stop(), 0);
   fs::remove_all(dir);
 }

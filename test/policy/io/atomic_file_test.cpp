@@ -4,6 +4,7 @@
 
 #include <signal.h>
 #include <sys/resource.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <cerrno>
@@ -82,6 +83,29 @@ TEST(AtomicFile, AMissingFolderIsNamed) {
     EXPECT_EQ(e.code().value(), ENOENT);
     EXPECT_NE(std::string(e.what()).find((dir / "missing").string()), std::string::npos) << e.what();
   }
+  std::filesystem::remove_all(dir);
+}
+
+// The pid of a process that has exited (and been reaped).
+pid_t dead_pid() {
+  const pid_t pid = ::fork();
+  if (pid == 0) ::_exit(0);
+  ::waitpid(pid, nullptr, 0);
+  return pid;
+}
+
+TEST(AtomicFile, OnlyTheTemporariesOfDeadWritersAreRemoved) {
+  const auto dir = fresh_dir();
+  const auto target = dir / "memory.soim";
+  const auto dead = dir / ("memory.soim.tmp." + std::to_string(dead_pid()));
+  const auto live = temporary_sibling(target);  // this process's: a write in progress
+  const auto other = dir / ("checkpoint.qcrl.tmp." + std::to_string(dead_pid()));  // another file's
+  for (const auto& p : {target, dead, live, other}) std::ofstream(p) << "x";
+  EXPECT_EQ(remove_abandoned_temporaries(target), 1);
+  EXPECT_FALSE(std::filesystem::exists(dead));
+  EXPECT_TRUE(std::filesystem::exists(live));
+  EXPECT_TRUE(std::filesystem::exists(other));
+  EXPECT_TRUE(std::filesystem::exists(target));
   std::filesystem::remove_all(dir);
 }
 
