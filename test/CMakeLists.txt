@@ -12,7 +12,8 @@ function(quadcrl_test name)
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR})
   target_compile_definitions(${name} PRIVATE QUADCRL_BINARY_DIR="${PROJECT_BINARY_DIR}" QUADCRL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   target_compile_options(${name} PRIVATE ${QUADCRL_EIGEN_WARNING_FLAGS})
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 TEST_FILTER "-*Learning.*" PROPERTIES LABELS ${QUADCRL_TEST_LABEL})
+  # Suites ending in "InAChild" are the child's side of a test that re-runs its program: not tests of their own.
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 TEST_FILTER "-*Learning.*:*InAChild.*" PROPERTIES LABELS ${QUADCRL_TEST_LABEL})
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 TEST_FILTER "*Learning.*" PROPERTIES LABELS learning)
 endfunction()
 

@@ -72,8 +72,7 @@ class Soak {
       const json end = watch_to_end(daemon_->socket(), id);
       ++jobs_[end.value("state", "lost")];
       if (end.value("state", "") != "done") problems_.push_back("job " + id + " ended " + end.dump());
-      std::int64_t updates = 0;
-      add(checkpoint_problems(daemon_->job_dir(id), seen_updates_[id], &updates));
+      add(checkpoint_problems(daemon_->job_dir(id), seen_updates_[id]));
       const json status = job_status(daemon_->socket(), id);
       starts_ += status.value("starts", 0);
       if (status.value("env_steps", 0) < kJobBudget) problems_.push_back("job " + id + " stopped short of its budget: " + status.dump());
