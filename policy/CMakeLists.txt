@@ -17,8 +17,10 @@ target_link_libraries(quadcrl_soiam PUBLIC quadcrl_io)
 add_library(quadcrl_policy
   checkpoint.cpp
   networks/gaussian_policy.cpp
+  networks/narrow_product.cpp
   networks/network.cpp
   networks/observation_normalizer.cpp
+  networks/sequence_windows.cpp
   networks/value_function.cpp
   trpo/gae.cpp
   trpo/reducer.cpp

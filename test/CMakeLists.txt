@@ -71,6 +71,7 @@ quadcrl_test(policy_test
   policy/io/atomic_file_test.cpp
   policy/networks/gaussian_policy_test.cpp
   policy/networks/network_test.cpp
+  policy/networks/sequence_windows_test.cpp
   policy/networks/observation_normalizer_test.cpp
   policy/networks/value_function_test.cpp
   policy/soiam/associative_memory_test.cpp

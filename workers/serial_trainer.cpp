@@ -81,8 +81,19 @@ UpdateReport SerialTrainer::iterate() {
 
   // 3. Policy step, 4. value fit.
   report.trpo = policy::trpo_update(policy_, theta_, batch, config_.trpo, reducer_, trpo_workspace_);
-  const policy::ValueBatch value_batch{batch.observations, batch.steps, batch.batch, batch.continues, batch.weights, targets};
-  report.value_loss = value_.fit(phi_, value_batch, config_.value_fit, reducer_).loss_after;
+  value_full_.observations = batch.observations;
+  value_full_.steps = batch.steps;
+  value_full_.batch = batch.batch;
+  value_full_.continues = batch.continues;
+  value_full_.weights = batch.weights;
+  value_full_.targets = targets;
+  const Clock::time_point value_start = Clock::now();
+  const int offset = static_cast<int>(counters_.updates % config_.value_fit.subsample);  // every window in turn
+  policy::fit_batch(value_full_, value_pass_, config_.value_fit, offset, value_fit_batch_);
+  const policy::ValueFitStats fit = value_.fit(phi_, value_fit_batch_, config_.value_fit, reducer_);
+  report.value_fit_s = seconds_since(value_start);
+  report.value_loss = fit.loss_after;
+  report.value_evaluations = fit.evaluations;
   normalizer_.update(rollout.raw_observations, reducer_);
   report.update_s = seconds_since(update_start);
 
@@ -115,7 +126,7 @@ std::vector<float> SerialTrainer::estimate_advantages(const Rollout& rollout, st
   const std::size_t n = b.weights.size();
   batch_advantages.assign(n, 0.0f);
   std::vector<float> values(n);
-  value_.predict(phi_.data(), b.observations, b.steps, b.batch, b.continues, values);
+  value_.predict(phi_.data(), b.observations, b.steps, b.batch, b.continues, values, value_pass_);
   std::vector<float> targets(n, 0.0f);
   std::vector<double> rewards, v, bootstrap, advantages, returns;
   std::vector<policy::StepEnd> ends;

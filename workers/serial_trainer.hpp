@@ -42,7 +42,8 @@ struct UpdateReport {
   double mean_episode_s = 0.0;
   std::int64_t batch_steps = 0;
   double value_loss = 0.0;
-  double rollout_s = 0.0, update_s = 0.0;
+  int value_evaluations = 0;  // L-BFGS evaluations of the value fit
+  double rollout_s = 0.0, update_s = 0.0, value_fit_s = 0.0;
   double steps_per_s = 0.0;  // env steps of this batch over its wall time
   policy::TrpoStats trpo;
 };
@@ -88,6 +89,8 @@ class SerialTrainer {
   policy::GaussianPolicy<float> policy_;
   policy::ValueFunction value_;
   policy::TrpoWorkspace trpo_workspace_;
+  policy::NetworkCache<float> value_pass_;  // V over the batch at φ before the fit
+  policy::ValueBatch value_full_, value_fit_batch_;
   std::vector<float> theta_, phi_;
   policy::ObservationNormalizer normalizer_;
   policy::TrainingCounters counters_;

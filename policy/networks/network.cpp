@@ -4,6 +4,8 @@
 #include <random>
 #include <stdexcept>
 
+#include "policy/networks/narrow_product.hpp"
+
 namespace quadcrl::policy {
 
 namespace {
@@ -46,6 +48,17 @@ void affine_backward(const DenseView<S>& layer, DenseGrad<S> grad, const Matrix<
   if (dx) dx->noalias() = layer.w.transpose() * dz;
 }
 
+// y += W x for one time step's columns (blocks of whole columns: contiguous), W rows × depth
+// at `w`: narrow ones by add_narrow_product, which reads W in place; one column (Eigen's
+// GEMV) and wide ones by Eigen.
+template <class S, class X, class Y>
+void add_step_product(const S* w, int rows, int depth, const X& x, Y&& y) {
+  if (x.cols() > 1 && x.cols() <= kNarrowColumns)
+    add_narrow_product(w, rows, depth, x.data(), static_cast<int>(x.cols()), y.data());
+  else
+    y.noalias() += ConstMap<S>(w, rows, depth) * x;
+}
+
 // dL/dz from dL/dy for y = tanh(z), in place.
 template <class S>
 void tanh_backward(const Matrix<S>& y, Matrix<S>& d) {
@@ -53,15 +66,15 @@ void tanh_backward(const Matrix<S>& y, Matrix<S>& d) {
 }
 
 // The recurrent state step t starts from, reset to zero where an episode starts: the initial
-// state at t = 0, else step t − 1 of `sequence`. Into `out` (sized once, then reused; a
-// conditional expression of the two would build a temporary matrix every step).
+// state at t = 0, else step t − 1 of `sequence`; into its columns of `out`.
 template <class S, class Continues>
 void masked_previous(const Matrix<S>& initial, const Matrix<S>& sequence, int t, int batch, const Continues& continues_t,
                      Matrix<S>& out) {
+  auto column = out.middleCols(static_cast<Eigen::Index>(t) * batch, batch);
   if (t == 0)
-    out = initial.array().rowwise() * continues_t;
+    column = initial.array().rowwise() * continues_t;
   else
-    out = sequence.middleCols((t - 1) * batch, batch).array().rowwise() * continues_t;
+    column = sequence.middleCols(static_cast<Eigen::Index>(t - 1) * batch, batch).array().rowwise() * continues_t;
 }
 
 }  // namespace
@@ -152,6 +165,8 @@ void Network<S>::forward(const S* params, const Matrix<S>& input, int steps, int
     c.cell.resize(h, n);
     c.cell_tanh.resize(h, n);
     c.trunk_out.resize(h, n);
+    c.previous_h.resize(h, n);
+    c.previous_c.resize(h, n);
     if (initial) {
       c.initial = *initial;
     } else {
@@ -163,12 +178,13 @@ void Network<S>::forward(const S* params, const Matrix<S>& input, int steps, int
       masked_previous(c.initial.h, c.trunk_out, t, batch, continues_t, c.previous_h);
       masked_previous(c.initial.c, c.cell, t, batch, continues_t, c.previous_c);
       auto g = c.gates.middleCols(t * batch, batch);
-      g.noalias() += wh * c.previous_h;
+      add_step_product(wh.data(), 4 * h, h, c.previous_h.middleCols(t * batch, batch), g);
       g.topRows(2 * h) = g.topRows(2 * h).array().logistic();
       g.middleRows(2 * h, h) = g.middleRows(2 * h, h).array().tanh();
       g.bottomRows(h) = g.bottomRows(h).array().logistic();
       auto cell = c.cell.middleCols(t * batch, batch);
-      cell = g.middleRows(h, h).cwiseProduct(c.previous_c) + g.topRows(h).cwiseProduct(g.middleRows(2 * h, h));
+      cell = g.middleRows(h, h).cwiseProduct(c.previous_c.middleCols(t * batch, batch)) +
+             g.topRows(h).cwiseProduct(g.middleRows(2 * h, h));
       c.cell_tanh.middleCols(t * batch, batch) = cell.array().tanh();
       c.trunk_out.middleCols(t * batch, batch) = g.bottomRows(h).cwiseProduct(c.cell_tanh.middleCols(t * batch, batch));
     }
@@ -198,10 +214,9 @@ void Network<S>::backward(const S* params, NetworkCache<S>& c, const Matrix<S>& 
     c.d_gates.resize(4 * h, c.trunk_out.cols());
     c.d_step_h.setZero(h, batch);
     c.d_step_c.setZero(h, batch);
+    c.recurrent_transposed = wh.transpose();  // the step product runs on Whᵀ in place
     for (int t = c.steps - 1; t >= 0; --t) {
       const auto continues_t = c.continues.segment(static_cast<std::int64_t>(t) * batch, batch);
-      masked_previous(c.initial.h, c.trunk_out, t, batch, continues_t, c.previous_h);
-      masked_previous(c.initial.c, c.cell, t, batch, continues_t, c.previous_c);
       const auto g = c.gates.middleCols(t * batch, batch).array();
       const auto i = g.topRows(h), f = g.middleRows(h, h), gg = g.middleRows(2 * h, h), o = g.bottomRows(h);
       const auto ct = c.cell_tanh.middleCols(t * batch, batch).array();
@@ -210,22 +225,23 @@ void Network<S>::backward(const S* params, NetworkCache<S>& c, const Matrix<S>& 
       const auto dc = c.d_step_c.array();
       auto dg = c.d_gates.middleCols(t * batch, batch).array();
       dg.topRows(h) = dc * gg * i * (S(1) - i);
-      dg.middleRows(h, h) = dc * c.previous_c.array() * f * (S(1) - f);
+      dg.middleRows(h, h) = dc * c.previous_c.middleCols(t * batch, batch).array() * f * (S(1) - f);
       dg.middleRows(2 * h, h) = dc * i * (S(1) - gg.square());
       dg.bottomRows(h) = dh * ct * o * (S(1) - o);
       const auto d_gates_t = c.d_gates.middleCols(t * batch, batch);
-      gwh.noalias() += d_gates_t * c.previous_h.transpose();
       const bool cut = truncation_steps > 0 && t % truncation_steps == 0;
       if (t > 0 && !cut) {
         // Through the masked previous state: the reset at an episode start blocks the gradient.
         c.d_step_c = (c.d_step_c.array() * f).rowwise() * continues_t;
-        c.d_step_h.noalias() = wh.transpose() * d_gates_t;
+        c.d_step_h.setZero();
+        add_step_product(c.recurrent_transposed.data(), h, 4 * h, d_gates_t, c.d_step_h);
         c.d_step_h.array().rowwise() *= continues_t;
       } else {
         c.d_step_h.setZero();
         c.d_step_c.setZero();
       }
     }
+    gwh.noalias() += c.d_gates * c.previous_h.transpose();
     gwx.noalias() += c.d_gates * c.hidden.transpose();
     gb += c.d_gates.rowwise().sum();
     c.d_hidden.noalias() = wx.transpose() * c.d_gates;
@@ -256,26 +272,25 @@ void Network<S>::jvp(const S* params, NetworkCache<S>& c, const S* tangent, Matr
     const Eigen::Map<const Vector<S>> tb(tp + 4 * h * (spec_.hidden_size + h), 4 * h);
     c.d_gates.noalias() = twx * c.hidden;
     c.d_gates.noalias() += wx * c.d_hidden;
+    c.d_gates.noalias() += twh * c.previous_h;
     c.d_gates.colwise() += tb;
     c.d_trunk.resize(h, c.trunk_out.cols());
     c.d_step_h.setZero(h, batch);  // tangent of the previous h, c (the initial state is constant)
     c.d_step_c.setZero(h, batch);
     for (int t = 0; t < c.steps; ++t) {
       const auto continues_t = c.continues.segment(static_cast<std::int64_t>(t) * batch, batch);
-      masked_previous(c.initial.h, c.trunk_out, t, batch, continues_t, c.previous_h);
-      masked_previous(c.initial.c, c.cell, t, batch, continues_t, c.previous_c);
       c.d_step_h.array().rowwise() *= continues_t;
       c.d_step_c.array().rowwise() *= continues_t;
       auto dz = c.d_gates.middleCols(t * batch, batch);
-      dz.noalias() += twh * c.previous_h;
-      dz.noalias() += wh * c.d_step_h;
+      add_step_product(wh.data(), 4 * h, h, c.d_step_h, dz);
       const auto g = c.gates.middleCols(t * batch, batch).array();
       const auto i = g.topRows(h), f = g.middleRows(h, h), gg = g.middleRows(2 * h, h), o = g.bottomRows(h);
       const auto di = dz.topRows(h).array() * i * (S(1) - i);
       const auto df = dz.middleRows(h, h).array() * f * (S(1) - f);
       const auto dgg = dz.middleRows(2 * h, h).array() * (S(1) - gg.square());
       const auto d_o = dz.bottomRows(h).array() * o * (S(1) - o);
-      c.d_step_c = (df * c.previous_c.array() + f * c.d_step_c.array() + di * gg + i * dgg).matrix();
+      c.d_step_c =
+          (df * c.previous_c.middleCols(t * batch, batch).array() + f * c.d_step_c.array() + di * gg + i * dgg).matrix();
       const auto ct = c.cell_tanh.middleCols(t * batch, batch).array();
       c.d_step_h = (d_o * ct + o * (S(1) - ct.square()) * c.d_step_c.array()).matrix();
       c.d_trunk.middleCols(t * batch, batch) = c.d_step_h;

@@ -64,10 +64,15 @@ struct NetworkCache {
   Matrix<S> gates;                  // LSTM i, f, g, o after their nonlinearities, 4H × N
   Matrix<S> cell, cell_tanh;        // LSTM, H × N
   Matrix<S> trunk_out;              // H × N (LSTM h or second dense output)
+  // The LSTM state each step starts from (the previous step's, or the initial state, zeroed
+  // where an episode starts), H × N: kept so that the products with it run as one wide GEMM
+  // after (backward) or before (jvp) the time loop instead of one narrow GEMM per step.
+  Matrix<S> previous_h, previous_c;
   RecurrentState<S> initial;        // H × B
   Matrix<S> output;                 // output_size × N
   // Scratch reused by backward() and jvp().
-  Matrix<S> d_trunk, d_hidden, d_gates, d_step_h, d_step_c, previous_h, previous_c;
+  Matrix<S> d_trunk, d_hidden, d_gates, d_step_h, d_step_c;
+  Matrix<S> recurrent_transposed;  // the LSTM's Whᵀ, for backward()'s step products
   Matrix<S> d_output;  // scratch of a caller's loss: its ∂L/∂output (the value loss)
 };
 

@@ -3,6 +3,8 @@
 #include <limits>
 #include <stdexcept>
 
+#include "policy/networks/sequence_windows.hpp"
+
 #include <LBFGS.h>
 
 namespace quadcrl::policy {
@@ -11,6 +13,9 @@ void ValueFitConfig::validate() const {
   if (max_iterations < 1 || max_iterations > 10000) throw std::invalid_argument("value fit: max_iterations must be in [1, 10000]");
   if (!(l2 >= 0 && std::isfinite(l2))) throw std::invalid_argument("value fit: l2 must be >= 0");
   if (bptt_truncation < 0) throw std::invalid_argument("value fit: bptt_truncation must be >= 0");
+  if (!(relative_decrease >= 0 && relative_decrease < 1)) throw std::invalid_argument("value fit: relative_decrease must be in [0, 1)");
+  if (window < 0) throw std::invalid_argument("value fit: window must be >= 0");
+  if (subsample < 1) throw std::invalid_argument("value fit: subsample must be >= 1");
 }
 
 ValueFunction::ValueFunction(const NetworkSpec& spec) : net_(spec) {
@@ -20,15 +25,33 @@ ValueFunction::ValueFunction(const NetworkSpec& spec) : net_(spec) {
 void ValueFunction::initialize(std::span<float> phi, std::uint64_t seed) const { net_.initialize(phi, seed, 1.0f); }
 
 void ValueFunction::predict(const float* phi, const Matrix<float>& observations, int steps, int batch,
-                            std::span<const float> continues, std::span<float> values) const {
-  NetworkCache<float> cache;
+                            std::span<const float> continues, std::span<float> values, NetworkCache<float>& cache) const {
   net_.forward(phi, observations, steps, batch, continues, nullptr, cache);
   Eigen::Map<Matrix<float>>(values.data(), 1, cache.output.cols()) = cache.output;
 }
 
+void ValueFunction::predict(const float* phi, const Matrix<float>& observations, int steps, int batch,
+                            std::span<const float> continues, std::span<float> values) const {
+  NetworkCache<float> cache;
+  predict(phi, observations, steps, batch, continues, values, cache);
+}
+
+void fit_batch(const ValueBatch& full, const NetworkCache<float>& pass_at_phi, const ValueFitConfig& config, int offset,
+               ValueBatch& out) {
+  const SequenceWindows windows(full.steps, full.batch, config.window > 0 ? config.window : full.steps, config.subsample,
+                                offset);
+  out.steps = windows.steps();
+  out.batch = windows.batch();
+  windows.gather(full.observations, out.observations);
+  windows.gather<float>(full.continues, out.continues, 0.0f);
+  windows.gather<float>(full.weights, out.weights, 0.0f);
+  windows.gather<float>(full.targets, out.targets, 0.0f);
+  windows.initial_states(pass_at_phi, out.initial);
+}
+
 double ValueFunction::loss_gradient(const float* phi, const ValueBatch& b, NetworkCache<float>& cache, float* gradient,
                                     int truncation_steps) const {
-  net_.forward(phi, b.observations, b.steps, b.batch, b.continues, nullptr, cache);
+  net_.forward(phi, b.observations, b.steps, b.batch, b.continues, b.initial.h.size() > 0 ? &b.initial : nullptr, cache);
   const Eigen::Index n = cache.output.cols();
   const Eigen::Map<const Eigen::RowVectorXf> w(b.weights.data(), n), target(b.targets.data(), n);
   const double total = w.sum();
@@ -87,6 +110,10 @@ ValueFitStats ValueFunction::fit(std::span<float> phi, const ValueBatch& batch, 
   param.max_iterations = config.max_iterations;
   param.epsilon = 1e-8;
   param.max_linesearch = 20;
+  if (config.relative_decrease > 0) {
+    param.past = 1;
+    param.delta = config.relative_decrease;
+  }
   LBFGSpp::LBFGSSolver<double> solver(param);
   Eigen::VectorXd x = Eigen::Map<const Vector<float>>(phi.data(), n).cast<double>();
   double fx = 0;

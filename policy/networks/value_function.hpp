@@ -15,12 +15,20 @@ struct ValueBatch {
   Matrix<float> observations;
   int steps = 0, batch = 0;
   std::vector<float> continues, weights, targets;
+  RecurrentState<float> initial;  // each sequence's initial state; empty: zero
 };
 
 struct ValueFitConfig {
   int max_iterations = 20;
   double l2 = 0.0;  // weight decay on φ
   int bptt_truncation = 0;  // truncated backpropagation through time (0: whole episodes)
+  // Stop once an L-BFGS iteration lowers the loss by less than this fraction of it (0: run
+  // all max_iterations).
+  double relative_decrease = 0.0;
+  // Fit on windows of this many steps (0: whole sequences) that start from the states of a
+  // pass at the φ being fitted (sequence_windows.hpp), and on every subsample-th of them only.
+  int window = 0;
+  int subsample = 1;
   void validate() const;
 };
 
@@ -37,7 +45,10 @@ class ValueFunction {
   std::int64_t parameter_count() const { return net_.parameter_count(); }
   void initialize(std::span<float> phi, std::uint64_t seed) const;
 
-  // V for every sample of the batch, into `values` (steps·batch values).
+  // V for every sample of the batch, into `values` (steps·batch values). The pass stays in
+  // `cache` (fit_batch() takes its states).
+  void predict(const float* phi, const Matrix<float>& observations, int steps, int batch, std::span<const float> continues,
+               std::span<float> values, NetworkCache<float>& cache) const;
   void predict(const float* phi, const Matrix<float>& observations, int steps, int batch, std::span<const float> continues,
                std::span<float> values) const;
 
@@ -54,6 +65,13 @@ class ValueFunction {
  private:
   Network<float> net_;
 };
+
+// The batch a fit runs on: `full` (whole sequences) cut into config.window-step windows that
+// start from the states of `pass_at_phi` (predict()'s pass over `full` at the φ to be fitted),
+// every config.subsample-th window from `offset` on (0 ≤ offset < subsample; a caller varies
+// it between updates so every sample is fitted in turn). Into `out` (buffers reused).
+void fit_batch(const ValueBatch& full, const NetworkCache<float>& pass_at_phi, const ValueFitConfig& config, int offset,
+               ValueBatch& out);
 
 // What fit() hands L-BFGS: the loss at x (φ in double) and its gradient, reduced over the
 // workers, plus the L2 term; it keeps the best point it evaluated. Its buffers are sized at

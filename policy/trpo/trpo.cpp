@@ -1,8 +1,11 @@
 #include "policy/trpo/trpo.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <stdexcept>
+
+#include "policy/networks/sequence_windows.hpp"
 
 namespace quadcrl::policy {
 
@@ -37,6 +40,15 @@ SurrogateAndKl evaluate_step(const GaussianPolicy<float>& policy, const float* t
   return {means[0], means[1]};
 }
 
+double mean_advantage(const PolicyBatch& b) {
+  double sum = 0, w = 0;
+  for (std::size_t k = 0; k < b.weights.size(); ++k) {
+    sum += b.weights[k] * b.advantages[k];
+    w += b.weights[k];
+  }
+  return sum / w;
+}
+
 double total_weight(std::span<const float> weights) {
   double w = 0;
   for (float x : weights) w += x;
@@ -56,28 +68,14 @@ void TrpoConfig::validate() const {
 }
 
 void every_kth_sequence(const PolicyBatch& b, int k, PolicyBatch& out) {
-  if (k <= 1) {
-    out = b;
-    return;
-  }
+  const SequenceWindows windows(b.steps, b.batch, b.steps, std::max(k, 1));
   out.steps = b.steps;
-  out.batch = (b.batch + k - 1) / k;  // sequences 0, k, 2k, …
-  const Eigen::Index n = static_cast<Eigen::Index>(out.steps) * out.batch;
-  out.observations.resize(b.observations.rows(), n);
-  out.actions.resize(b.actions.rows(), n);
-  out.continues.resize(n);
-  out.weights.resize(n);
-  out.advantages.resize(n);
-  for (int t = 0; t < b.steps; ++t)
-    for (int j = 0; j < out.batch; ++j) {
-      const Eigen::Index from = static_cast<Eigen::Index>(t) * b.batch + static_cast<Eigen::Index>(j) * k;
-      const Eigen::Index to = static_cast<Eigen::Index>(t) * out.batch + j;
-      out.observations.col(to) = b.observations.col(from);
-      out.actions.col(to) = b.actions.col(from);
-      out.continues[to] = b.continues[from];
-      out.weights[to] = b.weights[from];
-      out.advantages[to] = b.advantages[from];
-    }
+  out.batch = windows.batch();
+  windows.gather(b.observations, out.observations);
+  windows.gather(b.actions, out.actions);
+  windows.gather<float>(b.continues, out.continues, 0.0f);
+  windows.gather<float>(b.weights, out.weights, 0.0f);
+  windows.gather<float>(b.advantages, out.advantages, 0.0f);
 }
 
 PolicyBatch every_kth_sequence(const PolicyBatch& b, int k) {
@@ -135,16 +133,17 @@ TrpoStats trpo_update(const GaussianPolicy<float>& policy, std::span<float> thet
   conjugate_gradient(damped_fisher, gradient, config.cg_iterations, ws.cg);
   const Eigen::VectorXd& x = ws.cg.x;
   stats.cg_iterations = ws.cg.iterations;
-  ws.fx.resize(n_params);
-  damped_fisher(x, ws.fx);
   stats.fisher_s = seconds_since(start);
-  const double shs = 0.5 * x.dot(ws.fx);
+  // xᵀ(F + λI)x without another product: CG's residual is r = g − (F + λI)x.
+  const double shs = 0.5 * x.dot(gradient - ws.cg.r);
   if (!(shs > 0.0) || !std::isfinite(shs)) return stats;
   ws.full_step = x * std::sqrt(config.max_kl / shs);
 
   start = Clock::now();
   ws.theta_old = Eigen::Map<const Vector<float>>(theta.data(), n_params);
-  const double surrogate_old = evaluate_step(policy, ws.theta_old.data(), b, ws, reducer).surrogate;
+  // At θ_old every probability ratio is 1: the surrogate is the mean advantage.
+  double surrogate_old = mean_advantage(b);
+  weighted_mean(reducer, {&surrogate_old, 1}, weight);
   double fraction = 1.0;
   for (int k = 0; k < config.line_search_steps; ++k, fraction *= config.backtrack_ratio) {
     ws.candidate = ws.theta_old + (fraction * ws.full_step).cast<float>();

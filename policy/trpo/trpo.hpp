@@ -58,7 +58,7 @@ struct TrpoWorkspace {
   PolicyCache<float> old, fisher, trial;  // at θ_old, on the Fisher batch, at a line-search trial
   std::vector<float> old_log_prob, log_prob, kl;
   Vector<float> g, v32, fv32, theta_old, candidate;  // candidate: the line search's trial θ
-  Eigen::VectorXd gradient, fx, full_step;
+  Eigen::VectorXd gradient, full_step;
   CgResult cg;
   PolicyBatch subsample;  // the Fisher subsample
 };

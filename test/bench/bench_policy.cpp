@@ -6,10 +6,14 @@
 //   build/release/test/bench/bench_policy --benchmark_repetitions=3 --benchmark_report_aggregates_only=true
 #include <unistd.h>
 
+#include <map>
 #include <random>
+#include <string>
+#include <utility>
 
 #include <benchmark/benchmark.h>
 
+#include "policy/networks/narrow_product.hpp"
 #include "policy/trpo/trpo.hpp"
 #include "policy/networks/value_function.hpp"
 #include "sim/env_factory.hpp"
@@ -46,6 +50,24 @@ void BM_PolicyStep(benchmark::State& state) {
       benchmark::Counter(static_cast<double>(state.iterations()) * batch, benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
 }
 BENCHMARK(BM_PolicyStep)->Args({0, 1})->Args({0, 16})->Args({1, 1})->Args({1, 16})->Unit(benchmark::kMicrosecond);
+
+// One LSTM time step's recurrent product, W (512 × 128) · h (128 × B), at a rollout's and a
+// Fisher subsample's widths: Eigen's GEMM (arg 0) against add_narrow_product (arg 1).
+void BM_NarrowProduct(benchmark::State& state) {
+  const int columns = static_cast<int>(state.range(1));
+  const policy::Matrix<float> w = policy::Matrix<float>::Random(512, 128), x = policy::Matrix<float>::Random(128, columns);
+  policy::Matrix<float> y = policy::Matrix<float>::Zero(512, columns);
+  for (auto _ : state) {
+    if (state.range(0) == 0)
+      y.noalias() += w * x;
+    else
+      policy::add_narrow_product(w.data(), 512, 128, x.data(), columns, y.data());
+    benchmark::DoNotOptimize(y.data());
+  }
+  state.SetLabel(std::string(state.range(0) == 0 ? "Eigen GEMM" : "narrow product") + ", " + std::to_string(columns) +
+                 " columns");
+}
+BENCHMARK(BM_NarrowProduct)->ArgsProduct({{0, 1}, {1, 2, 8, 16}})->Unit(benchmark::kMicrosecond);
 
 // 5,000 samples as 8 sequences of 625 steps, one episode each.
 policy::PolicyBatch synthetic_batch() {
@@ -93,7 +115,7 @@ void BM_ValueFit(benchmark::State& state) {
   policy::ValueFunction value(workers::value_spec_for(spec));
   std::vector<float> phi(value.parameter_count());
   const policy::PolicyBatch b = synthetic_batch();
-  policy::ValueBatch vb{b.observations, b.steps, b.batch, b.continues, b.weights, b.advantages};
+  policy::ValueBatch vb{b.observations, b.steps, b.batch, b.continues, b.weights, b.advantages, {}};
   const policy::ValueFitConfig config{static_cast<int>(state.range(1)), 0.0};
   for (auto _ : state) {
     value.initialize(phi, 1);
@@ -116,6 +138,50 @@ void BM_HoverRollout(benchmark::State& state) {
   state.counters["env_steps_per_s"] = benchmark::Counter(static_cast<double>(steps), benchmark::Counter::kIsRate);
 }
 BENCHMARK(BM_HoverRollout)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+
+// The update a hover training run makes, on its real batch: 8 environments, 40-s episodes
+// (8 sequences of ≥ 800 steps, ≥ 6,400 samples), wind 0.4 N and gusts 0.1 N, real rewards and
+// GAE advantages. A small initial σ makes a fresh policy's episodes last as long as a learned
+// one's (the flight controller holds the hover; the policy only trims it), so each benchmark
+// iteration is one SerialTrainer::iterate() of a run at that stage. The counters split it as
+// UpdateReport and TrpoStats do: rollout, gradient, Fisher products, line search, value fit
+// (and its L-BFGS evaluations); update_s is everything but the rollout.
+void BM_HoverUpdate(benchmark::State& state) {
+  workers::TrainerConfig config;
+  config.task = "hover";
+  config.env.wind_force_n = {0.4, 0.0, 0.0};
+  config.env.gust_sigma_n = 0.1;
+  config.network = state.range(0) == 0 ? policy::Trunk::kLstm : policy::Trunk::kMlp;
+  config.batch_steps = 6400;
+  config.initial_sigma = 0.05;
+  config.value_fit.window = static_cast<int>(state.range(1));
+  config.value_fit.subsample = static_cast<int>(state.range(2));
+  config.value_fit.relative_decrease = static_cast<double>(state.range(3)) * 1e-4;
+  workers::SerialTrainer trainer(config);
+  trainer.iterate();  // sizes the buffers
+  std::map<std::string, double> sums;
+  for (auto _ : state) {
+    const workers::UpdateReport r = trainer.iterate();
+    for (const auto& [name, value] :
+         {std::pair<const char*, double>{"rollout_s", r.rollout_s}, {"update_s", r.update_s}, {"gradient_s", r.trpo.gradient_s},
+          {"fisher_s", r.trpo.fisher_s}, {"fisher_products", r.trpo.fisher_products}, {"line_search_s", r.trpo.line_search_s},
+          {"value_fit_s", r.value_fit_s}, {"value_evaluations", r.value_evaluations},
+          {"samples", static_cast<double>(r.batch_steps)}, {"episode_s", r.mean_episode_s}})
+      sums[name] += value;
+  }
+  for (const auto& [name, sum] : sums) state.counters[name] = benchmark::Counter(sum, benchmark::Counter::kAvgIterations);
+  state.SetLabel(policy::trunk_name(config.network) + " hover, 8 envs x 40-s episodes");
+}
+BENCHMARK(BM_HoverUpdate)
+    ->ArgNames({"mlp", "window", "every", "decrease_1e4"})
+    ->Args({0, 0, 1, 0})
+    ->Args({0, 50, 1, 0})
+    ->Args({0, 50, 4, 0})
+    ->Args({0, 50, 4, 10})
+    ->Args({1, 0, 1, 0})
+    ->Args({1, 0, 4, 10})
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(5);
 
 // Adding one Δθ of the thesis's LSTM policy into shared memory (HOGWILD relaxed stores),
 // the per-update cost an asynchronous worker pays to publish its step.

@@ -37,6 +37,9 @@ struct JobSpec {
   double max_kl = policy::TrpoConfig{}.max_kl;
   int fisher_subsample = policy::TrpoConfig{}.fisher_subsample;
   int value_iterations = policy::ValueFitConfig{}.max_iterations;
+  int value_window = policy::ValueFitConfig{}.window;
+  int value_subsample = policy::ValueFitConfig{}.subsample;
+  double value_relative_decrease = policy::ValueFitConfig{}.relative_decrease;
   int bptt_truncation = policy::TrpoConfig{}.bptt_truncation;
   std::string resume;  // warm start: θ, φ, normaliser and counters of this checkpoint
 };
@@ -65,6 +68,11 @@ void visit_job_fields(Spec& s, Visitor& v) {
   v.number("max_kl", s.max_kl, 1e-6, 0.5, "TRPO step size δ");
   v.integer("fisher_subsample", s.fisher_subsample, 1, 1000, "Fisher-vector products on every k-th sequence");
   v.integer("value_iterations", s.value_iterations, 1, 10000, "L-BFGS iterations per value fit");
+  v.integer("value_window", s.value_window, 0, 1'000'000,
+            "Fit the value network on windows of N steps starting from stored LSTM states (0: whole sequences)");
+  v.integer("value_subsample", s.value_subsample, 1, 1000, "Fit the value network on every k-th window (another one each update)");
+  v.number("value_relative_decrease", s.value_relative_decrease, 0.0, 0.999,
+           "End the value fit once an L-BFGS iteration lowers the loss by less than this fraction (0: never)");
   v.integer("bptt_truncation", s.bptt_truncation, 0, 1'000'000,
             "Truncate backpropagation through time every N steps (0: whole episodes)");
   v.path("resume", s.resume, "Continue from this checkpoint (an absolute path in a job spec)");

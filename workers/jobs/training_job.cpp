@@ -17,6 +17,9 @@ workers::TrainerConfig trainer_config(const JobSpec& s) {
   c.trpo.max_kl = s.max_kl;
   c.trpo.fisher_subsample = s.fisher_subsample;
   c.value_fit.max_iterations = s.value_iterations;
+  c.value_fit.window = s.value_window;
+  c.value_fit.subsample = s.value_subsample;
+  c.value_fit.relative_decrease = s.value_relative_decrease;
   c.trpo.bptt_truncation = c.value_fit.bptt_truncation = s.bptt_truncation;
   return c;
 }

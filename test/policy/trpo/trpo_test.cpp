@@ -111,7 +111,7 @@ TEST(Trpo, UpdateWithAWorkspaceAllocatesNothing) {
     EXPECT_EQ(quadcrl::testing::allocations_during([&] { stats = trpo_update(policy, theta, b, config, nullptr, workspace); }),
               0)
         << "Fisher subsample " << subsample;
-    EXPECT_EQ(stats.fisher_products, config.cg_iterations + 1);
+    EXPECT_EQ(stats.fisher_products, config.cg_iterations);
     EXPECT_TRUE(stats.accepted);
   }
 }
