@@ -4,6 +4,7 @@
 //     products and line search (counters), and the L-BFGS value fit on the same batch;
 //   - collecting 5,000 hover steps with the policy in the loop (the rollout share).
 //   build/release/test/bench/bench_policy --benchmark_repetitions=3 --benchmark_report_aggregates_only=true
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <map>
@@ -19,6 +20,7 @@
 #include "sim/env_factory.hpp"
 #include "workers/rollout.hpp"
 #include "shm/parameter_store.hpp"
+#include "shm/sync_group.hpp"
 #include "workers/serial_trainer.hpp"
 
 namespace {
@@ -195,6 +197,35 @@ void BM_PushDelta(benchmark::State& state) {
   state.SetLabel(std::to_string(p.parameter_count()) + " floats, " + (state.range(0) == 0 ? "HOGWILD" : "lossless CAS"));
 }
 BENCHMARK(BM_PushDelta)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
+
+// One allreduce of sync mode between two processes (this one and a forked partner looping on
+// the same group): the barrier's wake-up latency for a scalar, plus the copying for a vector
+// the size of the LSTM policy's θ. A sync update runs dozens (every Fisher product, every
+// L-BFGS evaluation).
+void BM_SyncAllreduce(benchmark::State& state) {
+  const auto values = static_cast<std::int64_t>(state.range(0));
+  const shm::StoreLayout layout{1, 1, 2, 16, 8, values + 8};
+  const std::string id = "bench-sync-" + std::to_string(::getpid());
+  shm::ParameterStore store = shm::ParameterStore::create(id, layout);
+  const std::int64_t rounds = 1 + static_cast<std::int64_t>(state.max_iterations);
+  const pid_t partner = ::fork();
+  if (partner == 0) {
+    shm::ParameterStore attached = shm::ParameterStore::attach(id, layout);
+    shm::SyncGroup group(attached, 1);
+    group.rejoin();
+    std::vector<double> mine(values, 1.0);
+    for (std::int64_t k = 0; k < rounds; ++k) group.sum(mine);
+    ::_exit(0);
+  }
+  shm::SyncGroup group(store, 0);
+  group.rejoin();
+  std::vector<double> mine(values, 1.0);
+  group.sum(mine);  // the partner is running
+  for (auto _ : state) group.sum(mine);
+  ::waitpid(partner, nullptr, 0);
+  state.SetLabel(std::to_string(values) + " doubles, 2 processes");
+}
+BENCHMARK(BM_SyncAllreduce)->Arg(1)->Arg(133252)->Unit(benchmark::kMicrosecond)->Iterations(2000);
 
 }  // namespace
 
