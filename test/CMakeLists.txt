@@ -94,6 +94,7 @@ quadcrl_test(workers_test
   workers/demos/demonstration_test.cpp
   workers/demos/soiam_controller_test.cpp
   workers/job_outputs_test.cpp
+  workers/job_spec_test.cpp
   workers/job_runner_test.cpp
   workers/rollout_test.cpp
   workers/serial_trainer_test.cpp

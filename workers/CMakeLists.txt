@@ -20,6 +20,7 @@ add_library(quadcrl_workers
   jobs/env_options.cpp
   jobs/job_spec.cpp
   jobs/spec_fields.cpp
+  jobs/task_defaults.cpp
   jobs/training_job.cpp
 )
 target_include_directories(quadcrl_workers PUBLIC ${PROJECT_SOURCE_DIR})

@@ -39,8 +39,10 @@ int run_async_worker(const std::string& job_id, const shm::StoreLayout& layout, 
       store.add_theta(theta_delta);
       store.add_phi(phi_delta);
       faults::crash_point(faults::CrashPoint::kParameterAdd);
-      batch_moments.compute(trainer.last_batch_observations());  // before the lock
-      merge_statistics(store, batch_moments);
+      if (job.normalize_observations) {
+        batch_moments.compute(trainer.last_batch_observations());  // before the lock
+        merge_statistics(store, batch_moments);
+      }
       const std::int64_t steps = store.env_steps().fetch_add(r.batch_steps) + r.batch_steps;
       const std::int64_t updates = store.updates().fetch_add(1) + 1;
       store.version().fetch_add(1);

@@ -29,8 +29,8 @@ policy::Checkpoint initial_state(const TrainerConfig& c, std::optional<policy::C
   const sim::EnvSpec spec = sim::make_env(c.task, c.env)->spec();  // built and dropped before any fork
   policy::Checkpoint s;
   s.task = c.task;
-  s.policy = policy_spec_for(c.network, spec, c.initial_sigma);
-  s.value = value_spec_for(s.policy);
+  s.policy = policy_spec_for(c, spec);
+  s.value = value_spec_for(c, s.policy);
   const policy::GaussianPolicy<float> policy(s.policy);
   const policy::ValueFunction value(s.value);
   s.theta.resize(policy.parameter_count());

@@ -1,6 +1,7 @@
 #include "workers/serial_trainer.hpp"
 
 #include <chrono>
+#include <cmath>
 #include <numeric>
 #include <stdexcept>
 
@@ -16,6 +17,14 @@ EnvFactory factory_for(const TrainerConfig& c) {
   return [task = c.task, env = c.env] { return sim::make_env(task, env); };
 }
 
+// The widths of a kind's default policy (lstm: 128 → 128, mlp: 64-64).
+NetworkSizes default_sizes(policy::Trunk kind) {
+  const policy::PolicySpec p = kind == policy::Trunk::kLstm ? policy::thesis_policy(1, 1) : policy::mlp_policy(1, 1);
+  return {p.hidden_size, p.trunk_size};
+}
+
+int size_or(int size, int fallback) { return size > 0 ? size : fallback; }
+
 }  // namespace
 
 void TrainerConfig::validate() const {
@@ -24,6 +33,9 @@ void TrainerConfig::validate() const {
   if (!(initial_sigma > 0.0 && initial_sigma <= 10.0)) throw std::invalid_argument("initial_sigma must be in (0, 10]");
   if (!(gae.gamma > 0 && gae.gamma <= 1) || !(gae.lambda >= 0 && gae.lambda <= 1))
     throw std::invalid_argument("gamma must be in (0, 1] and lambda in [0, 1]");
+  if (!(reward_scale > 0 && std::isfinite(reward_scale))) throw std::invalid_argument("reward_scale must be > 0");
+  for (const int size : {policy_sizes.hidden, policy_sizes.trunk, value_sizes.hidden, value_sizes.trunk})
+    if (size < 0) throw std::invalid_argument("network sizes must be >= 0 (0: the default)");
   trpo.validate();
   value_fit.validate();
 }
@@ -39,12 +51,32 @@ policy::NetworkSpec value_spec_for(const policy::PolicySpec& p) {
   return {p.trunk, p.observation_size, p.hidden_size, p.trunk_size, 1};
 }
 
+policy::PolicySpec policy_spec_for(const TrainerConfig& c, const sim::EnvSpec& spec) {
+  policy::PolicySpec p = policy_spec_for(c.network, spec, c.initial_sigma);
+  p.hidden_size = size_or(c.policy_sizes.hidden, p.hidden_size);
+  p.trunk_size = size_or(c.policy_sizes.trunk, p.trunk_size);
+  return p;
+}
+
+policy::NetworkSpec value_spec_for(const TrainerConfig& c, const policy::PolicySpec& p) {
+  policy::NetworkSpec v = value_spec_for(p);
+  if (c.value_network && *c.value_network != p.trunk) {  // another kind: its own default sizes
+    const NetworkSizes sizes = default_sizes(*c.value_network);
+    v.trunk = *c.value_network;
+    v.hidden_size = sizes.hidden;
+    v.trunk_size = sizes.trunk;
+  }
+  v.hidden_size = size_or(c.value_sizes.hidden, v.hidden_size);
+  v.trunk_size = size_or(c.value_sizes.trunk, v.trunk_size);
+  return v;
+}
+
 SerialTrainer::SerialTrainer(const TrainerConfig& config, std::optional<policy::Checkpoint> resume,
                              policy::Reducer* reducer)
     : config_((config.validate(), config)),
       collector_(factory_for(config), config.envs, config.seed),
-      policy_(resume ? resume->policy : policy_spec_for(config.network, collector_.spec(), config.initial_sigma)),
-      value_(resume ? resume->value : value_spec_for(policy_.spec())),
+      policy_(resume ? resume->policy : policy_spec_for(config, collector_.spec())),
+      value_(resume ? resume->value : value_spec_for(config, policy_.spec())),
       normalizer_(collector_.spec().observation_size),
       reducer_(reducer) {
   if (resume) {
@@ -83,7 +115,7 @@ UpdateReport SerialTrainer::iterate() {
   report.trpo = policy::trpo_update(policy_, theta_, batch, config_.trpo, reducer_, trpo_workspace_);
   const policy::ValueBatch value_batch{batch.observations, batch.steps, batch.batch, batch.continues, batch.weights, targets};
   report.value_loss = value_.fit(phi_, value_batch, config_.value_fit, reducer_).loss_after;
-  normalizer_.update(rollout.raw_observations, reducer_);
+  if (config_.normalize_observations) normalizer_.update(rollout.raw_observations, reducer_);
   report.update_s = seconds_since(update_start);
 
   // 5. Log.
@@ -125,7 +157,7 @@ std::vector<float> SerialTrainer::estimate_advantages(const Rollout& rollout, st
     for (int t = 0; t < b.steps; ++t) {
       const std::size_t k = static_cast<std::size_t>(t) * b.batch + e;
       if (rollout.is_pad[k]) continue;
-      rewards.push_back(rollout.rewards[k]);
+      rewards.push_back(config_.reward_scale * rollout.rewards[k]);
       v.push_back(values[k]);
       ends.push_back(rollout.ends[k]);
       // A truncated step is followed by its bootstrap sample in the same sequence.

@@ -20,10 +20,19 @@
 
 namespace quadcrl::workers {
 
+// Widths of a network's dense layer and of its trunk (the LSTM or the second dense layer);
+// 0: the default (see policy_spec_for, value_spec_for).
+struct NetworkSizes {
+  int hidden = 0, trunk = 0;
+};
+
 struct TrainerConfig {
   std::string task = "hover";
   sim::EnvOptions env;
   policy::Trunk network = policy::Trunk::kLstm;  // lstm: the thesis's network; mlp: 64-64
+  NetworkSizes policy_sizes;
+  std::optional<policy::Trunk> value_network;  // none: the policy's kind (the thesis's value net mirrors the policy)
+  NetworkSizes value_sizes;
   std::uint64_t seed = 1;
   std::int64_t batch_steps = 5000;
   int envs = 8;  // environments stepped together per worker
@@ -32,6 +41,9 @@ struct TrainerConfig {
   policy::TrpoConfig trpo;
   policy::ValueFitConfig value_fit;
   bool lambda_returns = false;  // value targets: Monte-Carlo returns (thesis) or λ-returns
+  // Off: the normaliser gathers no statistics and so passes observations through unchanged.
+  bool normalize_observations = true;
+  double reward_scale = 1.0;  // rewards are multiplied by it before GAE; reported returns are not
 
   void validate() const;  // throws std::invalid_argument naming the field
 };
@@ -94,8 +106,13 @@ class SerialTrainer {
   policy::Reducer* reducer_;
 };
 
-// Policy and value architectures for a task's sizes.
+// Policy and value architectures for a task's sizes: the kind's defaults (lstm: 128 → 128,
+// mlp: 64-64) and a value network that mirrors the policy's.
 policy::PolicySpec policy_spec_for(policy::Trunk network, const sim::EnvSpec& spec, double initial_sigma);
 policy::NetworkSpec value_spec_for(const policy::PolicySpec& policy);
+// The same with the configuration's kinds and sizes: a size of 0 is the kind's default, or,
+// for a value network of the policy's kind, the policy's size.
+policy::PolicySpec policy_spec_for(const TrainerConfig& config, const sim::EnvSpec& spec);
+policy::NetworkSpec value_spec_for(const TrainerConfig& config, const policy::PolicySpec& policy);
 
 }  // namespace quadcrl::workers

@@ -64,10 +64,15 @@ void ObservationNormalizer::update(const Eigen::MatrixXd& x, Reducer* reducer) {
 }
 
 void ObservationNormalizer::normalize(std::span<const double> o, std::span<float> out) const {
-  const bool have_stats = count_ >= 2;
+  // Without statistics (before the first batch, or a run that gathers none: normalisation
+  // off) the observation passes unchanged, so that such a policy sees the task's own units.
+  if (count_ < 2) {
+    for (Eigen::Index k = 0; k < mean_.size(); ++k) out[k] = static_cast<float>(o[k]);
+    return;
+  }
   for (Eigen::Index k = 0; k < mean_.size(); ++k) {
-    const double sd = have_stats ? std::sqrt(m2_[k] / count_) + 1e-8 : 1.0;
-    out[k] = static_cast<float>(std::clamp((o[k] - (have_stats ? mean_[k] : 0.0)) / sd, -kClip, kClip));
+    const double sd = std::sqrt(m2_[k] / count_) + 1e-8;
+    out[k] = static_cast<float>(std::clamp((o[k] - mean_[k]) / sd, -kClip, kClip));
   }
 }
 

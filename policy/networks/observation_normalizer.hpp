@@ -1,5 +1,6 @@
 // Running mean and variance of observations (Chan et al.'s parallel update), and the
-// normalisation the networks see: (o − mean) / std, clipped to ±kClip. Saved with the policy.
+// normalisation the networks see: (o − mean) / std, clipped to ±kClip — or, without
+// statistics (fewer than 2 observations merged), the observation unchanged. Saved with the policy.
 // Not thread-safe; normalize() does not allocate.
 #pragma once
 

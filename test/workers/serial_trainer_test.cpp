@@ -14,6 +14,8 @@
 
 #include "test/policy/same_training_state.hpp"
 #include "workers/evaluation.hpp"
+#include "workers/jobs/spec_fields.hpp"
+#include "workers/jobs/training_job.hpp"
 
 namespace quadcrl::workers {
 namespace {
@@ -100,6 +102,159 @@ TEST(SerialTrainer, RefusesACheckpointOfAnotherTask) {
   const policy::Checkpoint saved = SerialTrainer(config).checkpoint();
   config.task = "hover";
   EXPECT_THROW(SerialTrainer(config, saved), std::invalid_argument);
+}
+
+// One update of `config` from the same start: its report and its checkpoint.
+std::pair<UpdateReport, policy::Checkpoint> one_update(const TrainerConfig& config) {
+  SerialTrainer trainer(config);
+  const UpdateReport report = trainer.iterate();
+  return {report, trainer.checkpoint()};
+}
+
+TrainerConfig fast_cartpole(policy::Trunk network) {
+  TrainerConfig config = small_cartpole(network, 300);
+  config.trpo.cg_iterations = 5;
+  config.value_fit.max_iterations = 5;
+  return config;
+}
+
+// γ and λ shape the advantages, hence θ's step; λ-returns the value targets, hence φ.
+TEST(SerialTrainer, UsesGammaLambdaAndTheValueTargets) {
+  const TrainerConfig base = fast_cartpole(policy::Trunk::kMlp);
+  const auto [base_report, reference] = one_update(base);
+  TrainerConfig gamma = base, lambda = base, lambda_returns = base;
+  gamma.gae.gamma = 0.9;
+  lambda.gae.lambda = 0.5;
+  lambda_returns.lambda_returns = true;
+  EXPECT_NE(one_update(gamma).second.theta, reference.theta) << "gamma";
+  EXPECT_NE(one_update(lambda).second.theta, reference.theta) << "lambda";
+  const policy::Checkpoint with_lambda_returns = one_update(lambda_returns).second;
+  EXPECT_EQ(with_lambda_returns.theta, reference.theta);  // the same advantages
+  EXPECT_NE(with_lambda_returns.phi, reference.phi) << "lambda_returns";
+}
+
+// Rewards ×10 before GAE: value targets ×10 (their squared error ≈ ×100), returns reported as the task's.
+TEST(SerialTrainer, ScalesRewardsBeforeGaeAndReportsTheTasksReturns) {
+  const TrainerConfig base = fast_cartpole(policy::Trunk::kMlp);
+  TrainerConfig scaled = base;
+  scaled.reward_scale = 10.0;
+  const UpdateReport plain = one_update(base).first, ten = one_update(scaled).first;
+  EXPECT_EQ(ten.mean_return, plain.mean_return);
+  EXPECT_GT(ten.value_loss, 10 * plain.value_loss);
+}
+
+// Off: no statistics are gathered, the normaliser stays the identity, and the checkpoint
+// round-trips and resumes so (its normalisation is told by its empty statistics).
+TEST(SerialTrainer, WithoutObservationNormalisationTheInputsStayRaw) {
+  TrainerConfig config = fast_cartpole(policy::Trunk::kMlp);
+  config.normalize_observations = false;
+  SerialTrainer trainer(config);
+  trainer.iterate();
+  trainer.iterate();
+  EXPECT_EQ(trainer.normalizer().count(), 0.0);
+  const std::filesystem::path file =
+      std::filesystem::temp_directory_path() / ("no-normaliser-" + std::to_string(::getpid()) + ".qcrl");
+  policy::save_checkpoint(file, trainer.checkpoint(), 1);
+  const policy::Checkpoint saved = policy::load_checkpoint(file);
+  std::filesystem::remove(file);
+  EXPECT_EQ(saved.normalizer.count(), 0.0);
+  JobSpec resume;
+  resume.env.task = "cartpole";
+  const TrainerConfig adopted = trainer_config(resume, &saved);
+  EXPECT_FALSE(adopted.normalize_observations);  // auto: as it was trained
+  resume.normalize_observations = "on";
+  EXPECT_THROW(trainer_config(resume, &saved), FieldError);
+  SerialTrainer resumed(adopted, saved);
+  resumed.iterate();
+  EXPECT_EQ(resumed.normalizer().count(), 0.0);
+  const std::vector<double> raw = {50.0, -3.0, 0.5, 12.0};
+  std::vector<float> seen(raw.size());
+  resumed.normalizer().normalize(raw, seen);
+  for (std::size_t k = 0; k < raw.size(); ++k) EXPECT_EQ(seen[k], static_cast<float>(raw[k]));
+
+  TrainerConfig normalised = config;
+  normalised.normalize_observations = true;
+  SerialTrainer on(normalised);
+  on.iterate();
+  EXPECT_GT(on.normalizer().count(), 0.0);
+}
+
+// The thesis's LSTM policy with an MLP value network: it trains, and its checkpoint reloads
+// and resumes with the MLP value network.
+TEST(SerialTrainer, TrainsAnLstmPolicyWithAnMlpValueNetwork) {
+  TrainerConfig config = fast_cartpole(policy::Trunk::kLstm);
+  config.batch_steps = 100;
+  config.value_network = policy::Trunk::kMlp;
+  SerialTrainer trainer(config);
+  EXPECT_TRUE(std::isfinite(trainer.iterate().value_loss));
+  const std::filesystem::path file =
+      std::filesystem::temp_directory_path() / ("mlp-value-" + std::to_string(::getpid()) + ".qcrl");
+  policy::save_checkpoint(file, trainer.checkpoint(), 1);
+  const policy::Checkpoint saved = policy::load_checkpoint(file);
+  std::filesystem::remove(file);
+  EXPECT_EQ(saved.policy.trunk, policy::Trunk::kLstm);
+  EXPECT_EQ(saved.value.trunk, policy::Trunk::kMlp);
+  EXPECT_EQ(saved.value.hidden_size, 64);  // the MLP's own default widths
+  EXPECT_EQ(saved.value.trunk_size, 64);
+  EXPECT_EQ(saved.phi, trainer.checkpoint().phi);
+  SerialTrainer resumed(config, saved);
+  EXPECT_TRUE(std::isfinite(resumed.iterate().value_loss));
+  EXPECT_EQ(resumed.counters().updates, 2);
+}
+
+// Cart-pole: 4 observations, 1 action. A dense layer has in·out + out parameters; an LSTM of
+// width h on input x has 4h(x + h + 1).
+TEST(SerialTrainer, NetworkSizesSetTheParameterCounts) {
+  const sim::EnvSpec env = sim::make_env("cartpole", {})->spec();
+  TrainerConfig mlp = small_cartpole(policy::Trunk::kMlp, 100);
+  mlp.policy_sizes = {32, 16};
+  const policy::PolicySpec mlp_policy = policy_spec_for(mlp, env);
+  const std::int64_t mlp_count = (4 * 32 + 32) + (32 * 16 + 16) + (16 * 1 + 1) + 1;  // + log σ
+  EXPECT_EQ(policy::GaussianPolicy<float>(mlp_policy).parameter_count(), mlp_count);
+  // The value network mirrors the policy unless told otherwise.
+  EXPECT_EQ(policy::Network<float>(value_spec_for(mlp, mlp_policy)).parameter_count(), mlp_count - 1);
+  mlp.value_sizes = {8, 0};
+  EXPECT_EQ(policy::Network<float>(value_spec_for(mlp, mlp_policy)).parameter_count(),
+            (4 * 8 + 8) + (8 * 16 + 16) + (16 + 1));
+
+  TrainerConfig lstm = small_cartpole(policy::Trunk::kLstm, 100);
+  lstm.policy_sizes = {0, 32};
+  const policy::PolicySpec lstm_policy = policy_spec_for(lstm, env);
+  EXPECT_EQ(lstm_policy.hidden_size, 128);  // the thesis's dense layer
+  EXPECT_EQ(policy::GaussianPolicy<float>(lstm_policy).parameter_count(),
+            (4 * 128 + 128) + 4 * 32 * (128 + 32 + 1) + (32 * 2 + 2));  // μ and σ heads
+  SerialTrainer trainer(mlp);
+  EXPECT_EQ(static_cast<std::int64_t>(trainer.theta().size()), mlp_count);
+}
+
+// A resumed run keeps the checkpoint's architecture; a size or kind given that contradicts
+// it is refused by name.
+TEST(SerialTrainer, AResumeRefusesContradictingArchitectureFields) {
+  TrainerConfig config = small_cartpole(policy::Trunk::kMlp, 100);
+  config.policy_sizes = {32, 16};
+  const policy::Checkpoint saved = SerialTrainer(config).checkpoint();
+  JobSpec spec;
+  spec.env.task = "cartpole";  // and --policy lstm, the default: the checkpoint's kind wins
+  const TrainerConfig adopted = trainer_config(spec, &saved);
+  EXPECT_EQ(adopted.network, policy::Trunk::kMlp);
+  EXPECT_EQ(policy_spec_for(adopted, sim::make_env("cartpole", {})->spec()), saved.policy);
+  EXPECT_EQ(value_spec_for(adopted, saved.policy), saved.value);
+  const auto refused_field = [&](auto change) {
+    JobSpec s = spec;
+    change(s);
+    try {
+      trainer_config(s, &saved);
+    } catch (const FieldError& e) {
+      return e.field + ": " + e.problem;
+    }
+    return std::string("(accepted)");
+  };
+  EXPECT_EQ(refused_field([](JobSpec& s) { s.policy_hidden = 64; }),
+            "policy_hidden: 64 differs from the resumed checkpoint's 32 (leave it 0 to resume)");
+  EXPECT_EQ(refused_field([](JobSpec& s) { s.policy_trunk = 16; }), "(accepted)");
+  EXPECT_EQ(refused_field([](JobSpec& s) { s.value_trunk = 17; }).substr(0, 12), "value_trunk:");
+  EXPECT_EQ(refused_field([](JobSpec& s) { s.value_network = "lstm"; }),
+            "value_network: 'lstm' differs from the resumed checkpoint's 'mlp' (leave it auto to resume)");
 }
 
 }  // namespace

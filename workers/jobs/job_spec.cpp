@@ -1,12 +1,44 @@
 #include "workers/jobs/job_spec.hpp"
 
+#include <set>
+
 #include "workers/jobs/spec_fields.hpp"
 
 namespace quadcrl::workers {
 
-void add_job_options(CLI::App& command, JobSpec& spec) {
+namespace {
+
+// The names of the fields given on a parsed command line (their options' counts).
+class GivenOptions {
+ public:
+  explicit GivenOptions(const CLI::App& command) : command_(command) {}
+  template <class T>
+  void integer(const char* name, T&, T, T, const char*) { note(name); }
+  void number(const char* name, double&, double, double, const char*) { note(name); }
+  void numbers(const char* name, std::vector<double>&, int, double, double, const char*) { note(name); }
+  void choice(const char* name, std::string&, const std::vector<std::string>&, const char*) { note(name); }
+  void path(const char* name, std::string&, const char*) { note(name); }
+  std::set<std::string> names;
+
+ private:
+  void note(const char* name) {
+    if (command_.count(option_name(name)) > 0) names.insert(name);
+  }
+  const CLI::App& command_;
+};
+
+}  // namespace
+
+void add_job_options(CLI::App& command, JobSpec& spec, const TaskDefaults& defaults) {
   CliFields fields(command);
   visit_job_fields(spec, fields);
+  command.footer(describe_task_defaults(defaults));
+  // Before the command's own callback: the task's defaults fill what was not given.
+  command.parse_complete_callback([&command, &spec, &defaults] {
+    GivenOptions given(command);
+    visit_job_fields(spec, given);
+    apply_task_defaults(spec, given.names, defaults);
+  });
 }
 
 nlohmann::json to_json(const JobSpec& spec) {
@@ -16,11 +48,14 @@ nlohmann::json to_json(const JobSpec& spec) {
   return out;
 }
 
-JobSpec job_spec_from_json(const nlohmann::json& json) {
+JobSpec job_spec_from_json(const nlohmann::json& json, const TaskDefaults& defaults) {
   JobSpec spec;
   JsonReader reader(json);
   visit_job_fields(spec, reader);
   reader.finish();
+  std::set<std::string> given;
+  for (const auto& [field, value] : json.items()) given.insert(field);
+  apply_task_defaults(spec, given, defaults);
   return spec;
 }
 

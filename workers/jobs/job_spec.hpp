@@ -13,6 +13,7 @@
 
 #include "workers/job_runner.hpp"
 #include "workers/jobs/env_options.hpp"
+#include "workers/jobs/task_defaults.hpp"
 #include "workers/serial_trainer.hpp"
 #include "workers/training_run.hpp"
 
@@ -25,6 +26,12 @@ struct JobSpec {
   int max_respawns = WorkerJobConfig{}.max_respawns;
   double respawn_window = WorkerJobConfig{}.respawn_window_s;
   std::string policy = policy::trunk_name(TrainerConfig{}.network);
+  int policy_hidden = TrainerConfig{}.policy_sizes.hidden;  // 0: the policy kind's default
+  int policy_trunk = TrainerConfig{}.policy_sizes.trunk;
+  double initial_sigma = TrainerConfig{}.initial_sigma;
+  std::string value_network = "auto";  // the policy's kind (or, resuming, the checkpoint's)
+  int value_hidden = TrainerConfig{}.value_sizes.hidden;
+  int value_trunk = TrainerConfig{}.value_sizes.trunk;
   std::int64_t seed = static_cast<std::int64_t>(TrainerConfig{}.seed);
   std::int64_t batch_steps = TrainerConfig{}.batch_steps;
   std::int64_t max_steps = RunBudget{}.max_steps;
@@ -34,8 +41,17 @@ struct JobSpec {
   int keep_checkpoints = RunBudget{}.keep_checkpoints;
   int eval_every = RunBudget{}.eval_every;
   int eval_episodes = RunBudget{}.eval_episodes;
+  double gamma = policy::GaeConfig{}.gamma;
+  double lambda = policy::GaeConfig{}.lambda;
+  double reward_scale = TrainerConfig{}.reward_scale;
+  std::string normalize_observations = "auto";  // on (or, resuming, as the checkpoint was trained)
   double max_kl = policy::TrpoConfig{}.max_kl;
+  int cg_iterations = policy::TrpoConfig{}.cg_iterations;
+  double cg_damping = policy::TrpoConfig{}.cg_damping;
+  int line_search_steps = policy::TrpoConfig{}.line_search_steps;
+  double backtrack_ratio = policy::TrpoConfig{}.backtrack_ratio;
   int fisher_subsample = policy::TrpoConfig{}.fisher_subsample;
+  std::string value_targets = TrainerConfig{}.lambda_returns ? "lambda" : "monte-carlo";
   int value_iterations = policy::ValueFitConfig{}.max_iterations;
   int bptt_truncation = policy::TrpoConfig{}.bptt_truncation;
   std::string resume;  // warm start: θ, φ, normaliser and counters of this checkpoint
@@ -52,6 +68,16 @@ void visit_job_fields(Spec& s, Visitor& v) {
             "Dead workers respawned within any respawn_window seconds; one more ends the job (sync, async)");
   v.number("respawn_window", s.respawn_window, 1.0, 1e7, "Seconds over which max_respawns counts (sync, async)");
   v.choice("policy", s.policy, {"lstm", "mlp"}, "Policy (lstm: the thesis's dense 128 → LSTM 128; mlp: 64-64)");
+  v.integer("policy_hidden", s.policy_hidden, 0, 4096, "Width of the policy's dense layer (0: lstm 128, mlp 64; resuming: the checkpoint's)");
+  v.integer("policy_trunk", s.policy_trunk, 0, 4096,
+            "Width of the policy's LSTM or second dense layer (0: lstm 128, mlp 64; resuming: the checkpoint's)");
+  v.number("initial_sigma", s.initial_sigma, 0.01, 10.0, "Initial σ of the actions (normalised units) of a fresh policy");
+  v.choice("value_network", s.value_network, {"auto", "lstm", "mlp"},
+           "Value network (auto: the policy's kind, as the thesis's; resuming: the checkpoint's)");
+  v.integer("value_hidden", s.value_hidden, 0, 4096,
+            "Width of the value network's dense layer (0: the policy's if of its kind, else lstm 128, mlp 64; resuming: the checkpoint's)");
+  v.integer("value_trunk", s.value_trunk, 0, 4096,
+            "Width of the value network's LSTM or second dense layer (0: as for --value-hidden)");
   v.integer("seed", s.seed, std::int64_t{0}, std::int64_t{1} << 53, "Seed of the parameters and the environments");
   v.integer("batch_steps", s.batch_steps, std::int64_t{1}, std::int64_t{10'000'000},
             "Env steps per update (whole episodes are kept)");
@@ -62,17 +88,32 @@ void visit_job_fields(Spec& s, Visitor& v) {
   v.integer("keep_checkpoints", s.keep_checkpoints, 1, 100, "Checkpoints kept: checkpoint.qcrl, checkpoint.1.qcrl, …");
   v.integer("eval_every", s.eval_every, 0, 1'000'000, "Evaluate the mean-action policy every N updates (eval.csv, best.qcrl)");
   v.integer("eval_episodes", s.eval_episodes, 1, 1000, "Episodes per evaluation");
+  v.number("gamma", s.gamma, 0.001, 1.0, "Discount γ");
+  v.number("lambda", s.lambda, 0.0, 1.0, "GAE λ");
+  v.number("reward_scale", s.reward_scale, 1e-6, 1e6,
+           "Rewards are multiplied by it before GAE (metrics.csv and eval.csv report the task's own returns)");
+  v.choice("normalize_observations", s.normalize_observations, {"auto", "on", "off"},
+           "Running observation normaliser (auto: on; resuming: as the checkpoint was trained; off: raw observations)");
   v.number("max_kl", s.max_kl, 1e-6, 0.5, "TRPO step size δ");
+  v.integer("cg_iterations", s.cg_iterations, 1, 1000, "Conjugate-gradient iterations per TRPO step");
+  v.number("cg_damping", s.cg_damping, 0.0, 1e3, "Damping added to the Fisher matrix in the conjugate gradient");
+  v.integer("line_search_steps", s.line_search_steps, 1, 100, "Backtracking line-search trials per TRPO step");
+  v.number("backtrack_ratio", s.backtrack_ratio, 0.01, 0.99, "Step shrink factor per line-search trial");
   v.integer("fisher_subsample", s.fisher_subsample, 1, 1000, "Fisher-vector products on every k-th sequence");
+  v.choice("value_targets", s.value_targets, {"monte-carlo", "lambda"},
+           "Value-fit targets (monte-carlo: discounted returns, the thesis's; lambda: λ-returns, A + V)");
   v.integer("value_iterations", s.value_iterations, 1, 10000, "L-BFGS iterations per value fit");
   v.integer("bptt_truncation", s.bptt_truncation, 0, 1'000'000,
             "Truncate backpropagation through time every N steps (0: whole episodes)");
   v.path("resume", s.resume, "Continue from this checkpoint (an absolute path in a job spec)");
 }
 
-void add_job_options(CLI::App& command, JobSpec& spec);
+// Also fills, once the command is parsed, the task's defaults of the options not given
+// (workers/jobs/task_defaults.hpp).
+void add_job_options(CLI::App& command, JobSpec& spec, const TaskDefaults& defaults = task_defaults());
 nlohmann::json to_json(const JobSpec& spec);
-// Strict: throws FieldError naming the first bad or unknown field.
-JobSpec job_spec_from_json(const nlohmann::json& json);
+// Strict: throws FieldError naming the first bad or unknown field. The task's defaults fill
+// the fields it does not hold.
+JobSpec job_spec_from_json(const nlohmann::json& json, const TaskDefaults& defaults = task_defaults());
 
 }  // namespace quadcrl::workers

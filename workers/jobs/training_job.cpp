@@ -1,33 +1,77 @@
 #include "workers/jobs/training_job.hpp"
 
 #include "policy/checkpoint.hpp"
+#include "workers/jobs/spec_fields.hpp"
 
 namespace quadcrl::workers {
 
 namespace {
 
-workers::TrainerConfig trainer_config(const JobSpec& s) {
-  workers::TrainerConfig c;
-  c.task = s.env.task;
-  c.env = s.env.to_env_options();
-  c.network = policy::parse_trunk(s.policy);
-  c.seed = static_cast<std::uint64_t>(s.seed);
-  c.batch_steps = s.batch_steps;
-  c.envs = s.envs;
-  c.trpo.max_kl = s.max_kl;
-  c.trpo.fisher_subsample = s.fisher_subsample;
-  c.value_fit.max_iterations = s.value_iterations;
-  c.trpo.bptt_truncation = c.value_fit.bptt_truncation = s.bptt_truncation;
-  return c;
+// A resumed run keeps the checkpoint's size; one given (not 0) must agree with it.
+int resumed_size(const char* field, int given, int saved) {
+  if (given != 0 && given != saved)
+    throw FieldError(field, std::to_string(given) + " differs from the resumed checkpoint's " + std::to_string(saved) +
+                                " (leave it 0 to resume)");
+  return saved;
+}
+
+// The architecture and normalisation of a resumed run are the checkpoint's: what the spec
+// leaves to the default ("auto", 0) is taken from it, what it gives must agree.
+void adopt_checkpoint(const JobSpec& s, const policy::Checkpoint& saved, TrainerConfig& c) {
+  c.network = saved.policy.trunk;
+  c.initial_sigma = saved.policy.initial_sigma;
+  c.policy_sizes = {resumed_size("policy_hidden", s.policy_hidden, saved.policy.hidden_size),
+                    resumed_size("policy_trunk", s.policy_trunk, saved.policy.trunk_size)};
+  if (c.value_network && *c.value_network != saved.value.trunk)
+    throw FieldError("value_network", "'" + s.value_network + "' differs from the resumed checkpoint's '" +
+                                          policy::trunk_name(saved.value.trunk) + "' (leave it auto to resume)");
+  c.value_network = saved.value.trunk;
+  c.value_sizes = {resumed_size("value_hidden", s.value_hidden, saved.value.hidden_size),
+                   resumed_size("value_trunk", s.value_trunk, saved.value.trunk_size)};
+  if (saved.counters.updates == 0) return;  // no batch seen: nothing tells whether it normalised
+  // A run that normalises has merged every batch's observations; one that does not, none.
+  const bool normalised = saved.normalizer.count() > 0;
+  if (s.normalize_observations != "auto" && (s.normalize_observations == "on") != normalised)
+    throw FieldError("normalize_observations", "'" + s.normalize_observations + "' but the resumed checkpoint was trained " +
+                                                   (normalised ? "with" : "without") + " it (leave it auto to resume)");
+  c.normalize_observations = normalised;
 }
 
 }  // namespace
 
+TrainerConfig trainer_config(const JobSpec& s, const policy::Checkpoint* resume) {
+  TrainerConfig c;
+  c.task = s.env.task;
+  c.env = s.env.to_env_options();
+  c.network = policy::parse_trunk(s.policy);
+  c.policy_sizes = {s.policy_hidden, s.policy_trunk};
+  if (s.value_network != "auto") c.value_network = policy::parse_trunk(s.value_network);
+  c.value_sizes = {s.value_hidden, s.value_trunk};
+  c.initial_sigma = s.initial_sigma;
+  c.seed = static_cast<std::uint64_t>(s.seed);
+  c.batch_steps = s.batch_steps;
+  c.envs = s.envs;
+  c.gae = {.gamma = s.gamma, .lambda = s.lambda};
+  c.reward_scale = s.reward_scale;
+  c.normalize_observations = s.normalize_observations != "off";
+  c.trpo.max_kl = s.max_kl;
+  c.trpo.cg_iterations = s.cg_iterations;
+  c.trpo.cg_damping = s.cg_damping;
+  c.trpo.line_search_steps = s.line_search_steps;
+  c.trpo.backtrack_ratio = s.backtrack_ratio;
+  c.trpo.fisher_subsample = s.fisher_subsample;
+  c.lambda_returns = s.value_targets == "lambda";
+  c.value_fit.max_iterations = s.value_iterations;
+  c.trpo.bptt_truncation = c.value_fit.bptt_truncation = s.bptt_truncation;
+  if (resume) adopt_checkpoint(s, *resume, c);
+  return c;
+}
+
 workers::RunResult run_training_job(const JobSpec& spec, const std::filesystem::path& out_dir, workers::RunSignals& signals,
                                     const JobCallbacks& callbacks, const std::string& job_id) {
-  const workers::TrainerConfig config = trainer_config(spec);
   std::optional<policy::Checkpoint> resume;
   if (!spec.resume.empty()) resume = policy::load_checkpoint(spec.resume);
+  const workers::TrainerConfig config = trainer_config(spec, resume ? &*resume : nullptr);
   const workers::RunBudget budget{spec.max_steps,  spec.max_seconds, spec.checkpoint_every, spec.keep_checkpoints,
                                   spec.eval_every, spec.eval_episodes};
   if (spec.mode == "serial") {

@@ -7,6 +7,7 @@
 #include <functional>
 #include <string>
 
+#include "policy/checkpoint.hpp"
 #include "workers/jobs/job_spec.hpp"
 #include "workers/job_runner.hpp"
 #include "workers/training_run.hpp"
@@ -17,6 +18,10 @@ struct JobCallbacks {
   std::function<void(const workers::UpdateReport&)> on_update;
   std::function<void(const std::string&)> log;
 };
+
+// The trainer's configuration for the spec. Resuming, the architecture and normalisation are
+// the checkpoint's; throws FieldError naming a field the spec gives that contradicts them.
+TrainerConfig trainer_config(const JobSpec& spec, const policy::Checkpoint* resume = nullptr);
 
 // Runs the job into `out_dir` (checkpoint.qcrl, metrics.csv, eval.csv, best.qcrl) until its
 // budget is spent or `signals.stop` is raised.
