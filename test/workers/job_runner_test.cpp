@@ -155,5 +155,29 @@ TEST(SyncTraining, ResumesExactlyFromItsCheckpoint) {
   test::expect_same_training_state(resumed, straight);
 }
 
+// The hyperparameters reach forked workers: their networks' sizes and, with normalisation
+// off, no worker merges statistics (a sync group's reduction and the async merge alike).
+TEST(WorkerTraining, WorkersTrainWithTheJobsSizesAndWithoutNormalisation) {
+  for (const WorkerMode mode : {WorkerMode::kSync, WorkerMode::kAsync}) {
+    WorkerJobConfig job;
+    job.mode = mode;
+    job.workers = 2;
+    job.trainer.task = "cartpole";
+    job.trainer.network = policy::Trunk::kMlp;
+    job.trainer.policy_sizes = {16, 8};
+    job.trainer.value_network = policy::Trunk::kLstm;
+    job.trainer.value_sizes = {8, 4};
+    job.trainer.normalize_observations = false;
+    job.trainer.batch_steps = 200;
+    job.trainer.envs = 4;
+    const policy::Checkpoint last = train_to(job, 600, std::nullopt);
+    EXPECT_GT(last.counters.updates, 1);
+    EXPECT_EQ(last.normalizer.count(), 0.0) << (mode == WorkerMode::kSync ? "sync" : "async");
+    EXPECT_EQ(last.policy.hidden_size, 16);
+    EXPECT_EQ(last.policy.trunk_size, 8);
+    EXPECT_EQ(last.value, (policy::NetworkSpec{policy::Trunk::kLstm, 4, 8, 4, 1}));
+  }
+}
+
 }  // namespace
 }  // namespace quadcrl::workers
