@@ -68,14 +68,16 @@ void visit_job_fields(Spec& s, Visitor& v) {
             "Dead workers respawned within any respawn_window seconds; one more ends the job (sync, async)");
   v.number("respawn_window", s.respawn_window, 1.0, 1e7, "Seconds over which max_respawns counts (sync, async)");
   v.choice("policy", s.policy, {"lstm", "mlp"}, "Policy (lstm: the thesis's dense 128 → LSTM 128; mlp: 64-64)");
-  v.integer("policy_hidden", s.policy_hidden, 0, 4096, "Width of the policy's dense layer (0: lstm 128, mlp 64; resuming: the checkpoint's)");
+  v.integer("policy_hidden", s.policy_hidden, 0, 4096,
+            "Width of the policy's dense layer (0: lstm 128, mlp 64; resuming: the checkpoint's)");
   v.integer("policy_trunk", s.policy_trunk, 0, 4096,
             "Width of the policy's LSTM or second dense layer (0: lstm 128, mlp 64; resuming: the checkpoint's)");
   v.number("initial_sigma", s.initial_sigma, 0.01, 10.0, "Initial σ of the actions (normalised units) of a fresh policy");
   v.choice("value_network", s.value_network, {"auto", "lstm", "mlp"},
            "Value network (auto: the policy's kind, as the thesis's; resuming: the checkpoint's)");
   v.integer("value_hidden", s.value_hidden, 0, 4096,
-            "Width of the value network's dense layer (0: the policy's if of its kind, else lstm 128, mlp 64; resuming: the checkpoint's)");
+            "Width of the value network's dense layer (0: the policy's if of its kind, else lstm 128, mlp 64; "
+            "resuming: the checkpoint's)");
   v.integer("value_trunk", s.value_trunk, 0, 4096,
             "Width of the value network's LSTM or second dense layer (0: as for --value-hidden)");
   v.integer("seed", s.seed, std::int64_t{0}, std::int64_t{1} << 53, "Seed of the parameters and the environments");
