@@ -1,4 +1,5 @@
 add_library(quadcrl_workers
+  async_update.cpp
   async_worker.cpp
   background_evaluator.cpp
   checkpointer.cpp

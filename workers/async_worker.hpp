@@ -1,21 +1,23 @@
 // The asynchronous rollout worker (thesis Algorithm 4, ATRPO), run in a forked child:
 // attach to the job's segment, then repeat — copy θ'←θ, φ'←φ and the normaliser, roll out
-// its own smaller batch (its 1/N share of the job's batch and environments), GAE, a TRPO step and an L-BFGS value fit on the local copies, and add Δθ/N, Δφ/N
-// into shared memory without locks (HOGWILD; N the worker count, see docs/benchmarks.md); bump T, the update count and the version; report
-// in its worker slot and the metrics ring. Environments are built here, after the fork.
+// its own smaller batch (its 1/N share of the job's batch and environments), GAE, a TRPO step and an L-BFGS value fit on the local copies, and add
+// the change into shared memory without locks (HOGWILD; scaled by the job's AsyncUpdateRule, see workers/async_update.hpp);
+// bump T, and the update count and the version if the change was applied; report in its worker slot and the metrics ring.
+// Environments are built here, after the fork.
 #pragma once
 
 #include <cstdint>
 #include <string>
 
 #include "shm/parameter_store.hpp"
+#include "workers/async_update.hpp"
 #include "workers/serial_trainer.hpp"
 
 namespace quadcrl::workers {
 
 // Runs until the store's stop flag is raised or T reaches `max_steps`. Returns the process
 // exit code: 0 after a clean stop, 1 after an error (its text is in the worker slot).
-int run_async_worker(const std::string& job_id, const shm::StoreLayout& layout, const TrainerConfig& job, int worker,
-                     std::int64_t max_steps);
+int run_async_worker(const std::string& job_id, const shm::StoreLayout& layout, const TrainerConfig& job,
+                     const AsyncUpdateRule& rule, int worker, std::int64_t max_steps);
 
 }  // namespace quadcrl::workers

@@ -117,7 +117,7 @@ class Supervisor {
   int run_worker(int k) {
     return config_.mode == WorkerMode::kSync
                ? run_sync_worker(job_id_, layout_, config_.trainer, k, config_.budget.max_steps)
-               : run_async_worker(job_id_, layout_, config_.trainer, k, config_.budget.max_steps);
+               : run_async_worker(job_id_, layout_, config_.trainer, config_.async_update, k, config_.budget.max_steps);
   }
 
   double wall_s() const { return state_.counters.wall_s + std::chrono::duration<double>(Clock::now() - start_).count(); }

@@ -19,6 +19,7 @@
 #include <string>
 
 #include "policy/checkpoint.hpp"
+#include "workers/async_update.hpp"
 #include "workers/log_line.hpp"
 #include "workers/training_run.hpp"
 
@@ -31,6 +32,7 @@ struct WorkerJobConfig {
   WorkerMode mode = WorkerMode::kAsync;
   int workers = 2;
   RunBudget budget;
+  AsyncUpdateRule async_update;  // async mode: how a worker's change enters θ, φ
   std::string job_id;  // the segment is quadcrl.<job_id>; empty: "train-<pid>"
   int max_respawns = 3;            // respawns of dead workers within any
   double respawn_window_s = 60.0;  // seconds; one more ends the job

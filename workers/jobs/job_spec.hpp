@@ -38,6 +38,8 @@ struct JobSpec {
   int fisher_subsample = policy::TrpoConfig{}.fisher_subsample;
   int value_iterations = policy::ValueFitConfig{}.max_iterations;
   int bptt_truncation = policy::TrpoConfig{}.bptt_truncation;
+  std::string async_update = async_update_name(AsyncUpdateRule{}.update);
+  int async_max_staleness = AsyncUpdateRule{}.max_staleness;
   std::string resume;  // warm start: θ, φ, normaliser and counters of this checkpoint
 };
 
@@ -67,6 +69,10 @@ void visit_job_fields(Spec& s, Visitor& v) {
   v.integer("value_iterations", s.value_iterations, 1, 10000, "L-BFGS iterations per value fit");
   v.integer("bptt_truncation", s.bptt_truncation, 0, 1'000'000,
             "Truncate backpropagation through time every N steps (0: whole episodes)");
+  v.choice("async_update", s.async_update, {"scaled", "split_kl", "unscaled"},
+           "How an async worker's change enters θ, φ (scaled: Δ/N, the thesis's Algorithm 4; split_kl: Δ whole, each worker's trust region δ/N; unscaled: Δ whole, δ each)");
+  v.integer("async_max_staleness", s.async_max_staleness, 0, 1'000'000,
+            "Async: refuse a change computed from θ more than this many updates old (0: never)");
   v.path("resume", s.resume, "Continue from this checkpoint (an absolute path in a job spec)");
 }
 

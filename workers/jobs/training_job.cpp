@@ -39,6 +39,7 @@ workers::RunResult run_training_job(const JobSpec& spec, const std::filesystem::
                                      .mode = mode,
                                      .workers = spec.workers,
                                      .budget = budget,
+                                     .async_update = {parse_async_update(spec.async_update), spec.async_max_staleness},
                                      .job_id = job_id,
                                      .max_respawns = spec.max_respawns,
                                      .respawn_window_s = spec.respawn_window};

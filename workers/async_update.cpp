@@ -1,0 +1,59 @@
+#include "workers/async_update.hpp"
+
+#include <stdexcept>
+
+#include "faults/crash_point.hpp"
+#include "workers/worker_process.hpp"
+
+namespace quadcrl::workers {
+
+namespace {
+
+// delta = scale · (end − start), element-wise.
+void scaled_change(std::span<const float> end, std::span<const float> start, float scale, std::span<float> delta) {
+  for (std::size_t i = 0; i < delta.size(); ++i) delta[i] = scale * (end[i] - start[i]);
+}
+
+bool too_stale(shm::ParameterStore& store, const AsyncUpdateRule& rule, std::int64_t start_version) {
+  return rule.max_staleness > 0 && store.version().load() - start_version > rule.max_staleness;
+}
+
+}  // namespace
+
+AsyncUpdate parse_async_update(const std::string& name) {
+  if (name == "scaled") return AsyncUpdate::kScaled;
+  if (name == "split_kl") return AsyncUpdate::kSplitKl;
+  if (name == "unscaled") return AsyncUpdate::kUnscaled;
+  throw std::invalid_argument("async_update must be scaled, split_kl or unscaled, not '" + name + "'");
+}
+
+std::string async_update_name(AsyncUpdate update) {
+  switch (update) {
+    case AsyncUpdate::kScaled: return "scaled";
+    case AsyncUpdate::kSplitKl: return "split_kl";
+    case AsyncUpdate::kUnscaled: return "unscaled";
+  }
+  return "?";
+}
+
+policy::TrpoConfig worker_trpo_config(const policy::TrpoConfig& job, const AsyncUpdateRule& rule, int workers) {
+  policy::TrpoConfig c = job;
+  if (rule.update == AsyncUpdate::kSplitKl) c.max_kl = job.max_kl / workers;
+  return c;
+}
+
+bool apply_async_update(shm::ParameterStore& store, const AsyncUpdateRule& rule, const LocalUpdate& local,
+                        UpdateScratch scratch) {
+  if (too_stale(store, rule, local.start_version)) return false;
+  const float scale = rule.update == AsyncUpdate::kScaled ? 1.0f / static_cast<float>(store.layout().worker_count) : 1.0f;
+  scaled_change(local.theta_end, local.theta_start, scale, scratch.theta_delta);
+  scaled_change(local.phi_end, local.phi_start, scale, scratch.phi_delta);
+  store.add_theta(scratch.theta_delta);
+  store.add_phi(scratch.phi_delta);
+  faults::crash_point(faults::CrashPoint::kParameterAdd);
+  merge_statistics(store, local.batch_moments);
+  store.version().fetch_add(1);
+  return true;
+}
+
+}  // namespace quadcrl::workers
