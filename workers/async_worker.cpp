@@ -1,5 +1,6 @@
 #include "workers/async_worker.hpp"
 
+#include <algorithm>
 #include <vector>
 
 #include "workers/worker_process.hpp"
@@ -23,8 +24,8 @@ int run_async_worker(const std::string& job_id, const shm::StoreLayout& layout, 
       std::copy(trainer.phi().begin(), trainer.phi().end(), phi_start.begin());
       const UpdateReport r = trainer.iterate();
       batch_moments.compute(trainer.last_batch_observations());  // before the statistics' lock
-      const bool applied = apply_async_update(store, rule, {start_version, theta_start, trainer.theta(), phi_start, trainer.phi(), batch_moments},
-                                              {theta_delta, phi_delta});
+      const LocalUpdate local{start_version, theta_start, trainer.theta(), phi_start, trainer.phi(), batch_moments};
+      const bool applied = apply_async_update(store, rule, local, {theta_delta, phi_delta});
       const std::int64_t steps = store.env_steps().fetch_add(r.batch_steps) + r.batch_steps;
       const std::int64_t updates = applied ? store.updates().fetch_add(1) + 1 : store.updates().load();
       report_update(store, slot, worker, r, steps, updates);

@@ -2,7 +2,8 @@
 // attach to the job's segment, then repeat — copy θ'←θ, φ'←φ and the normaliser, roll out
 // its own smaller batch (its 1/N share of the job's batch and environments), GAE, a TRPO step and an L-BFGS value fit on the local copies, and add
 // the change into shared memory without locks (HOGWILD; scaled by the job's AsyncUpdateRule, see workers/async_update.hpp);
-// bump T, and the update count and the version if the change was applied; report in its worker slot and the metrics ring.
+// bump T, and the update count and the version if the change was applied; report in its worker slot and the metrics ring
+// (a refused change's record too: its episodes were flown; the job's update count in it is unchanged).
 // Environments are built here, after the fork.
 #pragma once
 
