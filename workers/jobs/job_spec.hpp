@@ -57,6 +57,8 @@ struct JobSpec {
   int value_subsample = policy::ValueFitConfig{}.subsample;
   double value_relative_decrease = policy::ValueFitConfig{}.relative_decrease;
   int bptt_truncation = policy::TrpoConfig{}.bptt_truncation;
+  std::string async_update = async_update_name(AsyncUpdateRule{}.update);
+  int async_max_staleness = AsyncUpdateRule{}.max_staleness;
   std::string resume;  // warm start: θ, φ, normaliser and counters of this checkpoint
 };
 
@@ -115,6 +117,10 @@ void visit_job_fields(Spec& s, Visitor& v) {
            "End the value fit once an L-BFGS iteration lowers the loss by less than this fraction (0: never)");
   v.integer("bptt_truncation", s.bptt_truncation, 0, 1'000'000,
             "Truncate backpropagation through time every N steps (0: whole episodes)");
+  v.choice("async_update", s.async_update, {"scaled", "split_kl", "unscaled"},
+           "How an async worker's change enters θ, φ (scaled: Δ/N, the thesis's Algorithm 4; split_kl: Δ whole, each worker's trust region δ/N; unscaled: Δ whole, δ each)");
+  v.integer("async_max_staleness", s.async_max_staleness, 0, 1'000'000,
+            "Async: refuse a change computed from θ more than this many updates old (0: never)");
   v.path("resume", s.resume, "Continue from this checkpoint (an absolute path in a job spec)");
 }
 
