@@ -9,14 +9,14 @@ SequenceWindows::SequenceWindows(int steps, int batch, int window, int every, in
     : steps_(steps), batch_(batch), window_steps_(std::min(window, steps)), every_(every), offset_(offset) {
   if (steps < 1 || batch < 1 || window < 1 || every < 1 || offset < 0 || offset >= every)
     throw std::invalid_argument("SequenceWindows: need steps, batch, window, every >= 1 and 0 <= offset < every");
-  const int count = batch * ((steps + window_steps_ - 1) / window_steps_);
-  kept_ = count > offset ? (count - offset + every - 1) / every : 0;
+  const int per_sequence = (steps + window_steps_ - 1) / window_steps_;
+  kept_ = per_sequence > offset ? batch * ((per_sequence - offset + every - 1) / every) : 0;
 }
 
 Eigen::Index SequenceWindows::source(Eigen::Index j) const {
   const Eigen::Index kept = batch();
-  const Eigen::Index tau = j / kept, window = offset_ + (j % kept) * every_;
-  const Eigen::Index k = window / batch_, b = window % batch_;
+  const Eigen::Index tau = j / kept, column = j % kept;
+  const Eigen::Index k = offset_ + column / batch_ * every_, b = column % batch_;
   const Eigen::Index t = k * window_steps_ + tau;
   return t < steps_ ? t * batch_ + b : -1;
 }
@@ -55,8 +55,7 @@ void SequenceWindows::initial_states(const NetworkCache<S>& full, RecurrentState
   out.h.resize(h, batch());
   out.c.resize(h, batch());
   for (Eigen::Index column = 0; column < batch(); ++column) {
-    const Eigen::Index window = offset_ + column * every_;
-    const Eigen::Index k = window / batch_, b = window % batch_;
+    const Eigen::Index k = offset_ + column / batch_ * every_, b = column % batch_;
     if (k == 0) {
       out.h.col(column) = full.initial.h.col(b);
       out.c.col(column) = full.initial.c.col(b);

@@ -10,9 +10,9 @@
 // truncated every W steps. At other parameters the stored states are an approximation (a
 // value fit's later L-BFGS evaluations).
 //
-// Optionally only every `every`-th window is kept (windows j ≡ offset mod every, in the packed
-// order above): a subsample of the batch in whole windows, as TRPO's Fisher subsample is
-// every k-th whole sequence (a window as long as the sequences).
+// Optionally only every `every`-th window of each sequence is kept (windows k ≡ offset mod
+// every): a subsample in whole windows that does not depend on how the sequences are shared
+// among a sync group's workers (the union of their subsamples is the serial one).
 //
 // A value type; gather() resizes its outputs once, then reuses them.
 #pragma once
@@ -51,7 +51,7 @@ class SequenceWindows {
   // The packed column of windowed column j, or −1 for padding.
   Eigen::Index source(Eigen::Index j) const;
 
-  // The i-th kept window is window number offset_ + i·every_ (number k·B + b).
+  // The i-th kept window is window k = offset_ + (i / B)·every_ of sequence b = i mod B.
   int steps_ = 0, batch_ = 0, window_steps_ = 0, every_ = 1, offset_ = 0, kept_ = 0;
 };
 

@@ -26,9 +26,11 @@ struct ValueFitConfig {
   // all max_iterations).
   double relative_decrease = 0.0;
   // Fit on windows of this many steps (0: whole sequences) that start from the states of a
-  // pass at the φ being fitted (sequence_windows.hpp), and on every subsample-th of them only.
-  int window = 0;
-  int subsample = 1;
+  // pass at the φ being fitted (sequence_windows.hpp), and on every subsample-th of them only:
+  // for the LSTM value network 2.2× less time per hover sample than whole sequences at the
+  // same learning per sample (docs/benchmarks.md, "The LSTM update").
+  int window = 50;
+  int subsample = 4;
   void validate() const;
 };
 

@@ -1,11 +1,8 @@
 #include "policy/trpo/trpo.hpp"
 
-#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <stdexcept>
-
-#include "policy/networks/sequence_windows.hpp"
 
 namespace quadcrl::policy {
 
@@ -68,14 +65,28 @@ void TrpoConfig::validate() const {
 }
 
 void every_kth_sequence(const PolicyBatch& b, int k, PolicyBatch& out) {
-  const SequenceWindows windows(b.steps, b.batch, b.steps, std::max(k, 1));
+  if (k <= 1) {
+    out = b;
+    return;
+  }
   out.steps = b.steps;
-  out.batch = windows.batch();
-  windows.gather(b.observations, out.observations);
-  windows.gather(b.actions, out.actions);
-  windows.gather<float>(b.continues, out.continues, 0.0f);
-  windows.gather<float>(b.weights, out.weights, 0.0f);
-  windows.gather<float>(b.advantages, out.advantages, 0.0f);
+  out.batch = (b.batch + k - 1) / k;  // sequences 0, k, 2k, …
+  const Eigen::Index n = static_cast<Eigen::Index>(out.steps) * out.batch;
+  out.observations.resize(b.observations.rows(), n);
+  out.actions.resize(b.actions.rows(), n);
+  out.continues.resize(n);
+  out.weights.resize(n);
+  out.advantages.resize(n);
+  for (int t = 0; t < b.steps; ++t)
+    for (int j = 0; j < out.batch; ++j) {
+      const Eigen::Index from = static_cast<Eigen::Index>(t) * b.batch + static_cast<Eigen::Index>(j) * k;
+      const Eigen::Index to = static_cast<Eigen::Index>(t) * out.batch + j;
+      out.observations.col(to) = b.observations.col(from);
+      out.actions.col(to) = b.actions.col(from);
+      out.continues[to] = b.continues[from];
+      out.weights[to] = b.weights[from];
+      out.advantages[to] = b.advantages[from];
+    }
 }
 
 PolicyBatch every_kth_sequence(const PolicyBatch& b, int k) {

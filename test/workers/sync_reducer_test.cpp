@@ -112,7 +112,7 @@ TEST(SyncUpdate, ValueFitEqualsTheSerialFit) {
   config.max_iterations = 5;
   auto fit = [&](const PolicyBatch& part, Reducer* reducer) {
     std::vector<float> phi = phi0;
-    const ValueBatch vb{part.observations, part.steps, part.batch, part.continues, part.weights, part.advantages};
+    const ValueBatch vb{part.observations, part.steps, part.batch, part.continues, part.weights, part.advantages, {}};
     value.fit(phi, vb, config, reducer);
     return phi;
   };

@@ -82,23 +82,24 @@ TEST(SequenceWindows, GradientThroughWindowsIsBackpropagationTruncatedAtTheirBou
   EXPECT_LT((through_windows - truncated).norm(), 1e-10 * truncated.norm());
 }
 
-TEST(SequenceWindows, SubsampleKeepsEveryKthWindowAndPadsTheTail) {
-  // 2 sequences of 5 steps in windows of 2: windows k·2 + b for k = 0, 1, 2; keep 1, 4.
-  const SequenceWindows w(5, 2, 2, 3, 1);
-  ASSERT_EQ(w.batch(), 2);
-  std::vector<double> packed(10);
-  for (int j = 0; j < 10; ++j) packed[j] = j;  // the value of sample (t, b) is t·2 + b
+TEST(SequenceWindows, SubsampleKeepsEveryKthWindowOfEachSequenceAndPadsTheTail) {
+  // 2 sequences of 7 steps in windows of 2: windows k = 0 … 3 of each; every 2nd from 1: k 1, 3.
+  const SequenceWindows w(7, 2, 2, 2, 1);
+  ASSERT_EQ(w.batch(), 4);
+  std::vector<double> packed(14);
+  for (int j = 0; j < 14; ++j) packed[j] = j;  // the value of sample (t, b) is t·2 + b
   std::vector<double> out;
   w.gather<double>(packed, out, -1.0);
-  // Window 1 = (k 0, b 1): t 0, 1 of sequence 1; window 4 = (k 2, b 0): t 4, then padding.
-  EXPECT_EQ(out, (std::vector<double>{1, 8, 3, -1}));
+  // Columns (k 1, b 0), (k 1, b 1), (k 3, b 0), (k 3, b 1) at τ = 0, then at τ = 1: steps 2, 6
+  // and 3, 7 (past the end: padding).
+  EXPECT_EQ(out, (std::vector<double>{4, 5, 12, 13, 6, 7, -1, -1}));
 }
 
 TEST(SequenceWindows, WholeSequencesAreTheIdentity) {
   EXPECT_TRUE(SequenceWindows(40, 8, 40).identity());
   EXPECT_TRUE(SequenceWindows(40, 8, 1000).identity());
   EXPECT_FALSE(SequenceWindows(40, 8, 39).identity());
-  EXPECT_FALSE(SequenceWindows(40, 8, 40, 2).identity());
+  EXPECT_FALSE(SequenceWindows(40, 8, 20, 2).identity());
   EXPECT_THROW(SequenceWindows(40, 8, 10, 2, 2), std::invalid_argument);
 }
 
