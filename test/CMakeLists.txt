@@ -95,6 +95,7 @@ quadcrl_test(workers_test
   workers/demos/soiam_controller_test.cpp
   workers/job_outputs_test.cpp
   workers/job_runner_test.cpp
+  workers/jobs/training_job_test.cpp
   workers/rollout_test.cpp
   workers/serial_trainer_test.cpp
   workers/sync_reducer_test.cpp

@@ -6,11 +6,24 @@ namespace quadcrl::workers {
 
 namespace {
 
+// The reacher's row of the per-task defaults: trpo_mpi's γ and λ instead of the trainer's
+// 0.995 and 0.97. Its episodes are 50 steps, cut by the time limit; γ = 0.995 discounts over
+// ≈ 200 steps, γ = 0.99 over ≈ 100. Measured (batch 1,024, 3 seeds): −10 in ≈ 103 k env steps
+// instead of ≈ 132 k, and −4.6 instead of −5.0 at 1 M (docs/results.md, "Reacher sample
+// efficiency against trpo_mpi").
+policy::GaeConfig task_gae(const std::string& task) {
+  if (task == "mujoco:reacher") return {.gamma = 0.99, .lambda = 0.98};
+  return {};
+}
+
+}  // namespace
+
 workers::TrainerConfig trainer_config(const JobSpec& s) {
   workers::TrainerConfig c;
   c.task = s.env.task;
   c.env = s.env.to_env_options();
   c.network = policy::parse_trunk(s.policy);
+  c.gae = task_gae(c.task);
   c.seed = static_cast<std::uint64_t>(s.seed);
   c.batch_steps = s.batch_steps;
   c.envs = s.envs;
@@ -20,8 +33,6 @@ workers::TrainerConfig trainer_config(const JobSpec& s) {
   c.trpo.bptt_truncation = c.value_fit.bptt_truncation = s.bptt_truncation;
   return c;
 }
-
-}  // namespace
 
 workers::RunResult run_training_job(const JobSpec& spec, const std::filesystem::path& out_dir, workers::RunSignals& signals,
                                     const JobCallbacks& callbacks, const std::string& job_id) {

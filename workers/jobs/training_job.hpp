@@ -18,6 +18,10 @@ struct JobCallbacks {
   std::function<void(const std::string&)> log;
 };
 
+// The trainer's configuration of a job: the spec's fields over TrainerConfig's defaults,
+// and the task's own γ and λ where it has them (the reacher's).
+workers::TrainerConfig trainer_config(const JobSpec& spec);
+
 // Runs the job into `out_dir` (checkpoint.qcrl, metrics.csv, eval.csv, best.qcrl) until its
 // budget is spent or `signals.stop` is raised.
 workers::RunResult run_training_job(const JobSpec& spec, const std::filesystem::path& out_dir, workers::RunSignals& signals,
