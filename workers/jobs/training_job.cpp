@@ -6,14 +6,16 @@ namespace quadcrl::workers {
 
 namespace {
 
-// The reacher's row of the per-task defaults: trpo_mpi's γ and λ instead of the trainer's
-// 0.995 and 0.97. Its episodes are 50 steps, cut by the time limit; γ = 0.995 discounts over
-// ≈ 200 steps, γ = 0.99 over ≈ 100. Measured (batch 1,024, 3 seeds): −10 in ≈ 103 k env steps
-// instead of ≈ 132 k, and −4.6 instead of −5.0 at 1 M (docs/results.md, "Reacher sample
-// efficiency against trpo_mpi").
-policy::GaeConfig task_gae(const std::string& task) {
-  if (task == "mujoco:reacher") return {.gamma = 0.99, .lambda = 0.98};
-  return {};
+// The reacher's row of the per-task defaults: trpo_mpi's γ, λ and value targets (the
+// λ-returns) instead of the trainer's 0.995, 0.97 and discounted returns. Its episodes are 50
+// steps, cut by the time limit; γ = 0.995 discounts over ≈ 200 steps, γ = 0.99 over ≈ 100.
+// Measured with batch 1,024 over 6 seeds: −10 in ≈ 98 k env steps instead of ≈ 132 k (3
+// seeds), and −4.60 at 1 M instead of −4.97 (docs/results.md, "Reacher sample efficiency
+// against trpo_mpi").
+void apply_task_defaults(TrainerConfig& c) {
+  if (c.task != "mujoco:reacher") return;
+  c.gae = {.gamma = 0.99, .lambda = 0.98};
+  c.lambda_returns = true;
 }
 
 }  // namespace
@@ -23,7 +25,6 @@ workers::TrainerConfig trainer_config(const JobSpec& s) {
   c.task = s.env.task;
   c.env = s.env.to_env_options();
   c.network = policy::parse_trunk(s.policy);
-  c.gae = task_gae(c.task);
   c.seed = static_cast<std::uint64_t>(s.seed);
   c.batch_steps = s.batch_steps;
   c.envs = s.envs;
@@ -31,6 +32,7 @@ workers::TrainerConfig trainer_config(const JobSpec& s) {
   c.trpo.fisher_subsample = s.fisher_subsample;
   c.value_fit.max_iterations = s.value_iterations;
   c.trpo.bptt_truncation = c.value_fit.bptt_truncation = s.bptt_truncation;
+  apply_task_defaults(c);
   return c;
 }
 

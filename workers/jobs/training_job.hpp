@@ -19,7 +19,7 @@ struct JobCallbacks {
 };
 
 // The trainer's configuration of a job: the spec's fields over TrainerConfig's defaults,
-// and the task's own γ and λ where it has them (the reacher's).
+// with the task's own γ, λ and value targets where it has them (the reacher's).
 workers::TrainerConfig trainer_config(const JobSpec& spec);
 
 // Runs the job into `out_dir` (checkpoint.qcrl, metrics.csv, eval.csv, best.qcrl) until its

@@ -1,5 +1,6 @@
-// The trainer configuration a job spec becomes: the reacher trains with trpo_mpi's γ and λ
-// (its sample efficiency, docs/results.md), every other task with the thesis's.
+// The trainer configuration a job spec becomes: the reacher trains with trpo_mpi's γ, λ and
+// λ-return value targets (its sample efficiency, docs/results.md), every other task with the
+// trainer's defaults (the thesis's).
 #include "workers/jobs/training_job.hpp"
 
 #include <gtest/gtest.h>
@@ -13,17 +14,19 @@ JobSpec spec_for(const std::string& task) {
   return spec;
 }
 
-TEST(TrainerConfigOfAJob, TheReacherDiscountsAsTrpoMpi) {
+TEST(TrainerConfigOfAJob, TheReacherDiscountsAndFitsItsValueAsTrpoMpi) {
   const TrainerConfig c = trainer_config(spec_for("mujoco:reacher"));
   EXPECT_EQ(c.gae.gamma, 0.99);
   EXPECT_EQ(c.gae.lambda, 0.98);
+  EXPECT_TRUE(c.lambda_returns);
 }
 
-TEST(TrainerConfigOfAJob, OtherTasksKeepTheThesisDiscount) {
+TEST(TrainerConfigOfAJob, OtherTasksKeepTheThesisSettings) {
   for (const char* task : {"hover", "cartpole", "mujoco:inverted-pendulum"}) {
     const TrainerConfig c = trainer_config(spec_for(task));
     EXPECT_EQ(c.gae.gamma, 0.995) << task;
     EXPECT_EQ(c.gae.lambda, 0.97) << task;
+    EXPECT_FALSE(c.lambda_returns) << task;
   }
 }
 
