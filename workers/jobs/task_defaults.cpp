@@ -6,10 +6,14 @@
 namespace quadcrl::workers {
 
 const TaskDefaults& task_defaults() {
-  // One row per task, e.g. {"mujoco:reacher", {{"batch_steps", 15000}, {"gamma", 0.99}}}. Empty:
-  // every default is global today (the MuJoCo tasks' episode lengths are the tasks' own, through
-  // episode_steps = 0).
-  static const TaskDefaults table = {};
+  // One row per task. The MuJoCo tasks' episode lengths are the tasks' own (episode_steps = 0).
+  static const TaskDefaults table = {
+      // trpo_mpi's batch, γ, λ and value targets (the λ-returns): its 50-step episodes are cut
+      // by the time limit, and γ = 0.995 looks ≈ 200 steps ahead. −10 in ≈ 98 k env steps
+      // instead of ≈ 265 k, −4.5 … −4.7 at 1 M instead of −5.4 (docs/results.md, "Reacher sample
+      // efficiency against trpo_mpi").
+      {"mujoco:reacher", {{"batch_steps", 1024}, {"gamma", 0.99}, {"lambda", 0.98}, {"value_targets", "lambda"}}},
+  };
   return table;
 }
 

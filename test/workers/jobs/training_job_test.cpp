@@ -1,0 +1,32 @@
+// The trainer configuration a submitted job spec becomes: the reacher trains with trpo_mpi's
+// batch, γ, λ and λ-return value targets (its sample efficiency, docs/results.md), every other
+// task with the trainer's defaults (the thesis's).
+#include "workers/jobs/training_job.hpp"
+
+#include <gtest/gtest.h>
+
+namespace quadcrl::workers {
+namespace {
+
+JobSpec spec_for(const std::string& task) { return job_spec_from_json({{"task", task}}); }
+
+TEST(TrainerConfigOfAJob, TheReacherDiscountsAndFitsItsValueAsTrpoMpi) {
+  const TrainerConfig c = trainer_config(spec_for("mujoco:reacher"));
+  EXPECT_EQ(c.gae.gamma, 0.99);
+  EXPECT_EQ(c.gae.lambda, 0.98);
+  EXPECT_TRUE(c.lambda_returns);
+  EXPECT_EQ(c.batch_steps, 1024);
+}
+
+TEST(TrainerConfigOfAJob, OtherTasksKeepTheThesisSettings) {
+  for (const char* task : {"hover", "cartpole", "mujoco:inverted-pendulum"}) {
+    const TrainerConfig c = trainer_config(spec_for(task));
+    EXPECT_EQ(c.gae.gamma, 0.995) << task;
+    EXPECT_EQ(c.gae.lambda, 0.97) << task;
+    EXPECT_FALSE(c.lambda_returns) << task;
+    EXPECT_EQ(c.batch_steps, 5000) << task;
+  }
+}
+
+}  // namespace
+}  // namespace quadcrl::workers
