@@ -6,11 +6,13 @@
 namespace quadcrl::policy {
 
 SequenceWindows::SequenceWindows(int steps, int batch, int window, int every, int offset)
-    : steps_(steps), batch_(batch), window_steps_(std::min(window, steps)), every_(every), offset_(offset) {
+    : steps_(steps), batch_(batch), window_steps_(std::min(window, steps)), every_(every) {
   if (steps < 1 || batch < 1 || window < 1 || every < 1 || offset < 0 || offset >= every)
     throw std::invalid_argument("SequenceWindows: need steps, batch, window, every >= 1 and 0 <= offset < every");
   const int per_sequence = (steps + window_steps_ - 1) / window_steps_;
-  kept_ = per_sequence > offset ? batch * ((per_sequence - offset + every - 1) / every) : 0;
+  // Sequences with fewer windows than the offset keep one of theirs: never an empty batch.
+  offset_ = offset % per_sequence;
+  kept_ = batch * ((per_sequence - offset_ + every - 1) / every);
 }
 
 Eigen::Index SequenceWindows::source(Eigen::Index j) const {

@@ -11,8 +11,9 @@
 // value fit's later L-BFGS evaluations).
 //
 // Optionally only every `every`-th window of each sequence is kept (windows k ≡ offset mod
-// every): a subsample in whole windows that does not depend on how the sequences are shared
-// among a sync group's workers (the union of their subsamples is the serial one).
+// every; offset mod the windows per sequence, so a short batch still keeps one window of each
+// sequence): a subsample in whole windows that does not depend on how the sequences are
+// shared among a sync group's workers (the union of their subsamples is the serial one).
 //
 // A value type; gather() resizes its outputs once, then reuses them.
 #pragma once

@@ -159,6 +159,8 @@ void BM_HoverUpdate(benchmark::State& state) {
   config.value_fit.window = static_cast<int>(state.range(1));
   config.value_fit.subsample = static_cast<int>(state.range(2));
   config.value_fit.relative_decrease = static_cast<double>(state.range(3)) * 1e-4;
+  config.value_fit.max_iterations = static_cast<int>(state.range(4));
+  if (state.range(5) == 1) config.value_network = policy::Trunk::kMlp;
   workers::SerialTrainer trainer(config);
   trainer.iterate();  // sizes the buffers
   std::map<std::string, double> sums;
@@ -175,13 +177,15 @@ void BM_HoverUpdate(benchmark::State& state) {
   state.SetLabel(policy::trunk_name(config.network) + " hover, 8 envs x 40-s episodes");
 }
 BENCHMARK(BM_HoverUpdate)
-    ->ArgNames({"mlp", "window", "every", "decrease_1e4"})
-    ->Args({0, 0, 1, 0})
-    ->Args({0, 50, 1, 0})
-    ->Args({0, 50, 4, 0})
-    ->Args({0, 50, 4, 10})
-    ->Args({1, 0, 1, 0})
-    ->Args({1, 0, 4, 10})
+    ->ArgNames({"mlp", "window", "every", "decrease_1e4", "iterations", "mlp_value"})
+    ->Args({0, 0, 1, 0, 20, 0})   // the thesis's value fit: whole sequences, all of them
+    ->Args({0, 50, 1, 0, 20, 0})
+    ->Args({0, 50, 4, 0, 20, 0})  // the defaults
+    ->Args({0, 50, 4, 0, 10, 0})
+    ->Args({0, 50, 4, 0, 20, 1})  // an MLP value network beside the LSTM policy
+    ->Args({1, 0, 1, 0, 20, 0})
+    ->Args({1, 50, 4, 0, 20, 0})  // the defaults
+    ->Args({1, 50, 4, 0, 10, 0})
     ->Unit(benchmark::kMillisecond)
     ->Iterations(5);
 

@@ -95,6 +95,16 @@ TEST(SequenceWindows, SubsampleKeepsEveryKthWindowOfEachSequenceAndPadsTheTail) 
   EXPECT_EQ(out, (std::vector<double>{4, 5, 12, 13, 6, 7, -1, -1}));
 }
 
+TEST(SequenceWindows, ASubsampleOfShortSequencesIsNeverEmpty) {
+  // 3 windows per sequence, every 4th from offset 3: window 0 of each rather than none.
+  const SequenceWindows w(150, 8, 50, 4, 3);
+  EXPECT_EQ(w.batch(), 8);
+  std::vector<double> packed(150 * 8), out;
+  for (std::size_t j = 0; j < packed.size(); ++j) packed[j] = static_cast<double>(j);
+  w.gather<double>(packed, out, -1.0);
+  EXPECT_EQ(out[0], 0.0);  // step 0 of sequence 0
+}
+
 TEST(SequenceWindows, WholeSequencesAreTheIdentity) {
   EXPECT_TRUE(SequenceWindows(40, 8, 40).identity());
   EXPECT_TRUE(SequenceWindows(40, 8, 1000).identity());

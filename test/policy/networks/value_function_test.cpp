@@ -77,5 +77,43 @@ TEST(ValueFunction, FitsEvaluationsAllocateNothing) {
   EXPECT_LT(objective.best_loss(), objective.first_loss());
 }
 
+// The fit's windows start from the states of the pass that predicted V at φ: with those
+// predictions as targets the windowed loss at φ is zero (it would not be from zero states).
+TEST(ValueFunction, FitBatchWindowsStartFromThePredictingPass) {
+  const ValueFunction value({Trunk::kLstm, 3, 8, 8, 1});
+  std::vector<float> phi(value.parameter_count());
+  value.initialize(phi, 2);
+  ValueBatch full = sequences(3, 40, 3, 4);
+  NetworkCache<float> pass;
+  value.predict(phi.data(), full.observations, full.steps, full.batch, full.continues, full.targets, pass);
+  ValueFitConfig config;
+  config.window = 7;
+  config.subsample = 2;
+  ValueBatch windowed;
+  fit_batch(full, pass, config, 1, windowed);
+  EXPECT_EQ(windowed.steps, 7);
+  EXPECT_EQ(windowed.batch, 3 * 3);  // windows 1, 3, 5 of the 6 of each sequence
+  NetworkCache<float> cache;
+  std::vector<float> grad(value.parameter_count());
+  EXPECT_LT(value.loss_gradient(phi.data(), windowed, cache, grad.data()), 1e-10);
+  windowed.initial = {};  // from zero states instead
+  EXPECT_GT(value.loss_gradient(phi.data(), windowed, cache, grad.data()), 1e-6);
+}
+
+TEST(ValueFunction, ARelativeDecreaseEndsTheFitEarly) {
+  const ValueFunction value({Trunk::kMlp, 11, 16, 16, 1});
+  const ValueBatch b = sequences(11, 50, 4, 5);
+  std::vector<float> start(value.parameter_count());
+  value.initialize(start, 1);
+  ValueFitConfig config{40, 0.0};
+  std::vector<float> phi = start;
+  const int every_iteration = value.fit(phi, b, config).evaluations;
+  config.relative_decrease = 0.05;
+  phi = start;
+  const ValueFitStats early = value.fit(phi, b, config);
+  EXPECT_LT(early.evaluations, every_iteration / 2);
+  EXPECT_LT(early.loss_after, early.loss_before);
+}
+
 }  // namespace
 }  // namespace quadcrl::policy
