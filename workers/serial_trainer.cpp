@@ -79,6 +79,7 @@ SerialTrainer::SerialTrainer(const TrainerConfig& config, std::optional<policy::
       value_(resume ? resume->value : value_spec_for(config, policy_.spec())),
       normalizer_(collector_.spec().observation_size),
       reducer_(reducer) {
+  config_.value_fit.subsample = policy::value_subsample_for(value_.network().spec().trunk, config.value_fit.subsample);
   if (resume) {
     if (resume->task != config.task)
       throw std::invalid_argument("checkpoint was trained on '" + resume->task + "', not '" + config.task + "'");

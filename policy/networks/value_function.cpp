@@ -15,7 +15,7 @@ void ValueFitConfig::validate() const {
   if (bptt_truncation < 0) throw std::invalid_argument("value fit: bptt_truncation must be >= 0");
   if (!(relative_decrease >= 0 && relative_decrease < 1)) throw std::invalid_argument("value fit: relative_decrease must be in [0, 1)");
   if (window < 0) throw std::invalid_argument("value fit: window must be >= 0");
-  if (subsample < 1) throw std::invalid_argument("value fit: subsample must be >= 1");
+  if (subsample < 0) throw std::invalid_argument("value fit: subsample must be >= 0");
 }
 
 ValueFunction::ValueFunction(const NetworkSpec& spec) : net_(spec) {
@@ -34,6 +34,11 @@ void ValueFunction::predict(const float* phi, const Matrix<float>& observations,
                             std::span<const float> continues, std::span<float> values) const {
   NetworkCache<float> cache;
   predict(phi, observations, steps, batch, continues, values, cache);
+}
+
+int value_subsample_for(Trunk value_network, int subsample) {
+  if (subsample > 0) return subsample;
+  return value_network == Trunk::kLstm ? 4 : 1;
 }
 
 void fit_batch(const ValueBatch& full, const NetworkCache<float>& pass_at_phi, const ValueFitConfig& config, int offset,

@@ -26,11 +26,11 @@ struct ValueFitConfig {
   // all max_iterations).
   double relative_decrease = 0.0;
   // Fit on windows of this many steps (0: whole sequences) that start from the states of a
-  // pass at the φ being fitted (sequence_windows.hpp), and on every subsample-th of them only:
-  // for the LSTM value network 2.2× less time per hover sample than whole sequences at the
-  // same learning per sample (docs/benchmarks.md, "The LSTM update").
+  // pass at the φ being fitted (sequence_windows.hpp), and on every subsample-th of them only
+  // (0: the value network's kind decides, kAutoSubsample). fit() fits the batch it is given;
+  // fit_batch() applies these two.
   int window = 50;
-  int subsample = 4;
+  int subsample = 0;
   void validate() const;
 };
 
@@ -68,9 +68,14 @@ class ValueFunction {
   Network<float> net_;
 };
 
+// The subsample `subsample` 0 stands for: every 4th window for an LSTM value network (its
+// update on a hover batch 0.93 s instead of 1.39 s, docs/benchmarks.md), every window for an
+// MLP one (cheap to fit; on every 4th, one hover seed of 3 never learned in 600 k env steps).
+int value_subsample_for(Trunk value_network, int subsample);
+
 // The batch a fit runs on: `full` (whole sequences) cut into config.window-step windows that
 // start from the states of `pass_at_phi` (predict()'s pass over `full` at the φ to be fitted),
-// every config.subsample-th window from `offset` on (0 ≤ offset < subsample; a caller varies
+// every config.subsample-th window (≥ 1: resolved) from `offset` on (0 ≤ offset < subsample; a caller varies
 // it between updates so every sample is fitted in turn). Into `out` (buffers reused).
 void fit_batch(const ValueBatch& full, const NetworkCache<float>& pass_at_phi, const ValueFitConfig& config, int offset,
                ValueBatch& out);

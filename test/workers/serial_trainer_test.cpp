@@ -202,6 +202,17 @@ TEST(SerialTrainer, TrainsAnLstmPolicyWithAnMlpValueNetwork) {
   EXPECT_EQ(resumed.counters().updates, 2);
 }
 
+// The value fit's subsample left to the value network's kind: every 4th window for an LSTM
+// value network, every window for an MLP one; a given one stays.
+TEST(SerialTrainer, TheValueNetworksKindChoosesTheValueSubsample) {
+  TrainerConfig config = fast_cartpole(policy::Trunk::kLstm);
+  EXPECT_EQ(SerialTrainer(config).config().value_fit.subsample, 4);
+  config.value_network = policy::Trunk::kMlp;
+  EXPECT_EQ(SerialTrainer(config).config().value_fit.subsample, 1);
+  config.value_fit.subsample = 3;
+  EXPECT_EQ(SerialTrainer(config).config().value_fit.subsample, 3);
+}
+
 // Cart-pole: 4 observations, 1 action. A dense layer has in·out + out parameters; an LSTM of
 // width h on input x has 4h(x + h + 1).
 TEST(SerialTrainer, NetworkSizesSetTheParameterCounts) {

@@ -112,7 +112,8 @@ void visit_job_fields(Spec& s, Visitor& v) {
   v.integer("value_iterations", s.value_iterations, 1, 10000, "L-BFGS iterations per value fit");
   v.integer("value_window", s.value_window, 0, 1'000'000,
             "Fit the value network on windows of N steps starting from stored LSTM states (0: whole sequences)");
-  v.integer("value_subsample", s.value_subsample, 1, 1000, "Fit the value network on every k-th window (another one each update)");
+  v.integer("value_subsample", s.value_subsample, 0, 1000,
+            "Fit the value network on every k-th window, another one each update (0: 4 for an LSTM value network, 1 for an MLP)");
   v.number("value_relative_decrease", s.value_relative_decrease, 0.0, 0.999,
            "End the value fit once an L-BFGS iteration lowers the loss by less than this fraction (0: never)");
   v.integer("bptt_truncation", s.bptt_truncation, 0, 1'000'000,

@@ -11,8 +11,10 @@ const TaskDefaults& task_defaults() {
       // trpo_mpi's batch, γ, λ and value targets (the λ-returns): its 50-step episodes are cut
       // by the time limit, and γ = 0.995 looks ≈ 200 steps ahead. −10 in ≈ 98 k env steps
       // instead of ≈ 265 k, −4.5 … −4.7 at 1 M instead of −5.4 (docs/results.md, "Reacher sample
-      // efficiency against trpo_mpi").
-      {"mujoco:reacher", {{"batch_steps", 1024}, {"gamma", 0.99}, {"lambda", 0.98}, {"value_targets", "lambda"}}},
+      // efficiency against trpo_mpi"). Its small batches fit the value on all of them: on every
+      // 4th window it ends at −4.83 (seeds 1–3).
+      {"mujoco:reacher",
+       {{"batch_steps", 1024}, {"gamma", 0.99}, {"lambda", 0.98}, {"value_targets", "lambda"}, {"value_subsample", 1}}},
   };
   return table;
 }

@@ -16,6 +16,7 @@ TEST(TrainerConfigOfAJob, TheReacherDiscountsAndFitsItsValueAsTrpoMpi) {
   EXPECT_EQ(c.gae.lambda, 0.98);
   EXPECT_TRUE(c.lambda_returns);
   EXPECT_EQ(c.batch_steps, 1024);
+  EXPECT_EQ(c.value_fit.subsample, 1);  // its small batches: the value fit on all of them
 }
 
 TEST(TrainerConfigOfAJob, OtherTasksKeepTheThesisSettings) {
@@ -25,6 +26,7 @@ TEST(TrainerConfigOfAJob, OtherTasksKeepTheThesisSettings) {
     EXPECT_EQ(c.gae.lambda, 0.97) << task;
     EXPECT_FALSE(c.lambda_returns) << task;
     EXPECT_EQ(c.batch_steps, 5000) << task;
+    EXPECT_EQ(c.value_fit.subsample, 0) << task;  // the value network's kind decides
   }
 }
 
