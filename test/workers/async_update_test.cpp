@@ -21,7 +21,7 @@ constexpr int kObservations = 3;
 // A store of two workers with θ = 1, 1, 1, 1 and φ = 2, 2 and empty statistics.
 shm::ParameterStore two_worker_store(const std::string& name) {
   shm::ParameterStore store =
-      shm::ParameterStore::create(name + "-" + std::to_string(::getpid()), {4, 2, 2, 16, 2 * kObservations + 1});
+      shm::ParameterStore::create(name + "-" + std::to_string(::getpid()), {4, 2, 2, 16, kObservations});
   store.write_theta(std::vector<float>(4, 1.0f));
   store.write_phi(std::vector<float>(2, 2.0f));
   return store;
