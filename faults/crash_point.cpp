@@ -8,17 +8,21 @@
 #include <charconv>
 #include <cstdio>
 #include <cstdlib>
-#include <string>
+#include <type_traits>
 
 namespace quadcrl::faults {
 
 namespace {
 
+// Trivially destructible on purpose: the first crash_point() may run under a lock that
+// must not allocate, and a static with a destructor registers an atexit handler there,
+// which callocs once glibc's first blocks of handlers are full.
 struct Armed {
   std::optional<CrashPoint> point;
   long pass = 1;
-  std::string once_file;
+  const char* once_file = nullptr;  // the environment's own string
 };
+static_assert(std::is_trivially_destructible_v<Armed>);
 
 // A malformed variable is reported once and arms nothing: a typo must not pass for a crash
 // that did not happen, so the message says what was ignored.
@@ -43,7 +47,7 @@ Armed read_environment() {
     return armed;
   }
   armed.pass = pass;
-  if (const char* once = std::getenv("QUADCRL_CRASH_ONCE")) armed.once_file = once;
+  armed.once_file = std::getenv("QUADCRL_CRASH_ONCE");
   return armed;
 }
 
@@ -79,8 +83,8 @@ void crash_point(CrashPoint point) {
   const Armed& a = armed();
   if (!a.point || *a.point != point) return;
   if (passes.fetch_add(1, std::memory_order_relaxed) + 1 != a.pass) return;
-  if (!a.once_file.empty()) {
-    const int fd = ::open(a.once_file.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0600);
+  if (a.once_file != nullptr && *a.once_file != '\0') {
+    const int fd = ::open(a.once_file, O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0600);
     if (fd < 0) return;  // another process died here already
     ::close(fd);
   }

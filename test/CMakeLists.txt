@@ -21,12 +21,12 @@ set(QUADCRL_TEST_LABEL unit)
 set(QUADCRL_TEST_LIBS "")
 quadcrl_test(layout_test layout_test.cpp)
 
-set(QUADCRL_TEST_LIBS quadcrl_faults)
-quadcrl_test(faults_test faults/crash_point_test.cpp)
-
 # Counts every heap allocation of the program it is linked into (allocation_counter.hpp).
 add_library(quadcrl_allocation_counter OBJECT allocation_counter.cpp)
 target_include_directories(quadcrl_allocation_counter PRIVATE ${PROJECT_SOURCE_DIR})
+
+set(QUADCRL_TEST_LIBS quadcrl_faults quadcrl_allocation_counter)
+quadcrl_test(faults_test faults/crash_point_test.cpp)
 
 set(QUADCRL_TEST_LIBS quadcrl_sim quadcrl_allocation_counter)
 quadcrl_test(sim_test

@@ -13,6 +13,8 @@
 
 #include <gtest/gtest.h>
 
+#include "test/allocation_counter.hpp"
+
 namespace quadcrl::faults {
 namespace {
 
@@ -78,6 +80,36 @@ TEST(CrashPoint, OnceFileLetsOnlyTheFirstProcessDie) {
   EXPECT_TRUE(std::filesystem::exists(once));
   EXPECT_EQ(run_child("parameter-add", once, body), 0);
   std::filesystem::remove(once);
+}
+
+void nothing() {}
+
+// Registers exit handlers until glibc's current block of them is full, so the next
+// registration would allocate. Measures the block: the registrations between two that
+// allocate (a block's first entry is taken by the registration that allocated it).
+void fill_exit_handler_block() {
+  const auto allocating_registration = [] {
+    for (int i = 0; i < 1000; ++i) {
+      if (quadcrl::testing::allocations_during([] { std::atexit(nothing); }) > 0) return;
+    }
+    std::_Exit(100);  // no registration allocated: nothing is measured
+  };
+  allocating_registration();
+  int block = 1;
+  while (quadcrl::testing::allocations_during([] { std::atexit(nothing); }) == 0) ++block;
+  for (int i = 1; i < block; ++i) std::atexit(nothing);
+}
+
+// The first pass may run under the statistics' cross-process mutex, where nothing may
+// allocate: reading the environment must not register a destructor when the handlers'
+// block is full.
+TEST(CrashPoint, TheFirstPassAllocatesNothingEvenWhenTheExitHandlersAreFull) {
+  const int status = run_child("", "", [] {
+    fill_exit_handler_block();
+    ::_exit(static_cast<int>(quadcrl::testing::allocations_during([] { crash_point(CrashPoint::kStatisticsLock); })));
+  });
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 0) << "allocations (100: no exit-handler registration allocated)";
 }
 
 TEST(CrashPoint, EveryPointHasAUniqueNameThatMapsBack) {
