@@ -5,6 +5,7 @@
 #include "sim/cartpole/cartpole.hpp"
 #include "sim/plugins/env_plugin.hpp"
 #include "sim/mujoco/mujoco_env.hpp"
+#include "sim/quadcopter/ode_quad.hpp"
 
 namespace quadcrl::sim {
 
@@ -51,5 +52,9 @@ std::unique_ptr<Env> make_env(const std::string& task, const EnvOptions& options
   throw std::invalid_argument("unknown task '" + task +
                               "' (expected hover, pole, pole-free, cartpole, mujoco:inverted-pendulum, mujoco:reacher, mujoco:humanoid or plugin:PATH)");
 }
+
+void begin_simulation_thread() { allocate_ode_thread_data(); }
+
+void end_simulation_thread() { free_ode_thread_data(); }
 
 }  // namespace quadcrl::sim

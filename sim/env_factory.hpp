@@ -33,4 +33,10 @@ TaskConfig quad_task_config(const std::string& task, const EnvOptions& options);
 // Throws std::invalid_argument for an unknown task or a bad option.
 std::unique_ptr<Env> make_env(const std::string& task, const EnvOptions& options);
 
+// A thread that steps environments made on another thread calls the first before its
+// first step and the second after its last (ODE's collision needs its per-thread data).
+// Each environment must be stepped by one thread at a time.
+void begin_simulation_thread();
+void end_simulation_thread();
+
 }  // namespace quadcrl::sim

@@ -9,6 +9,7 @@ add_library(quadcrl_workers
   metrics_drain.cpp
   policy_controller.cpp
   rollout.cpp
+  step_threads.cpp
   serial_trainer.cpp
   shared_state.cpp
   sync_worker.cpp

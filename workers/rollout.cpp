@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <stdexcept>
 
+#include "sim/env_factory.hpp"
+
 namespace quadcrl::workers {
 
 namespace {
@@ -34,9 +36,13 @@ void to_env_action(const sim::EnvSpec& spec, const float* normalized, std::span<
   }
 }
 
-RolloutCollector::RolloutCollector(const EnvFactory& make_env, int env_count, std::uint64_t seed)
-    : seed_(seed), episodes_started_(env_count, 0), sequences_(env_count) {
+RolloutCollector::RolloutCollector(const EnvFactory& make_env, int env_count, std::uint64_t seed, int threads)
+    : seed_(seed),
+      episodes_started_(env_count, 0),
+      sequences_(env_count),
+      threads_(std::clamp(threads, 1, std::max(env_count, 1)), sim::begin_simulation_thread, sim::end_simulation_thread) {
   if (env_count < 1 || env_count > 4096) throw std::invalid_argument("rollout: environments per worker must be in [1, 4096]");
+  if (threads < 1) throw std::invalid_argument("rollout: threads must be >= 1");
   for (int e = 0; e < env_count; ++e) envs_.push_back(make_env());
 }
 
@@ -54,15 +60,16 @@ Rollout& RolloutCollector::collect(const policy::GaussianPolicy<float>& policy, 
   std::fill(episodes_started_.begin(), episodes_started_.end(), 0);
 
   // The loop's state lives in step_ (sized once, then reused), under its usual names.
-  auto& [obs, input, continues, noise, env_action, episode_return, episode_length, active, cache, state] = step_;
+  auto& [obs, input, continues, noise, env_action, episode_return, episode_length, active, cache, state, results] = step_;
   obs.resize(obs_size, n_envs);
   input.resize(obs_size, n_envs);
   continues.assign(n_envs, 0.0f);
   noise.resize(act_size);
-  env_action.resize(act_size);
+  env_action.resize(static_cast<std::size_t>(act_size) * n_envs);
   episode_return.assign(n_envs, 0.0);
   episode_length.assign(n_envs, 0);
   active.assign(n_envs, true);
+  results.resize(n_envs);
   auto start_episode = [&](int e) {
     const std::uint64_t episode_seed = stream_seed(seed_, episode_stream(e, episodes_started_[e]++), batch);
     envs_[e]->reset(episode_seed, {obs.col(e).data(), static_cast<std::size_t>(obs_size)});
@@ -71,6 +78,17 @@ Rollout& RolloutCollector::collect(const policy::GaussianPolicy<float>& policy, 
     episode_length[e] = 0;
   };
   for (int e = 0; e < n_envs; ++e) start_episode(e);
+  // The environments' steps are the only part on several threads: each thread steps a
+  // fixed slice of them, and everything that draws noise or records runs before or after,
+  // in environment order, so a batch does not depend on the thread count.
+  auto step_slice = [&](int slice) {
+    const int slices = threads_.size();
+    for (int e = slice * n_envs / slices; e < (slice + 1) * n_envs / slices; ++e) {
+      if (!active[e]) continue;
+      results[e] = envs_[e]->step({env_action.data() + static_cast<std::size_t>(e) * act_size, static_cast<std::size_t>(act_size)},
+                                  {obs.col(e).data(), static_cast<std::size_t>(obs_size)});
+    }
+  };
 
   state.h.setZero(policy.spec().trunk_size, n_envs);
   state.c.setZero(policy.spec().trunk_size, n_envs);
@@ -88,8 +106,13 @@ Rollout& RolloutCollector::collect(const policy::GaussianPolicy<float>& policy, 
       s.starts.push_back(continues[e] == 0.0f);
       for (int j = 0; j < act_size; ++j) noise[j] = cache.mean(j, e) + cache.sigma(j, e) * normal_(rng_);
       s.actions.insert(s.actions.end(), noise.begin(), noise.end());
-      to_env_action(spec, noise.data(), env_action);
-      const sim::StepResult r = envs_[e]->step(env_action, {obs.col(e).data(), static_cast<std::size_t>(obs_size)});
+      to_env_action(spec, noise.data(), {env_action.data() + static_cast<std::size_t>(e) * act_size, static_cast<std::size_t>(act_size)});
+    }
+    threads_.run(step_slice);
+    for (int e = 0; e < n_envs; ++e) {
+      if (!active[e]) continue;
+      Sequence& s = sequences_[e];
+      const sim::StepResult& r = results[e];
       continues[e] = 1.0f;
       s.rewards.push_back(static_cast<float>(r.reward));
       s.pads.push_back(0);

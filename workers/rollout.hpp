@@ -12,7 +12,9 @@
 // one padding sample holding its final observation, whose value is the bootstrap V(s_T)
 // (weight 0: it trains nothing).
 //
-// One collector per process; not thread-safe. Buffers are reserved for an environment's
+// One caller at a time. With several threads, the environments' steps of a time step run
+// on them (slices of the environments, each always on the same thread); the batch is the
+// same bit for bit whatever the thread count. Buffers are reserved for an environment's
 // expected share of the batch and keep their capacity, so the step loop does not allocate
 // unless one environment takes far more than its share, and a batch of the same shape as
 // the last (the same longest sequence and number of steps) allocates nothing at all.
@@ -29,6 +31,7 @@
 #include "policy/networks/observation_normalizer.hpp"
 #include "policy/trpo/trpo.hpp"
 #include "sim/env.hpp"
+#include "workers/step_threads.hpp"
 
 namespace quadcrl::workers {
 
@@ -50,7 +53,8 @@ struct Rollout {
 
 class RolloutCollector {
  public:
-  RolloutCollector(const EnvFactory& make_env, int env_count, std::uint64_t seed);
+  // `threads` beyond the environment count are not started.
+  RolloutCollector(const EnvFactory& make_env, int env_count, std::uint64_t seed, int threads = 1);
 
   const sim::EnvSpec& spec() const { return envs_.front()->spec(); }
   int env_count() const { return static_cast<int>(envs_.size()); }
@@ -87,14 +91,16 @@ class RolloutCollector {
     Eigen::MatrixXd obs;          // raw, one column per environment
     policy::Matrix<float> input;  // normalised
     std::vector<float> continues, action;
-    std::vector<double> env_action, episode_return;
+    std::vector<double> env_action, episode_return;  // env_action: action size × environments
     std::vector<std::int64_t> episode_length;
     std::vector<bool> active;
     policy::PolicyCache<float> cache;
     policy::RecurrentState<float> recurrent;
+    std::vector<sim::StepResult> results;  // of the time step's environment steps
   };
   StepState step_;
   Rollout rollout_;
+  StepThreads threads_;  // last: its helpers stop before the state they step
 };
 
 }  // namespace quadcrl::workers

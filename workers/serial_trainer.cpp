@@ -74,7 +74,7 @@ policy::NetworkSpec value_spec_for(const TrainerConfig& c, const policy::PolicyS
 SerialTrainer::SerialTrainer(const TrainerConfig& config, std::optional<policy::Checkpoint> resume,
                              policy::Reducer* reducer)
     : config_((config.validate(), config)),
-      collector_(factory_for(config), config.envs, config.seed),
+      collector_(factory_for(config), config.envs, config.seed, config.rollout_threads),
       policy_(resume ? resume->policy : policy_spec_for(config, collector_.spec())),
       value_(resume ? resume->value : value_spec_for(config, policy_.spec())),
       normalizer_(collector_.spec().observation_size),

@@ -36,6 +36,7 @@ struct TrainerConfig {
   std::uint64_t seed = 1;
   std::int64_t batch_steps = 5000;
   int envs = 8;  // environments stepped together per worker
+  int rollout_threads = 1;  // threads stepping them
   double initial_sigma = 0.5;
   policy::GaeConfig gae;
   policy::TrpoConfig trpo;

@@ -35,7 +35,8 @@ constexpr int kTickMs = 200;
 constexpr double kStopTimeoutS = 120.0;
 
 
-int job_workers(const workers::JobSpec& s) { return s.mode == "serial" ? 1 : s.workers; }
+// The cores a job is given: its processes, each with its rollout threads.
+int job_workers(const workers::JobSpec& s) { return (s.mode == "serial" ? 1 : s.workers) * s.rollout_threads; }
 
 
 constexpr std::size_t kMaxMetricsBytesPerTick = 1 << 20;
@@ -264,7 +265,8 @@ std::filesystem::path Server::job_dir(const JobRecord& job) const { return state
 
 nlohmann::json Server::submit(const Credentials& peer, const workers::JobSpec& spec) {
   if (job_workers(spec) > config_.max_workers)
-    throw ProtocolError("bad_field", "spec.workers: " + std::to_string(spec.workers) + " exceeds this daemon's " +
+    throw ProtocolError("bad_field", "spec.workers: " + std::to_string(job_workers(spec)) +
+                                         " (worker processes × rollout_threads) exceeds this daemon's " +
                                          std::to_string(config_.max_workers) + " workers");
   check_plugin(peer, spec.env.task);
   if (!spec.resume.empty()) check_resume(peer, spec);

@@ -75,12 +75,16 @@ struct OdeQuad::Ode {
   dGeomID pole_geom = nullptr;
   dJointGroupID contacts = nullptr;
   std::array<dContact, kMaxContacts> contact_scratch{};
+  // The world's own step scheduler: ODE's default one is shared by every world, so two
+  // worlds stepped on two threads at once would corrupt it.
+  dThreadingImplementationID threading = nullptr;
 
   ~Ode() {
     if (platform) dGeomDestroy(platform);
     if (pole_geom) dGeomDestroy(pole_geom);
     if (contacts) dJointGroupDestroy(contacts);
     if (world) dWorldDestroy(world);  // destroys bodies and joints too
+    if (threading) dThreadingFreeImplementation(threading);
   }
 };
 
@@ -91,6 +95,9 @@ OdeQuad::OdeQuad(const QuadParams& params, PoleMount mount, const PoleParams& po
   init_ode_once();
 
   ode_->world = dWorldCreate();
+  ode_->threading = dThreadingAllocateSelfThreadedImplementation();
+  if (ode_->threading == nullptr) throw std::runtime_error("ODE: no step scheduler for a world");
+  dWorldSetStepThreadingImplementation(ode_->world, dThreadingImplementationGetFunctions(ode_->threading), ode_->threading);
   dWorldSetGravity(ode_->world, 0.0, 0.0, params.gravity_mps2);  // NED: gravity along +z
 
   ode_->body = dBodyCreate(ode_->world);
@@ -227,5 +234,12 @@ PoleState OdeQuad::pole_state() const {
   s.top_m = s.com_m + r * Eigen::Vector3d(0, 0, -(pole_.length_m - pole_.com_from_base_m));
   return s;
 }
+
+void allocate_ode_thread_data() {
+  init_ode_once();
+  if (!dAllocateODEDataForThread(dAllocateMaskAll)) throw std::runtime_error("ODE: no data for a simulation thread");
+}
+
+void free_ode_thread_data() { dCleanupODEAllDataForThread(); }
 
 }  // namespace quadcrl::sim

@@ -76,4 +76,8 @@ class OdeQuad final : public QuadPhysics {
   QuadState state_;
 };
 
+// ODE's per-thread data (collision) for a thread other than the first to use ODE.
+void allocate_ode_thread_data();
+void free_ode_thread_data();
+
 }  // namespace quadcrl::sim

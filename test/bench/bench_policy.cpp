@@ -129,17 +129,19 @@ BENCHMARK(BM_ValueFit)->Args({0, 20})->Args({1, 20})->Unit(benchmark::kMilliseco
 
 void BM_HoverRollout(benchmark::State& state) {
   const policy::PolicySpec spec = spec_for(static_cast<int>(state.range(0)));
-  workers::RolloutCollector collector([] { return sim::make_env("hover", {}); }, 8, 1);
+  const int threads = static_cast<int>(state.range(1));
+  workers::RolloutCollector collector([] { return sim::make_env("hover", {}); }, 8, 1, threads);
   policy::GaussianPolicy<float> p(spec);
   std::vector<float> theta(p.parameter_count());
   p.initialize(theta, 1);
   policy::ObservationNormalizer normalizer(8);
   std::int64_t steps = 0;
   for (auto _ : state) steps += collector.collect(p, theta.data(), normalizer, 5000, 0).env_steps;
-  state.SetLabel(policy::trunk_name(spec.trunk) + ", 8 envs, >= 5000 steps of whole episodes");
+  state.SetLabel(policy::trunk_name(spec.trunk) + ", 8 envs on " + std::to_string(threads) + " threads, >= 5000 steps of whole episodes");
   state.counters["env_steps_per_s"] = benchmark::Counter(static_cast<double>(steps), benchmark::Counter::kIsRate);
 }
-BENCHMARK(BM_HoverRollout)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+// Wall time is what threads buy (the CPU time counts the calling thread only).
+BENCHMARK(BM_HoverRollout)->ArgNames({"mlp", "threads"})->ArgsProduct({{0, 1}, {1, 2}})->Unit(benchmark::kMillisecond)->UseRealTime();
 
 // The update a hover training run makes, on its real batch: 8 environments, 40-s episodes
 // (8 sequences of ≥ 800 steps, ≥ 6,400 samples), wind 0.4 N and gusts 0.1 N, real rewards and

@@ -76,13 +76,75 @@ TEST(Rollout, SameSeedAndIndexSameBatch) {
   EXPECT_EQ(ra.rewards, rb.rewards);
 }
 
+// Threads step slices of the environments; noise and records stay in environment order, so
+// the batch is the same whatever the thread count — on the pole-free task too, whose pole
+// collides with its platform (ODE's collision runs on every thread).
+TEST(Rollout, TheBatchIsTheSameOnAnyNumberOfThreads) {
+  for (const char* task : {"hover", "pole-free"}) {
+    sim::EnvOptions short_episodes;
+    short_episodes.episode_s = 4.0;
+    auto make = [&](int threads) {
+      return RolloutCollector([&] { return sim::make_env(task, short_episodes); }, 5, 3, threads);
+    };
+    RolloutCollector one = make(1), two = make(2), five = make(5), more = make(9);
+    const sim::EnvSpec& spec = one.spec();
+    policy::GaussianPolicy<float> policy(policy::mlp_policy(spec.observation_size, spec.action_size));
+    std::vector<float> theta(policy.parameter_count());
+    policy.initialize(theta, 2);
+    policy::ObservationNormalizer normalizer(spec.observation_size);
+    const Rollout& expected = one.collect(policy, theta.data(), normalizer, 500, 1);
+    for (RolloutCollector* other : {&two, &five, &more}) {
+      const Rollout& r = other->collect(policy, theta.data(), normalizer, 500, 1);
+      EXPECT_EQ(r.batch.observations, expected.batch.observations) << task;
+      EXPECT_EQ(r.batch.actions, expected.batch.actions) << task;
+      EXPECT_EQ(r.rewards, expected.rewards) << task;
+      EXPECT_EQ(r.ends, expected.ends) << task;
+      EXPECT_EQ(r.episode_returns, expected.episode_returns) << task;
+      EXPECT_EQ(r.env_steps, expected.env_steps) << task;
+    }
+  }
+}
+
+// A cart-pole whose step throws: as an environment whose physics fails.
+class FailingCartPole final : public sim::Env {
+ public:
+  const sim::EnvSpec& spec() const override { return cartpole_.spec(); }
+  void reset(std::uint64_t seed, std::span<double> observation) override { cartpole_.reset(seed, observation); }
+  sim::StepResult step(std::span<const double>, std::span<double>) override { throw std::runtime_error("physics failed"); }
+
+ private:
+  sim::CartPole cartpole_{sim::CartPoleConfig{}};
+};
+
+// An environment that throws on another thread: the caller gets its error.
+TEST(Rollout, AnEnvironmentsErrorOnAHelperThreadReachesTheCaller) {
+  int made = 0;
+  RolloutCollector collector(
+      [&]() -> std::unique_ptr<sim::Env> {
+        if (++made == 2) return std::make_unique<FailingCartPole>();  // stepped by the helper thread
+        return std::make_unique<sim::CartPole>(sim::CartPoleConfig{});
+      },
+      2, 7, 2);
+  policy::GaussianPolicy<float> policy(policy::mlp_policy(4, 1));
+  std::vector<float> theta(policy.parameter_count());
+  policy.initialize(theta, 1);
+  policy::ObservationNormalizer normalizer(4);
+  try {
+    collector.collect(policy, theta.data(), normalizer, 100, 0);
+    ADD_FAILURE() << "no error";
+  } catch (const std::runtime_error& e) {
+    EXPECT_STREQ(e.what(), "physics failed");
+  }
+}
+
 // Steady state: after a first batch, the next of the same shape (the same batch index again:
 // the same episodes) allocates nothing — no policy step, environment step, episode restart or
-// packing.
+// packing — on one thread or several.
 TEST(Rollout, CollectAllocatesNothingOnceSized) {
+  for (int threads : {1, 3}) {
   sim::EnvOptions short_hover;
   short_hover.episode_s = 5.0;  // 100-step episodes
-  RolloutCollector collector([&] { return sim::make_env("hover", short_hover); }, 8, 5);
+  RolloutCollector collector([&] { return sim::make_env("hover", short_hover); }, 8, 5, threads);
   const sim::EnvSpec& spec = collector.spec();
   const policy::GaussianPolicy<float> policy(policy::thesis_policy(spec.observation_size, spec.action_size));
   std::vector<float> theta(policy.parameter_count());
@@ -94,6 +156,7 @@ TEST(Rollout, CollectAllocatesNothingOnceSized) {
   EXPECT_EQ(quadcrl::testing::allocations_during([&] { collector.collect(policy, theta.data(), normalizer, 1600, 0); }), 0);
   EXPECT_EQ(collector.last().batch.steps, steps);
   EXPECT_EQ(collector.last().env_steps, env_steps);
+  }
 }
 
 TEST(ToEnvAction, MapsTheUnitBoxOntoTheBoundsAndClips) {

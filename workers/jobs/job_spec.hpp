@@ -23,6 +23,7 @@ struct JobSpec {
   EnvCliOptions env;
   std::string mode = "serial";
   int workers = WorkerJobConfig{}.workers;
+  int rollout_threads = TrainerConfig{}.rollout_threads;
   int max_respawns = WorkerJobConfig{}.max_respawns;
   double respawn_window = WorkerJobConfig{}.respawn_window_s;
   std::string policy = policy::trunk_name(TrainerConfig{}.network);
@@ -69,6 +70,8 @@ void visit_job_fields(Spec& s, Visitor& v) {
            "Training mode (sync: forked workers compute one update data-parallel; async: forked workers share θ, φ "
            "HOGWILD-style)");
   v.integer("workers", s.workers, 1, 256, "Rollout worker processes (sync, async)");
+  v.integer("rollout_threads", s.rollout_threads, 1, 64,
+            "Threads stepping each process's environments (serial: the job's one process; sync, async: each worker)");
   v.integer("max_respawns", s.max_respawns, 0, 1000,
             "Dead workers respawned within any respawn_window seconds; one more ends the job (sync, async)");
   v.number("respawn_window", s.respawn_window, 1.0, 1e7, "Seconds over which max_respawns counts (sync, async)");

@@ -51,6 +51,7 @@ TrainerConfig trainer_config(const JobSpec& s, const policy::Checkpoint* resume)
   c.seed = static_cast<std::uint64_t>(s.seed);
   c.batch_steps = s.batch_steps;
   c.envs = s.envs;
+  c.rollout_threads = s.rollout_threads;
   c.gae = {.gamma = s.gamma, .lambda = s.lambda};
   c.reward_scale = s.reward_scale;
   c.normalize_observations = s.normalize_observations != "off";

@@ -154,6 +154,9 @@ TEST(Daemon, ClientCommandsDriveIt) {
   EXPECT_EQ(run("watch job-77" + socket, &out), 2) << out;
   EXPECT_NE(out.find("not_found"), std::string::npos) << out;
   EXPECT_EQ(run("submit --workers 0" + socket), 2);                               // refused by the client
+  // A serial job's rollout threads are cores too: 5 of them exceed the daemon's 4.
+  EXPECT_EQ(run("submit --task cartpole --mode serial --rollout-threads 5" + socket, &out), 2) << out;
+  EXPECT_NE(out.find("rollout_threads) exceeds this daemon's 4 workers"), std::string::npos) << out;
   EXPECT_EQ(run("list --socket " + (dir / "nobody.sock").string(), &out), 1);  // no daemon there
   EXPECT_NE(out.find("cannot reach quadcrld"), std::string::npos) << out;
   EXPECT_EQ(run("shutdown" + socket), 0);
