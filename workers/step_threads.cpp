@@ -1,11 +1,20 @@
 #include "workers/step_threads.hpp"
 
+#include <chrono>
 #include <stdexcept>
 
 namespace quadcrl::workers {
 
-StepThreads::StepThreads(int threads, void (*on_start)(), void (*on_exit)())
-    : start_(threads >= 1 ? threads : 1), done_(threads >= 1 ? threads : 1) {
+namespace {
+
+// How long a helper spins for the next call before it sleeps.
+constexpr auto kSpinFor = std::chrono::microseconds(200);
+
+void cpu_relax() { __builtin_ia32_pause(); }
+
+}  // namespace
+
+StepThreads::StepThreads(int threads, void (*on_start)(), void (*on_exit)()) {
   if (threads < 1 || threads > 256) throw std::invalid_argument("rollout threads must be in [1, 256]");
   errors_.resize(static_cast<std::size_t>(threads));
   helpers_.reserve(static_cast<std::size_t>(threads - 1));
@@ -15,17 +24,19 @@ StepThreads::StepThreads(int threads, void (*on_start)(), void (*on_exit)())
 
 StepThreads::~StepThreads() {
   if (helpers_.empty()) return;
-  stopping_.store(true, std::memory_order_relaxed);  // published by the barrier
-  start_.arrive_and_wait();
+  stopping_.store(true, std::memory_order_relaxed);
+  generation_.fetch_add(1, std::memory_order_release);  // publishes stopping_
+  generation_.notify_all();
   helpers_.clear();  // joins
 }
 
-// The barriers order everything: what the caller wrote before start_ is seen by the
-// helpers, and what they wrote before done_ by the caller.
 void StepThreads::dispatch() {
-  start_.arrive_and_wait();
+  pending_.store(static_cast<int>(helpers_.size()), std::memory_order_relaxed);
+  generation_.fetch_add(1, std::memory_order_release);
+  generation_.notify_all();
   run_slice(0);
-  done_.arrive_and_wait();
+  // Acquire: the helpers' writes (their slices' results) are seen from here on.
+  while (pending_.load(std::memory_order_acquire) != 0) cpu_relax();
   std::exception_ptr first;
   for (std::exception_ptr& error : errors_) {
     if (!first) first = error;
@@ -44,11 +55,15 @@ void StepThreads::run_slice(int slice) {
 
 void StepThreads::helper_loop(int slice, void (*on_start)(), void (*on_exit)()) {
   if (on_start != nullptr) on_start();
+  std::uint64_t seen = 0;
   for (;;) {
-    start_.arrive_and_wait();
+    const auto spin_until = std::chrono::steady_clock::now() + kSpinFor;
+    while (generation_.load(std::memory_order_acquire) == seen && std::chrono::steady_clock::now() < spin_until) cpu_relax();
+    generation_.wait(seen, std::memory_order_acquire);  // returns at once if it moved
+    seen = generation_.load(std::memory_order_acquire);
     if (stopping_.load(std::memory_order_relaxed)) break;
     run_slice(slice);
-    done_.arrive_and_wait();
+    pending_.fetch_sub(1, std::memory_order_release);
   }
   if (on_exit != nullptr) on_exit();
 }

@@ -1,14 +1,15 @@
 // Runs one piece of work on several threads at once and waits for all of them: the
 // calling thread takes slice 0, each helper thread one of the others. Made for a rollout's
-// environment steps, so a serial job uses the cores it is given; the helpers wait on a
-// barrier (asleep, not spinning) between calls, and a call allocates nothing.
+// environment steps, so a serial job uses the cores it is given. Between calls a helper
+// spins a little (a rollout calls every ≈ 30 µs, less than a sleeping thread takes to wake)
+// and then sleeps, so it holds no core while the update runs; a call allocates nothing.
 //
 // One caller at a time. A process forked while it exists has no helper threads: the child
 // must not call run() (the rollout's children, evaluations, build their own collectors).
 #pragma once
 
 #include <atomic>
-#include <barrier>
+#include <cstdint>
 #include <exception>
 #include <thread>
 #include <vector>
@@ -41,10 +42,13 @@ class StepThreads {
   void run_slice(int slice);
   void helper_loop(int slice, void (*on_start)(), void (*on_exit)());
 
-  std::barrier<> start_, done_;
+  // A call: the caller bumps `generation_` (release: the work and its inputs are seen by
+  // whoever sees the new value); each helper decrements `pending_` when its slice is done.
+  std::atomic<std::uint64_t> generation_{0};
+  std::atomic<int> pending_{0};
+  std::atomic<bool> stopping_{false};
   void (*work_)(void*, int) = nullptr;
   void* work_arg_ = nullptr;
-  std::atomic<bool> stopping_{false};
   std::vector<std::exception_ptr> errors_;  // one per slice
   std::vector<std::jthread> helpers_;
 };
