@@ -18,3 +18,5 @@ add_executable(quadcrl quadcrl_main.cpp)
 target_link_libraries(quadcrl PRIVATE quadcrl_client)
 set_target_properties(quadcrl PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 install(TARGETS quadcrl RUNTIME DESTINATION bin)
+
+include(dashboard/dashboard.cmake)

@@ -11,6 +11,7 @@
 #include <CLI/CLI.hpp>
 
 #include "daemon/client/client_commands.hpp"
+#include "daemon/client/dashboard/dashboard_command.hpp"
 #include "daemon/client/demo_command.hpp"
 #include "daemon/client/eval_command.hpp"
 #include "daemon/client/fly_command.hpp"
@@ -25,6 +26,7 @@ int main(int argc, char** argv) {
   quadcrl::daemon::add_train_command(app);
   quadcrl::daemon::add_eval_command(app);
   quadcrl::daemon::add_client_commands(app);
+  quadcrl::daemon::add_dashboard_command(app);
   quadcrl::daemon::add_soiam_learn_command(quadcrl::daemon::add_soiam_commands(app));
   quadcrl::daemon::add_demo_command(app);
   try {

@@ -1,5 +1,6 @@
 #include "daemon/common/daemon_connection.hpp"
 
+#include <poll.h>
 #include <sys/socket.h>
 #include <unistd.h>
 
@@ -55,6 +56,12 @@ nlohmann::json DaemonConnection::next() {
     throw DaemonRefusal(error.value("code", "unknown"), error.value("message", "refused"));
   }
   return reply;
+}
+
+bool DaemonConnection::readable_within(int timeout_ms) {
+  if (buffer_.find('\n') != std::string::npos) return true;
+  pollfd p{fd_, POLLIN, 0};
+  return ::poll(&p, 1, timeout_ms) > 0;
 }
 
 }  // namespace quadcrl::daemon

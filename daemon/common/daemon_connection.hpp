@@ -35,6 +35,9 @@ class DaemonConnection {
   // The next line the daemon sends (after watch); throws DaemonRefusal or std::runtime_error
   // when the daemon closes the connection.
   nlohmann::json next();
+  // Whether a line (or the start of one, or the connection's end) is there to read within
+  // `timeout_ms`, so that a caller can do other things between a watch's events.
+  bool readable_within(int timeout_ms);
 
  private:
   int fd_ = -1;

@@ -15,7 +15,7 @@ constexpr std::array<CommandEntry<Command>, 8> kCommands{{{"submit", Command::kS
                                                           {"list", Command::kList, {}},
                                                           {"cancel", Command::kCancel, {"job"}},
                                                           {"watch", Command::kWatch, {"job"}},
-                                                          {"metrics", Command::kMetrics, {"job", "rows"}},
+                                                          {"metrics", Command::kMetrics, {"job", "rows", "file"}},
                                                           {"checkpoint", Command::kCheckpoint, {"job"}},
                                                           {"shutdown", Command::kShutdown, {}}}};
 
@@ -58,8 +58,9 @@ Request parse_request(std::string_view line) {
     if (r.command == Command::kSubmit) read_spec(request, r);
     else read_job(request, r);
     if (r.command == Command::kMetrics) {
-      workers::JsonReader rows(request);
-      rows.integer("rows", r.rows, 1, 10'000, "");
+      workers::JsonReader fields(request);
+      fields.integer("rows", r.rows, 1, 10'000, "");
+      fields.choice("file", r.file, {"metrics", "eval"}, "");
     }
   } catch (const FieldError& e) {
     throw ProtocolError("bad_field", printable_field(e.field) + ": " + e.problem);

@@ -21,6 +21,7 @@ struct Request {
   std::string job;        // status (optional), cancel, watch, metrics, checkpoint
   workers::JobSpec spec;  // submit
   int rows = 20;          // metrics: the last N rows
+  std::string file = "metrics";  // metrics: of metrics.csv, or of eval.csv ("eval")
 };
 
 // Throws ProtocolError: line_too_long, bad_json, bad_request, unsupported_version,

@@ -214,7 +214,7 @@ nlohmann::json Server::handle(Client& c, const std::string& line) {
     case Command::kList: return list();
     case Command::kCancel: return cancel(peer_credentials(c.fd), r.job);
     case Command::kWatch: watch(c, r.job); return nullptr;
-    case Command::kMetrics: return metrics(r.job, r.rows);
+    case Command::kMetrics: return metrics(r.job, r.rows, r.file);
     case Command::kCheckpoint: return checkpoint(peer_credentials(c.fd), r.job);
     case Command::kShutdown: return shutdown(peer_credentials(c.fd));
   }
@@ -337,12 +337,13 @@ nlohmann::json Server::cancel(const Credentials& peer, const std::string& id) {
   return {{"job", id}, {"state", to_string(j.state)}};
 }
 
-nlohmann::json Server::metrics(const std::string& id, int rows) {
+nlohmann::json Server::metrics(const std::string& id, int rows, const std::string& file) {
   const JobRecord& j = existing_job(id);
+  const bool evaluations = file == "eval";
   nlohmann::json out = nlohmann::json::array();
-  for (const std::string& line : last_lines(job_dir(j) / "metrics.csv", rows)) out.push_back(csv_numbers(line));
+  for (const std::string& line : last_lines(job_dir(j) / (file + ".csv"), rows)) out.push_back(csv_numbers(line));
   nlohmann::json columns = nlohmann::json::array();
-  std::istringstream header(workers::kMetricsHeader);
+  std::istringstream header(evaluations ? workers::kEvalHeader : workers::kMetricsHeader);
   for (std::string name; std::getline(header, name, ',');) columns.push_back(name);
   return {{"job", id}, {"columns", columns}, {"rows", out}};
 }
@@ -426,6 +427,9 @@ void Server::follow_metrics(JobRecord& job, RunningJob& running) {
     job.steps_per_s = v[8];
     nlohmann::json event = progress_of(job);
     event["event"] = "progress";
+    event["kl"] = v[5];  // the update's own figures, which status does not keep
+    event["entropy"] = v[6];
+    event["value_loss"] = v[7];
     notify_watchers(job, ok_line(event));
   }
 }

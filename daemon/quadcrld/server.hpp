@@ -63,7 +63,7 @@ class Server {
   nlohmann::json status(const std::string& id);
   nlohmann::json list();
   nlohmann::json cancel(const Credentials& peer, const std::string& id);
-  nlohmann::json metrics(const std::string& id, int rows);
+  nlohmann::json metrics(const std::string& id, int rows, const std::string& file);
   nlohmann::json checkpoint(const Credentials& peer, const std::string& id);
   nlohmann::json shutdown(const Credentials& peer);
   JobRecord& own_job(const Credentials& peer, const std::string& id, const char* action);

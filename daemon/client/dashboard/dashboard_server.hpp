@@ -1,0 +1,74 @@
+// `quadcrl dashboard`'s HTTP server (cpp-httplib): the page and a small JSON API over
+// quadcrld's control socket, spoken as the user who started it — the daemon's permission
+// model is the socket's, unchanged. It listens on 127.0.0.1 only; RequestGuard refuses
+// requests without the run's token or from another origin (403).
+//
+//   GET  /?token=T                          the page (its assets under /assets/NAME?token=T)
+//   GET  /api/jobs?token=T                  quadcrld's `list`
+//   GET  /api/jobs/JOB/events?token=T       Server-Sent Events: "history" (the watch's first
+//                                           event, metrics.csv and eval.csv so far), then
+//                                           "progress", "eval" and "end" as the job goes
+//   POST /api/jobs/JOB/cancel|checkpoint    quadcrld's `cancel` / `checkpoint`
+//   POST /api/jobs/JOB/fly                  flies the job's best policy (job_flight.hpp)
+//
+// Bounds: request bodies (max_body_bytes; none is needed), header and URI sizes (httplib's
+// 8 KiB), open event streams (max_streams; 503 beyond), one flight at a time (409 while one
+// runs). A daemon refusal keeps its meaning: not_found 404, invalid_state 409, forbidden 403,
+// others 400; an unreachable daemon is 502.
+//
+// Thread-safety: the handlers run on the server's thread pool; run() blocks in one thread,
+// stop() may be called from any other.
+#pragma once
+
+#include <atomic>
+#include <memory>
+#include <mutex>
+#include <string>
+
+#include "daemon/client/dashboard/request_guard.hpp"
+#include "daemon/client/dashboard/stream_slots.hpp"
+
+namespace httplib {
+class Server;
+struct Request;
+struct Response;
+}  // namespace httplib
+
+namespace quadcrl::daemon {
+
+struct DashboardConfig {
+  std::string socket;               // quadcrld's control socket
+  int port = 8080;                  // 0: any free port
+  int max_streams = 8;              // event streams open at once
+  std::size_t max_body_bytes = 1024;
+};
+
+class DashboardServer {
+ public:
+  // Binds 127.0.0.1:port; throws std::runtime_error naming the port when it cannot.
+  explicit DashboardServer(DashboardConfig config, std::string token = random_token());
+  ~DashboardServer();
+  DashboardServer(const DashboardServer&) = delete;
+  DashboardServer& operator=(const DashboardServer&) = delete;
+
+  int port() const { return port_; }
+  std::string url() const;  // http://127.0.0.1:PORT/?token=T
+  void run();               // serves until stop()
+  void stop();
+
+ private:
+  void add_routes();
+  void serve_asset(const std::string& name, httplib::Response& res) const;
+  void stream_events(const std::string& job, httplib::Response& res);
+  void fly(const std::string& job, httplib::Response& res);
+
+  DashboardConfig config_;
+  std::unique_ptr<httplib::Server> http_;
+  int port_;
+  RequestGuard guard_;
+  StreamSlots streams_;
+  std::atomic<bool> stopping_{false};
+  std::mutex flight_;  // one flight at a time: it takes a core for a second or so
+};
+
+}  // namespace quadcrl::daemon
