@@ -111,6 +111,12 @@ add_dependencies(workers_test quadcrl_point_mass)
 set(QUADCRL_TEST_LIBS quadcrl_quadcrld)
 quadcrl_test(protocol_test daemon/quadcrld/protocol_test.cpp)
 
+set(QUADCRL_TEST_LIBS quadcrl_client)
+quadcrl_test(dashboard_test
+  daemon/client/dashboard/dashboard_server_test.cpp
+  daemon/client/dashboard/request_guard_test.cpp
+)
+
 set(QUADCRL_TEST_LABEL integration)
 set(QUADCRL_TEST_LIBS quadcrl_quadcrld quadcrl_client quadcrl_faults)
 quadcrl_test(daemon_test
@@ -127,6 +133,18 @@ add_dependencies(daemon_test quadcrl quadcrld soiamd)
 # For daemon/quadcrld/privilege_test.cpp: a plugin that records the uid it was loaded as.
 quadcrl_test_plugin(records_euid daemon/quadcrld/records_euid.cpp)
 add_dependencies(daemon_test quadcrl_test_plugin_records_euid)
+
+# The dashboard in headless Chromium: node runs test/browser/dashboard_test.mjs itself (its
+# checks drive the browser in JavaScript; a GoogleTest wrapper would only pass its exit code on).
+# Label "browser": .ci/run runs it in a stage of its own.
+find_program(QUADCRL_NODE node)
+if(NOT QUADCRL_NODE)
+  message(FATAL_ERROR "node is missing: the dashboard's browser test needs Node.js (and scripts/setup-deps its npm packages)")
+endif()
+add_test(NAME DashboardInHeadlessChromium
+         COMMAND ${QUADCRL_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/browser/dashboard_test.mjs ${PROJECT_BINARY_DIR}/bin
+                 ${PROJECT_SOURCE_DIR}/daemon/client/dashboard/web)
+set_tests_properties(DashboardInHeadlessChromium PROPERTIES LABELS browser TIMEOUT 180)
 
 # scripts/fault-soak's engine (a program, not a test: its rounds take minutes).
 add_executable(fault_soak soak/fault_soak.cpp)

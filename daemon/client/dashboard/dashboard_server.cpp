@@ -17,7 +17,15 @@ constexpr const char* kJobPattern = "/api/jobs/(job-[a-z0-9-]{1,32})";
 constexpr int kStreamPollMs = 1000;  // how often a quiet stream looks whether to stop
 constexpr const char* kJson = "application/json";
 
+// httplib's default socket options add SO_REUSEPORT, with which a second dashboard of the same
+// user would share the port (and the first one's connections) instead of failing to bind.
+void reuse_address_only(socket_t socket) {
+  const int yes = 1;
+  ::setsockopt(socket, SOL_SOCKET, SO_REUSEADDR, &yes, sizeof yes);
+}
+
 int bind_loopback(httplib::Server& http, int port) {
+  http.set_socket_options(reuse_address_only);
   const int bound = port == 0 ? http.bind_to_any_port("127.0.0.1") : (http.bind_to_port("127.0.0.1", port) ? port : -1);
   if (bound <= 0) throw std::runtime_error("cannot listen on 127.0.0.1:" + std::to_string(port) + " (in use? --port names another)");
   return bound;

@@ -29,6 +29,8 @@ TEST(Protocol, ParsesEveryCommand) {
   EXPECT_TRUE(parse_request(R"({"v":1,"cmd":"status"})").job.empty());
   EXPECT_EQ(parse_request(R"({"v":1,"cmd":"status","job":"job-12"})").job, "job-12");
   EXPECT_EQ(parse_request(R"({"v":1,"cmd":"metrics","job":"job-1","rows":7})").rows, 7);
+  EXPECT_EQ(parse_request(R"({"v":1,"cmd":"metrics","job":"job-1"})").file, "metrics");
+  EXPECT_EQ(parse_request(R"({"v":1,"cmd":"metrics","job":"job-1","file":"eval"})").file, "eval");
   for (const char* cmd : {"list", "shutdown"}) EXPECT_EQ(code_of(std::string(R"({"v":1,"cmd":")") + cmd + "\"}"), "ok");
   for (const char* cmd : {"cancel", "watch", "checkpoint"})
     EXPECT_EQ(code_of(std::string(R"({"v":1,"cmd":")") + cmd + R"(","job":"job-3"})"), "ok");
@@ -57,6 +59,8 @@ TEST(Protocol, RefusesMalformedRequestsWithTheirCode) {
       {R"({"v":1,"cmd":"cancel","job":5})", "bad_field"},
       {R"({"v":1,"cmd":"metrics","job":"job-1","rows":0})", "bad_field"},
       {R"({"v":1,"cmd":"metrics","job":"job-1","rows":1e9})", "bad_field"},
+      {R"({"v":1,"cmd":"metrics","job":"job-1","file":"../spec.json"})", "bad_field"},
+      {R"({"v":1,"cmd":"metrics","job":"job-1","file":"log"})", "bad_field"},
       {R"({"v":1,"cmd":"submit"})", "bad_field"},
       {R"({"v":1,"cmd":"submit","spec":[]})", "bad_field"},
       {R"({"v":1,"cmd":"submit","spec":{"workers":2.5}})", "bad_field"},

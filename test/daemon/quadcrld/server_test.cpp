@@ -80,6 +80,30 @@ TEST(Daemon, RunsASubmittedJobLikeTrain) {
   fs::remove_all(dir);
 }
 
+// What the dashboard draws: each progress event carries the update's KL, entropy and value
+// loss, and `metrics` reads eval.csv as it reads metrics.csv.
+TEST(Daemon, ProgressEventsCarryTheUpdatesFiguresAndMetricsReadsTheEvaluations) {
+  const fs::path dir = fresh_dir("figures");
+  Daemon daemon(dir);
+  Connection c(daemon.socket());
+  json spec = cartpole_job("serial", 8'000);
+  spec["eval_every"] = 1;
+  spec["eval_episodes"] = 1;
+  const std::string job = submit(c, spec);
+  Connection watcher(daemon.socket());
+  json event = watcher.request({{"cmd", "watch"}, {"job", job}});
+  while (!event.is_null() && event.value("event", "") == "watching") event = watcher.reply(120);
+  ASSERT_EQ(event.value("event", ""), "progress") << event.dump() << daemon.log();
+  for (const char* field : {"kl", "entropy", "value_loss"}) EXPECT_TRUE(event[field].is_number()) << field << ": " << event.dump();
+  EXPECT_EQ(watch_to_end(daemon.socket(), job).value("state", ""), "done") << daemon.log();
+  const json evaluations = c.request({{"cmd", "metrics"}, {"job", job}, {"rows", 2}, {"file", "eval"}});
+  ASSERT_TRUE(evaluations.value("ok", false)) << evaluations.dump();
+  EXPECT_EQ(evaluations["columns"][3], "eval_mean_return");
+  EXPECT_EQ(evaluations["rows"].size(), 2u) << evaluations.dump();
+  EXPECT_EQ(daemon.stop(), 0);
+  fs::remove_all(dir);
+}
+
 // Its state — the job table, each job's spec, checkpoints, metrics and log — is the daemon's
 // and its group's: nothing there is open to other users.
 TEST(Daemon, StateIsPrivateToItsUserAndGroup) {

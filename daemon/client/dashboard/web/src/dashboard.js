@@ -186,7 +186,7 @@ function button(id, action, done) {
 function drawPath(canvas, flight) {
   const g = canvas.getContext("2d");
   const xs = flight.x_m, ys = flight.y_m;
-  const half = Math.max(0.5, ...xs.map(Math.abs), ...ys.map(Math.abs)) * 1.1;
+  const half = Math.max(0.02, ...xs.map(Math.abs), ...ys.map(Math.abs)) * 1.1;
   const scale = canvas.width / (2 * half);
   const px = (x) => canvas.width / 2 + x * scale, py = (y) => canvas.height / 2 - y * scale;
   g.clearRect(0, 0, canvas.width, canvas.height);
