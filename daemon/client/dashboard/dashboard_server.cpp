@@ -16,6 +16,7 @@ namespace {
 constexpr const char* kJobPattern = "/api/jobs/(job-[a-z0-9-]{1,32})";
 constexpr int kStreamPollMs = 1000;  // how often a quiet stream looks whether to stop
 constexpr const char* kJson = "application/json";
+constexpr std::string_view kTokenPlaceholder = "__TOKEN__";  // in index.html's asset URLs
 
 // httplib's default socket options add SO_REUSEPORT, with which a second dashboard of the same
 // user would share the port (and the first one's connections) instead of failing to bind.
@@ -119,14 +120,14 @@ void DashboardServer::add_routes() {
   http_->Post(std::string(kJobPattern) + "/fly", [this](const httplib::Request& req, httplib::Response& res) { fly(req.matches[1], res); });
 }
 
-// index.html names its assets with "TOKEN" in their query: the page it becomes carries this
-// run's token in every URL it loads.
+// index.html names its assets with kTokenPlaceholder in their query: the page it becomes
+// carries this run's token in every URL it loads.
 void DashboardServer::serve_asset(const std::string& name, httplib::Response& res) const {
   for (const DashboardAsset& a : dashboard_assets()) {
     if (a.name != name) continue;
     std::string body(a.body);
     if (name == "index.html")
-      for (std::size_t at; (at = body.find("__TOKEN__")) != std::string::npos;) body.replace(at, 9, guard_.token());
+      for (std::size_t at; (at = body.find(kTokenPlaceholder)) != std::string::npos;) body.replace(at, kTokenPlaceholder.size(), guard_.token());
     res.set_content(body, std::string(a.content_type));
     return;
   }

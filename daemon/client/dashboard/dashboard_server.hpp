@@ -6,8 +6,9 @@
 //   GET  /?token=T                          the page (its assets under /assets/NAME?token=T)
 //   GET  /api/jobs?token=T                  quadcrld's `list`
 //   GET  /api/jobs/JOB/events?token=T       Server-Sent Events: "history" (the watch's first
-//                                           event, metrics.csv and eval.csv so far), then
-//                                           "progress", "eval" and "end" as the job goes
+//                                           event, the last 5,000 rows of metrics.csv and
+//                                           eval.csv), then "progress", "eval" and "end"
+//                                           as the job goes
 //   POST /api/jobs/JOB/cancel|checkpoint    quadcrld's `cancel` / `checkpoint`
 //   POST /api/jobs/JOB/fly                  flies the job's best policy (job_flight.hpp)
 //

@@ -6,9 +6,14 @@ namespace quadcrl::daemon {
 
 namespace {
 
-constexpr int kHistoryRows = 10'000;  // the most `metrics` returns
+// What the page gets of the job's past: its last 5,000 updates (a `metrics` reply of them, at
+// about 80 bytes a row, stays well within DaemonConnection's 1-MiB line).
+constexpr int kHistoryRows = 5'000;
 constexpr int kEvalRowsPerPoll = 20;
 constexpr double kEvalPollInterval_s = 1.0;
+constexpr std::size_t kUpdatesColumn = 2;  // of eval.csv (workers::kEvalHeader)
+
+double updates_of(const nlohmann::json& eval_row) { return eval_row.at(kUpdatesColumn).get<double>(); }
 
 }  // namespace
 
@@ -19,7 +24,7 @@ std::string sse_message(const std::string& event, const nlohmann::json& data) {
 JobEvents::JobEvents(const std::string& socket, const std::string& job) : socket_(socket), job_(job), watch_(socket) {
   const nlohmann::json first = watch_.request({{"cmd", "watch"}, {"job", job}});
   nlohmann::json evaluations = rows_of("eval", kHistoryRows);
-  if (!evaluations["rows"].empty()) last_eval_updates_ = evaluations["rows"].back()[2].get<double>();
+  if (!evaluations["rows"].empty()) last_eval_updates_ = updates_of(evaluations["rows"].back());
   pending_ = sse_message("history", {{"watching", first}, {"metrics", rows_of("metrics", kHistoryRows)}, {"evals", evaluations}});
   last_eval_poll_s_ = monotonic_s();
 }
@@ -33,9 +38,9 @@ std::string JobEvents::new_evaluations() {
   nlohmann::json reply = rows_of("eval", kEvalRowsPerPoll);
   nlohmann::json fresh = nlohmann::json::array();
   for (const nlohmann::json& row : reply["rows"])
-    if (row.size() > 2 && row[2].get<double>() > last_eval_updates_) fresh.push_back(row);
+    if (row.size() > kUpdatesColumn && updates_of(row) > last_eval_updates_) fresh.push_back(row);
   if (fresh.empty()) return "";
-  last_eval_updates_ = fresh.back()[2].get<double>();
+  last_eval_updates_ = updates_of(fresh.back());
   reply["rows"] = fresh;
   return sse_message("eval", reply);
 }
