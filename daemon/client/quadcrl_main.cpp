@@ -17,9 +17,11 @@
 #include "daemon/soiamd/soiam_client.hpp"
 #include "daemon/client/soiam_learn_command.hpp"
 #include "daemon/client/train_command.hpp"
+#include "daemon/common/version.hpp"
 
 int main(int argc, char** argv) {
   CLI::App app{"quadcrl — learn quadcopter maneuvers: train, evaluate and fly here, or submit jobs to quadcrld"};
+  app.set_version_flag("--version", quadcrl::daemon::version_line("quadcrl"));
   app.require_subcommand(1);
   quadcrl::daemon::add_fly_command(app);
   quadcrl::daemon::add_train_command(app);

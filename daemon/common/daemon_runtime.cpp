@@ -28,7 +28,7 @@ void add_client_limit_options(CLI::App& app, ClientLimits& limits) {
 void parse_daemon_command_line(CLI::App& app, int argc, char** argv) {
   try {
     app.parse(argc, argv);
-  } catch (const CLI::Success& e) {  // --help
+  } catch (const CLI::Success& e) {  // --help, --version
     std::exit(app.exit(e));
   } catch (const CLI::ParseError& e) {
     throw std::invalid_argument(e.what());

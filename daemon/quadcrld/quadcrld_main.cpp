@@ -10,6 +10,7 @@
 #include <CLI/CLI.hpp>
 
 #include "daemon/common/daemon_runtime.hpp"
+#include "daemon/common/version.hpp"
 #include "daemon/quadcrld/server.hpp"
 
 namespace {
@@ -17,6 +18,7 @@ namespace {
 using quadcrl::daemon::DaemonConfig;
 
 void add_options(CLI::App& app, DaemonConfig& c) {
+  app.set_version_flag("--version", quadcrl::daemon::version_line("quadcrld"));
   app.set_config("--config", "", "Read these options from a file (INI or TOML: key = value, e.g. max-jobs = 2)");
   app.add_option("--socket", c.socket_path, "Control socket (created 0660; ignored when systemd passes one)")->capture_default_str();
   app.add_option("--state-dir", c.state_dir, "Job table and job folders")->capture_default_str();

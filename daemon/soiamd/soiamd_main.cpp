@@ -12,6 +12,7 @@
 
 #include "daemon/common/daemon_runtime.hpp"
 #include "daemon/common/json_lines.hpp"
+#include "daemon/common/version.hpp"
 #include "daemon/soiamd/soiam_server.hpp"
 
 namespace {
@@ -19,6 +20,7 @@ namespace {
 using quadcrl::daemon::SoiamConfig;
 
 void add_options(CLI::App& app, SoiamConfig& c) {
+  app.set_version_flag("--version", quadcrl::daemon::version_line("soiamd"));
   app.set_config("--config", "", "Read these options from a file (INI or TOML: key = value, e.g. save-every = 30)");
   app.add_option("--socket", c.socket_path, "Socket (created 0660; ignored when systemd passes one)")->capture_default_str();
   app.add_option("--memory", c.memory_path, "Memory file: loaded at start if it exists, saved atomically")->capture_default_str();
