@@ -36,5 +36,12 @@ set(QUADCRL_MODEL_INSTALL_DIR ${CMAKE_INSTALL_DATADIR}/quadcrl/mujoco)
 target_include_directories(quadcrl_sim SYSTEM PUBLIC ${MUJOCO_INCLUDE_DIR})
 target_link_libraries(quadcrl_sim PRIVATE ${MUJOCO_LIBRARY} ${CMAKE_DL_LIBS})
 set_source_files_properties(mujoco/mujoco_env.cpp PROPERTIES COMPILE_DEFINITIONS
-  "QUADCRL_SOURCE_MODEL_DIR=\"${CMAKE_CURRENT_SOURCE_DIR}/mujoco/models\";QUADCRL_INSTALLED_MODEL_DIR=\"${CMAKE_INSTALL_PREFIX}/${QUADCRL_MODEL_INSTALL_DIR}\"")
-install(FILES mujoco/models/inverted_pendulum.xml mujoco/models/reacher.xml DESTINATION ${QUADCRL_MODEL_INSTALL_DIR})
+  "QUADCRL_MODEL_SUBDIR=\"${QUADCRL_MODEL_INSTALL_DIR}\";QUADCRL_INSTALLED_MODEL_DIR=\"${CMAKE_INSTALL_FULL_DATADIR}/quadcrl/mujoco\"")
+# The build tree mirrors the installed layout (programs in bin/, models in share/), so that its
+# programs find the models without the source tree (mujoco_env.cpp, model_folder).
+set(QUADCRL_MODELS mujoco/models/inverted_pendulum.xml mujoco/models/reacher.xml)
+foreach(model ${QUADCRL_MODELS})
+  get_filename_component(name ${model} NAME)
+  configure_file(${model} ${PROJECT_BINARY_DIR}/${QUADCRL_MODEL_INSTALL_DIR}/${name} COPYONLY)
+endforeach()
+install(FILES ${QUADCRL_MODELS} DESTINATION ${QUADCRL_MODEL_INSTALL_DIR})

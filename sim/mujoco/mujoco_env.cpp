@@ -5,6 +5,7 @@
 #include <cstdlib>
 #include <map>
 #include <numbers>
+#include <system_error>
 #include <stdexcept>
 #include <vector>
 
@@ -91,11 +92,25 @@ EnvSpec make_spec(const mjModel* m, const MujocoConfig& c) {
   return s;
 }
 
-// The source tree before the installed folder: a build-tree binary must not fly an older
-// installation's models (an installed binary whose sources are gone falls through).
+// The nearest share/quadcrl/mujoco above the running program: PREFIX/bin/quadcrld finds
+// PREFIX/share/quadcrl/mujoco wherever the tree was installed or moved, and a build tree holds
+// a copy (build/release/share/quadcrl/mujoco, for its bin/ and test/ programs), so that it
+// never flies an older installation's models nor needs the source tree. Empty if none.
+std::filesystem::path model_folder_above_program() {
+  std::error_code error;
+  const auto program = std::filesystem::read_symlink("/proc/self/exe", error);
+  if (error) return {};
+  for (auto dir = program.parent_path(); dir.has_relative_path(); dir = dir.parent_path()) {
+    const auto folder = dir.parent_path() / QUADCRL_MODEL_SUBDIR;
+    if (std::filesystem::is_directory(folder, error)) return folder;
+  }
+  return {};
+}
+
+// QUADCRL_MODEL_DIR, then the folder beside the program, then the configured installation.
 std::filesystem::path model_folder() {
   if (const char* dir = std::getenv("QUADCRL_MODEL_DIR")) return dir;
-  if (std::filesystem::exists(QUADCRL_SOURCE_MODEL_DIR)) return QUADCRL_SOURCE_MODEL_DIR;
+  if (auto folder = model_folder_above_program(); !folder.empty()) return folder;
   return QUADCRL_INSTALLED_MODEL_DIR;
 }
 

@@ -45,8 +45,8 @@ struct MujocoConfig {
   std::int64_t max_episode_steps = 0;  // 0: the task's default
 };
 
-// The task's own model file: ours (QUADCRL_MODEL_DIR, the source tree, or the installed
-// share folder) or Debian's humanoid. Throws std::runtime_error saying what to install.
+// The task's own model file: ours (QUADCRL_MODEL_DIR, the share/quadcrl/mujoco folder
+// nearest above the running program, or the configured installation's) or Debian's humanoid. Throws std::runtime_error saying what to install.
 std::filesystem::path default_mujoco_model(MujocoTask task);
 
 // A loaded model, shared within the process (mjModel is read-only after loading).
