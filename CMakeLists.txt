@@ -62,6 +62,10 @@ if(QUADCRL_FUZZ)
   return()
 endif()
 
+# `cmake --install` and cpack (scripts/package) install what is built and build nothing
+# first: the package needs the programs and their man pages, not the tests and benchmarks.
+set(CMAKE_SKIP_INSTALL_ALL_DEPENDENCY ON)
+
 add_subdirectory(faults)
 add_subdirectory(sim)
 add_subdirectory(policy)

@@ -7,6 +7,16 @@ add_subdirectory(soiamd)
 add_subdirectory(quadcrld)
 add_subdirectory(client)
 
-install(FILES systemd/quadcrld.service systemd/quadcrld.socket systemd/soiamd.service systemd/soiamd.socket
-        DESTINATION lib/systemd/system)
-install(FILES ${PROJECT_SOURCE_DIR}/docs/protocol.md DESTINATION share/doc/quadcrl)
+# The installed service (FHS paths under the prefix): the units and the example configuration
+# (systemd/install_units.cmake), the system user and the state directory (sysusers.d,
+# tmpfiles.d), the docs and the man pages.
+include(GNUInstallDirs)
+install(CODE "set(quadcrl_systemd_dir \"${CMAKE_CURRENT_SOURCE_DIR}/systemd\")
+              set(quadcrl_config_file \"${CMAKE_CURRENT_SOURCE_DIR}/quadcrld/quadcrld.conf\")
+              set(quadcrl_staged_units_dir \"${CMAKE_CURRENT_BINARY_DIR}/installed_units\")")
+install(SCRIPT systemd/install_units.cmake)
+install(FILES systemd/quadcrl.sysusers DESTINATION lib/sysusers.d RENAME quadcrl.conf)
+install(FILES systemd/quadcrl.tmpfiles DESTINATION lib/tmpfiles.d RENAME quadcrl.conf)
+install(FILES ${PROJECT_SOURCE_DIR}/README.md ${PROJECT_SOURCE_DIR}/docs/protocol.md DESTINATION ${CMAKE_INSTALL_DOCDIR})
+include(man_pages.cmake)
+include(debian/package.cmake)

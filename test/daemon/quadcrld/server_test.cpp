@@ -793,7 +793,8 @@ TEST(Daemon, SystemdUnitsVerify) {
     service.replace(service.find(installed), installed.size(), std::string(QUADCRL_BINARY_DIR) + "/bin/" + daemon);
     std::ofstream(dir / (daemon + ".service")) << service;
     fs::copy_file(source / (daemon + ".socket"), dir / (daemon + ".socket"));
-    const std::string command = "systemd-analyze verify " + (dir / (daemon + ".service")).string() + " " +
+    // --man=no: the units name the man pages, which only an installation puts in place.
+    const std::string command = "systemd-analyze verify --man=no " + (dir / (daemon + ".service")).string() + " " +
                                 (dir / (daemon + ".socket")).string() + " > " + (dir / "out").string() + " 2>&1";
     EXPECT_EQ(std::system(command.c_str()), 0) << daemon << ": " << file_text(dir / "out");
   }
