@@ -1,7 +1,9 @@
 # Man pages of the three programs, written by help2man (Debian's help2man; scripts/setup-deps
 # installs it) from their --help and --version at build time, so that they never fall behind
-# the options (in UTF-8: the help texts hold dashes). Target man_pages (part of all);
-# without help2man it builds none.
+# the options. In an empty environment but UTF-8 (the help texts hold dashes), so that the
+# defaults they show (socket, state directory) are not the builder's session's; they are
+# still those of the builder's user (root: the service's paths). Target man_pages (part of
+# all); without help2man it builds none.
 find_program(QUADCRL_HELP2MAN help2man)
 if(NOT QUADCRL_HELP2MAN)
   message(STATUS "help2man not found: no man pages (scripts/setup-deps installs it)")
@@ -17,7 +19,7 @@ foreach(program quadcrl quadcrld soiamd)
   set(page ${CMAKE_CURRENT_BINARY_DIR}/man/${program}.1.gz)
   add_custom_command(OUTPUT ${page}
     COMMAND ${CMAKE_COMMAND} -E make_directory ${CMAKE_CURRENT_BINARY_DIR}/man
-    COMMAND ${CMAKE_COMMAND} -E env LC_ALL=C.UTF-8 ${QUADCRL_HELP2MAN} --no-info --version-option=--version "--name=${quadcrl_man_name_${program}}"
+    COMMAND env -i LC_ALL=C.UTF-8 PATH=/usr/bin:/bin ${QUADCRL_HELP2MAN} --no-info --version-option=--version "--name=${quadcrl_man_name_${program}}"
             --output=${CMAKE_CURRENT_BINARY_DIR}/man/${program}.1 $<TARGET_FILE:${program}>
     COMMAND gzip -9nf ${CMAKE_CURRENT_BINARY_DIR}/man/${program}.1
     DEPENDS ${program}

@@ -135,6 +135,15 @@ target_include_directories(fault_soak PRIVATE ${PROJECT_SOURCE_DIR})
 target_compile_definitions(fault_soak PRIVATE QUADCRL_BINARY_DIR="${PROJECT_BINARY_DIR}")
 add_dependencies(fault_soak quadcrld)
 
+# The docs against the programs and the field table (run after the programs are built).
+set(QUADCRL_TEST_LIBS quadcrl_workers)
+quadcrl_test(docs_test
+  docs/command_lines_test.cpp
+  docs/file_references_test.cpp
+  docs/protocol_fields_test.cpp
+)
+add_dependencies(docs_test quadcrl quadcrld soiamd)
+
 # `cmake --install`'s tree, moved and run without the source and build trees (root only).
 set(QUADCRL_TEST_LABEL integration)
 set(QUADCRL_TEST_LIBS nlohmann_json::nlohmann_json)
@@ -145,15 +154,7 @@ add_dependencies(install_test quadcrl quadcrld soiamd man_pages)
 # dpkg (it skips otherwise), in .ci/run's package stage; scripts/test leaves the label out.
 set(QUADCRL_TEST_LABEL package)
 quadcrl_test(package_test package/package_test.cpp)
-
-# The docs against the programs and the field table (run after the programs are built).
-set(QUADCRL_TEST_LIBS quadcrl_workers)
-quadcrl_test(docs_test
-  docs/command_lines_test.cpp
-  docs/file_references_test.cpp
-  docs/protocol_fields_test.cpp
-)
-add_dependencies(docs_test quadcrl quadcrld soiamd)
+set(QUADCRL_TEST_LABEL integration)  # for whatever follows
 
 if(QUADCRL_BUILD_BENCHMARKS)
   add_subdirectory(bench)

@@ -112,7 +112,7 @@ std::string default_socket_path(const std::string& daemon, const char* variable)
 
 std::string default_state_dir(const std::string& daemon) {
   if (const char* d = std::getenv("STATE_DIRECTORY"); d && *d) return d;
-  if (::geteuid() == 0) return "/var/lib/" + daemon;
+  if (::geteuid() == 0) return "/var/lib/quadcrl/" + daemon;  // where the units keep it
   if (const char* x = std::getenv("XDG_STATE_HOME"); x && *x) return std::string(x) + "/" + daemon;
   if (const char* h = std::getenv("HOME"); h && *h) return std::string(h) + "/.local/state/" + daemon;
   return "";

@@ -71,7 +71,7 @@ std::string error_line(const std::string& code, const std::string& message);
 std::string default_socket_path(const std::string& daemon, const char* variable);
 inline std::string default_quadcrld_socket() { return default_socket_path("quadcrld", "QUADCRL_SOCKET"); }
 inline std::string default_soiamd_socket() { return default_socket_path("soiamd", "SOIAMD_SOCKET"); }
-// A daemon's state directory: $STATE_DIRECTORY (systemd), else /var/lib/<daemon> for root,
+// A daemon's state directory: $STATE_DIRECTORY (systemd), else /var/lib/quadcrl/<daemon> for root,
 // $XDG_STATE_HOME/<daemon> or ~/.local/state/<daemon> for anyone else; empty without HOME.
 std::string default_state_dir(const std::string& daemon);
 
