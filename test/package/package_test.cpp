@@ -94,12 +94,12 @@ void expect_units_verify() {
   EXPECT_EQ(verify.status, 0) << verify.output;
 }
 
-// installed_job.sh, copied out of the trees it runs without.
+// installed_job.sh, copied out of the trees it runs without; stopped after 5 minutes at most.
 void expect_installed_job_runs(const fs::path& work) {
   fs::create_directories(work);
   fs::copy_file(fs::path(QUADCRL_SOURCE_DIR) / "test/package/installed_job.sh", work / "installed_job.sh");
   const CommandResult job =
-      run(quadcrl::test::with_source_and_build_trees_hidden("sh " + (work / "installed_job.sh").string() + " " + work.string()));
+      run("timeout 300 " + quadcrl::test::with_source_and_build_trees_hidden("sh " + (work / "installed_job.sh").string() + " " + work.string()));
   EXPECT_EQ(job.status, 0) << job.output;
   EXPECT_NE(job.output.find("job-1 done"), std::string::npos) << job.output;
   EXPECT_NE(job.output.find("job-2 done"), std::string::npos) << job.output;
