@@ -1,7 +1,7 @@
 // `cmake --install` gives a tree that works on its own: installed to one prefix and moved to
 // another, with the source and build trees hidden, its quadcrl trains a MuJoCo task (whose
 // model it must find in the tree's share/quadcrl/mujoco) and answers --version. Root only (it
-// hides the trees in a mount namespace); it skips otherwise.
+// hides the trees in a mount namespace); it skips otherwise. And the programs' --version.
 #include <unistd.h>
 
 #include <filesystem>
@@ -32,6 +32,14 @@ TEST(InstalledTree, MovedAndWithoutTheSourceAndBuildTreesTrainsAMujocoTask) {
   EXPECT_NE(train.output.find("quadcrl "), std::string::npos) << train.output;
   EXPECT_TRUE(fs::exists(dir / "out/checkpoint.qcrl")) << train.output;
   fs::remove_all(dir);
+}
+
+TEST(Programs, PrintTheirVersionAndCommit) {
+  for (const std::string program : {"quadcrl", "quadcrld", "soiamd"}) {
+    const auto version = run_command(std::string(QUADCRL_BINARY_DIR) + "/bin/" + program + " --version");
+    EXPECT_EQ(version.status, 0) << version.output;
+    EXPECT_TRUE(quadcrl::test::is_version_line(program, version.output)) << version.output;
+  }
 }
 
 }  // namespace

@@ -69,7 +69,7 @@ void expect_installed_files() {
   for (const std::string program : {"quadcrl", "quadcrld", "soiamd"}) {
     const CommandResult version = run("/usr/bin/" + program + " --version");
     EXPECT_EQ(version.status, 0);
-    EXPECT_TRUE(std::regex_match(version.output, std::regex(program + R"( \d+\.\d+\.\d+ \(commit \S+\)\n)"))) << version.output;
+    EXPECT_TRUE(quadcrl::test::is_version_line(program, version.output)) << version.output;
     EXPECT_EQ(quadcrl::test::file_text("/usr/bin/" + program).find(QUADCRL_SOURCE_DIR), std::string::npos)
         << "/usr/bin/" << program << " names the source tree " << QUADCRL_SOURCE_DIR;
   }

@@ -4,6 +4,7 @@
 
 #include <cstdio>
 #include <memory>
+#include <regex>
 #include <string>
 
 namespace quadcrl::test {
@@ -20,6 +21,11 @@ inline CommandResult run_command(const std::string& command) {
   char buffer[4096];
   for (std::size_t n; (n = std::fread(buffer, 1, sizeof buffer, pipe.get())) > 0;) output.append(buffer, n);
   return {::pclose(pipe.release()), output};
+}
+
+// Whether `output` is what `program --version` prints: "quadcrld 0.1.0 (commit 3c6812a)\n".
+inline bool is_version_line(const std::string& program, const std::string& output) {
+  return std::regex_match(output, std::regex(program + R"( \d+\.\d+\.\d+ \(commit \S+\)\n)"));
 }
 
 // A shell command that runs `command` (a shell command without single quotes) in a mount
