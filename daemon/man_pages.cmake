@@ -3,10 +3,13 @@
 # the options. In an empty environment but UTF-8 (the help texts hold dashes), so that the
 # defaults they show (socket, state directory) are not the builder's session's; they are
 # still those of the builder's user (root: the service's paths). Target man_pages (part of
-# all); without help2man it builds none.
+# all); without help2man it builds none, nor in a sanitizer build (whose programs are for
+# the tests, and whose leak reports at exit would fail help2man).
 find_program(QUADCRL_HELP2MAN help2man)
-if(NOT QUADCRL_HELP2MAN)
-  message(STATUS "help2man not found: no man pages (scripts/setup-deps installs it)")
+if(NOT QUADCRL_HELP2MAN OR QUADCRL_SANITIZE)
+  if(NOT QUADCRL_HELP2MAN)
+    message(STATUS "help2man not found: no man pages (scripts/setup-deps installs it)")
+  endif()
   add_custom_target(man_pages)
   return()
 endif()
