@@ -162,6 +162,18 @@ quadcrl_test(docs_test
 )
 add_dependencies(docs_test quadcrl quadcrld soiamd)
 
+# `cmake --install`'s tree, moved and run without the source and build trees (root only).
+set(QUADCRL_TEST_LABEL integration)
+set(QUADCRL_TEST_LIBS nlohmann_json::nlohmann_json)
+quadcrl_test(install_test package/installed_tree_test.cpp)
+add_dependencies(install_test quadcrl quadcrld soiamd man_pages)
+
+# The Debian package, built and installed into this machine, run and purged: only as root with
+# dpkg (it skips otherwise), in .ci/run's package stage; scripts/test leaves the label out.
+set(QUADCRL_TEST_LABEL package)
+quadcrl_test(package_test package/package_test.cpp)
+set(QUADCRL_TEST_LABEL integration)  # for whatever follows
+
 if(QUADCRL_BUILD_BENCHMARKS)
   add_subdirectory(bench)
 endif()
