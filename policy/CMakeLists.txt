@@ -9,6 +9,7 @@ add_library(quadcrl_soiam
   soiam/data_pool.cpp
   soiam/memory_file.cpp
   soiam/soinn.cpp
+  soiam/teacher_delay.cpp
 )
 target_include_directories(quadcrl_soiam PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(quadcrl_soiam PUBLIC quadcrl_io)

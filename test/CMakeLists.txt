@@ -77,6 +77,7 @@ quadcrl_test(policy_test
   policy/soiam/associative_memory_test.cpp
   policy/soiam/data_pool_test.cpp
   policy/soiam/soinn_test.cpp
+  policy/soiam/teacher_delay_test.cpp
   policy/trpo/gae_test.cpp
   policy/trpo/trpo_test.cpp
 )

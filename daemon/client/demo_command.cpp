@@ -24,6 +24,8 @@ struct DemoOptions {
   workers::EnvCliOptions env;
   std::string pilot = "scripted";
   std::string device;  // joystick; empty: the first /dev/input/js*
+  sim::ScriptedPilotConfig scripted;
+  std::vector<double> pilot_gains;  // KP,KD; empty: the pilot's defaults
   std::string planes = "separate";
   workers::RecordOptions record;
   std::string out;
@@ -45,6 +47,10 @@ void run_demo_record(DemoOptions& o) {
   sim::TaskConfig config = sim::quad_task_config("hover", o.env.to_env_options());
   config.command = sim::CommandInterface::kDrone;
   o.record.planes = workers::parse_demo_planes(o.planes);
+  if (!o.pilot_gains.empty()) {
+    o.scripted.position_gain_per_s2 = o.pilot_gains[0];
+    o.scripted.velocity_gain_per_s = o.pilot_gains[1];
+  }
 
   std::map<policy::soiam::Planes, std::unique_ptr<sim::Controller>> pilots;
   if (o.pilot == "joystick") {
@@ -57,7 +63,7 @@ void run_demo_record(DemoOptions& o) {
   const double period_s = 1.0 / config.control_rate_hz;
   const workers::PilotFor pilot_for = [&](policy::soiam::Planes plane) -> sim::Controller& {
     auto& p = pilots[o.pilot == "joystick" ? policy::soiam::Planes::kBoth : plane];
-    if (!p) p = std::make_unique<sim::ScriptedPilot>(period_s, pilot_plane(plane));
+    if (!p) p = std::make_unique<sim::ScriptedPilot>(period_s, pilot_plane(plane), o.scripted);
     return *p;
   };
   // Every episode goes to <out>.partial as soon as it is flown (a crash or an unplugged
@@ -107,6 +113,10 @@ void add_demo_command(CLI::App& app) {
   record->add_option("--episode-seconds", o->record.episode_s, "Seconds per episode (each from a random start)")
       ->check(CLI::Range(0.05, 1e6))->capture_default_str();
   record->add_option("--pilot", o->pilot, "scripted | joystick")->check(CLI::IsMember({"scripted", "joystick"}))->capture_default_str();
+  record->add_option("--pilot-delay", o->scripted.reaction_delay_s, "The scripted pilot's reaction delay (s)")
+      ->check(CLI::Range(0.0, 3.0))->capture_default_str();
+  record->add_option("--pilot-gains", o->pilot_gains, "The scripted pilot's position and velocity gains KP,KD (1/s², 1/s; default 2,2)")
+      ->expected(2)->delimiter(',')->check(CLI::Range(0.0, 100.0));
   record->add_option("--device", o->device, "Joystick device (default: the first /dev/input/js*)");
   record->add_option("--planes", o->planes, "separate (XY and Z in their own episodes, as the thesis did) | xy | z | both")
       ->check(CLI::IsMember({"separate", "xy", "z", "both"}))->capture_default_str();

@@ -25,6 +25,10 @@ void add_fly_command(CLI::App& app) {
       ->capture_default_str();
   fly->add_flag("--learn-online", options->learn_online,
                 "soiam: the scripted pilot takes over beyond 0.25 m and what it flies is learned while flying");
+  fly->add_option("--takeover", options->online.takeover_m, "soiam --learn-online: the pilot takes over beyond this position error (m)")
+      ->check(CLI::Range(0.01, 10.0))->capture_default_str();
+  fly->add_option("--release", options->online.release_m, "soiam --learn-online: … and hands back within this one (m; ≤ --takeover)")
+      ->check(CLI::Range(0.001, 10.0))->capture_default_str();
   fly->add_option("--soiam-socket", options->soiam_socket, "soiamd's socket (default: $SOIAMD_SOCKET, else the runtime directory's)");
   fly->add_option("--save-memory", options->save_memory, "soiam:MEMORY_FILE with --learn-online: write the adapted memory here");
   fly->add_option("--waypoints", options->waypoints, "Fly this waypoint sequence (CSV x_m,y_m,altitude_m,hold_s; world frame)")
@@ -108,7 +112,7 @@ void make_soiam_controller(const FlyOptions& o, double period_s, FlightSetup& f)
     trimming.integral_gain_per_s3 = kTeacherIntegralGain;
     teacher = std::make_unique<sim::ScriptedPilot>(period_s, sim::PilotPlane::kBoth, trimming);
   }
-  auto soiam = std::make_unique<workers::SoiamController>(*f.memory, std::move(teacher));
+  auto soiam = std::make_unique<workers::SoiamController>(*f.memory, std::move(teacher), o.online);
   f.soiam = soiam.get();
   f.controller = std::move(soiam);
 }
@@ -143,7 +147,7 @@ int run_fly(const FlyOptions& o) {
   if (!o.waypoints.empty()) waypoints.emplace(sim::load_waypoints(o.waypoints));
   const sim::Flight flight = sim::fly(task, *setup.controller, o.seed, waypoints ? &*waypoints : nullptr);
   if (setup.soiam) setup.soiam->finish_flight();
-  if (!o.save_memory.empty()) policy::soiam::save_memory_file(o.save_memory, setup.pool->memories());
+  if (!o.save_memory.empty()) policy::soiam::save_memory_file(o.save_memory, setup.pool->memories(), setup.pool->options());
 
   if (!o.trajectory_csv.empty()) policy::write_file_atomically(o.trajectory_csv, trajectory_csv(flight));
   if (!o.plot_png.empty()) {

@@ -10,6 +10,7 @@
 
 #include "workers/jobs/env_options.hpp"
 #include "sim/quadcopter/flight_runner.hpp"
+#include "workers/demos/soiam_controller.hpp"
 
 namespace quadcrl::daemon {
 
@@ -17,6 +18,7 @@ struct FlyOptions {
   workers::EnvCliOptions env;
   std::string controller = "pid";  // none | pid | onboard | policy:CHECKPOINT | soiam | soiam:MEMORY | pilot
   bool learn_online = false;       // soiam: the scripted pilot teaches while flying
+  workers::OnlineLearning online;  // … taking over and handing back at these errors
   std::string soiam_socket;
   std::string save_memory;         // soiam:MEMORY with learn_online: the adapted memory
   std::string waypoints;           // CSV file

@@ -6,6 +6,7 @@
 #include "daemon/common/clock.hpp"
 #include "daemon/soiamd/soiam_client.hpp"
 #include "daemon/client/soiam_local.hpp"
+#include "policy/soiam/teacher_delay.hpp"
 #include "workers/demos/demonstration.hpp"
 
 namespace quadcrl::daemon {
@@ -20,6 +21,7 @@ struct LearnOptions {
   std::string socket;
   std::int64_t skip = 0;
   std::int64_t max_samples = -1;
+  int teacher_delay_steps = -1;  // -1: estimated from the demonstration
   SoiamMemoryOptions local;
 };
 
@@ -41,8 +43,23 @@ std::vector<DemoEpisode> slice(std::vector<DemoEpisode> episodes, std::int64_t s
   return out;
 }
 
+// The teacher's reaction delay in control steps: given, or the lag that best explains the
+// demonstration's commands from its position errors (policy/soiam/teacher_delay.hpp).
+int teacher_delay(const std::vector<DemoEpisode>& episodes, int given) {
+  if (given >= 0) return given;
+  policy::soiam::TeacherDelayEstimator estimator;
+  for (const DemoEpisode& e : episodes) estimator.add(e.samples);
+  const int steps = estimator.estimate().steps;
+  const auto& e = episodes.front();
+  const double period_s = e.time_s.size() > 1 ? e.time_s[1] - e.time_s[0] : 0.0;
+  std::printf("quadcrl soiam learn: teacher's reaction delay estimated %d steps (%.2f s)\n", steps, steps * period_s);
+  return steps;
+}
+
 void run_learn(const LearnOptions& o) {
   const auto episodes = slice(workers::load_demonstration(o.demo), o.skip, o.max_samples);
+  if (episodes.empty()) throw std::invalid_argument("quadcrl soiam learn: " + o.demo + " holds no episode of 3 samples or more to learn");
+  const int delay = teacher_delay(episodes, o.teacher_delay_steps);
   const double start_s = monotonic_s();
   policy::soiam::DemonstrationLearned total;
   std::int64_t samples = 0;
@@ -52,18 +69,19 @@ void run_learn(const LearnOptions& o) {
   };
   if (!o.memory.empty()) {
     policy::soiam::DataPool pool = load_or_create_pool(o.memory, o.local);
+    pool.set_teacher_delay(delay);
     for (const DemoEpisode& e : episodes) {
       add(pool.learn_demonstration(e.samples, e.plane));
       samples += static_cast<std::int64_t>(e.samples.size());
     }
-    policy::soiam::save_memory_file(o.memory, pool.memories());
+    save_pool(o.memory, pool);
     std::printf("quadcrl soiam learn: %lld samples of %s → %d windows (%d also fine) into %s\n", static_cast<long long>(samples),
                 o.demo.c_str(), total.windows, total.fine, o.memory.c_str());
     print_pool_sizes(pool);
   } else {
     SoiamClient client(o.socket.empty() ? default_soiamd_socket() : o.socket);
     for (const DemoEpisode& e : episodes) {
-      add(learn_in_batches(client, e.samples, e.plane));
+      add(learn_in_batches(client, e.samples, e.plane, delay));
       samples += static_cast<std::int64_t>(e.samples.size());
     }
     std::printf("quadcrl soiam learn: %lld samples of %s → %d windows (%d also fine) into soiamd\n",
@@ -83,6 +101,10 @@ void add_soiam_learn_command(CLI::App& soiam) {
   learn->add_option("--socket", o->socket, "soiamd's socket (default: $SOIAMD_SOCKET, else the runtime directory's)");
   learn->add_option("--skip", o->skip, "Skip the first N samples")->check(CLI::Range(std::int64_t{0}, std::int64_t{1} << 40));
   learn->add_option("--max-samples", o->max_samples, "Learn at most N samples")->check(CLI::Range(std::int64_t{3}, std::int64_t{1} << 40));
+  learn->add_option("--teacher-delay", o->teacher_delay_steps,
+                     "The teacher's reaction delay in control steps (default: estimated from the demonstration); a pool that "
+                     "undoes it pairs each command with the positions that many steps before")
+      ->check(CLI::Range(0, policy::soiam::kMaxTeacherDelaySteps));
   add_soiam_memory_options(*learn, o->local);
   learn->callback([o] { run_learn(*o); });
 }

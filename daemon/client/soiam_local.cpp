@@ -18,10 +18,19 @@ void add_soiam_memory_options(CLI::App& command, SoiamMemoryOptions& o) {
   command.add_option("--age-max", s.age_max, "SOINN: edges older than this are removed (a new memory)")->check(CLI::Range(1, 1 << 30))->capture_default_str();
   command.add_option("--lambda", s.lambda, "SOINN: sparse nodes are deleted every λ inputs (a new memory)")->check(CLI::Range(1, 1 << 30))->capture_default_str();
   command.add_option("--eta", s.eta, "SOINN: nodes with fewer neighbours are deleted (a new memory)")->check(CLI::Range(0, 1 << 20))->capture_default_str();
+  add_pool_options(command, o.choice);
+}
+
+void save_pool(const std::filesystem::path& memory, const policy::soiam::DataPool& pool) {
+  policy::soiam::save_memory_file(memory, pool.memories(), pool.options());
 }
 
 policy::soiam::DataPool load_or_create_pool(const std::filesystem::path& memory, const SoiamMemoryOptions& o) {
-  if (!std::filesystem::exists(memory)) return policy::soiam::DataPool(o.pool);
+  if (!std::filesystem::exists(memory)) {
+    policy::soiam::PoolConfig config = o.pool;
+    config.options = pool_options(o.choice);
+    return policy::soiam::DataPool(config);
+  }
   return policy::soiam::DataPool(o.pool, policy::soiam::load_memory_file(memory));
 }
 
@@ -34,11 +43,11 @@ void print_pool_sizes(const policy::soiam::DataPool& pool) {
 }
 
 policy::soiam::DemonstrationLearned learn_in_batches(SoiamClient& client, std::span<const policy::soiam::Sample> samples,
-                                                     policy::soiam::Planes planes) {
+                                                     policy::soiam::Planes planes, int teacher_delay_steps) {
   policy::soiam::DemonstrationLearned total;
   for (std::size_t begin = 0; begin + policy::soiam::kWindow <= samples.size(); begin += kLearnBatch) {
     const std::size_t end = std::min(samples.size(), begin + kLearnBatch + policy::soiam::kWindow - 1);
-    const auto l = client.learn(samples.subspan(begin, end - begin), planes);
+    const auto l = client.learn(samples.subspan(begin, end - begin), planes, teacher_delay_steps);
     total.windows += l.windows;
     total.fine += l.fine;
   }

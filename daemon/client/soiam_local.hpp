@@ -9,6 +9,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "daemon/soiamd/pool_options_cli.hpp"
 #include "daemon/soiamd/soiam_client.hpp"
 #include "policy/soiam/data_pool.hpp"
 #include "workers/demos/soiam_controller.hpp"
@@ -17,9 +18,10 @@ namespace quadcrl::daemon {
 
 struct SoiamMemoryOptions {
   policy::soiam::PoolConfig pool;
+  PoolChoice choice;  // pool.options of a memory created here
 };
 
-// --age-max, --lambda, --eta: the SOINN of a memory created here.
+// --age-max, --lambda, --eta and --pool, --recall, --neighbours: a memory created here.
 void add_soiam_memory_options(CLI::App& command, SoiamMemoryOptions& options);
 
 // The file's memory when it exists (throws std::runtime_error if it is damaged), else empty.
@@ -29,7 +31,9 @@ void print_pool_sizes(const policy::soiam::DataPool& pool);
 // Learns one flight's samples in requests of at most kMaxLearnSamples (overlapping by ω − 1,
 // so that no window is lost at a boundary).
 policy::soiam::DemonstrationLearned learn_in_batches(SoiamClient& client, std::span<const policy::soiam::Sample> samples,
-                                                     policy::soiam::Planes planes);
+                                                     policy::soiam::Planes planes, int teacher_delay_steps = -1);
+// Saves the pool (its memories and options) atomically; throws std::system_error naming the path.
+void save_pool(const std::filesystem::path& memory, const policy::soiam::DataPool& pool);
 
 // soiamd as the memory of a SOIAM flight.
 class RemoteSoiamMemory final : public workers::SoiamMemory {

@@ -21,7 +21,7 @@ using policy::soiam::Sample;
 
 
 void append_number(std::string& out, float x) {
-  if (!std::isfinite(x)) throw std::invalid_argument("soiamd: a recall window holds a non-finite position");
+  if (!std::isfinite(x)) throw std::invalid_argument("soiamd: a recall window holds a non-finite value");
   char digits[32];
   const auto [end, error] = std::to_chars(digits, digits + sizeof digits, x);  // shortest: the float round-trips
   out.append(digits, end);
@@ -84,6 +84,10 @@ bool SoiamClient::recall(const policy::soiam::Window& window, policy::soiam::Rec
     append_number(line_, s.ey);
     line_ += ',';
     append_number(line_, s.ez);
+    for (const float command : {s.roll, s.pitch, s.vertical}) {
+      line_ += ',';
+      append_number(line_, command);
+    }
     line_ += "],";
   }
   line_.back() = ']';
@@ -104,10 +108,12 @@ bool SoiamClient::recall(const policy::soiam::Window& window, policy::soiam::Rec
   return true;
 }
 
-policy::soiam::DemonstrationLearned SoiamClient::learn(std::span<const Sample> samples, Planes planes) {
+policy::soiam::DemonstrationLearned SoiamClient::learn(std::span<const Sample> samples, Planes planes, int teacher_delay_steps) {
   nlohmann::json rows = nlohmann::json::array();
   for (const Sample& s : samples) rows.push_back({s.ex, s.ey, s.ez, s.roll, s.pitch, s.vertical});
-  const nlohmann::json reply = request({{"cmd", "learn"}, {"samples", std::move(rows)}, {"planes", planes_name(planes)}});
+  nlohmann::json r{{"cmd", "learn"}, {"samples", std::move(rows)}, {"planes", planes_name(planes)}};
+  if (teacher_delay_steps >= 0) r["teacher_delay_steps"] = teacher_delay_steps;
+  const nlohmann::json reply = request(std::move(r));
   return {reply.at("windows").get<int>(), reply.at("fine").get<int>()};
 }
 

@@ -29,7 +29,9 @@ class SoiamClient {
   // (e.g. wrong_mode) or std::runtime_error (the connection broke).
   bool recall(const policy::soiam::Window& window, policy::soiam::Recalled& out);
   // Learns successive samples of one flight (kWindow to kMaxLearnSamples of them).
-  policy::soiam::DemonstrationLearned learn(std::span<const policy::soiam::Sample> samples, policy::soiam::Planes planes);
+  // teacher_delay_steps ≥ 0: the teacher's delay as estimated (soiamd's pool keeps it).
+  policy::soiam::DemonstrationLearned learn(std::span<const policy::soiam::Sample> samples, policy::soiam::Planes planes,
+                                            int teacher_delay_steps = -1);
   // Any request ("v" is added); throws DaemonRefusal.
   nlohmann::json request(nlohmann::json request);
 

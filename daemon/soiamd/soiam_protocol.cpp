@@ -14,7 +14,7 @@ using policy::soiam::Planes;
 using policy::soiam::Sample;
 using policy::soiam::Window;
 
-constexpr std::array<CommandEntry<SoiamCommand>, 8> kCommands{{{"learn", SoiamCommand::kLearn, {"samples", "planes"}},
+constexpr std::array<CommandEntry<SoiamCommand>, 8> kCommands{{{"learn", SoiamCommand::kLearn, {"samples", "planes", "teacher_delay_steps"}},
                                                                {"recall", SoiamCommand::kRecall, {"window", "windows"}},
                                                                {"stats", SoiamCommand::kStats, {}},
                                                                {"save", SoiamCommand::kSave, {}},
@@ -58,6 +58,12 @@ void read_samples(const json& request, SoiamRequest& out) {
       bad_field("planes", "must be \"xy\", \"z\" or \"both\"");
     }
   }
+  out.teacher_delay_steps = -1;
+  if (const auto delay = request.find("teacher_delay_steps"); delay != request.end()) {
+    if (!delay->is_number_integer() || delay->get<std::int64_t>() < 0 || delay->get<std::int64_t>() > policy::soiam::kMaxTeacherDelaySteps)
+      bad_field("teacher_delay_steps", "must be an integer in [0, " + std::to_string(policy::soiam::kMaxTeacherDelaySteps) + "]");
+    out.teacher_delay_steps = delay->get<int>();
+  }
   if (!request.contains("samples")) bad_field("samples", "required");
   const json& rows = array_field(request, "samples", kWindow, kMaxLearnSamples);
   constexpr std::array<double, 6> kLimits{kMaxPositionM, kMaxPositionM, kMaxPositionM, 1, 1, 1};
@@ -69,13 +75,25 @@ void read_samples(const json& request, SoiamRequest& out) {
   }
 }
 
+// Rows of [ex, ey, ez], or [ex, ey, ez, roll, pitch, vertical] with the commands flown at
+// those steps (what a pool with the last command in its key needs); one form per window.
 void read_window(const json& rows, Window& w, const std::string& field) {
-  if (!rows.is_array() || rows.size() != kWindow) bad_field(field, "must be 3 rows [ex, ey, ez], oldest first");
-  constexpr std::array<double, 3> kLimits{kMaxPositionM, kMaxPositionM, kMaxPositionM};
-  std::array<float, 3> v;
+  constexpr const char* kForm = "must be 3 rows [ex, ey, ez] or 3 rows [ex, ey, ez, roll, pitch, vertical], oldest first";
+  if (!rows.is_array() || rows.size() != kWindow || !rows[0].is_array()) bad_field(field, kForm);
+  const bool with_commands = rows[0].size() == 6;
+  constexpr std::array<double, 3> kPositionLimits{kMaxPositionM, kMaxPositionM, kMaxPositionM};
+  constexpr std::array<double, 6> kSampleLimits{kMaxPositionM, kMaxPositionM, kMaxPositionM, 1, 1, 1};
   for (int t = 0; t < kWindow; ++t) {
-    read_row(rows[t], kLimits, v, field + "[" + std::to_string(t) + "]");
-    w[t] = Sample{v[0], v[1], v[2]};
+    const std::string row = field + "[" + std::to_string(t) + "]";
+    if (with_commands) {
+      std::array<float, 6> v;
+      read_row(rows[t], kSampleLimits, v, row);
+      w[t] = Sample{v[0], v[1], v[2], v[3], v[4], v[5]};
+    } else {
+      std::array<float, 3> v;
+      read_row(rows[t], kPositionLimits, v, row);
+      w[t] = Sample{v[0], v[1], v[2]};
+    }
   }
 }
 

@@ -25,7 +25,8 @@ struct SoiamRequest {
   SoiamCommand command = SoiamCommand::kStats;
   std::vector<policy::soiam::Sample> samples;                          // learn
   policy::soiam::Planes planes = policy::soiam::Planes::kBoth;         // learn
-  std::vector<policy::soiam::Window> windows;                          // recall (only positions set)
+  int teacher_delay_steps = -1;  // learn: the teacher's delay as the client estimated it (-1: not given)
+  std::vector<policy::soiam::Window> windows;                          // recall (positions, and the commands flown if given)
   bool batch = false;    // recall: "windows" (reply "commands") rather than "window"
   std::string path;      // load: empty for the memory file
   bool has_mode = false;  // mode: set it (to `mode`) rather than ask

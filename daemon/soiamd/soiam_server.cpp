@@ -91,7 +91,7 @@ void SoiamConfig::validate() const {
   if (memory_path.empty()) throw std::invalid_argument("no memory file (--memory, or STATE_DIRECTORY from systemd)");
   if (!(save_every_s >= 0 && save_every_s <= 1e6)) throw std::invalid_argument("save-every must be in [0, 10^6] s");
   parse_soiam_mode(mode);
-  if (neighbours < 1 || neighbours > 64) throw std::invalid_argument("neighbours must be in [1, 64]");
+  pool_options(pool);
   soinn.validate();
   clients.validate();
   parse_log_level(log_level);
@@ -100,7 +100,7 @@ void SoiamConfig::validate() const {
 SoiamServer::SoiamServer(const SoiamConfig& config, Log& log, int listen_fd)
     : config_((config.validate(), config)), log_(log), mode_(parse_soiam_mode(config.mode)) {
   pool_config_.soinn = config_.soinn;
-  pool_config_.neighbours = config_.neighbours;
+  pool_config_.options = pool_options(config_.pool);
   if (const int torn = policy::remove_abandoned_temporaries(config_.memory_path))
     log_.warning("removed " + std::to_string(torn) + " temporary file(s) beside " + config_.memory_path + ": saves killed half-way");
   const bool exists = std::filesystem::exists(config_.memory_path);
@@ -178,6 +178,10 @@ json SoiamServer::handle(Client& c, const std::string& line) {
 
 json SoiamServer::learn() {
   if (mode_ == SoiamMode::kRecall) throw ProtocolError("wrong_mode", "soiamd is in recall mode; it learns nothing");
+  if (request_.teacher_delay_steps >= 0 && request_.teacher_delay_steps != pool_->options().teacher_delay_steps) {
+    pool_->set_teacher_delay(request_.teacher_delay_steps);
+    unsaved_ = true;
+  }
   const policy::soiam::DemonstrationLearned l = pool_->learn_demonstration(request_.samples, request_.planes);
   unsaved_ = unsaved_ || l.windows > 0;
   return {{"windows", l.windows}, {"fine", l.fine}, {"inputs", coarse_inputs(*pool_)}};
@@ -205,7 +209,11 @@ json SoiamServer::stats() const {
     networks[name] = {{"nodes", net.size()}, {"edges", net.edge_count()}, {"clusters", net.cluster_count()},
                       {"inputs", net.inputs_seen()}};
   }
+  const policy::soiam::PoolOptions& o = pool_->options();
+  const json pool = {{"undo_teacher_delay", o.undo_teacher_delay}, {"teacher_delay_steps", o.teacher_delay_steps},
+                     {"recall", recall_method_name(o.recall)}, {"neighbours", o.neighbours}, {"last_command_key", o.last_command_key}};
   return {{"mode", to_string(mode_)},
+          {"pool", pool},
           {"networks", std::move(networks)},
           {"memory_file", config_.memory_path},
           {"unsaved_changes", unsaved_},
@@ -215,7 +223,7 @@ json SoiamServer::stats() const {
 void SoiamServer::save_memory() {
   const std::filesystem::path path = config_.memory_path;
   if (path.has_parent_path()) std::filesystem::create_directories(path.parent_path());
-  policy::soiam::save_memory_file(path, pool_->memories());
+  policy::soiam::save_memory_file(path, pool_->memories(), pool_->options());
   unsaved_ = false;
   last_save_unix_ = wall_clock_s();
 }

@@ -16,6 +16,7 @@
 #include "daemon/common/credentials.hpp"
 #include "daemon/common/line_server.hpp"
 #include "daemon/common/log.hpp"
+#include "daemon/soiamd/pool_options_cli.hpp"
 #include "daemon/soiamd/soiam_protocol.hpp"
 #include "policy/soiam/data_pool.hpp"
 
@@ -26,7 +27,7 @@ struct SoiamConfig {
   std::string memory_path;    // default: $STATE_DIRECTORY/memory.soim
   double save_every_s = 60;   // save this often when something changed (0: on request and at exit only)
   std::string mode = "both";  // learn | recall | both
-  int neighbours = 1;         // recall from the k nearest nodes
+  PoolChoice pool;            // of a new memory (a loaded one keeps its own)
   policy::soiam::SoinnConfig soinn;  // of a new memory (a loaded one keeps its own)
   std::string group;          // clients of this group may connect too (besides the daemon's user and root)
   std::string admin_group;    // its members may also shut soiamd down

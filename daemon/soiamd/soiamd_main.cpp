@@ -25,8 +25,7 @@ void add_options(CLI::App& app, SoiamConfig& c) {
   app.add_option("--save-every", c.save_every_s, "Save this often when something changed (s; 0: on request and at exit only)")
       ->capture_default_str()->check(CLI::Range(0.0, 1e6));
   app.add_option("--mode", c.mode, "learn | recall | both")->capture_default_str()->check(CLI::IsMember({"learn", "recall", "both"}));
-  app.add_option("--neighbours", c.neighbours, "Recall from the k nearest nodes (inverse-distance weighted)")
-      ->capture_default_str()->check(CLI::Range(1, 64));
+  quadcrl::daemon::add_pool_options(app, c.pool);
   app.add_option("--age-max", c.soinn.age_max, "SOINN: edges older than this are removed (of a new memory)")->capture_default_str();
   app.add_option("--lambda", c.soinn.lambda, "SOINN: sparse nodes are deleted every this many inputs")->capture_default_str();
   app.add_option("--eta", c.soinn.eta, "SOINN: nodes with fewer neighbours than this are the sparse ones")->capture_default_str();

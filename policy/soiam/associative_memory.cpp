@@ -1,5 +1,6 @@
 #include "policy/soiam/associative_memory.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 #include <string>
@@ -17,7 +18,7 @@ AssociativeMemory::AssociativeMemory(const MemoryShape& shape, const SoinnConfig
     : shape_((shape.validate(), shape)),
       net_(shape.key_size + shape.value_size, config),
       item_(static_cast<std::size_t>(shape.key_size + shape.value_size)) {
-  nearest_.reserve(64);  // recall(k ≤ 64) never allocates
+  nearest_.reserve(kMaxClusterRecall);  // recall(k ≤ 64) and recall_cluster never allocate
   nearest_distance_.reserve(64);
 }
 
@@ -60,6 +61,26 @@ bool AssociativeMemory::recall(std::span<const float> key, std::span<float> valu
     const double w = 1.0 / (std::sqrt(static_cast<double>(nearest_distance_[j])) + 1e-9);
     total += w;
     for (int i = 0; i < shape_.value_size; ++i) value[i] += static_cast<float>(w * net_.weight(nearest_[j], shape_.key_size + i));
+  }
+  for (float& v : value) v = static_cast<float>(v / total * shape_.value_scale);
+  return true;
+}
+
+bool AssociativeMemory::recall_cluster(std::span<const float> key, std::span<float> value) const {
+  if (static_cast<int>(value.size()) != shape_.value_size) throw std::invalid_argument("soiam: the value buffer has the wrong size");
+  scale_into(key, {});
+  if (net_.size() == 0) return false;
+  nearest_.assign(1, net_.nearest(item_, 0, shape_.key_size).first);
+  // Breadth-first over the winner's edges; nearest_ is both the queue and the visited set.
+  for (std::size_t next = 0; next < nearest_.size(); ++next)
+    for (const Edge& e : net_.neighbours(nearest_[next]))
+      if (nearest_.size() < kMaxClusterRecall && std::find(nearest_.begin(), nearest_.end(), e.node) == nearest_.end())
+        nearest_.push_back(e.node);
+  double total = 0;
+  for (float& v : value) v = 0;
+  for (const int node : nearest_) {
+    total += net_.wins(node);
+    for (int i = 0; i < shape_.value_size; ++i) value[i] += static_cast<float>(net_.wins(node) * net_.weight(node, shape_.key_size + i));
   }
   for (float& v : value) v = static_cast<float>(v / total * shape_.value_scale);
   return true;

@@ -29,6 +29,10 @@ class AssociativeMemory {
   void learn(std::span<const float> key, std::span<const float> value);
   // The remembered value for `key` (unscaled) into `value`; false while the memory is empty.
   bool recall(std::span<const float> key, std::span<float> value, int k = 1) const;
+  // The win-weighted mean value of the nearest node's cluster (its connected component, at
+  // most kMaxClusterRecall nodes breadth-first from it); false while the memory is empty.
+  bool recall_cluster(std::span<const float> key, std::span<float> value) const;
+  static constexpr int kMaxClusterRecall = 64;
 
   const MemoryShape& shape() const { return shape_; }
   const Soinn& network() const { return net_; }

@@ -12,9 +12,14 @@ constexpr int kAxes = 3;  // x, y, z
 constexpr const char* kNames[2 * kAxes] = {"x", "y", "z", "x_fine", "y_fine", "z_fine"};
 constexpr int kFine = kAxes;  // memory index: axis, + kFine for the fine set
 
+constexpr int kMaxKey = kWindow + 1;  // positions and steps, and the last command
+
+int key_size(const PoolOptions& o) { return kWindow + (o.last_command_key ? 1 : 0); }
+
 NamedMemories fresh_memories(const PoolConfig& c) {
   NamedMemories m;
-  for (const char* name : kNames) m.emplace_back(name, AssociativeMemory({kWindow, kWindow, c.position_scale_m, c.command_scale}, c.soinn));
+  for (const char* name : kNames)
+    m.emplace_back(name, AssociativeMemory({key_size(c.options), kWindow, c.position_scale_m, c.command_scale}, c.soinn));
   return m;
 }
 
@@ -29,11 +34,37 @@ bool in_plane(int axis, Planes planes) { return planes == Planes::kBoth || (axis
 // same information, but the steps — a speed — get their own scale (§3.3.1 groups by unit),
 // so that nodes tell a quadcopter moving towards the target from one moving away.
 // AssociativeMemory divides the whole key by the position scale, so the steps are
-// pre-multiplied to end up divided by the step scale.
-void axis_pair(const Window& w, int axis, double step_weight, float key[kWindow], float value[kWindow]) {
+// pre-multiplied to end up divided by the step scale. The last-command group (when the
+// options have it) is the command flown a step before the newest: with it the same positions
+// can ask for a trim in a wind and none without.
+struct KeyWeights {
+  double step = 1, last_command = 1;
+  bool last_command_key = false;
+};
+
+KeyWeights weights_of(const PoolConfig& c) {
+  return {c.position_scale_m / c.step_scale_m, c.position_scale_m / c.options.last_command_scale, c.options.last_command_key};
+}
+
+void axis_pair(const Window& w, int axis, const KeyWeights& k, float key[kMaxKey], float value[kWindow]) {
   key[0] = position(w[kWindow - 1], axis);
-  for (int t = 1; t < kWindow; ++t) key[t] = static_cast<float>(step_weight * (position(w[t], axis) - position(w[t - 1], axis)));
+  for (int t = 1; t < kWindow; ++t) key[t] = static_cast<float>(k.step * (position(w[t], axis) - position(w[t - 1], axis)));
+  if (k.last_command_key) key[kWindow] = static_cast<float>(k.last_command * command(w[kWindow - 2], axis));
   for (int t = 0; t < kWindow; ++t) value[t] = command(w[t], axis);
+}
+
+// The demonstration with each sample's command replaced by the one `delay` steps later: the
+// command that answered these positions.
+std::vector<Sample> commands_paired_with_what_they_answered(std::span<const Sample> samples, int delay) {
+  std::vector<Sample> paired;
+  if (samples.size() <= static_cast<std::size_t>(delay)) return paired;
+  paired.assign(samples.begin(), samples.end() - delay);
+  for (std::size_t i = 0; i < paired.size(); ++i) {
+    paired[i].roll = samples[i + delay].roll;
+    paired[i].pitch = samples[i + delay].pitch;
+    paired[i].vertical = samples[i + delay].vertical;
+  }
+  return paired;
 }
 
 }  // namespace
@@ -49,15 +80,18 @@ Planes parse_planes(const std::string& name) {
 void PoolConfig::validate() const {
   soinn.validate();
   if (!(fine_radius_m > 0 && fine_radius_m < 100)) throw std::invalid_argument("data pool: fine radius must be in (0, 100) m");
-  if (neighbours < 1 || neighbours > 64) throw std::invalid_argument("data pool: neighbours must be in [1, 64]");
   if (!(step_scale_m > 0 && step_scale_m < 100)) throw std::invalid_argument("data pool: step scale must be in (0, 100) m");
   if (!(fine_command > 0 && fine_command <= 1)) throw std::invalid_argument("data pool: fine command range must be in (0, 1]");
+  options.validate();
 }
 
 DataPool::DataPool(const PoolConfig& config) : config_((config.validate(), config)), memories_(fresh_memories(config)) {}
 
-DataPool::DataPool(const PoolConfig& config, NamedMemories memories) : config_((config.validate(), config)) {
-  const NamedMemories expected = fresh_memories(config);
+DataPool::DataPool(const PoolConfig& config, SavedPool saved) : config_((config.validate(), config)) {
+  config_.options = saved.options;
+  config_.validate();
+  NamedMemories& memories = saved.memories;
+  const NamedMemories expected = fresh_memories(config_);
   if (memories.size() != expected.size())
     throw std::invalid_argument("data pool: a memory file must hold x, y, z, x_fine, y_fine and z_fine");
   for (std::size_t k = 0; k < expected.size(); ++k)
@@ -75,16 +109,29 @@ bool DataPool::within_fine_commands(const Window& w) const {
 
 bool DataPool::learn(const Window& w, Set set, Planes planes) {
   if (set == Set::kFine && !within_fine_commands(w)) return false;
-  float key[kWindow], value[kWindow];
+  float key[kMaxKey], value[kWindow];
   for (int axis = 0; axis < kAxes; ++axis) {
     if (!in_plane(axis, planes)) continue;
-    axis_pair(w, axis, step_weight(), key, value);
-    memory(axis + (set == Set::kFine ? kFine : 0)).learn(key, value);
+    axis_pair(w, axis, weights_of(config_), key, value);
+    memory(axis + (set == Set::kFine ? kFine : 0)).learn({key, static_cast<std::size_t>(key_size(config_.options))}, value);
   }
   return true;
 }
 
+void DataPool::set_teacher_delay(int steps) {
+  PoolOptions o = config_.options;
+  o.teacher_delay_steps = steps;
+  o.validate();
+  config_.options = o;
+}
+
 DemonstrationLearned DataPool::learn_demonstration(std::span<const Sample> samples, Planes planes) {
+  const PoolOptions& o = config_.options;
+  if (!o.undo_teacher_delay || o.teacher_delay_steps == 0) return learn_windows(samples, planes);
+  return learn_windows(commands_paired_with_what_they_answered(samples, o.teacher_delay_steps), planes);
+}
+
+DemonstrationLearned DataPool::learn_windows(std::span<const Sample> samples, Planes planes) {
   DemonstrationLearned learned;
   for (std::size_t end = kWindow; end <= samples.size(); ++end) {
     Window w;
@@ -107,11 +154,14 @@ bool DataPool::recall(const Window& w, Recalled& out) const {
   if (!has(0) && !has(1) && !has(2)) return false;
   out.fine_xy = std::hypot(now.ex, now.ey) < config_.fine_radius_m && has(kFine) && has(kFine + 1);
   out.fine_z = std::abs(now.ez) < config_.fine_radius_m && has(kFine + 2);
-  float key[kWindow], value[kWindow], unused[kWindow];
+  float key[kMaxKey], value[kWindow], unused[kWindow];
+  const PoolOptions& o = config_.options;
+  const std::span<const float> whole_key{key, static_cast<std::size_t>(key_size(o))};
   for (int axis = 0; axis < kAxes; ++axis) {
     const bool fine = axis == 2 ? out.fine_z : out.fine_xy;
-    axis_pair(w, axis, step_weight(), key, unused);
-    const bool known = memory(axis + (fine ? kFine : 0)).recall(key, value, config_.neighbours);
+    axis_pair(w, axis, weights_of(config_), key, unused);
+    const AssociativeMemory& m = memory(axis + (fine ? kFine : 0));
+    const bool known = o.recall == RecallMethod::kCluster ? m.recall_cluster(whole_key, value) : m.recall(whole_key, value, o.neighbours);
     command(out, axis) = known ? value[kWindow - 1] : 0.0f;  // the newest command of the window
   }
   return true;

@@ -14,7 +14,13 @@
 // Keys are windows of ω = 3 successive positions (m, oldest first), encoded as the newest
 // position and the two steps between them (each group with its own scale, §3.3.1); values
 // the matching windows of AR.Drone commands in [−1, 1]; recall returns the newest command of
-// the window. Not thread-safe.
+// the window.
+//
+// Beyond the thesis (PoolOptions, memory_file.hpp; issue 19): the teacher's reaction delay
+// undone (each command paired with the positions d steps before it, so recall acts without
+// the teacher's delay; d estimated by teacher_delay.hpp), recall from a SOINN cluster's mean,
+// and a key group holding the command flown a step before — what lets the memory hold a
+// steady force's trim, as a PID's integral does. Not thread-safe.
 #pragma once
 
 #include <array>
@@ -34,7 +40,7 @@ struct PoolConfig {
   double position_scale_m = 0.5;  // key group scale: positions
   double step_scale_m = 0.025;    // … and the steps between successive positions (0.5 m/s at 20 Hz)
   double command_scale = 0.2;     // value group scale
-  int neighbours = 1;             // recall: the k nearest nodes, weighted by inverse distance
+  PoolOptions options = PoolOptions::improved();  // of a new memory; a loaded one keeps its own
   void validate() const;
 };
 
@@ -65,25 +71,32 @@ struct DemonstrationLearned {
 class DataPool {
  public:
   explicit DataPool(const PoolConfig& config);
-  // From a memory file's six memories ("x", "y", "z", "x_fine", "y_fine", "z_fine").
-  DataPool(const PoolConfig& config, NamedMemories memories);
+  // From a memory file's six memories ("x", "y", "z", "x_fine", "y_fine", "z_fine") and the
+  // options they were learned with (which replace config.options).
+  DataPool(const PoolConfig& config, SavedPool saved);
 
   // Learns one window into the coarse set, or into the fine set (only windows whose every
   // command is within the fine range are accepted there; returns whether it was learned).
   bool learn(const Window& window, Set set = Set::kCoarse, Planes planes = Planes::kBoth);
   // Learns every window of a demonstration (successive samples of one flight) into the
-  // coarse set, and into each plane's fine set those whose newest position error in that
+  // coarse set — with the teacher's delay undone, each command paired with the positions
+  // teacher_delay_steps before it (the last d samples' positions answer nothing yet) — and into each plane's fine set those whose newest position error in that
   // plane is within the fine radius and whose commands are all within the fine range.
   DemonstrationLearned learn_demonstration(std::span<const Sample> samples, Planes planes);
   // The command for the current window; false while no coarse memory holds anything.
   bool recall(const Window& window, Recalled& out) const;
 
+  // The teacher's reaction delay as estimated from a demonstration; applies to this and later
+  // lessons (on-line learning), and is saved with the memory. Throws std::invalid_argument.
+  void set_teacher_delay(int steps);
+
   const NamedMemories& memories() const { return memories_; }
   const PoolConfig& config() const { return config_; }
+  const PoolOptions& options() const { return config_.options; }
 
  private:
   bool within_fine_commands(const Window& window) const;
-  double step_weight() const { return config_.position_scale_m / config_.step_scale_m; }
+  DemonstrationLearned learn_windows(std::span<const Sample> samples, Planes planes);
   AssociativeMemory& memory(int index) { return memories_[index].second; }
   const AssociativeMemory& memory(int index) const { return memories_[index].second; }
 

@@ -1,5 +1,6 @@
 #include "policy/soiam/memory_file.hpp"
 
+#include <cstring>
 #include <stdexcept>
 
 #include "policy/io/atomic_file.hpp"
@@ -69,25 +70,87 @@ AssociativeMemory get_memory(Reader& r, std::string& name) {
   return m;
 }
 
+void put_options(Writer& w, const PoolOptions& o) {
+  w.put(static_cast<std::int32_t>(o.teacher_delay_steps));
+  w.put(static_cast<std::uint8_t>(o.undo_teacher_delay));
+  w.put(static_cast<std::uint8_t>(o.recall));
+  w.put(static_cast<std::int32_t>(o.neighbours));
+  w.put(static_cast<std::uint8_t>(o.last_command_key));
+  w.put(o.last_command_scale);
+}
+
+PoolOptions get_options(Reader& r) {
+  PoolOptions o;
+  o.teacher_delay_steps = r.get<std::int32_t>();
+  o.undo_teacher_delay = r.get<std::uint8_t>() != 0;
+  const auto recall = r.get<std::uint8_t>();
+  if (recall > static_cast<std::uint8_t>(RecallMethod::kCluster)) throw std::runtime_error("inconsistent (unknown recall method)");
+  o.recall = static_cast<RecallMethod>(recall);
+  o.neighbours = r.get<std::int32_t>();
+  o.last_command_key = r.get<std::uint8_t>() != 0;
+  o.last_command_scale = r.get<double>();
+  try {
+    o.validate();
+  } catch (const std::invalid_argument& e) {
+    throw std::runtime_error(std::string("inconsistent (") + e.what() + ")");
+  }
+  return o;
+}
+
+// The version of a file's head (magic checked): the current one or the oldest still read.
+std::uint32_t readable_version(const std::string& head) {
+  std::uint32_t stored = 0;
+  if (head.size() >= kFrameHeaderBytes) std::memcpy(&stored, head.data() + sizeof kMagic, sizeof stored);
+  const std::uint32_t version = stored == kOldestMemoryFileVersion ? kOldestMemoryFileVersion : kMemoryFileVersion;
+  check_header(head, kMagic, version, "SOIAM memory file");
+  return version;
+}
+
 }  // namespace
 
-std::string serialize_memories(const NamedMemories& memories) {
+const char* recall_method_name(RecallMethod method) { return method == RecallMethod::kCluster ? "cluster" : "nodes"; }
+
+RecallMethod parse_recall_method(const std::string& name) {
+  for (RecallMethod m : {RecallMethod::kNodes, RecallMethod::kCluster})
+    if (name == recall_method_name(m)) return m;
+  throw std::invalid_argument("unknown recall method '" + name.substr(0, 64) + "' (expected nodes or cluster)");
+}
+
+PoolOptions PoolOptions::improved() {
+  PoolOptions o;
+  o.undo_teacher_delay = true;
+  o.neighbours = 3;  // measured best of 1–8 and the cluster mean (docs/results.md)
+  return o;
+}
+
+void PoolOptions::validate() const {
+  if (teacher_delay_steps < 0 || teacher_delay_steps > kMaxTeacherDelaySteps)
+    throw std::invalid_argument("pool options: teacher delay must be in [0, " + std::to_string(kMaxTeacherDelaySteps) + "] steps");
+  if (neighbours < 1 || neighbours > 64) throw std::invalid_argument("pool options: neighbours must be in [1, 64]");
+  if (!(last_command_scale > 0 && last_command_scale <= 10)) throw std::invalid_argument("pool options: last-command scale must be in (0, 10]");
+}
+
+std::string serialize_memories(const NamedMemories& memories, const PoolOptions& options) {
   Writer w;
   w.bytes().append(kMagic, sizeof kMagic);
   w.put(kMemoryFileVersion);
+  put_options(w, options);
   w.put(static_cast<std::uint32_t>(memories.size()));
   for (const auto& [name, memory] : memories) put_memory(w, name, memory);
   w.put(crc32(w.bytes().data(), w.bytes().size()));
   return w.bytes();
 }
 
-void check_memory_file_head(const std::string& head) { check_header(head, kMagic, kMemoryFileVersion, "SOIAM memory file"); }
+void check_memory_file_head(const std::string& head) { readable_version(head); }
 
-NamedMemories parse_memories(const std::string& bytes) {
-  Reader r = check_frame(bytes, kMagic, kMemoryFileVersion, "SOIAM memory file");
+SavedPool parse_memories(const std::string& bytes) {
+  const std::uint32_t version = readable_version(bytes);
+  Reader r = check_frame(bytes, kMagic, version, "SOIAM memory file");
+  SavedPool saved;
+  if (version >= 2) saved.options = get_options(r);
   const auto count = r.get<std::uint32_t>();
   if (count > 64) throw std::runtime_error("implausible memory count");
-  NamedMemories out;
+  NamedMemories& out = saved.memories;
   try {
     for (std::uint32_t k = 0; k < count; ++k) {
       std::string name;
@@ -98,14 +161,14 @@ NamedMemories parse_memories(const std::string& bytes) {
     throw std::runtime_error(std::string("inconsistent (") + e.what() + ")");
   }
   if (!r.done()) throw std::runtime_error("trailing bytes");
-  return out;
+  return saved;
 }
 
-void save_memory_file(const std::filesystem::path& path, const NamedMemories& memories) {
-  policy::write_file_atomically(path, serialize_memories(memories), faults::CrashPoint::kMemorySave);
+void save_memory_file(const std::filesystem::path& path, const NamedMemories& memories, const PoolOptions& options) {
+  policy::write_file_atomically(path, serialize_memories(memories, options), faults::CrashPoint::kMemorySave);
 }
 
-NamedMemories load_memory_file(const std::filesystem::path& path) {
+SavedPool load_memory_file(const std::filesystem::path& path) {
   return load_binary_file(path, "memory file", parse_memories);
 }
 

@@ -98,7 +98,7 @@ TEST(MemoryFile, RoundTripsEveryNodeAndEdge) {
   pool.emplace_back("z", trained_memory(500, 2));
   const auto path = std::filesystem::temp_directory_path() / ("quadcrl_soiam_" + std::to_string(::getpid()) + ".mem");
   save_memory_file(path, pool);
-  const NamedMemories back = load_memory_file(path);
+  const NamedMemories back = load_memory_file(path).memories;
   std::filesystem::remove(path);
   ASSERT_EQ(back.size(), 2u);
   EXPECT_EQ(serialize_memories(back), serialize_memories(pool));

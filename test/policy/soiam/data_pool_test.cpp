@@ -2,15 +2,28 @@
 // range, and a pool saved and loaded through the memory file.
 #include "policy/soiam/data_pool.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <tuple>
 #include <vector>
 
 #include <gtest/gtest.h>
 
+#include "policy/io/binary_io.hpp"
 #include "test/allocation_counter.hpp"
 
 namespace quadcrl::policy::soiam {
 namespace {
+
+// A version-1 memory file (no pool options) from the same memories' version-2 bytes.
+std::string version_1_file(const std::string& v2) {
+  constexpr std::size_t kHeader = 12, kOptions = 4 + 1 + 1 + 4 + 1 + 8;
+  std::string v1 = v2.substr(0, kHeader) + v2.substr(kHeader + kOptions, v2.size() - kHeader - kOptions - 4);
+  v1[8] = 1;
+  const std::uint32_t crc = crc32(v1.data(), v1.size());
+  v1.append(reinterpret_cast<const char*>(&crc), sizeof crc);
+  return v1;
+}
 
 Window window_at(float ex, float ez, float command) {
   Window w;
@@ -53,11 +66,11 @@ TEST(DataPool, ManagerPicksTheFineSetNearTheTarget) {
 TEST(DataPool, SurvivesTheMemoryFileAndRefusesAForeignOne) {
   DataPool pool({});
   for (int k = 0; k < 50; ++k) pool.learn(window_at(0.04f * k - 1, 0.02f * k, 0.01f * k));
-  const DataPool back({}, parse_memories(serialize_memories(pool.memories())));
+  const DataPool back({}, parse_memories(serialize_memories(pool.memories(), pool.options())));
   EXPECT_EQ(serialize_memories(back.memories()), serialize_memories(pool.memories()));
   NamedMemories foreign;
   foreign.emplace_back("x", AssociativeMemory({6, 6, 0.5, 0.2}, {}));
-  EXPECT_THROW(DataPool({}, std::move(foreign)), std::invalid_argument);
+  EXPECT_THROW(DataPool({}, SavedPool{{}, std::move(foreign)}), std::invalid_argument);
 }
 
 TEST(DataPool, TellsMovingTowardsFromMovingAwayAtTheSamePosition) {
@@ -99,10 +112,129 @@ TEST(DataPool, ADemonstrationTeachesOnlyItsPlaneAndFillsTheFineSetNearTheTarget)
   EXPECT_EQ(parse_planes(planes_name(Planes::kZ)), Planes::kZ);
 }
 
+PoolConfig thesis_pool() {
+  PoolConfig c;
+  c.options = PoolOptions::thesis();
+  return c;
+}
+
+// A teacher that answers the position it saw `delay` steps ago with command = gain · position,
+// flying a slow sine (no noise): the pairs say exactly what its delay does.
+std::vector<Sample> delayed_teacher(int delay, float gain) {
+  std::vector<Sample> samples;
+  for (int t = 0; t < 400; ++t) samples.push_back({0.8f * std::sin(0.05f * t), 0, 0, 0, 0, 0});
+  for (int t = 0; t < 400; ++t) samples[t].pitch = gain * samples[std::max(0, t - delay)].ex;
+  return samples;
+}
+
+TEST(DataPool, UndoingTheTeachersDelayPairsEachCommandWithThePositionItAnswered) {
+  constexpr int kDelay = 4;
+  constexpr float kGain = 0.5f;
+  PoolConfig improved;
+  improved.options.neighbours = 1;
+  DataPool undone(improved), thesis(thesis_pool());
+  undone.set_teacher_delay(kDelay);
+  thesis.set_teacher_delay(kDelay);  // the thesis's pool keeps the estimate but pairs as recorded
+  const std::vector<Sample> demo = delayed_teacher(kDelay, kGain);
+  EXPECT_EQ(undone.learn_demonstration(demo, Planes::kXy).windows, 400 - kDelay - (kWindow - 1));
+  EXPECT_EQ(thesis.learn_demonstration(demo, Planes::kXy).windows, 400 - (kWindow - 1));
+  double undone_error = 0, thesis_error = 0;
+  for (int t = 50; t < 350; ++t) {  // recall along the same sine: the command for the position now
+    Window w;
+    std::copy(demo.begin() + t - (kWindow - 1), demo.begin() + t + 1, w.begin());
+    Recalled a, b;
+    ASSERT_TRUE(undone.recall(w, a));
+    ASSERT_TRUE(thesis.recall(w, b));
+    undone_error += std::abs(a.pitch - kGain * w.back().ex);
+    thesis_error += std::abs(b.pitch - kGain * w.back().ex);
+  }
+  EXPECT_LT(undone_error / 300, 0.01);  // the undelayed law, up to SOINN's node spacing
+  EXPECT_GT(thesis_error / 300, 0.03);  // the delayed one: a lag of 4 steps on the sine
+  EXPECT_THROW(undone.set_teacher_delay(kMaxTeacherDelaySteps + 1), std::invalid_argument);
+}
+
+// The last-command group: the same positions, flown with two different commands a step
+// before, are two keys — a trim in a wind and none without — scaled by their own group.
+TEST(DataPool, TheLastCommandGroupTellsATrimFromNoneAtTheSamePositions) {
+  PoolConfig with;
+  with.options = PoolOptions::thesis();
+  with.options.last_command_key = true;
+  DataPool pool(with), thesis(thesis_pool());
+  EXPECT_EQ(pool.memories()[0].second.shape().key_size, kWindow + 1);
+  EXPECT_EQ(thesis.memories()[0].second.shape().key_size, kWindow);
+  auto hovering = [](float trim) {
+    Window w;
+    for (Sample& s : w) s = {0.05f, 0, 0, 0, trim, 0};
+    return w;
+  };
+  for (DataPool* p : {&pool, &thesis}) {
+    p->learn(hovering(0.0f));
+    p->learn(hovering(0.3f));
+  }
+  Recalled r;
+  ASSERT_TRUE(pool.recall(hovering(0.3f), r));
+  EXPECT_FLOAT_EQ(r.pitch, 0.3f);
+  ASSERT_TRUE(pool.recall(hovering(0.0f), r));
+  EXPECT_FLOAT_EQ(r.pitch, 0.0f);
+  ASSERT_TRUE(thesis.recall(hovering(0.3f), r));
+  EXPECT_NE(r.pitch, 0.3f);  // one key for both: SOINN merged them into one node
+  // Scaling: a last command one group scale away is as far as a position one position scale away.
+  const AssociativeMemory& x = pool.memories()[0].second;
+  EXPECT_EQ(x.network().size(), 2);
+  const float apart = x.network().weight(1, kWindow) - x.network().weight(0, kWindow);
+  EXPECT_NEAR(apart, 0.3 / with.options.last_command_scale, 1e-4);
+}
+
+TEST(DataPool, OptionsSurviveTheMemoryFileAndAVersion1FileLoadsAsTheThesisPool) {
+  PoolConfig with;
+  with.options.last_command_key = true;
+  with.options.recall = RecallMethod::kCluster;
+  DataPool pool(with);
+  pool.set_teacher_delay(4);
+  for (int k = 0; k < 50; ++k) pool.learn(window_at(0.04f * k - 1, 0.02f * k, 0.01f * k));
+  const std::string bytes = serialize_memories(pool.memories(), pool.options());
+  const DataPool back(thesis_pool(), parse_memories(bytes));  // the file's options, not the config's
+  EXPECT_EQ(back.options(), pool.options());
+  EXPECT_EQ(serialize_memories(back.memories(), back.options()), bytes);
+
+  DataPool old(thesis_pool());
+  for (int k = 0; k < 50; ++k) old.learn(window_at(0.04f * k - 1, 0.02f * k, 0.01f * k));
+  const std::string v1 = version_1_file(serialize_memories(old.memories()));
+  const DataPool loaded({}, parse_memories(v1));
+  EXPECT_EQ(loaded.options(), PoolOptions::thesis());
+  EXPECT_EQ(serialize_memories(loaded.memories()), serialize_memories(old.memories()));
+  std::string future = bytes;
+  future[8] = 3;  // version 3
+  EXPECT_THROW(parse_memories(future), std::runtime_error);
+}
+
+TEST(DataPool, ClusterRecallIsTheWinWeightedMeanOfTheWinnersCluster) {
+  AssociativeMemory m({1, 1, 1.0, 1.0}, {});
+  Soinn& net = m.network();  // [key, value] nodes: two clusters, {0, 1, 2} and {3}
+  for (const auto& [key, value, wins] : {std::tuple{0.0f, 0.2f, 3.0}, {0.1f, 0.4f, 1.0}, {0.3f, 0.6f, 2.0}, {5.0f, 0.9f, 1.0}}) {
+    const float w[2] = {key, value};
+    net.add_node(w, wins);
+  }
+  net.add_edge(0, 1, 0);
+  net.add_edge(1, 2, 0);  // node 2 is the winner's neighbour's neighbour
+  float value[1];
+  const float near[1] = {0.02f}, far[1] = {4.0f};
+  ASSERT_TRUE(m.recall_cluster(near, value));
+  EXPECT_NEAR(value[0], (3 * 0.2 + 1 * 0.4 + 2 * 0.6) / 6, 1e-6);
+  ASSERT_TRUE(m.recall_cluster(far, value));
+  EXPECT_NEAR(value[0], 0.9f, 1e-6);
+}
+
 // Recall runs every control step of a SOIAM flight: from both sets, with several neighbours.
-TEST(DataPool, RecallAllocatesNothing) {
+class RecallAllocation : public ::testing::TestWithParam<bool> {};
+
+TEST_P(RecallAllocation, AllocatesNothing) {
   PoolConfig config;
-  config.neighbours = 4;
+  config.options.neighbours = 4;
+  if (GetParam()) {  // the cluster mean over a key with the last command
+    config.options.recall = RecallMethod::kCluster;
+    config.options.last_command_key = true;
+  }
   DataPool pool(config);
   std::vector<Sample> spiral;  // closing in on the target from 2 m, so both sets learn
   for (int k = 0; k < 400; ++k) {
@@ -122,6 +254,7 @@ TEST(DataPool, RecallAllocatesNothing) {
             0);
   EXPECT_GT(fine, 0);  // the fine set answered too
 }
+INSTANTIATE_TEST_SUITE_P(DataPool, RecallAllocation, ::testing::Bool());
 
 }  // namespace
 }  // namespace quadcrl::policy::soiam
