@@ -62,7 +62,7 @@ long long total_nodes(const json& networks) {
 
 TEST(Soiamd, RecallsTheCommandOfWhatItLearned) {
   const fs::path dir = fresh_dir("recall");
-  Soiamd d(dir);
+  Soiamd d(dir, {"--neighbours", "1"});  // the nearest node alone: exactly what it learned
   Connection c(d.socket());
   const json learned = c.request({{"cmd", "learn"}, {"samples", steady_samples(10, 2.0, 0.5)}});
   EXPECT_EQ(learned.value("windows", 0), 8) << learned.dump();
@@ -93,6 +93,29 @@ TEST(Soiamd, RecallsTheCommandOfWhatItLearned) {
   EXPECT_EQ(l.windows, 3);
   EXPECT_EQ(l.fine, 3);  // within 0.3 m with fine commands
   EXPECT_EQ(d.stop(), 0);
+  fs::remove_all(dir);
+}
+
+// A new memory's pool: the improved one by default, the thesis's with --pool thesis; the
+// teacher's delay a learn request gives is kept (stats, and the saved file) and undone.
+TEST(Soiamd, ServesTheImprovedPoolByDefaultAndTheThesissOnRequest) {
+  const fs::path dir = fresh_dir("pool");
+  for (const std::string pool : {"improved", "thesis"}) {
+    fs::create_directories(dir / pool);
+    Soiamd d(dir / pool, {"--pool", pool});
+    Connection c(d.socket());
+    const json learned = c.request({{"cmd", "learn"}, {"samples", steady_samples(10, 2.0, 0.5)}, {"teacher_delay_steps", 2}});
+    EXPECT_EQ(learned.value("windows", 0), pool == "improved" ? 6 : 8) << learned.dump();  // the last 2 positions answer nothing yet
+    const json options = c.request({{"cmd", "stats"}})["pool"];
+    EXPECT_EQ(options.value("teacher_delay_steps", -1), 2) << options.dump();
+    EXPECT_EQ(options.value("undo_teacher_delay", pool != "improved"), pool == "improved");
+    EXPECT_EQ(options.value("neighbours", 0), pool == "improved" ? 3 : 1);
+    const json flown = json::array({{1.9, 0.95, -1.9, 0, 0.5, 0}, {1.9, 0.95, -1.9, 0, 0.5, 0}, {1.9, 0.95, -1.9, 0, 0, 0}});
+    EXPECT_TRUE(c.request({{"cmd", "recall"}, {"window", flown}}).value("ok", false));  // rows with the commands flown
+    ASSERT_TRUE(c.request({{"cmd", "save"}}).value("ok", false));
+    EXPECT_EQ(soiam::load_memory_file(d.memory()).options.teacher_delay_steps, 2);
+    EXPECT_EQ(d.stop(), 0);
+  }
   fs::remove_all(dir);
 }
 
@@ -148,6 +171,12 @@ TEST(Soiamd, RefusesMalformedRequestsAndKeepsServing) {
       {R"({"v":1,"cmd":"learn","samples":[[1,1,1,0,0,0],[1,1,1,0,0,0],[1,1,1,0,0]]})", "bad_field"},
       {R"({"v":1,"cmd":"learn","samples":[[1,1,1,0,0,0],[1,1,1,0,0,0],[1,1,1,0,0,0]],"planes":"x"})", "bad_field"},
       {R"({"v":1,"cmd":"learn"})", "bad_field"},
+      {R"({"v":1,"cmd":"learn","samples":[[1,1,1,0,0,0],[1,1,1,0,0,0],[1,1,1,0,0,0]],"teacher_delay_steps":41})", "bad_field"},
+      {R"({"v":1,"cmd":"learn","samples":[[1,1,1,0,0,0],[1,1,1,0,0,0],[1,1,1,0,0,0]],"teacher_delay_steps":-1})", "bad_field"},
+      {R"({"v":1,"cmd":"learn","samples":[[1,1,1,0,0,0],[1,1,1,0,0,0],[1,1,1,0,0,0]],"teacher_delay_steps":2.5})", "bad_field"},
+      {R"({"v":1,"cmd":"learn","samples":[[1,1,1,0,0,0],[1,1,1,0,0,0],[1,1,1,0,0,0]],"teacher_delay_steps":"4"})", "bad_field"},
+      {R"({"v":1,"cmd":"recall","window":[[1,1,1,0,0,0],[1,1,1],[1,1,1]]})", "bad_field"},
+      {R"({"v":1,"cmd":"recall","window":[[1,1,1,0,0,2],[1,1,1,0,0,0],[1,1,1,0,0,0]]})", "bad_field"},
       {R"({"v":1,"cmd":"load","path":"relative.soim"})", "bad_field"},
       {R"({"v":1,"cmd":"mode","mode":"fly"})", "bad_field"},
       {R"({"v":1,"cmd":"mode","mode":1})", "bad_field"},
@@ -384,12 +413,18 @@ TEST(SoiamFlight, DemonstrationsLearnedInSoiamdFlyTheHoverByRecall) {
   ASSERT_EQ(quadcrl_run("demo record --seconds 150 --seed 3 --gusts 0.05 --out " + demo.string(), out), 0) << file_text(out);
   EXPECT_EQ(file_text(demo).rfind("episode,plane,time_s,ex_m,ey_m,ez_m,roll,pitch,yaw_rate,vertical_speed\n", 0), 0u);
   ASSERT_EQ(quadcrl_soiam("learn --demo " + demo.string() + " --socket " + d.socket(), out), 0) << file_text(out);
-  // Every window of every episode: samples − (ω − 1) per episode (an episode that crashed is shorter).
+  // Every window of every episode: samples − (ω − 1) − d per episode (an episode that crashed
+  // is shorter), the teacher's delay d undone: its last d positions answer no command yet.
   std::istringstream rows(file_text(demo));
   std::set<std::string> episodes;
   long samples = -1;  // the header
   for (std::string row; std::getline(rows, row); ++samples) episodes.insert(row.substr(0, row.find(',')));
-  const long windows = samples - 2 * static_cast<long>(episodes.size() - 1);
+  const std::string learned = file_text(out);
+  const auto estimate = learned.find("estimated ");
+  ASSERT_NE(estimate, std::string::npos) << learned;
+  const long delay = std::stol(learned.substr(estimate + 10));
+  EXPECT_NEAR(delay, 4, 1);  // the scripted pilot's 0.2 s at 20 Hz
+  const long windows = samples - (2 + delay) * static_cast<long>(episodes.size() - 1);
   EXPECT_NE(file_text(out).find(" " + std::to_string(windows) + " windows"), std::string::npos) << file_text(out);
 
   const std::string socket = " --soiam-socket " + d.socket();
