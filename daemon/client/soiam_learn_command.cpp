@@ -56,8 +56,14 @@ int teacher_delay(const std::vector<DemoEpisode>& episodes, int given) {
   return steps;
 }
 
+// Each episode's running means of the commands flown (a pool with a command key learns them).
+std::vector<DemoEpisode> with_command_means(std::vector<DemoEpisode> episodes) {
+  for (DemoEpisode& e : episodes) policy::soiam::fill_command_means(e.samples);
+  return episodes;
+}
+
 void run_learn(const LearnOptions& o) {
-  const auto episodes = slice(workers::load_demonstration(o.demo), o.skip, o.max_samples);
+  const auto episodes = with_command_means(slice(workers::load_demonstration(o.demo), o.skip, o.max_samples));
   if (episodes.empty()) throw std::invalid_argument("quadcrl soiam learn: " + o.demo + " holds no episode of 3 samples or more to learn");
   const int delay = teacher_delay(episodes, o.teacher_delay_steps);
   const double start_s = monotonic_s();

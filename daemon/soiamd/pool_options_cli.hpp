@@ -1,7 +1,7 @@
 // The command-line options that choose a new memory's data pool (policy/soiam/memory_file.hpp,
 // PoolOptions), shared by soiamd and `quadcrl soiam learn --memory`: --pool improved (the
-// default: the teacher's delay undone, the last command in the key, recall as improved()
-// says) or thesis (the thesis's pool), and --recall / --neighbours / --last-command on top of either. A loaded
+// default: what PoolOptions::improved() says) or thesis (the thesis's pool), and --recall,
+// --neighbours and --command-key on top of either. A loaded
 // memory keeps the options it was learned with.
 #pragma once
 
@@ -17,7 +17,7 @@ struct PoolChoice {
   std::string pool = "improved";  // improved | thesis
   std::string recall;             // empty: the pool's
   int neighbours = 0;             // 0: the pool's
-  std::string last_command;       // yes | no; empty: the pool's
+  std::string command_key;        // none | last | mean; empty: the pool's
 };
 
 void add_pool_options(CLI::App& command, PoolChoice& choice);

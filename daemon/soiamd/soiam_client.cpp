@@ -84,7 +84,7 @@ bool SoiamClient::recall(const policy::soiam::Window& window, policy::soiam::Rec
     append_number(line_, s.ey);
     line_ += ',';
     append_number(line_, s.ez);
-    for (const float command : {s.roll, s.pitch, s.vertical}) {
+    for (const float command : {s.roll, s.pitch, s.vertical, s.mean_roll, s.mean_pitch, s.mean_vertical}) {
       line_ += ',';
       append_number(line_, command);
     }
@@ -110,7 +110,8 @@ bool SoiamClient::recall(const policy::soiam::Window& window, policy::soiam::Rec
 
 policy::soiam::DemonstrationLearned SoiamClient::learn(std::span<const Sample> samples, Planes planes, int teacher_delay_steps) {
   nlohmann::json rows = nlohmann::json::array();
-  for (const Sample& s : samples) rows.push_back({s.ex, s.ey, s.ez, s.roll, s.pitch, s.vertical});
+  for (const Sample& s : samples)
+    rows.push_back({s.ex, s.ey, s.ez, s.roll, s.pitch, s.vertical, s.mean_roll, s.mean_pitch, s.mean_vertical});
   nlohmann::json r{{"cmd", "learn"}, {"samples", std::move(rows)}, {"planes", planes_name(planes)}};
   if (teacher_delay_steps >= 0) r["teacher_delay_steps"] = teacher_delay_steps;
   const nlohmann::json reply = request(std::move(r));

@@ -1,6 +1,9 @@
 #include "daemon/soiamd/soiam_protocol.hpp"
 
+#include <algorithm>
 #include <array>
+#include <initializer_list>
+#include <span>
 #include <cmath>
 #include <stdexcept>
 
@@ -28,16 +31,33 @@ constexpr std::array<CommandEntry<SoiamCommand>, 8> kCommands{{{"learn", SoiamCo
 }
 
 // A row of `values.size()` numbers, each finite and within ±limit[k].
-template <std::size_t N>
-void read_row(const json& row, const std::array<double, N>& limit, std::array<float, N>& values, const std::string& field) {
-  if (!row.is_array() || row.size() != N) bad_field(field, "must be an array of " + std::to_string(N) + " numbers");
-  for (std::size_t k = 0; k < N; ++k) {
+void read_row(const json& row, std::span<const double> limit, std::span<float> values, const std::string& field) {
+  const std::size_t n = values.size();
+  if (!row.is_array() || row.size() != n) bad_field(field, "must be an array of " + std::to_string(n) + " numbers");
+  for (std::size_t k = 0; k < n; ++k) {
     const json& v = row[k];
     const double x = v.is_number() ? v.get<double>() : NAN;
     if (!(std::abs(x) <= limit[k]))
       bad_field(field + "[" + std::to_string(k) + "]", "must be a finite number within ±" + std::to_string(static_cast<int>(limit[k])));
     values[k] = static_cast<float>(x);
   }
+}
+
+// One sample row of `size` values (3, 6 or 9): [ex, ey, ez], then [roll, pitch, vertical]
+// (the commands flown), then [mean_roll, mean_pitch, mean_vertical] (their running mean
+// before); positions within ±100 m, commands within ±1. What a row leaves out is 0.
+Sample read_sample(const json& row, std::size_t size, const std::string& field) {
+  constexpr std::array<double, 9> kLimits{kMaxPositionM, kMaxPositionM, kMaxPositionM, 1, 1, 1, 1, 1, 1};
+  std::array<float, 9> v{};
+  read_row(row, std::span(kLimits).first(size), std::span(v).first(size), field);
+  return {v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[7], v[8]};
+}
+
+// The row size of a list of rows: its first row's, which must be one of `sizes`.
+std::size_t row_size(const json& rows, std::initializer_list<std::size_t> sizes, const std::string& field, const char* form) {
+  const std::size_t n = rows.empty() || !rows[0].is_array() ? 0 : rows[0].size();
+  if (std::find(sizes.begin(), sizes.end(), n) == sizes.end()) bad_field(field, form);
+  return n;
 }
 
 const json& array_field(const json& request, const char* name, std::size_t min, std::size_t max) {
@@ -66,35 +86,20 @@ void read_samples(const json& request, SoiamRequest& out) {
   }
   if (!request.contains("samples")) bad_field("samples", "required");
   const json& rows = array_field(request, "samples", kWindow, kMaxLearnSamples);
-  constexpr std::array<double, 6> kLimits{kMaxPositionM, kMaxPositionM, kMaxPositionM, 1, 1, 1};
+  const std::size_t size = row_size(rows, {6, 9}, "samples[0]",
+                                    "must be [ex, ey, ez, roll, pitch, vertical] or that and [mean_roll, mean_pitch, mean_vertical]");
   out.samples.resize(rows.size());
-  std::array<float, 6> v;
-  for (std::size_t i = 0; i < rows.size(); ++i) {
-    read_row(rows[i], kLimits, v, "samples[" + std::to_string(i) + "]");
-    out.samples[i] = {v[0], v[1], v[2], v[3], v[4], v[5]};
-  }
+  for (std::size_t i = 0; i < rows.size(); ++i) out.samples[i] = read_sample(rows[i], size, "samples[" + std::to_string(i) + "]");
 }
 
-// Rows of [ex, ey, ez], or [ex, ey, ez, roll, pitch, vertical] with the commands flown at
-// those steps (what a pool with the last command in its key needs); one form per window.
+// 3 rows, oldest first, all [ex, ey, ez], or with the commands flown at those steps, or with
+// those and their running means (what a pool with a command key needs).
 void read_window(const json& rows, Window& w, const std::string& field) {
-  constexpr const char* kForm = "must be 3 rows [ex, ey, ez] or 3 rows [ex, ey, ez, roll, pitch, vertical], oldest first";
-  if (!rows.is_array() || rows.size() != kWindow || !rows[0].is_array()) bad_field(field, kForm);
-  const bool with_commands = rows[0].size() == 6;
-  constexpr std::array<double, 3> kPositionLimits{kMaxPositionM, kMaxPositionM, kMaxPositionM};
-  constexpr std::array<double, 6> kSampleLimits{kMaxPositionM, kMaxPositionM, kMaxPositionM, 1, 1, 1};
-  for (int t = 0; t < kWindow; ++t) {
-    const std::string row = field + "[" + std::to_string(t) + "]";
-    if (with_commands) {
-      std::array<float, 6> v;
-      read_row(rows[t], kSampleLimits, v, row);
-      w[t] = Sample{v[0], v[1], v[2], v[3], v[4], v[5]};
-    } else {
-      std::array<float, 3> v;
-      read_row(rows[t], kPositionLimits, v, row);
-      w[t] = Sample{v[0], v[1], v[2]};
-    }
-  }
+  constexpr const char* kForm =
+      "must be 3 rows [ex, ey, ez], [ex, ey, ez, roll, pitch, vertical] or that and [mean_roll, mean_pitch, mean_vertical], oldest first";
+  if (!rows.is_array() || rows.size() != kWindow) bad_field(field, kForm);
+  const std::size_t size = row_size(rows, {3, 6, 9}, field, kForm);
+  for (int t = 0; t < kWindow; ++t) w[t] = read_sample(rows[t], size, field + "[" + std::to_string(t) + "]");
 }
 
 void read_windows(const json& request, SoiamRequest& out) {

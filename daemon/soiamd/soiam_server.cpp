@@ -211,7 +211,7 @@ json SoiamServer::stats() const {
   }
   const policy::soiam::PoolOptions& o = pool_->options();
   const json pool = {{"undo_teacher_delay", o.undo_teacher_delay}, {"teacher_delay_steps", o.teacher_delay_steps},
-                     {"recall", recall_method_name(o.recall)}, {"neighbours", o.neighbours}, {"last_command_key", o.last_command_key}};
+                     {"recall", recall_method_name(o.recall)}, {"neighbours", o.neighbours}, {"command_key", command_key_name(o.command_key)}};
   return {{"mode", to_string(mode_)},
           {"pool", pool},
           {"networks", std::move(networks)},

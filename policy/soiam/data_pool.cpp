@@ -14,7 +14,7 @@ constexpr int kFine = kAxes;  // memory index: axis, + kFine for the fine set
 
 constexpr int kMaxKey = kWindow + 1;  // positions and steps, and the last command
 
-int key_size(const PoolOptions& o) { return kWindow + (o.last_command_key ? 1 : 0); }
+int key_size(const PoolOptions& o) { return kWindow + (o.command_key != CommandKey::kNone ? 1 : 0); }
 
 NamedMemories fresh_memories(const PoolConfig& c) {
   NamedMemories m;
@@ -26,6 +26,7 @@ NamedMemories fresh_memories(const PoolConfig& c) {
 float position(const Sample& s, int axis) { return axis == 0 ? s.ex : axis == 1 ? s.ey : s.ez; }
 // The command that moves the quadcopter along the axis: pitch (< 0 flies towards +x), roll, vertical speed.
 float command(const Sample& s, int axis) { return axis == 0 ? s.pitch : axis == 1 ? s.roll : s.vertical; }
+float mean_command(const Sample& s, int axis) { return axis == 0 ? s.mean_pitch : axis == 1 ? s.mean_roll : s.mean_vertical; }
 float& command(Recalled& r, int axis) { return axis == 0 ? r.pitch : axis == 1 ? r.roll : r.vertical; }
 
 bool in_plane(int axis, Planes planes) { return planes == Planes::kBoth || (axis == 2) == (planes == Planes::kZ); }
@@ -34,22 +35,23 @@ bool in_plane(int axis, Planes planes) { return planes == Planes::kBoth || (axis
 // same information, but the steps — a speed — get their own scale (§3.3.1 groups by unit),
 // so that nodes tell a quadcopter moving towards the target from one moving away.
 // AssociativeMemory divides the whole key by the position scale, so the steps are
-// pre-multiplied to end up divided by the step scale. The last-command group (when the
-// options have it) is the command flown a step before the newest: with it the same positions
-// can ask for a trim in a wind and none without.
+// pre-multiplied to end up divided by the step scale. The command group (when the options
+// have one) is the command flown a step before the newest, or the running mean of those
+// before: with it the same positions can ask for a trim in a wind and none without.
 struct KeyWeights {
-  double step = 1, last_command = 1;
-  bool last_command_key = false;
+  double step = 1, command = 1;
+  CommandKey command_key = CommandKey::kNone;
 };
 
 KeyWeights weights_of(const PoolConfig& c) {
-  return {c.position_scale_m / c.step_scale_m, c.position_scale_m / c.options.last_command_scale, c.options.last_command_key};
+  return {c.position_scale_m / c.step_scale_m, c.position_scale_m / c.options.command_key_scale, c.options.command_key};
 }
 
 void axis_pair(const Window& w, int axis, const KeyWeights& k, float key[kMaxKey], float value[kWindow]) {
   key[0] = position(w[kWindow - 1], axis);
   for (int t = 1; t < kWindow; ++t) key[t] = static_cast<float>(k.step * (position(w[t], axis) - position(w[t - 1], axis)));
-  if (k.last_command_key) key[kWindow] = static_cast<float>(k.last_command * command(w[kWindow - 2], axis));
+  if (k.command_key == CommandKey::kLast) key[kWindow] = static_cast<float>(k.command * command(w[kWindow - 2], axis));
+  if (k.command_key == CommandKey::kMean) key[kWindow] = static_cast<float>(k.command * mean_command(w[kWindow - 1], axis));
   for (int t = 0; t < kWindow; ++t) value[t] = command(w[t], axis);
 }
 
@@ -68,6 +70,17 @@ std::vector<Sample> commands_paired_with_what_they_answered(std::span<const Samp
 }
 
 }  // namespace
+
+void fill_command_means(std::span<Sample> samples, const Sample* before) {
+  constexpr float kRate = 1.0f / kCommandMeanSteps;
+  Sample previous = before ? *before : Sample{};  // from rest: no command, no mean
+  for (Sample& s : samples) {
+    s.mean_roll = previous.mean_roll + kRate * (previous.roll - previous.mean_roll);
+    s.mean_pitch = previous.mean_pitch + kRate * (previous.pitch - previous.mean_pitch);
+    s.mean_vertical = previous.mean_vertical + kRate * (previous.vertical - previous.mean_vertical);
+    previous = s;
+  }
+}
 
 const char* planes_name(Planes planes) { return planes == Planes::kXy ? "xy" : planes == Planes::kZ ? "z" : "both"; }
 

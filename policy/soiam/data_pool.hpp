@@ -19,8 +19,8 @@
 // Beyond the thesis (PoolOptions, memory_file.hpp; issue 19): the teacher's reaction delay
 // undone (each command paired with the positions d steps before it, so recall acts without
 // the teacher's delay; d estimated by teacher_delay.hpp), recall from a SOINN cluster's mean,
-// and a key group holding the command flown a step before — what lets the memory hold a
-// steady force's trim, as a PID's integral does. Not thread-safe.
+// and a key group of the commands flown before (the last one, or their running mean) — what
+// lets the memory hold a steady force's trim, as a PID's integral does. Not thread-safe.
 #pragma once
 
 #include <array>
@@ -49,7 +49,15 @@ struct PoolConfig {
 struct Sample {
   float ex = 0, ey = 0, ez = 0;
   float roll = 0, pitch = 0, vertical = 0;
+  // The running mean of the commands flown before this step (fill_command_means), which a
+  // pool with CommandKey::kMean keys on.
+  float mean_roll = 0, mean_pitch = 0, mean_vertical = 0;
 };
+inline constexpr int kCommandMeanSteps = 40;  // the running mean's horizon: 2 s at 20 Hz
+// Fills each sample's mean_* from the commands before it (exponentially over
+// kCommandMeanSteps steps), continuing from `before` — the sample preceding the span — or
+// from rest (0) without one.
+void fill_command_means(std::span<Sample> samples, const Sample* before = nullptr);
 using Window = std::array<Sample, kWindow>;  // oldest first
 
 struct Recalled {

@@ -75,8 +75,8 @@ void put_options(Writer& w, const PoolOptions& o) {
   w.put(static_cast<std::uint8_t>(o.undo_teacher_delay));
   w.put(static_cast<std::uint8_t>(o.recall));
   w.put(static_cast<std::int32_t>(o.neighbours));
-  w.put(static_cast<std::uint8_t>(o.last_command_key));
-  w.put(o.last_command_scale);
+  w.put(static_cast<std::uint8_t>(o.command_key));
+  w.put(o.command_key_scale);
 }
 
 PoolOptions get_options(Reader& r) {
@@ -87,8 +87,10 @@ PoolOptions get_options(Reader& r) {
   if (recall > static_cast<std::uint8_t>(RecallMethod::kCluster)) throw std::runtime_error("inconsistent (unknown recall method)");
   o.recall = static_cast<RecallMethod>(recall);
   o.neighbours = r.get<std::int32_t>();
-  o.last_command_key = r.get<std::uint8_t>() != 0;
-  o.last_command_scale = r.get<double>();
+  const auto key = r.get<std::uint8_t>();
+  if (key > static_cast<std::uint8_t>(CommandKey::kMean)) throw std::runtime_error("inconsistent (unknown command key)");
+  o.command_key = static_cast<CommandKey>(key);
+  o.command_key_scale = r.get<double>();
   try {
     o.validate();
   } catch (const std::invalid_argument& e) {
@@ -116,10 +118,19 @@ RecallMethod parse_recall_method(const std::string& name) {
   throw std::invalid_argument("unknown recall method '" + name.substr(0, 64) + "' (expected nodes or cluster)");
 }
 
+const char* command_key_name(CommandKey key) { return key == CommandKey::kLast ? "last" : key == CommandKey::kMean ? "mean" : "none"; }
+
+CommandKey parse_command_key(const std::string& name) {
+  for (CommandKey k : {CommandKey::kNone, CommandKey::kLast, CommandKey::kMean})
+    if (name == command_key_name(k)) return k;
+  throw std::invalid_argument("unknown command key '" + name.substr(0, 64) + "' (expected none, last or mean)");
+}
+
 PoolOptions PoolOptions::improved() {
   PoolOptions o;
   o.undo_teacher_delay = true;
   o.neighbours = 3;  // measured best of 1–8 and the cluster mean (docs/results.md)
+  o.command_key = CommandKey::kMean;
   return o;
 }
 
@@ -127,7 +138,7 @@ void PoolOptions::validate() const {
   if (teacher_delay_steps < 0 || teacher_delay_steps > kMaxTeacherDelaySteps)
     throw std::invalid_argument("pool options: teacher delay must be in [0, " + std::to_string(kMaxTeacherDelaySteps) + "] steps");
   if (neighbours < 1 || neighbours > 64) throw std::invalid_argument("pool options: neighbours must be in [1, 64]");
-  if (!(last_command_scale > 0 && last_command_scale <= 10)) throw std::invalid_argument("pool options: last-command scale must be in (0, 10]");
+  if (!(command_key_scale > 0 && command_key_scale <= 10)) throw std::invalid_argument("pool options: command key scale must be in (0, 10]");
 }
 
 std::string serialize_memories(const NamedMemories& memories, const PoolOptions& options) {

@@ -2,7 +2,7 @@
 // node, win count, edge and age, so that learning continues where it stopped.
 //
 // Format (little-endian): magic "QCRLSOIM", u32 version, (version 2:) the pool's options —
-// i32 teacher delay steps, u8 undo delay, u8 recall method, i32 neighbours, u8 last-command key
+// i32 teacher delay steps, u8 undo delay, u8 recall method, i32 neighbours, u8 command key
 // group, f64 its scale —, u32 memory count, per memory its name, shape, SOINN configuration,
 // inputs seen, nodes (weights, wins) and edges (each once, with its age); then a CRC-32 of
 // all preceding bytes. Version 1 (no options) still loads, as the thesis's pool. Written atomically (temporary file,
@@ -31,6 +31,13 @@ enum class RecallMethod : std::uint8_t { kNodes = 0, kCluster = 1 };
 const char* recall_method_name(RecallMethod method);        // "nodes" | "cluster"
 RecallMethod parse_recall_method(const std::string& name);  // throws std::invalid_argument
 
+// A key group of the commands flown before (what can remember a steady force, as a PID's
+// integral does): none (the thesis's key), the command flown a step before, or the running
+// mean of the commands flown before (Sample's mean_*, over ~kCommandMeanSteps steps).
+enum class CommandKey : std::uint8_t { kNone = 0, kLast = 1, kMean = 2 };
+const char* command_key_name(CommandKey key);           // "none" | "last" | "mean"
+CommandKey parse_command_key(const std::string& name);  // throws std::invalid_argument
+
 // What a data pool learns and recalls with beyond the thesis's pool (issue 19); saved with
 // its memories, since they shape what the networks hold. The defaults are the thesis's
 // pool (what a version-1 file loads as); improved() is the default of a new memory.
@@ -39,8 +46,8 @@ struct PoolOptions {
   bool undo_teacher_delay = false;  // pair each command with the positions that many steps before
   RecallMethod recall = RecallMethod::kNodes;
   int neighbours = 1;               // k of RecallMethod::kNodes
-  bool last_command_key = false;    // the key holds the command flown a step before, its own group
-  double last_command_scale = 0.1;  // … divided by this (commands in [−1, 1])
+  CommandKey command_key = CommandKey::kNone;  // a key group of the commands flown before
+  double command_key_scale = 0.1;   // … divided by this (commands in [−1, 1])
   static PoolOptions thesis() { return {}; }
   static PoolOptions improved();
   void validate() const;  // throws std::invalid_argument naming the field

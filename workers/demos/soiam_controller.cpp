@@ -54,6 +54,8 @@ void SoiamController::act(std::span<const double> o, std::span<double> action) {
     finish_flight();  // a lesson does not span two targets
     seen_ = 0;
   }
+  // The running mean of the commands flown so far (a pool with a command key needs it).
+  if (seen_ > 0) policy::soiam::fill_command_means({&now, 1}, &window_.back());
   if (seen_ == 0) window_.fill(now);
   std::shift_left(window_.begin(), window_.end(), 1);
   window_.back() = now;

@@ -110,8 +110,13 @@ TEST(Soiamd, ServesTheImprovedPoolByDefaultAndTheThesissOnRequest) {
     EXPECT_EQ(options.value("teacher_delay_steps", -1), 2) << options.dump();
     EXPECT_EQ(options.value("undo_teacher_delay", pool != "improved"), pool == "improved");
     EXPECT_EQ(options.value("neighbours", 0), pool == "improved" ? 3 : 1);
+    EXPECT_EQ(options.value("command_key", ""), pool == "improved" ? "mean" : "none");
     const json flown = json::array({{1.9, 0.95, -1.9, 0, 0.5, 0}, {1.9, 0.95, -1.9, 0, 0.5, 0}, {1.9, 0.95, -1.9, 0, 0, 0}});
     EXPECT_TRUE(c.request({{"cmd", "recall"}, {"window", flown}}).value("ok", false));  // rows with the commands flown
+    const json with_means = json::array({{1.9, 0.95, -1.9, 0, 0.5, 0, 0, 0.4, 0}, {1.9, 0.95, -1.9, 0, 0.5, 0, 0, 0.4, 0},
+                                         {1.9, 0.95, -1.9, 0, 0, 0, 0, 0.4, 0}});
+    EXPECT_TRUE(c.request({{"cmd", "recall"}, {"window", with_means}}).value("ok", false));  // … and their running means
+    EXPECT_TRUE(c.request({{"cmd", "learn"}, {"samples", with_means}}).value("ok", false));
     ASSERT_TRUE(c.request({{"cmd", "save"}}).value("ok", false));
     EXPECT_EQ(soiam::load_memory_file(d.memory()).options.teacher_delay_steps, 2);
     EXPECT_EQ(d.stop(), 0);
@@ -177,6 +182,9 @@ TEST(Soiamd, RefusesMalformedRequestsAndKeepsServing) {
       {R"({"v":1,"cmd":"learn","samples":[[1,1,1,0,0,0],[1,1,1,0,0,0],[1,1,1,0,0,0]],"teacher_delay_steps":"4"})", "bad_field"},
       {R"({"v":1,"cmd":"recall","window":[[1,1,1,0,0,0],[1,1,1],[1,1,1]]})", "bad_field"},
       {R"({"v":1,"cmd":"recall","window":[[1,1,1,0,0,2],[1,1,1,0,0,0],[1,1,1,0,0,0]]})", "bad_field"},
+      {R"({"v":1,"cmd":"recall","window":[[1,1,1,0,0,0,0],[1,1,1,0,0,0,0],[1,1,1,0,0,0,0]]})", "bad_field"},
+      {R"({"v":1,"cmd":"learn","samples":[[1,1,1,0,0,0,0,0,2],[1,1,1,0,0,0,0,0,0],[1,1,1,0,0,0,0,0,0]]})", "bad_field"},
+      {R"({"v":1,"cmd":"learn","samples":[[1,1,1,0,0,0,0],[1,1,1,0,0,0,0],[1,1,1,0,0,0,0]]})", "bad_field"},
       {R"({"v":1,"cmd":"load","path":"relative.soim"})", "bad_field"},
       {R"({"v":1,"cmd":"mode","mode":"fly"})", "bad_field"},
       {R"({"v":1,"cmd":"mode","mode":1})", "bad_field"},

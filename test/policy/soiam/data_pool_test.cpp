@@ -153,18 +153,21 @@ TEST(DataPool, UndoingTheTeachersDelayPairsEachCommandWithThePositionItAnswered)
   EXPECT_THROW(undone.set_teacher_delay(kMaxTeacherDelaySteps + 1), std::invalid_argument);
 }
 
-// The last-command group: the same positions, flown with two different commands a step
-// before, are two keys — a trim in a wind and none without — scaled by their own group.
-TEST(DataPool, TheLastCommandGroupTellsATrimFromNoneAtTheSamePositions) {
+// The command group (the last command flown, or the running mean of those before): the same
+// positions, flown with two different trims, are two keys — a trim in a wind and none
+// without — scaled by their own group.
+class CommandKeyGroup : public ::testing::TestWithParam<CommandKey> {};
+
+TEST_P(CommandKeyGroup, TellsATrimFromNoneAtTheSamePositions) {
   PoolConfig with;
   with.options = PoolOptions::thesis();
-  with.options.last_command_key = true;
+  with.options.command_key = GetParam();
   DataPool pool(with), thesis(thesis_pool());
   EXPECT_EQ(pool.memories()[0].second.shape().key_size, kWindow + 1);
   EXPECT_EQ(thesis.memories()[0].second.shape().key_size, kWindow);
   auto hovering = [](float trim) {
     Window w;
-    for (Sample& s : w) s = {0.05f, 0, 0, 0, trim, 0};
+    for (Sample& s : w) s = {0.05f, 0, 0, 0, trim, 0, 0, trim, 0};  // flying the trim for a while
     return w;
   };
   for (DataPool* p : {&pool, &thesis}) {
@@ -182,12 +185,27 @@ TEST(DataPool, TheLastCommandGroupTellsATrimFromNoneAtTheSamePositions) {
   const AssociativeMemory& x = pool.memories()[0].second;
   EXPECT_EQ(x.network().size(), 2);
   const float apart = x.network().weight(1, kWindow) - x.network().weight(0, kWindow);
-  EXPECT_NEAR(apart, 0.3 / with.options.last_command_scale, 1e-4);
+  EXPECT_NEAR(apart, 0.3 / with.options.command_key_scale, 1e-4);
+}
+INSTANTIATE_TEST_SUITE_P(DataPool, CommandKeyGroup, ::testing::Values(CommandKey::kLast, CommandKey::kMean));
+
+TEST(DataPool, TheCommandMeansFollowTheCommandsFlownBefore) {
+  std::vector<Sample> flight(200, Sample{0, 0, 0, 0.2f, -0.4f, 0.1f});
+  fill_command_means(flight);
+  EXPECT_EQ(flight[0].mean_pitch, 0.0f);  // from rest: nothing flown before
+  EXPECT_NEAR(flight[1].mean_pitch, -0.4f / kCommandMeanSteps, 1e-6);
+  EXPECT_NEAR(flight[kCommandMeanSteps].mean_pitch, -0.4f * (1 - std::exp(-1.0f)), 0.01);  // one horizon: 63 %
+  EXPECT_NEAR(flight[199].mean_roll, 0.2f, 0.01);
+  EXPECT_NEAR(flight[199].mean_vertical, 0.1f, 0.01);
+  Sample next{0, 0, 0, 0, 0, 0};
+  fill_command_means({&next, 1}, &flight[199]);  // a lesson continues the flight's means
+  EXPECT_NEAR(next.mean_pitch, flight[199].mean_pitch + (-0.4f - flight[199].mean_pitch) / kCommandMeanSteps, 1e-6);
 }
 
 TEST(DataPool, OptionsSurviveTheMemoryFileAndAVersion1FileLoadsAsTheThesisPool) {
   PoolConfig with;
-  with.options.last_command_key = true;
+  with.options.command_key = CommandKey::kLast;
+  with.options.command_key_scale = 0.25;
   with.options.recall = RecallMethod::kCluster;
   DataPool pool(with);
   pool.set_teacher_delay(4);
@@ -233,7 +251,7 @@ TEST_P(RecallAllocation, AllocatesNothing) {
   config.options.neighbours = 4;
   if (GetParam()) {  // the cluster mean over a key with the last command
     config.options.recall = RecallMethod::kCluster;
-    config.options.last_command_key = true;
+    config.options.command_key = CommandKey::kLast;
   }
   DataPool pool(config);
   std::vector<Sample> spiral;  // closing in on the target from 2 m, so both sets learn
