@@ -60,7 +60,7 @@ void BM_DataPoolRecall(benchmark::State& state) {
     }
     memories.emplace_back(name, std::move(m));
   }
-  const DataPool pool({}, std::move(memories));
+  const DataPool pool({}, SavedPool{PoolOptions::thesis(), std::move(memories)});  // 3-D keys: the thesis's pool
   Window window;
   Recalled out;
   for (auto _ : state) {
