@@ -12,6 +12,12 @@
 // A jump of the position by more than 0.25 m in one control period is a target that moved
 // (a waypoint), not a flight: the window starts again from the new position.
 //
+// Every sample of the window carries the commands flown and their running mean
+// (policy::soiam::fill_command_means), so that a pool with a command key can recall, and
+// learn from lessons, a trim it has flown. A pool that undoes the teacher's delay d pairs a
+// lesson's commands with the positions d samples before them: the last d samples of each
+// lesson (of `batch`) answer nothing yet and are not learned.
+//
 // The memory is behind SoiamMemory: a local DataPool, or soiamd over its socket (whose
 // calls throw DaemonRefusal or std::runtime_error when soiamd refuses or is gone). One
 // instance per flight; not thread-safe.
