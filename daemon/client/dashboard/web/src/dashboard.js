@@ -212,6 +212,7 @@ function showFlight(flight) {
   new uPlot({
     width: 420, height: 320, scales: { x: { time: false } },
     series: [{ label: "t (s)" }, { label: "x", stroke: "#3c78d8" }, { label: "y", stroke: "#d8663c" }],
+    axes: [{}, { size: 60 }],  // room for a minus sign and three decimals
   }, [flight.time_s, flight.x_m, flight.y_m], figure);
   figure.dataset.points = flight.time_s.length;
   const m = flight.metrics;
