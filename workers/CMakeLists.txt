@@ -1,5 +1,6 @@
 add_library(quadcrl_workers
   async_update.cpp
+  async_update_rule.cpp
   async_worker.cpp
   background_evaluator.cpp
   checkpointer.cpp

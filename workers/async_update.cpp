@@ -1,6 +1,5 @@
 #include "workers/async_update.hpp"
 
-#include <stdexcept>
 
 #include "faults/crash_point.hpp"
 #include "workers/worker_process.hpp"
@@ -19,22 +18,6 @@ bool too_stale(shm::ParameterStore& store, const AsyncUpdateRule& rule, std::int
 }
 
 }  // namespace
-
-AsyncUpdate parse_async_update(const std::string& name) {
-  if (name == "scaled") return AsyncUpdate::kScaled;
-  if (name == "split_kl") return AsyncUpdate::kSplitKl;
-  if (name == "unscaled") return AsyncUpdate::kUnscaled;
-  throw std::invalid_argument("async_update must be scaled, split_kl or unscaled, not '" + name + "'");
-}
-
-std::string async_update_name(AsyncUpdate update) {
-  switch (update) {
-    case AsyncUpdate::kScaled: return "scaled";
-    case AsyncUpdate::kSplitKl: return "split_kl";
-    case AsyncUpdate::kUnscaled: return "unscaled";
-  }
-  return "?";
-}
 
 policy::TrpoConfig worker_trpo_config(const policy::TrpoConfig& job, const AsyncUpdateRule& rule, int workers) {
   policy::TrpoConfig c = job;

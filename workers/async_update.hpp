@@ -24,18 +24,9 @@
 #include "policy/networks/observation_normalizer.hpp"
 #include "policy/trpo/trpo.hpp"
 #include "shm/parameter_store.hpp"
+#include "workers/async_update_rule.hpp"
 
 namespace quadcrl::workers {
-
-enum class AsyncUpdate { kScaled, kSplitKl, kUnscaled };
-
-AsyncUpdate parse_async_update(const std::string& name);  // throws std::invalid_argument
-std::string async_update_name(AsyncUpdate update);
-
-struct AsyncUpdateRule {
-  AsyncUpdate update = AsyncUpdate::kScaled;
-  int max_staleness = 0;  // refuse changes computed from θ more than this many versions old; 0: never
-};
 
 // The trust region of one of `workers` workers' TRPO steps.
 policy::TrpoConfig worker_trpo_config(const policy::TrpoConfig& job, const AsyncUpdateRule& rule, int workers);

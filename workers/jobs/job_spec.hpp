@@ -11,6 +11,7 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include "workers/async_update_rule.hpp"
 #include "workers/job_runner.hpp"
 #include "workers/jobs/env_options.hpp"
 #include "workers/jobs/task_defaults.hpp"
