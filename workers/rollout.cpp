@@ -40,9 +40,8 @@ RolloutCollector::RolloutCollector(const EnvFactory& make_env, int env_count, st
     : seed_(seed),
       episodes_started_(env_count, 0),
       sequences_(env_count),
-      threads_(std::clamp(threads, 1, std::max(env_count, 1)), sim::begin_simulation_thread, sim::end_simulation_thread) {
+      threads_(std::min(threads, std::max(env_count, 1)), sim::begin_simulation_thread, sim::end_simulation_thread) {
   if (env_count < 1 || env_count > 4096) throw std::invalid_argument("rollout: environments per worker must be in [1, 4096]");
-  if (threads < 1) throw std::invalid_argument("rollout: threads must be >= 1");
   for (int e = 0; e < env_count; ++e) envs_.push_back(make_env());
 }
 

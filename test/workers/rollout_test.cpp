@@ -105,15 +105,25 @@ TEST(Rollout, TheBatchIsTheSameOnAnyNumberOfThreads) {
   }
 }
 
-// A cart-pole whose step throws: as an environment whose physics fails.
+// A cart-pole whose first step throws, as physics that fails, and whose later steps end the
+// episode (so a collector that lost the error still finishes, and the test says so).
 class FailingCartPole final : public sim::Env {
  public:
   const sim::EnvSpec& spec() const override { return cartpole_.spec(); }
   void reset(std::uint64_t seed, std::span<double> observation) override { cartpole_.reset(seed, observation); }
-  sim::StepResult step(std::span<const double>, std::span<double>) override { throw std::runtime_error("physics failed"); }
+  sim::StepResult step(std::span<const double>, std::span<double>) override {
+    if (!failed_) {
+      failed_ = true;
+      throw std::runtime_error("physics failed");
+    }
+    sim::StepResult r;
+    r.terminated = true;
+    return r;
+  }
 
  private:
   sim::CartPole cartpole_{sim::CartPoleConfig{}};
+  bool failed_ = false;
 };
 
 // An environment that throws on another thread: the caller gets its error.
