@@ -60,12 +60,16 @@ std::string trajectory_csv(const sim::Flight& flight) {
   csv.precision(9);
   csv << "time_s,x_m,y_m,altitude_m,target_x_m,target_y_m,target_altitude_m,roll_rad,pitch_rad,yaw_rad";
   for (const std::string& name : flight.action_names) csv << ',' << name;
-  csv << ",reward\n";
+  csv << ",reward";
+  const bool pole = !flight.samples.empty() && flight.samples.front().pole_top;
+  csv << (pole ? ",pole_top_x_m,pole_top_y_m,pole_top_altitude_m\n" : "\n");
   for (const auto& s : flight.samples) {
     csv << s.time_s << ',' << s.x_m << ',' << s.y_m << ',' << s.altitude_m << ',' << s.target_x_m << ',' << s.target_y_m << ','
         << s.target_altitude_m << ',' << s.roll_rad << ',' << s.pitch_rad << ',' << s.yaw_rad;
     for (std::size_t k = 0; k < flight.action_names.size(); ++k) csv << ',' << s.action[k];
-    csv << ',' << s.reward << '\n';
+    csv << ',' << s.reward;
+    if (pole) csv << ',' << s.pole_top->x_m << ',' << s.pole_top->y_m << ',' << s.pole_top->altitude_m;
+    csv << '\n';
   }
   return csv.str();
 }

@@ -27,7 +27,11 @@ std::string quoted(const std::string& s) {
 std::string flight_data(const sim::Flight& flight) {
   std::ostringstream data;
   data.precision(9);
-  for (const auto& s : flight.samples) data << s.time_s << ' ' << s.x_m << ' ' << s.y_m << '\n';
+  for (const auto& s : flight.samples) {
+    data << s.time_s << ' ' << s.x_m << ' ' << s.y_m;
+    if (s.pole_top) data << ' ' << s.pole_top->x_m << ' ' << s.pole_top->y_m;
+    data << '\n';
+  }
   return data.str();
 }
 
@@ -50,6 +54,7 @@ void plot_flight(const sim::Flight& flight, double half_width_m, const std::stri
   write_file_atomically(data, flight_data(flight));
 
   const double w = half_width_m;
+  const bool pole = !flight.samples.empty() && flight.samples.front().pole_top;
   std::ostringstream gp;
   gp << "set terminal pngcairo size 900,1100 font 'sans,10' noenhanced\n"
      << "set output " << quoted(out.string()) << "\n"
@@ -58,9 +63,11 @@ void plot_flight(const sim::Flight& flight, double half_width_m, const std::stri
      << "set object 1 rect from " << -w << ',' << -w << " to " << w << ',' << w << " fs empty border rgb '#999999'\n"
      << "plot " << quoted(data.string()) << " using 2:3 with lines lw 1.5 title 'path', "
      << "'' every ::0::0 using 2:3 with points pt 7 ps 1.5 lc rgb '#2ca02c' title 'start', "
-     << "'' using 2:3 every ::" << flight.samples.size() - 1 << " with points pt 7 ps 1.5 lc rgb '#d62728' title 'end'\n"
+     << "'' using 2:3 every ::" << flight.samples.size() - 1 << " with points pt 7 ps 1.5 lc rgb '#d62728' title 'end'"
+     << (pole ? ", '' using 4:5 with lines lw 1 dt 2 lc rgb '#ff7f0e' title 'pole top'\n" : "\n")
      << "unset object 1\nset size noratio\nset xlabel 't (s)'\nset ylabel 'position (m)'\n"
-     << "plot " << quoted(data.string()) << " using 1:2 with lines lw 1.5 title 'x', '' using 1:3 with lines lw 1.5 title 'y'\n"
+     << "plot " << quoted(data.string()) << " using 1:2 with lines lw 1.5 title 'x', '' using 1:3 with lines lw 1.5 title 'y'"
+     << (pole ? ", '' using 1:4 with lines lw 1 dt 2 title 'pole top x', '' using 1:5 with lines lw 1 dt 2 title 'pole top y'\n" : "\n")
      << "unset multiplot\n";
   try {
     run_gnuplot(gp.str());

@@ -18,6 +18,11 @@ struct TrajectorySample {
   double target_x_m = 0.0, target_y_m = 0.0, target_altitude_m = 0.0;  // world frame
   std::array<double, 4> action{};  // the controller's action (the task's first action_size)
   double reward = 0.0;
+  // Pole tasks: the pole's top, x and y relative to the target like x_m, y_m; altitude above ground.
+  struct PoleTop {
+    double x_m = 0.0, y_m = 0.0, altitude_m = 0.0;
+  };
+  std::optional<PoleTop> pole_top;
 };
 
 struct FlightMetrics {

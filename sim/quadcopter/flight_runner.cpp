@@ -23,6 +23,8 @@ TrajectorySample sample_of(const QuadTask& task, double time_s, std::span<const 
   out.yaw_rad = e.yaw_rad;
   std::copy(action.begin(), action.end(), out.action.begin());
   out.reward = reward;
+  if (const std::optional<PoleState> pole = task.pole_state())
+    out.pole_top = {pole->top_m.x() - task.target().x_m, pole->top_m.y() - task.target().y_m, -pole->top_m.z()};
   return out;
 }
 

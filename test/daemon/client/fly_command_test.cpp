@@ -1,11 +1,14 @@
 // `quadcrl fly` end to end: the real binary, its JSON and its exit codes.
 #include <sys/wait.h>
 
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <memory>
+#include <sstream>
 #include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -101,6 +104,28 @@ TEST(FlyCommand, WritesTrajectoryAndPlot) {
   EXPECT_EQ(std::string(magic + 1, 3), "PNG");
   EXPECT_EQ(std::distance(std::filesystem::directory_iterator(dir), {}), 2) << "temporary files left behind";
   std::filesystem::remove_all(dir);
+}
+
+// Fig. 5.5 needs the pole's top: on the pole task it rides 1.15 m (the pole's length) above
+// the quadcopter's body and within a pole length of it horizontally.
+TEST(FlyCommand, PoleTaskTrajectoryCarriesThePoleTop) {
+  const auto csv = std::filesystem::temp_directory_path() / ("quadcrl_fly_pole_" + std::to_string(::getpid()) + ".csv");
+  const CommandRun r = quadcrl("fly --task pole --seconds 0.5 --trajectory " + csv.string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  std::ifstream in(csv);
+  std::string header, first;
+  std::getline(in, header);
+  std::getline(in, first);
+  std::filesystem::remove(csv);
+  EXPECT_NE(header.find(",reward,pole_top_x_m,pole_top_y_m,pole_top_altitude_m"), std::string::npos) << header;
+  std::vector<double> v;
+  std::stringstream row(first);
+  for (std::string cell; std::getline(row, cell, ',');) v.push_back(std::stod(cell));
+  ASSERT_EQ(v.size(), 16u) << first;
+  const double quad_x = v[1], quad_y = v[2], quad_altitude = v[3], top_x = v[13], top_y = v[14], top_altitude = v[15];
+  EXPECT_GT(top_altitude - quad_altitude, 0.9);
+  EXPECT_LT(top_altitude - quad_altitude, 1.3);
+  EXPECT_LT(std::hypot(top_x - quad_x, top_y - quad_y), 0.5);
 }
 
 }  // namespace
