@@ -18,3 +18,12 @@ add_dependencies(bench_soiamd soiamd)
 add_executable(bench_mujoco bench_mujoco.cpp)
 target_link_libraries(bench_mujoco PRIVATE quadcrl_workers benchmark::benchmark)
 target_compile_options(bench_mujoco PRIVATE ${QUADCRL_EIGEN_WARNING_FLAGS})
+
+# MPI_Allreduce latency for θ-sized vectors (scripts/bench-scale); only where MPI is installed.
+set(MPI_CXX_SKIP_MPICXX TRUE)  # the C API only, not the deprecated C++ bindings
+find_package(MPI COMPONENTS CXX)
+if(MPI_CXX_FOUND)
+  add_executable(bench_allreduce bench_allreduce.cpp)
+  target_link_libraries(bench_allreduce PRIVATE quadcrl_policy MPI::MPI_CXX)
+  target_compile_options(bench_allreduce PRIVATE ${QUADCRL_EIGEN_WARNING_FLAGS})
+endif()
