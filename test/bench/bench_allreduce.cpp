@@ -4,7 +4,8 @@
 // gradient, every Fisher-vector product, every value-fit evaluation). Run under mpirun:
 //   mpirun -np 2 --oversubscribe --mca btl self,tcp build/release/test/bench/bench_allreduce
 // Rank 0 prints one JSON object per size: the median over `--repetitions` of the slowest
-// rank's mean time per MPI_Allreduce (float sum, in place) of `--iterations` back-to-back calls.
+// rank's mean time per MPI_Allreduce (double sum, in place, as policy::Reducer::sum takes
+// them) of back-to-back calls.
 #include <mpi.h>
 
 #include <algorithm>
@@ -19,7 +20,7 @@ namespace {
 
 struct Size {
   std::string what;
-  int floats;
+  int values;  // doubles
 };
 
 std::vector<Size> sizes_to_measure() {
@@ -28,19 +29,19 @@ std::vector<Size> sizes_to_measure() {
   };
   return {{"scalar", 1},
           {"moments (8-D observation)", 2 * 8 + 1},
-          {"1 Ki floats", 1024},
+          {"1 Ki doubles", 1024},
           {"theta, MLP policy (hover)", theta(quadcrl::policy::mlp_policy(8, 2))},
-          {"16 Ki floats", 16384},
+          {"16 Ki doubles", 16384},
           {"theta, LSTM policy (hover)", theta(quadcrl::policy::thesis_policy(8, 2))},
-          {"1 Mi floats", 1 << 20}};
+          {"1 Mi doubles", 1 << 20}};
 }
 
 // The slowest rank's mean seconds per call over `iterations` calls.
-double time_allreduce(std::vector<float>& buffer, int iterations) {
+double time_allreduce(std::vector<double>& buffer, int iterations) {
   MPI_Barrier(MPI_COMM_WORLD);
   const double start = MPI_Wtime();
   for (int i = 0; i < iterations; ++i)
-    MPI_Allreduce(MPI_IN_PLACE, buffer.data(), static_cast<int>(buffer.size()), MPI_FLOAT, MPI_SUM, MPI_COMM_WORLD);
+    MPI_Allreduce(MPI_IN_PLACE, buffer.data(), static_cast<int>(buffer.size()), MPI_DOUBLE, MPI_SUM, MPI_COMM_WORLD);
   double mean = (MPI_Wtime() - start) / iterations;
   MPI_Allreduce(MPI_IN_PLACE, &mean, 1, MPI_DOUBLE, MPI_MAX, MPI_COMM_WORLD);
   return mean;
@@ -67,8 +68,8 @@ int main(int argc, char** argv) {
   const int repetitions = positive_option(argc, argv, "--repetitions", 7);
   const int target_bytes = positive_option(argc, argv, "--bytes-per-repetition", 64 << 20);
   for (const Size& size : sizes_to_measure()) {
-    std::vector<float> buffer(size.floats, 1.0f);
-    const int bytes = size.floats * static_cast<int>(sizeof(float));
+    std::vector<double> buffer(size.values, 1.0);
+    const int bytes = size.values * static_cast<int>(sizeof(double));
     // Small messages: enough calls that a repetition lasts well beyond the clock's grain.
     const int iterations = std::clamp(target_bytes / bytes, 10, 2000);
     time_allreduce(buffer, std::min(iterations, 10));  // warm-up: connections, buffers
@@ -76,8 +77,8 @@ int main(int argc, char** argv) {
     for (int r = 0; r < repetitions; ++r) times.push_back(time_allreduce(buffer, iterations));
     std::nth_element(times.begin(), times.begin() + times.size() / 2, times.end());
     if (rank == 0)
-      std::printf("{\"ranks\": %d, \"what\": \"%s\", \"floats\": %d, \"bytes\": %d, \"iterations\": %d, \"median_us\": %.2f}\n",
-                  ranks, size.what.c_str(), size.floats, bytes, iterations, times[times.size() / 2] * 1e6);
+      std::printf("{\"ranks\": %d, \"what\": \"%s\", \"values\": %d, \"bytes\": %d, \"iterations\": %d, \"median_us\": %.2f}\n",
+                  ranks, size.what.c_str(), size.values, bytes, iterations, times[times.size() / 2] * 1e6);
   }
   MPI_Finalize();
   return 0;
