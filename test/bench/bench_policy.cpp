@@ -176,6 +176,9 @@ void BM_HoverUpdate(benchmark::State& state) {
       sums[name] += value;
   }
   for (const auto& [name, sum] : sums) state.counters[name] = benchmark::Counter(sum, benchmark::Counter::kAvgIterations);
+  // What a multi-host sync update reduces (scripts/bench-scale's cost model).
+  state.counters["theta_size"] = static_cast<double>(trainer.theta().size());
+  state.counters["phi_size"] = static_cast<double>(trainer.phi().size());
   state.SetLabel(policy::trunk_name(config.network) + " hover, 8 envs x 40-s episodes");
 }
 BENCHMARK(BM_HoverUpdate)
