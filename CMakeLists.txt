@@ -55,6 +55,12 @@ find_package(CLI11 REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(ODE REQUIRED IMPORTED_TARGET ode>=0.16)
 find_package(Boost 1.74 REQUIRED)
+# Open MPI (libopenmpi-dev): jobs across hosts under mpirun (workers/mpi_world.hpp).
+find_package(MPI COMPONENTS CXX)
+option(QUADCRL_MPI "Train one job on several hosts under mpirun (needs MPI)" ${MPI_CXX_FOUND})
+if(QUADCRL_MPI AND NOT MPI_CXX_FOUND)
+  message(FATAL_ERROR "QUADCRL_MPI is ON but no MPI was found: install libopenmpi-dev (scripts/setup-deps) or pass -DQUADCRL_MPI=OFF")
+endif()
 
 option(QUADCRL_FUZZ "Build only the libFuzzer target of quadcrld's request parser (clang)" OFF)
 if(QUADCRL_FUZZ)

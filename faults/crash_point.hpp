@@ -27,6 +27,7 @@ enum class CrashPoint {
   kCheckpointRotate,  // the job runner, between the steps of rotating checkpoint.1
   kJobTableSave,      // quadcrld, with half of jobs.json's temporary file written
   kMemorySave,        // soiamd, with half of a memory file's temporary file written
+  kMpiExchange,       // a rank's job runner, about to exchange its host's sum or change with the other ranks
 };
 
 struct CrashPointName {
@@ -35,7 +36,7 @@ struct CrashPointName {
 };
 
 // Every point and its name in QUADCRL_CRASH_AT; the crash-point test covers each of them.
-inline constexpr std::array<CrashPointName, 8> kCrashPoints = {{
+inline constexpr std::array<CrashPointName, 9> kCrashPoints = {{
     {CrashPoint::kSyncPublish, "sync-publish"},
     {CrashPoint::kStatisticsLock, "statistics-lock"},
     {CrashPoint::kParameterAdd, "parameter-add"},
@@ -44,6 +45,7 @@ inline constexpr std::array<CrashPointName, 8> kCrashPoints = {{
     {CrashPoint::kCheckpointRotate, "checkpoint-rotate"},
     {CrashPoint::kJobTableSave, "job-table-save"},
     {CrashPoint::kMemorySave, "memory-save"},
+    {CrashPoint::kMpiExchange, "mpi-exchange"},
 }};
 
 std::string_view crash_point_name(CrashPoint point);

@@ -34,7 +34,7 @@
 
 namespace quadcrl::shm {
 
-inline constexpr std::uint32_t kLayoutVersion = 3;
+inline constexpr std::uint32_t kLayoutVersion = 4;
 inline constexpr int kMaxWorkers = 256;
 inline constexpr std::size_t kErrorTextSize = 200;
 
@@ -87,6 +87,10 @@ struct alignas(64) SyncControl {
   // Even while θ, φ and the statistics in the store are consistent, odd while the leader
   // writes them (a seqlock, so a checkpoint never mixes two updates); see begin_publish.
   std::atomic<std::uint64_t> publish_sequence{0};
+  // A proxy (shm/sync_group.hpp): 1 if the group's last member is one, and the sum the
+  // workers announce to it: the generation of the sum's first barrier (high 32 bits) and its size.
+  std::atomic<std::int32_t> has_proxy{0};
+  std::atomic<std::uint64_t> proxy_sum{0};
 };
 
 // The writer's side of SyncControl::publish_sequence. Each value is derived from the one the

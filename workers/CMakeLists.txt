@@ -30,3 +30,10 @@ target_include_directories(quadcrl_workers PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(quadcrl_workers PUBLIC quadcrl_sim quadcrl_policy quadcrl_soiam quadcrl_shm
                                              nlohmann_json::nlohmann_json CLI11::CLI11)
 target_compile_options(quadcrl_workers PRIVATE ${QUADCRL_EIGEN_WARNING_FLAGS})
+# Several hosts under mpirun (workers/mpi_world.hpp); without MPI, a world of one rank.
+if(QUADCRL_MPI)
+  target_sources(quadcrl_workers PRIVATE mpi_world.cpp mpi_proxy.cpp)
+  target_link_libraries(quadcrl_workers PRIVATE MPI::MPI_CXX)
+else()
+  target_sources(quadcrl_workers PRIVATE mpi_none.cpp)
+endif()

@@ -25,10 +25,10 @@ policy::TrpoConfig worker_trpo_config(const policy::TrpoConfig& job, const Async
   return c;
 }
 
-bool apply_async_update(shm::ParameterStore& store, const AsyncUpdateRule& rule, const LocalUpdate& local,
+bool apply_async_update(shm::ParameterStore& store, const AsyncUpdateRule& rule, int workers, const LocalUpdate& local,
                         UpdateScratch scratch) {
   if (too_stale(store, rule, local.start_version)) return false;
-  const float scale = rule.update == AsyncUpdate::kScaled ? 1.0f / static_cast<float>(store.layout().worker_count) : 1.0f;
+  const float scale = rule.update == AsyncUpdate::kScaled ? 1.0f / static_cast<float>(workers) : 1.0f;
   scaled_change(local.theta_end, local.theta_start, scale, scratch.theta_delta);
   scaled_change(local.phi_end, local.phi_start, scale, scratch.phi_delta);
   store.add_theta(scratch.theta_delta);

@@ -45,9 +45,10 @@ struct UpdateScratch {
   std::span<float> theta_delta, phi_delta;
 };
 
-// Applies `local` to the store by `rule` (θ, φ, statistics, then version + 1) and returns
-// true, or refuses a stale one and returns false having changed nothing.
-bool apply_async_update(shm::ParameterStore& store, const AsyncUpdateRule& rule, const LocalUpdate& local,
+// Applies `local` to the store by `rule` for a job of `workers` workers (θ, φ, statistics,
+// then version + 1) and returns true, or refuses a stale one and returns false having
+// changed nothing.
+bool apply_async_update(shm::ParameterStore& store, const AsyncUpdateRule& rule, int workers, const LocalUpdate& local,
                         UpdateScratch scratch);
 
 }  // namespace quadcrl::workers

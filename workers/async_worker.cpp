@@ -8,10 +8,10 @@
 namespace quadcrl::workers {
 
 int run_async_worker(const std::string& job_id, const shm::StoreLayout& layout, const TrainerConfig& job,
-                     const AsyncUpdateRule& rule, int worker, std::int64_t max_steps) {
+                     const AsyncUpdateRule& rule, int worker, JobShare share, std::int64_t max_steps) {
   return run_worker_process(job_id, layout, worker, [&](shm::ParameterStore& store, shm::WorkerSlot& slot) {
-    TrainerConfig config = worker_config(job, worker, layout.worker_count);
-    config.trpo = worker_trpo_config(config.trpo, rule, layout.worker_count);
+    TrainerConfig config = worker_config(job, share.first + worker, share.total);
+    config.trpo = worker_trpo_config(config.trpo, rule, share.total);
     SerialTrainer trainer(config);
     std::vector<float> theta_start(layout.theta_count), phi_start(layout.phi_count);
     std::vector<float> theta_delta(layout.theta_count), phi_delta(layout.phi_count);
@@ -26,7 +26,7 @@ int run_async_worker(const std::string& job_id, const shm::StoreLayout& layout, 
       if (job.normalize_observations) batch_moments.compute(trainer.last_batch_observations());  // before the lock
       const LocalUpdate local{start_version, theta_start, trainer.theta(), phi_start, trainer.phi(),
                               job.normalize_observations ? &batch_moments : nullptr};
-      const bool applied = apply_async_update(store, rule, local, {theta_delta, phi_delta});
+      const bool applied = apply_async_update(store, rule, share.total, local, {theta_delta, phi_delta});
       const std::int64_t steps = store.env_steps().fetch_add(r.batch_steps) + r.batch_steps;
       const std::int64_t updates = applied ? store.updates().fetch_add(1) + 1 : store.updates().load();
       report_update(store, slot, worker, r, steps, updates);

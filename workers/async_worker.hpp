@@ -13,12 +13,13 @@
 #include "shm/parameter_store.hpp"
 #include "workers/async_update.hpp"
 #include "workers/serial_trainer.hpp"
+#include "workers/worker_process.hpp"
 
 namespace quadcrl::workers {
 
 // Runs until the store's stop flag is raised or T reaches `max_steps`. Returns the process
 // exit code: 0 after a clean stop, 1 after an error (its text is in the worker slot).
 int run_async_worker(const std::string& job_id, const shm::StoreLayout& layout, const TrainerConfig& job,
-                     const AsyncUpdateRule& rule, int worker, std::int64_t max_steps);
+                     const AsyncUpdateRule& rule, int worker, JobShare share, std::int64_t max_steps);
 
 }  // namespace quadcrl::workers

@@ -8,10 +8,12 @@
 #include <thread>
 
 #include "shm/parameter_store.hpp"
+#include "shm/sync_group.hpp"
 #include "workers/async_worker.hpp"
 #include "workers/background_evaluator.hpp"
 #include "workers/checkpointer.hpp"
 #include "workers/metrics_drain.hpp"
+#include "workers/mpi_proxy.hpp"
 #include "workers/shared_state.hpp"
 #include "workers/sync_worker.hpp"
 #include "workers/worker_pool.hpp"
@@ -59,38 +61,27 @@ class Supervisor {
         pool_(pool_config(config), store_, [this](int k) { return run_worker(k); }, log),
         start_(Clock::now()) {
     write_state(store_, state_);
+    if (!config.world.distributed()) return;
+    if (config.mode == WorkerMode::kSync) shm::add_sync_proxy(store_);
+    proxy_.emplace(job_id_, layout_, config.world,
+                   MpiProxyConfig{config.mode == WorkerMode::kSync, config.workers, config.budget.max_steps, config.heartbeat_timeout_s});
   }
 
   RunResult run(RunSignals& signals, const std::function<void(const UpdateReport&)>& on_update) {
+    if (config_.world.rank != 0) return run_without_output(signals);
     MetricsDrain metrics(store_, out_dir_ / "metrics.csv", state_.counters, start_, log_);
     Checkpointer checkpoints(out_dir_ / "checkpoint.qcrl", config_.budget.checkpoint_every,
                              config_.budget.keep_checkpoints, state_.counters.updates);
     std::optional<BackgroundEvaluator> evals;
     if (config_.budget.eval_every > 0)
       evals.emplace(out_dir_, config_.budget, config_.trainer.task, config_.trainer.env, state_.counters.updates);
-    pool_.spawn_all();
     std::int64_t updates = state_.counters.updates;  // the newest drained
-    bool stopping = false;
-    Clock::time_point stop_time;
-    for (;;) {
+    supervise(signals, [&](bool stopping) {
       updates = std::max(updates, metrics.drain(on_update));
       checkpoints.save_if_due(updates, signals.checkpoint_now.exchange(false), [&] { return snapshot("a checkpoint"); });
       // No new evaluation once stopping: the last one started is finished below.
       if (evals) evals->poll(stopping ? -1 : updates, [&] { return snapshot("an evaluation"); });
-      pool_.reap(stopping);
-      pool_.check_heartbeats(stopping);
-      if (!stopping && should_stop(signals)) {
-        stopping = true;
-        stop_time = Clock::now();
-        store_.request_stop();
-      }
-      if (stopping && pool_.running() == 0) break;
-      if (stopping && Clock::now() - stop_time > std::chrono::seconds(120)) {
-        log_("workers did not stop within 120 s; killing them");
-        pool_.kill_all();
-      }
-      std::this_thread::sleep_for(std::chrono::milliseconds(20));
-    }
+    });
     // The workers are gone, the last of their records maybe still in the ring (published
     // after this round's drain, or more than one drain takes).
     metrics.drain_all(on_update);
@@ -102,7 +93,8 @@ class Supervisor {
     const auto theta = static_cast<std::int64_t>(state.theta.size()), phi = static_cast<std::int64_t>(state.phi.size());
     const int observations = state.policy.observation_size;
     const std::int64_t sync = config.mode == WorkerMode::kSync ? sync_buffer_size(theta, phi, observations) : 0;
-    return {theta, phi, config.workers, 4096, observations, sync};
+    const bool proxied = config.mode == WorkerMode::kSync && config.world.distributed();  // the last member
+    return {theta, phi, config.workers + (proxied ? 1 : 0), 4096, observations, sync};
   }
 
   static WorkerPoolConfig pool_config(const WorkerJobConfig& c) {
@@ -115,16 +107,59 @@ class Supervisor {
   }
 
   int run_worker(int k) {
+    const JobShare share{config_.world.rank * config_.workers, config_.world.size * config_.workers};
     return config_.mode == WorkerMode::kSync
-               ? run_sync_worker(job_id_, layout_, config_.trainer, k, config_.budget.max_steps)
-               : run_async_worker(job_id_, layout_, config_.trainer, config_.async_update, k, config_.budget.max_steps);
+               ? run_sync_worker(job_id_, layout_, config_.trainer, k, share, config_.budget.max_steps)
+               : run_async_worker(job_id_, layout_, config_.trainer, config_.async_update, k, share, config_.budget.max_steps);
+  }
+
+  // The rounds until the workers (and the proxy) are done; `outputs(stopping)` first in each.
+  void supervise(RunSignals& signals, const std::function<void(bool)>& outputs) {
+    pool_.spawn_all();
+    bool stopping = false;
+    Clock::time_point stop_time;
+    for (;;) {
+      outputs(stopping);
+      pool_.reap(stopping);
+      pool_.check_heartbeats(stopping);
+      throw_if_proxy_failed();
+      if (!stopping && should_stop(signals)) {
+        stopping = true;
+        stop_time = Clock::now();
+        store_.request_stop();
+      }
+      if (stopping && pool_.running() == 0) break;
+      if (stopping && Clock::now() - stop_time > std::chrono::seconds(120)) {
+        log_("workers did not stop within 120 s; killing them");
+        pool_.kill_all();
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    if (!proxy_) return;
+    proxy_->finish();
+    throw_if_proxy_failed();
+  }
+
+  void throw_if_proxy_failed() const {
+    if (!proxy_) return;
+    if (const std::string error = proxy_->error(); !error.empty()) throw std::runtime_error(error);
+  }
+
+  // A rank other than 0: its workers' records went to rank 0 (async) or are rank 0's too
+  // (sync, whose reports cover every host's batch); it writes nothing.
+  RunResult run_without_output(RunSignals& signals) {
+    supervise(signals, [](bool) {});
+    RunResult result;
+    result.counters = snapshot_state(store_, state_, wall_s()).value_or(state_).counters;
+    result.stopped = signals.stop.load();
+    return result;
   }
 
   double wall_s() const { return state_.counters.wall_s + std::chrono::duration<double>(Clock::now() - start_).count(); }
 
   bool should_stop(const RunSignals& signals) {
     const double elapsed = std::chrono::duration<double>(Clock::now() - start_).count();
-    return store_.env_steps().load() >= config_.budget.max_steps || signals.stop.load() ||
+    return store_.env_steps().load() >= config_.budget.max_steps || signals.stop.load() || store_.stop_requested() ||
            (config_.budget.max_seconds > 0 && elapsed >= config_.budget.max_seconds);
   }
 
@@ -163,6 +198,7 @@ class Supervisor {
   const LogLine& log_;
   WorkerPool pool_;
   const Clock::time_point start_;
+  std::optional<MpiProxy> proxy_;  // on several hosts; joined before the pool kills the workers
 };
 
 }  // namespace
@@ -173,8 +209,11 @@ RunResult run_worker_training(const WorkerJobConfig& config, std::optional<polic
   if (config.workers < 1 || config.workers > shm::kMaxWorkers)
     throw std::invalid_argument("workers must be in [1, " + std::to_string(shm::kMaxWorkers) + "]");
   config.trainer.validate();
-  std::filesystem::create_directories(out_dir);
-  Supervisor supervisor(config, initial_state(config.trainer, std::move(resume)), out_dir, log);
+  policy::Checkpoint state = initial_state(config.trainer, std::move(resume));
+  check_same_on_every_rank(config.world, "--workers", config.workers);
+  check_same_on_every_rank(config.world, "the starting θ's CRC-32", policy::parameters_crc(state.theta));
+  if (config.world.rank == 0) std::filesystem::create_directories(out_dir);
+  Supervisor supervisor(config, std::move(state), out_dir, log);
   return supervisor.run(signals, on_update);
 }
 

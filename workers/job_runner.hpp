@@ -10,7 +10,9 @@
 //   workers/metrics_drain.hpp        the metrics ring into metrics.csv and progress reports
 //   workers/checkpointer.hpp         checkpoint.qcrl from consistent copies (shared_state.hpp)
 //   workers/background_evaluator.hpp eval.csv and best.qcrl, each evaluation in a forked child
-// Not thread-safe; call from a single-threaded process (it forks).
+//   workers/mpi_proxy.hpp            on several hosts (mpirun): the thread that talks to the other ranks
+// Not thread-safe; call from a single-threaded process (it forks), or from the main thread of
+// an MPI rank (whose proxy thread does not fork).
 #pragma once
 
 #include <filesystem>
@@ -21,6 +23,7 @@
 #include "policy/checkpoint.hpp"
 #include "workers/async_update.hpp"
 #include "workers/log_line.hpp"
+#include "workers/mpi_world.hpp"
 #include "workers/training_run.hpp"
 
 namespace quadcrl::workers {
@@ -37,10 +40,15 @@ struct WorkerJobConfig {
   int max_respawns = 3;            // respawns of dead workers within any
   double respawn_window_s = 60.0;  // seconds; one more ends the job
   double heartbeat_timeout_s = 600.0;  // no finished update for this long: the worker is killed
+  // The job's ranks under mpirun (workers/mpi_world.hpp); only rank 0 writes into `out_dir`.
+  MpiWorld world;
 };
 
-// Throws std::runtime_error when a worker keeps failing (with its last error), and whatever
-// creating the segment or writing the output throws; the segment is removed either way.
+// Throws std::runtime_error when a worker keeps failing (with its last error) or, on several
+// hosts, when a worker dies (a sync round cannot restart on one host) or the ranks cannot
+// reach one another, and whatever creating the segment or writing the output throws; the
+// segment is removed either way. The caller of a rank must then end the other ranks
+// (MpiSession::abort).
 RunResult run_worker_training(const WorkerJobConfig& config, std::optional<policy::Checkpoint> resume,
                              const std::filesystem::path& out_dir, RunSignals& signals,
                              const std::function<void(const UpdateReport&)>& on_update, const LogLine& log);

@@ -35,11 +35,11 @@ std::int64_t sync_buffer_size(std::int64_t theta_count, std::int64_t phi_count, 
 }
 
 int run_sync_worker(const std::string& job_id, const shm::StoreLayout& layout, const TrainerConfig& job, int worker,
-                    std::int64_t max_steps) {
+                    JobShare share, std::int64_t max_steps) {
   return run_worker_process(job_id, layout, worker, [&](shm::ParameterStore& store, shm::WorkerSlot& slot) {
     shm::SyncGroup group(store, worker);
     SyncReducer reducer(group);
-    SerialTrainer trainer(worker_config(job, worker, layout.worker_count), std::nullopt, &reducer);
+    SerialTrainer trainer(worker_config(job, share.first + worker, share.total), std::nullopt, &reducer);
     load_shared(store, trainer);  // the job's start (or, respawned, the last published state)
     slot.state.store(shm::WorkerState::kRunning);
     for (;;) {
@@ -48,7 +48,7 @@ int run_sync_worker(const std::string& job_id, const shm::StoreLayout& layout, c
         if (group.leader()) publish_state(store, trainer);
         group.barrier();
         load_shared(store, trainer);
-        if (group_agrees_to_stop(store, group, max_steps)) return;
+        if (group_agrees_to_stop(store, group, max_steps)) return store.request_stop();
         const UpdateReport r = trainer.iterate();
         if (!group.leader()) {
           slot.heartbeat_ns.store(shm::monotonic_ns());

@@ -15,13 +15,16 @@
 
 #include "shm/parameter_store.hpp"
 #include "workers/serial_trainer.hpp"
+#include "workers/worker_process.hpp"
 
 namespace quadcrl::workers {
 
-// Runs until the group agrees to stop (the store's stop flag, or T ≥ `max_steps`).
-// Returns the process exit code: 0 after a clean stop, 1 after an error.
+// Runs until the group agrees to stop (the store's stop flag, or T ≥ `max_steps`; on several
+// hosts the vote is summed over them too), then raises the store's stop flag so that its
+// runner knows it was the end. Returns the process exit code: 0 after a clean stop, 1 after
+// an error.
 int run_sync_worker(const std::string& job_id, const shm::StoreLayout& layout, const TrainerConfig& job, int worker,
-                    std::int64_t max_steps);
+                    JobShare share, std::int64_t max_steps);
 
 // Doubles per worker the sync buffers need for a job of these sizes.
 std::int64_t sync_buffer_size(std::int64_t theta_count, std::int64_t phi_count, int observation_size);

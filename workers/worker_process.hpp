@@ -18,6 +18,13 @@ namespace quadcrl::workers {
 // load_shared).
 TrainerConfig worker_config(const TrainerConfig& job, int worker, int workers);
 
+// Where a host's workers stand in the job: its worker k is the job's worker first + k of
+// `total` (on several hosts, rank r's worker k is r·N + k of H·N: workers/mpi_world.hpp).
+struct JobShare {
+  int first = 0;
+  int total = 1;
+};
+
 // Attaches, marks the slot starting, runs `loop(store, slot)` (which sets kRunning once it
 // is ready) and marks it stopped. Returns the process exit code: 0 after a clean stop, 1
 // after an error (its text is in the worker slot).

@@ -8,6 +8,7 @@
 
 #include "daemon/client/progress.hpp"
 #include "workers/jobs/training_job.hpp"
+#include "workers/mpi_world.hpp"
 #include "policy/checkpoint.hpp"
 
 namespace quadcrl::daemon {
@@ -27,10 +28,21 @@ void install_stop_handlers() {
   sigaction(SIGTERM, &action, nullptr);
 }
 
-int run_train(const workers::JobSpec& spec, const std::string& out) {
+// Runs the job; under mpirun as one rank of `world`, of which only rank 0 reports (the
+// others' lines in the log are prefixed with their rank).
+int run_job(const workers::JobSpec& spec, const std::string& out, const workers::MpiWorld& world) {
+  if (world.rank != 0) {
+    install_stop_handlers();
+    const std::string rank = "rank " + std::to_string(world.rank) + ": ";
+    workers::run_training_job(spec, out, g_signals,
+                              {nullptr, [&](const std::string& line) { std::fprintf(stderr, "quadcrl train: %s%s\n", rank.c_str(), line.c_str()); }},
+                              "", world);
+    return 0;
+  }
   const std::int64_t start_steps = spec.resume.empty() ? 0 : policy::load_checkpoint(spec.resume).counters.env_steps;
   install_stop_handlers();
-  const std::string mode = spec.mode == "serial" ? "serial" : spec.mode + ", " + std::to_string(spec.workers) + " workers";
+  std::string mode = spec.mode == "serial" ? "serial" : spec.mode + ", " + std::to_string(spec.workers) + " workers";
+  if (world.distributed()) mode += " on each of " + std::to_string(world.size) + " ranks";
   std::fprintf(stderr, "quadcrl train: task %s, %s policy, %s, seed %lld, batch %lld steps, budget %lld steps%s → %s\n",
                spec.env.task.c_str(), spec.policy.c_str(), mode.c_str(), static_cast<long long>(spec.seed),
                static_cast<long long>(spec.batch_steps), static_cast<long long>(spec.max_steps),
@@ -42,7 +54,7 @@ int run_train(const workers::JobSpec& spec, const std::string& out) {
                                  progress.finish();
                                  std::fprintf(stderr, "quadcrl train: %s\n", line.c_str());
                                }};
-  const workers::RunResult result = workers::run_training_job(spec, out, g_signals, callbacks);
+  const workers::RunResult result = workers::run_training_job(spec, out, g_signals, callbacks, "", world);
   progress.finish();
   std::printf("%s after %lld env steps, %lld updates, %.1f s; last mean return %.4f\ncheckpoint: %s\nmetrics: %s/metrics.csv\n",
               result.stopped ? "stopped" : "finished", static_cast<long long>(result.counters.env_steps),
@@ -52,6 +64,19 @@ int run_train(const workers::JobSpec& spec, const std::string& out) {
     std::printf("best evaluated policy (mean return %.4f over %d episodes): %s/best.qcrl, history: %s/eval.csv\n",
                 result.best_eval_return, spec.eval_episodes, out.c_str(), out.c_str());
   return 0;
+}
+
+// A rank that fails ends every rank of its mpirun (they would wait for it), its error printed first.
+int run_train(const workers::JobSpec& spec, const std::string& out) {
+  const workers::MpiSession mpi;
+  if (!mpi.world().distributed()) return run_job(spec, out, mpi.world());
+  try {
+    return run_job(spec, out, mpi.world());
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "quadcrl train: rank %d of %d: %s; ending every rank\n", mpi.world().rank, mpi.world().size, e.what());
+    std::fflush(stderr);
+    mpi.abort(1);
+  }
 }
 
 // results/train/<date>_<time>: a fresh folder for every run (metrics.csv and eval.csv are

@@ -166,6 +166,8 @@ TEST_P(CrashPoints, PromisesHold) {
       return job_table_survives(point);
     case CrashPoint::kMemorySave:
       return memory_survives(point);
+    case CrashPoint::kMpiExchange:  // only in jobs under mpirun, which quadcrld does not start yet
+      GTEST_SKIP() << "test/workers/mpi_training_test.cpp kills a rank here";
   }
 }
 

@@ -56,7 +56,7 @@ struct FinishedWorker {
   FinishedWorker() { moments.compute(Eigen::MatrixXd::Ones(kObservations, 10)); }
 
   bool apply(shm::ParameterStore& store, const AsyncUpdateRule& rule, std::int64_t start_version) {
-    return apply_async_update(store, rule, {start_version, theta_start, theta_end, phi_start, phi_end, &moments},
+    return apply_async_update(store, rule, store.layout().worker_count, {start_version, theta_start, theta_end, phi_start, phi_end, &moments},
                               {theta_delta, phi_delta});
   }
 };

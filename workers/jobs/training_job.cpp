@@ -72,13 +72,14 @@ TrainerConfig trainer_config(const JobSpec& s, const policy::Checkpoint* resume)
 }
 
 workers::RunResult run_training_job(const JobSpec& spec, const std::filesystem::path& out_dir, workers::RunSignals& signals,
-                                    const JobCallbacks& callbacks, const std::string& job_id) {
+                                    const JobCallbacks& callbacks, const std::string& job_id, const MpiWorld& world) {
   std::optional<policy::Checkpoint> resume;
   if (!spec.resume.empty()) resume = policy::load_checkpoint(spec.resume);
   const workers::TrainerConfig config = trainer_config(spec, resume ? &*resume : nullptr);
   const workers::RunBudget budget{spec.max_steps,  spec.max_seconds, spec.checkpoint_every, spec.keep_checkpoints,
                                   spec.eval_every, spec.eval_episodes};
   if (spec.mode == "serial") {
+    if (world.distributed()) throw FieldError("mode", "serial runs in one process; under mpirun use sync or async");
     workers::SerialTrainer trainer(config, std::move(resume));
     return workers::run_training(trainer, budget, out_dir, signals, callbacks.on_update);
   }
@@ -90,7 +91,8 @@ workers::RunResult run_training_job(const JobSpec& spec, const std::filesystem::
                                      .async_update = {parse_async_update(spec.async_update), spec.async_max_staleness},
                                      .job_id = job_id,
                                      .max_respawns = spec.max_respawns,
-                                     .respawn_window_s = spec.respawn_window};
+                                     .respawn_window_s = spec.respawn_window,
+                                     .world = world};
   return workers::run_worker_training(job, std::move(resume), out_dir, signals, callbacks.on_update, callbacks.log);
 }
 
