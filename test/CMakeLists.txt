@@ -154,6 +154,20 @@ target_include_directories(fault_soak PRIVATE ${PROJECT_SOURCE_DIR})
 target_compile_definitions(fault_soak PRIVATE QUADCRL_BINARY_DIR="${PROJECT_BINARY_DIR}")
 add_dependencies(fault_soak quadcrld)
 
+# Jobs on several ranks under mpirun (TCP on loopback; as root with --allow-run-as-root): label
+# "mpi", and "mpi;learning" for the learning suites. Each test runs mpirun itself (the
+# "InAChild" suite is its ranks' side), so discovery and ctest run the program without MPI.
+if(QUADCRL_MPI)
+  add_executable(mpi_test workers/mpi_sync_update_test.cpp workers/mpi_training_test.cpp)
+  target_link_libraries(mpi_test PRIVATE GTest::gtest_main quadcrl_workers nlohmann_json::nlohmann_json)
+  target_include_directories(mpi_test PRIVATE ${PROJECT_SOURCE_DIR})
+  target_compile_definitions(mpi_test PRIVATE QUADCRL_BINARY_DIR="${PROJECT_BINARY_DIR}" QUADCRL_MPIEXEC="${MPIEXEC_EXECUTABLE}")
+  target_compile_options(mpi_test PRIVATE ${QUADCRL_EIGEN_WARNING_FLAGS})
+  gtest_discover_tests(mpi_test DISCOVERY_TIMEOUT 60 TEST_FILTER "-*Learning.*:*InAChild.*" PROPERTIES LABELS mpi)
+  gtest_discover_tests(mpi_test DISCOVERY_TIMEOUT 60 TEST_FILTER "*Learning.*" PROPERTIES LABELS "mpi;learning")
+  add_dependencies(mpi_test quadcrl)
+endif()
+
 # The docs against the programs and the field table (run after the programs are built).
 set(QUADCRL_TEST_LIBS quadcrl_workers)
 quadcrl_test(docs_test

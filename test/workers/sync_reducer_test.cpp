@@ -2,7 +2,6 @@
 // memory take the same TRPO step and fit the same value function as a serial update on the
 // concatenated batch — up to float rounding — and agree with each other bit for bit.
 #include <mutex>
-#include <random>
 
 #include <gtest/gtest.h>
 
@@ -11,60 +10,11 @@
 #include "policy/trpo/trpo.hpp"
 #include "policy/networks/value_function.hpp"
 #include "test/shm/sync_threads.hpp"
+#include "test/workers/ragged_batch.hpp"
 #include "workers/sync_reducer.hpp"
 
 namespace quadcrl::policy {
 namespace {
-
-constexpr int kObservations = 3, kActions = 2, kSteps = 15, kSequences = 6;
-
-// Ragged episodes: sequence j holds an episode start at step j % 4 + 5 and padding after
-// step kSteps − j, so the parts differ in what they contain.
-PolicyBatch ragged_batch() {
-  PolicyBatch b;
-  b.steps = kSteps;
-  b.batch = kSequences;
-  const int n = kSteps * kSequences;
-  std::mt19937_64 rng(5);
-  std::normal_distribution<float> normal;
-  b.observations = Matrix<float>::NullaryExpr(kObservations, n, [&] { return normal(rng); });
-  b.actions = Matrix<float>::NullaryExpr(kActions, n, [&] { return normal(rng); });
-  for (int t = 0; t < kSteps; ++t)
-    for (int j = 0; j < kSequences; ++j) {
-      b.continues.push_back(t == 0 || t == j % 4 + 5 ? 0.0f : 1.0f);
-      b.weights.push_back(t < kSteps - j ? 1.0f : 0.0f);
-      const int k = t * kSequences + j;
-      b.advantages.push_back(b.actions(0, k) - 0.5f * b.actions(1, k) + 0.3f * b.observations(0, k));
-    }
-  return b;
-}
-
-// Sequences [first, first + count) of a time-major batch.
-PolicyBatch sequences(const PolicyBatch& b, int first, int count) {
-  PolicyBatch out;
-  out.steps = b.steps;
-  out.batch = count;
-  out.observations.resize(b.observations.rows(), b.steps * count);
-  out.actions.resize(b.actions.rows(), b.steps * count);
-  for (int t = 0; t < b.steps; ++t)
-    for (int j = 0; j < count; ++j) {
-      const int from = t * b.batch + first + j, to = t * count + j;
-      out.observations.col(to) = b.observations.col(from);
-      out.actions.col(to) = b.actions.col(from);
-      out.continues.push_back(b.continues[from]);
-      out.weights.push_back(b.weights[from]);
-      out.advantages.push_back(b.advantages[from]);
-    }
-  return out;
-}
-
-PolicySpec small_lstm() { return {Trunk::kLstm, kObservations, kActions, 12, 10, SigmaHead::kSoftplus, 0.5, 1e-3}; }
-
-float max_abs_difference(const std::vector<float>& a, const std::vector<float>& b) {
-  float m = 0;
-  for (std::size_t k = 0; k < a.size(); ++k) m = std::max(m, std::abs(a[k] - b[k]));
-  return m;
-}
 
 // Runs `update(part, reducer)` on `workers` parts in a real sync group; returns each
 // worker's result.
@@ -82,7 +32,7 @@ std::vector<std::vector<float>> in_sync_group(const char* id, const PolicyBatch&
 class SyncUpdate : public testing::TestWithParam<int> {};  // the Fisher subsample k
 
 TEST_P(SyncUpdate, TrpoStepEqualsTheSerialStepOnTheConcatenatedBatch) {
-  const PolicyBatch batch = ragged_batch();
+  const PolicyBatch batch = ragged_batch(kSequences);
   const GaussianPolicy<float> policy(small_lstm());
   std::vector<float> theta0(policy.parameter_count());
   policy.initialize(theta0, 7);
@@ -104,7 +54,7 @@ TEST_P(SyncUpdate, TrpoStepEqualsTheSerialStepOnTheConcatenatedBatch) {
 INSTANTIATE_TEST_SUITE_P(FisherSubsample, SyncUpdate, testing::Values(1, 3));
 
 TEST(SyncUpdate, ValueFitEqualsTheSerialFit) {
-  const PolicyBatch batch = ragged_batch();
+  const PolicyBatch batch = ragged_batch(kSequences);
   const ValueFunction value({Trunk::kLstm, kObservations, 12, 10, 1});
   std::vector<float> phi0(value.parameter_count());
   value.initialize(phi0, 8);
@@ -124,7 +74,7 @@ TEST(SyncUpdate, ValueFitEqualsTheSerialFit) {
 }
 
 TEST(SyncUpdate, AdvantagesAndObservationStatisticsAreNormalisedOverTheWholeBatch) {
-  const PolicyBatch batch = ragged_batch();
+  const PolicyBatch batch = ragged_batch(kSequences);
   std::vector<float> serial = batch.advantages;
   normalize_weighted(serial, batch.weights);
   ObservationNormalizer serial_stats(kObservations);
