@@ -138,6 +138,7 @@ class Supervisor {
     if (!proxy_) return;
     proxy_->finish();
     throw_if_proxy_failed();
+    if (config_.world.rank == 0) log_("MPI, rank 0: " + proxy_->traffic().summary());
   }
 
   void throw_if_proxy_failed() const {

@@ -28,5 +28,6 @@ MpiProxy::~MpiProxy() = default;
 void MpiProxy::finish() {}
 std::string MpiProxy::error() const { return {}; }
 ProxyTraffic MpiProxy::traffic() const { return traffic_; }
+std::string ProxyTraffic::summary() const { return {}; }
 
 }  // namespace quadcrl::workers

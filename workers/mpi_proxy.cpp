@@ -2,7 +2,9 @@
 
 #include <mpi.h>
 
+#include <algorithm>
 #include <chrono>
+#include <cstdio>
 #include <cstring>
 #include <stdexcept>
 #include <vector>
@@ -291,7 +293,50 @@ class AsyncServer {
   Message message_;
 };
 
+// Sync's split of each update's time between the proxy's exchanges (ProxyTraffic).
+class UpdateClock {
+ public:
+  UpdateClock(shm::ParameterStore& store, ProxyTraffic& traffic)
+      : store_(store), traffic_(traffic), updates_(store.updates().load()), last_(Clock::now()) {}
+
+  void exchange_starts() {
+    const double gap = seconds_since(last_);
+    if (const std::int64_t updates = store_.updates().load(); updates != updates_) {  // the leader counted one
+      updates_ = updates;
+      traffic_.updates += 1;
+      traffic_.rollout_s += longest_gap_;
+      traffic_.compute_s += gaps_ - longest_gap_;
+      gaps_ = longest_gap_ = 0.0;
+    }
+    gaps_ += gap;
+    longest_gap_ = std::max(longest_gap_, gap);
+  }
+  void exchange_ends() { last_ = Clock::now(); }
+
+ private:
+  shm::ParameterStore& store_;
+  ProxyTraffic& traffic_;
+  std::int64_t updates_;
+  Clock::time_point last_;
+  double gaps_ = 0.0, longest_gap_ = 0.0;
+};
+
 }  // namespace
+
+std::string ProxyTraffic::summary() const {
+  char text[256];
+  if (updates > 0) {
+    const double n = static_cast<double>(updates);
+    std::snprintf(text, sizeof text,
+                  "%lld updates; per update: %.1f sums, %.0f bytes, rollout %.4f s, compute %.4f s, reduce %.4f s",
+                  static_cast<long long>(updates), exchanges / n, bytes / n, rollout_s / n, compute_s / n, seconds / n);
+  } else {
+    const double n = std::max<double>(exchanges, 1);
+    std::snprintf(text, sizeof text, "%lld exchanges; per exchange: %.0f bytes, %.4f s", static_cast<long long>(exchanges),
+                  bytes / n, seconds / n);
+  }
+  return text;
+}
 
 MpiProxy::MpiProxy(const std::string& job_id, const shm::StoreLayout& layout, const MpiWorld& world,
                    const MpiProxyConfig& config)
@@ -337,10 +382,12 @@ void MpiProxy::run(const std::string& job_id, const shm::StoreLayout& layout) {
 void MpiProxy::serve_sync_group(shm::ParameterStore& store, const ProxyContext& context) {
   shm::SyncGroup group(store, store.layout().worker_count - 1, &cancelled_);
   std::vector<double> gathered;
+  UpdateClock clock(store, traffic_);
   const auto across_ranks = [&](std::span<double> host_sum) {
     const std::size_t n = host_sum.size();
     gathered.resize(n * world_.size);
     faults::crash_point(faults::CrashPoint::kMpiExchange);
+    clock.exchange_starts();
     const Clock::time_point start = Clock::now();
     MPI_Request request;
     MPI_Iallgather(host_sum.data(), static_cast<int>(n), MPI_DOUBLE, gathered.data(), static_cast<int>(n), MPI_DOUBLE,
@@ -354,6 +401,7 @@ void MpiProxy::serve_sync_group(shm::ParameterStore& store, const ProxyContext& 
     traffic_.seconds += seconds_since(start);
     traffic_.bytes += static_cast<std::int64_t>(n * sizeof(double) * world_.size);
     traffic_.exchanges += 1;
+    clock.exchange_ends();
   };
   try {
     group.rejoin();

@@ -26,11 +26,17 @@
 namespace quadcrl::workers {
 
 // What the proxy moved: exchanges (sync: sums; async: messages), payload bytes it sent and
-// received, and seconds spent in them (waiting for the other ranks included).
+// received, and seconds spent in them (waiting for the other ranks included). Sync also
+// splits the time of the `updates` it saw between its exchanges: the longest gap of an
+// update is its rollout (and GAE; the host's slowest worker), the other gaps its compute.
 struct ProxyTraffic {
   std::int64_t exchanges = 0;
   std::int64_t bytes = 0;
   double seconds = 0.0;
+  std::int64_t updates = 0;
+  double rollout_s = 0.0, compute_s = 0.0;
+
+  std::string summary() const;  // per update (sync) or per exchange (async)
 };
 
 struct ProxyContext;

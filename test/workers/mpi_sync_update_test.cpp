@@ -105,7 +105,7 @@ WorkerResult load(const fs::path& file) {
 // proxy as the group's third member; each writes its result to $QUADCRL_MPI_TEST_DIR.
 TEST(MpiSyncUpdateInAChild, EveryWorkerUpdatesOnItsPart) {
   const char* dir = std::getenv("QUADCRL_MPI_TEST_DIR");
-  ASSERT_NE(dir, nullptr);
+  if (!dir) GTEST_SKIP() << "run by MpiSyncUpdate under mpirun";
   const workers::MpiSession mpi;
   const workers::MpiWorld& world = mpi.world();
   ASSERT_EQ(world.size, kRanks);

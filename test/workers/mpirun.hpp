@@ -70,11 +70,11 @@ inline std::set<std::string> train_segments() {
 }
 
 // Removes the segments a killed job left (a SIGKILL-ed rank cannot): those that appeared since
-// `before` whose creator is gone.
+// `before`, once their creator is gone (a rank mpirun killed may take a moment to die).
 inline void remove_segments_left_since(const std::set<std::string>& before) {
   for (const std::string& name : train_segments()) {
-    const std::string pid = name.substr(name.rfind('-') + 1);
-    if (!before.contains(name) && !std::filesystem::exists("/proc/" + pid)) std::filesystem::remove(name);
+    const pid_t creator = std::stoi(name.substr(name.rfind('-') + 1));
+    if (!before.contains(name) && exits_within(creator, 10.0)) std::filesystem::remove(name);
   }
 }
 
