@@ -126,6 +126,9 @@ double best_async_evaluation(const std::string& name, const std::string& task, s
   job[3] = task;
   const MpirunOutcome run = run_mpirun(on_ranks(2, job), dir / "run.log", 300.0);
   EXPECT_TRUE(run.ended && run.exit_code == 0) << run.log;
+  // One job: rank 1 exchanged with rank 0 (its summary), not a job of its own beside it.
+  EXPECT_NE(run.log.find("MPI, rank 0: "), std::string::npos) << run.log;
+  EXPECT_EQ(run.log.find("MPI, rank 0: 0 exchanges"), std::string::npos) << run.log;
   EXPECT_GE(policy::load_checkpoint(dir / "job" / "checkpoint.qcrl").counters.env_steps, budget);
   const std::vector<double> returns = csv_column(dir / "job" / "eval.csv", "eval_mean_return");
   fs::remove_all(dir);
