@@ -11,8 +11,20 @@
 //          whatever algorithm MPI_Allreduce would pick) and hands the result to the workers;
 //   async  rank 0's store holds the job's θ, φ, statistics and counters; every other rank's
 //          proxy sends it what its host's workers added since their last exchange and takes
-//          back the job's state, by point-to-point messages from a communication thread
-//          (measured against nothing else yet: see the report of issue 17).
+//          back the job's state, by point-to-point messages from a communication thread.
+//          Not one-sided MPI_Accumulate on a window at rank 0: rank 0's own workers add into
+//          the shared-memory store with atomic_ref, which MPI's accumulates do not co-operate
+//          with, and passive-target progress over TCP needs a progress thread anyway.
+// Why a proxy thread and not one rank per worker (workers == 1 per rank, in-process): a host
+// keeps its forked workers, their respawns and heartbeats, its shared-memory sums (one MPI
+// exchange per host, not per worker) and its HOGWILD adds. Its cost per sum is one more
+// member at the host's two barriers and one copy of the host's sum (the in-process variant
+// was not built, so not measured against it). Measured with scripts/bench-scale on this
+// 2-core machine shared with other jobs (load ≈ 6, 2026-12-15; hover, sync, 1 worker per rank,
+// the job's batch 4,000 steps): 2 ranks take 41 sums per update (MLP), rank 0 gathering
+// 2.6 MB, 0.12 s of its 0.29 s in MPI (waiting for the other rank's share included); LSTM
+// 39 sums, 67 MB, 0.59 s of 2.19 s. Async every 20 ms: MLP 78 KB and 0.2 ms per exchange,
+// LSTM 2.1 MB and 3.4 ms.
 // Worker k of rank r is the job's worker r·N + k of H·N: its seed, its share of the batch
 // and of the environments follow from that (workers/worker_process.hpp), so ranks never
 // replay one another's episodes and a checkpoint resumes on any H·N.
