@@ -164,7 +164,12 @@ if(QUADCRL_MPI)
   target_compile_definitions(mpi_test PRIVATE QUADCRL_BINARY_DIR="${PROJECT_BINARY_DIR}" QUADCRL_MPIEXEC="${MPIEXEC_EXECUTABLE}")
   target_compile_options(mpi_test PRIVATE ${QUADCRL_EIGEN_WARNING_FLAGS})
   gtest_discover_tests(mpi_test DISCOVERY_TIMEOUT 60 TEST_FILTER "-*Learning.*:*InAChild.*" PROPERTIES LABELS mpi)
-  gtest_discover_tests(mpi_test DISCOVERY_TIMEOUT 60 TEST_FILTER "*Learning.*" PROPERTIES LABELS "mpi;learning")
+  # Two labels: gtest_discover_tests flattens a list in PROPERTIES, so they are set once the
+  # discovered tests are known (a test include file that runs after the discovery's).
+  gtest_discover_tests(mpi_test DISCOVERY_TIMEOUT 60 TEST_FILTER "*Learning.*" TEST_LIST quadcrl_mpi_learning_tests)
+  file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/mpi_learning_labels.cmake
+       "if(quadcrl_mpi_learning_tests)\n  set_tests_properties(\${quadcrl_mpi_learning_tests} PROPERTIES LABELS \"mpi;learning\")\nendif()\n")
+  set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${CMAKE_CURRENT_BINARY_DIR}/mpi_learning_labels.cmake)
   add_dependencies(mpi_test quadcrl)
 endif()
 
