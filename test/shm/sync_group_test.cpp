@@ -1,11 +1,13 @@
 // The sync group's barrier and allreduce with real threads on a real segment: identical sums
-// in every worker, aborted rounds, stale arrivals, bounds.
+// in every worker, aborted rounds, stale arrivals, bounds, and a group with a proxy.
 #include "shm/sync_group.hpp"
 
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <span>
 #include <thread>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -86,6 +88,45 @@ TEST(SyncGroup, WaitingKeepsTheHeartbeat) {
   late.join();
   // steady_clock is CLOCK_MONOTONIC on Linux, the clock of the heartbeats.
   EXPECT_GT(owner.slot(0).heartbeat_ns.load() - start, 200'000'000);
+}
+
+// Two workers and a proxy that makes 10·x + 1 of the host's sum x (as a proxy makes the sum
+// over every host of it). Each round is a plain barrier and a sum, so a worker released from
+// the barrier announces its sum while the proxy may not have looked at the barrier's yet:
+// only the announcement's generation tells the proxy that the barrier was not the sum's.
+TEST(SyncGroup, AProxyHandsEveryWorkerWhatItMadeOfTheHostsSum) {
+  const std::string job = "proxy-" + std::to_string(::getpid());
+  const StoreLayout layout{1, 0, 3, 16, 0, 2};
+  ParameterStore owner = ParameterStore::create(job, layout);
+  add_sync_proxy(owner);
+  std::atomic<bool> workers_done{false};
+  std::thread proxy([&] {
+    ParameterStore store = ParameterStore::attach(job, layout);
+    SyncGroup group(store, 2, &workers_done);
+    group.rejoin();
+    try {
+      for (;;) group.serve_as_proxy([](std::span<double> sum) { for (double& x : sum) x = 10 * x + 1; });
+    } catch (const SyncCancelled&) {
+    }
+  });
+  std::atomic<int> wrong{0};
+  std::vector<std::thread> workers;
+  for (int w = 0; w < 2; ++w)
+    workers.emplace_back([&, w] {
+      ParameterStore store = ParameterStore::attach(job, layout);
+      SyncGroup group(store, w);
+      group.rejoin();
+      for (int round = 0; round < 2000; ++round) {
+        group.barrier();
+        double v[2] = {w + 1.0, static_cast<double>(round)};
+        group.sum(v);
+        if (v[0] != 10 * 3.0 + 1 || v[1] != 10 * 2.0 * round + 1) wrong.fetch_add(1);
+      }
+    });
+  for (std::thread& t : workers) t.join();
+  workers_done.store(true);
+  proxy.join();
+  EXPECT_EQ(wrong.load(), 0);
 }
 
 TEST(SyncGroup, RefusesAStoreWithoutBuffersAndOversizedSums) {
