@@ -3,7 +3,8 @@
 //     of H·N has the seed and batch share of worker r·N + k of one host; only the order of the
 //     sums differs);
 //   - a rank killed at a crash point ends the whole job with mpirun's report of it, and the
-//     job resumes from rank 0's last checkpoint at the update after it;
+//     job resumes from rank 0's last checkpoint at the update after it, on 2 ranks or on one
+//     host;
 //   - short, honest asynchronous runs over 2 ranks learn the cart-pole and MuJoCo's inverted
 //     pendulum (budgets as test/workers/job_runner_test.cpp's and serial_trainer_test.cpp's).
 #include <unistd.h>
@@ -106,15 +107,19 @@ TEST(MpiTraining, AKilledRankEndsTheJobAndItResumesFromItsCheckpoint) {
   const policy::Checkpoint saved = policy::load_checkpoint(dir / "job" / "checkpoint.qcrl");
   ASSERT_GE(saved.counters.updates, 1) << killed.log;
 
-  const std::string until = std::to_string(saved.counters.env_steps + 2000);
-  const MpirunOutcome resumed = run_mpirun(
-      on_ranks(2, train("sync", 1, dir / "resumed", {"--batch-steps", "1000", "--max-steps", until, "--resume",
-                                                     (dir / "job" / "checkpoint.qcrl").string()})),
-      dir / "resumed.log", 60.0);
+  const std::vector<std::string> resume = {"--batch-steps", "1000", "--max-steps", std::to_string(saved.counters.env_steps + 2000),
+                                           "--resume", (dir / "job" / "checkpoint.qcrl").string()};
+  const MpirunOutcome resumed = run_mpirun(on_ranks(2, train("sync", 1, dir / "resumed", resume)), dir / "resumed.log", 60.0);
   ASSERT_TRUE(resumed.ended && resumed.exit_code == 0) << resumed.log;
-  const std::vector<double> updates = csv_column(dir / "resumed" / "metrics.csv", "updates");
-  ASSERT_FALSE(updates.empty());
-  EXPECT_EQ(updates.front(), static_cast<double>(saved.counters.updates + 1));
+  // And on one host with the same 2 workers: the checkpoint does not depend on the rank count.
+  Process one_host;
+  one_host.start(train("sync", 2, dir / "one-host", resume), dir / "one-host.log");
+  ASSERT_EQ(one_host.wait(), 0) << file_text(dir / "one-host.log");
+  for (const char* run : {"resumed", "one-host"}) {
+    const std::vector<double> updates = csv_column(dir / run / "metrics.csv", "updates");
+    ASSERT_FALSE(updates.empty()) << run;
+    EXPECT_EQ(updates.front(), static_cast<double>(saved.counters.updates + 1)) << run;
+  }
   fs::remove_all(dir);
 }
 
