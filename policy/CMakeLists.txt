@@ -16,6 +16,7 @@ target_link_libraries(quadcrl_soiam PUBLIC quadcrl_io)
 
 # The networks, TRPO with GAE, and the checkpoint that holds a trained policy.
 add_library(quadcrl_policy
+  behaviour_cloning.cpp
   checkpoint.cpp
   networks/gaussian_policy.cpp
   networks/narrow_product.cpp

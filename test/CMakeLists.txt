@@ -67,6 +67,7 @@ add_dependencies(sim_test quadcrl_point_mass)
 
 set(QUADCRL_TEST_LIBS quadcrl_policy quadcrl_soiam quadcrl_allocation_counter)
 quadcrl_test(policy_test
+  policy/behaviour_cloning_test.cpp
   policy/checkpoint_test.cpp
   policy/io/atomic_file_test.cpp
   policy/networks/gaussian_policy_test.cpp
@@ -96,6 +97,7 @@ quadcrl_test(workers_test
   workers/demos/demo_recorder_test.cpp
   workers/demos/demonstration_test.cpp
   workers/demos/soiam_controller_test.cpp
+  workers/demos/warm_start_test.cpp
   workers/job_outputs_test.cpp
   workers/job_spec_test.cpp
   workers/job_runner_test.cpp

@@ -20,6 +20,7 @@ add_library(quadcrl_workers
   demos/demo_recorder.cpp
   demos/demonstration.cpp
   demos/soiam_controller.cpp
+  demos/warm_start.cpp
   jobs/env_options.cpp
   jobs/job_spec.cpp
   jobs/spec_fields.cpp

@@ -11,6 +11,7 @@
 
 #include <chrono>
 #include <cstring>
+#include <functional>
 #include <sstream>
 #include <system_error>
 #include <thread>
@@ -26,6 +27,7 @@
 #include "shm/parameter_store.hpp"
 #include "shm/process_identity.hpp"
 #include "sim/plugins/env_plugin.hpp"
+#include "workers/demos/warm_start.hpp"
 
 namespace quadcrl::daemon {
 
@@ -106,21 +108,33 @@ nlohmann::json progress_of(const JobRecord& j) {
           {"wall_s", j.wall_s},   {"mean_return", j.mean_return},  {"steps_per_s", j.steps_per_s}};
 }
 
-// Checks what the first bytes of the checkpoint tell — opened as the client, read no further:
-// the job process, running as the client, reads the whole file.
-void check_resume(const Credentials& peer, const workers::JobSpec& spec) {
+// Checks what the first bytes of a file the spec names tell — opened as the client, read no
+// further: the job process, running as the client, reads the whole file. `check` throws.
+void check_file_head(const Credentials& peer, const std::string& field, const std::string& what, const std::string& path,
+                     const std::function<void(const std::string&)>& check) {
   try {
-    const OwnedFd file = open_as(peer, spec.resume);
+    const OwnedFd file = open_as(peer, path);
     try {
       if (file_size(file) > policy::kMaxBinaryFileBytes) throw std::runtime_error("larger than 1 GiB");
-      const std::string task = policy::checkpoint_task(read_at(file, 0, policy::kCheckpointHeadBytes));
-      if (task != spec.env.task) throw std::runtime_error("it was trained on '" + task + "'");
+      check(read_at(file, 0, policy::kCheckpointHeadBytes));
     } catch (const std::exception& e) {
-      throw std::runtime_error("checkpoint " + spec.resume + ": " + e.what());
+      throw std::runtime_error(what + " " + path + ": " + e.what());
     }
   } catch (const std::exception& e) {
-    throw ProtocolError("bad_field", std::string("spec.resume: ") + e.what());
+    throw ProtocolError("bad_field", "spec." + field + ": " + e.what());
   }
+}
+
+void check_resume(const Credentials& peer, const workers::JobSpec& spec) {
+  check_file_head(peer, "resume", "checkpoint", spec.resume, [&](const std::string& head) {
+    const std::string task = policy::checkpoint_task(head);
+    if (task != spec.env.task) throw std::runtime_error("it was trained on '" + task + "'");
+  });
+}
+
+void check_warm_start(const Credentials& peer, const workers::JobSpec& spec) {
+  check_file_head(peer, "warm_start", "demonstrations", spec.warm_start,
+                  [&](const std::string& head) { workers::check_warm_start_head(head, spec.env.task); });
 }
 
 }  // namespace
@@ -270,6 +284,7 @@ nlohmann::json Server::submit(const Credentials& peer, const workers::JobSpec& s
                                          std::to_string(config_.max_workers) + " workers");
   check_plugin(peer, spec.env.task);
   if (!spec.resume.empty()) check_resume(peer, spec);
+  if (!spec.warm_start.empty()) check_warm_start(peer, spec);
   const std::string id = record_submit(spec, peer);
   log_.info("job " + id + " queued: " + spec.env.task + ", " + spec.mode + ", " + std::to_string(job_workers(spec)) +
             " workers, " + std::to_string(spec.max_steps) + " steps");

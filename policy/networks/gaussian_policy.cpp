@@ -120,6 +120,18 @@ double GaussianPolicy<S>::surrogate_gradient(const S* theta, PolicyCache<S>& c, 
 }
 
 template <class S>
+double GaussianPolicy<S>::mean_error_gradient(const S* theta, PolicyCache<S>& c, const Matrix<S>& actions,
+                                              std::span<const S> weights, S* gradient, int truncation_steps) const {
+  auto& w = c.sample_coefficients;
+  w = row(weights) / weight_sum(weights);
+  const auto error = (c.mean - actions).array();
+  c.d_mean = (S(2) * error).rowwise() * w;
+  c.d_sigma.setZero(c.mean.rows(), c.mean.cols());
+  backward_through_heads(theta, c, c.d_mean, c.d_sigma, gradient, truncation_steps);
+  return (error.square().colwise().sum() * w).sum();
+}
+
+template <class S>
 double GaussianPolicy<S>::kl_gradient(const S* theta, PolicyCache<S>& c, const Matrix<S>& old_mean,
                                       const Matrix<S>& old_sigma, std::span<const S> weights, S* gradient) const {
   const S total = weight_sum(weights);

@@ -78,6 +78,12 @@ class GaussianPolicy {
   double kl_gradient(const S* theta, PolicyCache<S>& cache, const Matrix<S>& old_mean, const Matrix<S>& old_sigma,
                      std::span<const S> weights, S* gradient) const;
 
+  // Behaviour cloning's loss at the cached point: the weighted mean squared error of the mean
+  // action against demonstrated actions, Σ w·‖μ − a‖² / Σ w, with its gradient added to
+  // `gradient` (σ's parameters get none).
+  double mean_error_gradient(const S* theta, PolicyCache<S>& cache, const Matrix<S>& actions, std::span<const S> weights,
+                             S* gradient, int truncation_steps = 0) const;
+
   // F v, F = Σ w Jᵀ M J / Σ w the Fisher matrix of the Gaussian in (μ, σ) (M = diag(1/σ², 2/σ²))
   // pulled back through the network's Jacobian J at the cached point: a forward-mode pass
   // then a reverse-mode pass, no finite differences. Overwrites `out`.

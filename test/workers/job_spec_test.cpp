@@ -32,6 +32,7 @@ const std::vector<std::pair<std::string, nlohmann::json>> kNewFields = {
     {"value_hidden", 24},       {"value_trunk", 8},          {"gamma", 0.9},           {"lambda", 0.5},
     {"reward_scale", 0.1},      {"normalize_observations", "off"}, {"cg_iterations", 7}, {"cg_damping", 0.05},
     {"line_search_steps", 4},   {"backtrack_ratio", 0.8},    {"value_targets", "lambda"},
+    {"warm_start", "/var/tmp/demo.csv"},
 };
 
 std::string cli_text(const nlohmann::json& v) { return v.is_string() ? v.get<std::string>() : v.dump(); }
@@ -42,7 +43,7 @@ TEST(JobSpec, EveryNewFieldRoundTripsFromTheCommandLineThroughJson) {
     const JobSpec spec = parse_cli({option_name(field), cli_text(value)});
     const nlohmann::json json = to_json(spec);
     EXPECT_EQ(json.at(field), value) << field;
-    EXPECT_NE(to_json(defaults).at(field), value) << field << " should differ from its default";
+    EXPECT_NE(to_json(defaults).value(field, nlohmann::json()), value) << field << " should differ from its default";
     EXPECT_EQ(to_json(job_spec_from_json(json)), json) << field;
   }
 }

@@ -62,6 +62,7 @@ struct JobSpec {
   std::string async_update = async_update_name(AsyncUpdateRule{}.update);
   int async_max_staleness = AsyncUpdateRule{}.max_staleness;
   std::string resume;  // warm start: θ, φ, normaliser and counters of this checkpoint
+  std::string warm_start;  // demonstrations (CSV or SOIAM memory) cloned before TRPO (workers/demos/warm_start.hpp)
 };
 
 template <class Spec, class Visitor>
@@ -104,7 +105,8 @@ void visit_job_fields(Spec& s, Visitor& v) {
   v.number("reward_scale", s.reward_scale, 1e-6, 1e6,
            "Rewards are multiplied by it before GAE (metrics.csv and eval.csv report the task's own returns)");
   v.choice("normalize_observations", s.normalize_observations, {"auto", "on", "off"},
-           "Running observation normaliser (auto: on; resuming: as the checkpoint was trained; off: raw observations)");
+           "Running observation normaliser (auto: on; resuming: as the checkpoint was trained; with warm_start: the "
+           "demonstrations', kept fixed; off: raw observations)");
   v.number("max_kl", s.max_kl, 1e-6, 0.5, "TRPO step size δ");
   v.integer("cg_iterations", s.cg_iterations, 1, 1000, "Conjugate-gradient iterations per TRPO step");
   v.number("cg_damping", s.cg_damping, 0.0, 1e3, "Damping added to the Fisher matrix in the conjugate gradient");
@@ -127,6 +129,9 @@ void visit_job_fields(Spec& s, Visitor& v) {
   v.integer("async_max_staleness", s.async_max_staleness, 0, 1'000'000,
             "Async: refuse a change computed from θ more than this many updates old (0: never)");
   v.path("resume", s.resume, "Continue from this checkpoint (an absolute path in a job spec)");
+  v.path("warm_start", s.warm_start,
+         "Hover: clone the policy's mean action and fit the value network on these demonstrations (a quadcrl demo CSV or "
+         "a SOIAM memory file), then train (an absolute path in a job spec; not again when resuming)");
 }
 
 // Also fills, once the command is parsed, the task's defaults of the options not given

@@ -1,6 +1,7 @@
 #include "workers/jobs/training_job.hpp"
 
 #include "policy/checkpoint.hpp"
+#include "workers/demos/warm_start.hpp"
 #include "workers/jobs/spec_fields.hpp"
 
 namespace quadcrl::workers {
@@ -37,6 +38,25 @@ void adopt_checkpoint(const JobSpec& s, const policy::Checkpoint& saved, Trainer
   c.normalize_observations = normalised;
 }
 
+// A warm start's clone is fitted in the demonstrations' normalisation, which then stays as it is
+// unless normalize_observations is given: a running normaliser moves it under the clone (measured
+// on the hover in wind: the clone's evaluated return fell from −220 to −1,970 in the first update,
+// while with the normaliser kept it rose to −48 in five).
+bool keeps_demonstration_normalizer(const JobSpec& s) { return !s.warm_start.empty() && s.normalize_observations == "auto"; }
+
+// The fresh run's warm start from demonstrations, as a checkpoint with no updates to resume from.
+policy::Checkpoint warm_started(const JobSpec& spec, TrainerConfig config, const JobCallbacks& callbacks) {
+  config.normalize_observations = spec.normalize_observations != "off";  // whether to start from the demonstrations'
+  WarmStartReport report;
+  try {
+    policy::Checkpoint c = warm_start_checkpoint(config, spec.warm_start, &report);
+    if (callbacks.log) callbacks.log(report.summary());
+    return c;
+  } catch (const std::invalid_argument& e) {
+    throw FieldError("warm_start", e.what());
+  }
+}
+
 }  // namespace
 
 TrainerConfig trainer_config(const JobSpec& s, const policy::Checkpoint* resume) {
@@ -68,6 +88,7 @@ TrainerConfig trainer_config(const JobSpec& s, const policy::Checkpoint* resume)
   c.value_fit.relative_decrease = s.value_relative_decrease;
   c.trpo.bptt_truncation = c.value_fit.bptt_truncation = s.bptt_truncation;
   if (resume) adopt_checkpoint(s, *resume, c);
+  if (keeps_demonstration_normalizer(s)) c.normalize_observations = false;  // normalises, frozen
   return c;
 }
 
@@ -76,6 +97,8 @@ workers::RunResult run_training_job(const JobSpec& spec, const std::filesystem::
   std::optional<policy::Checkpoint> resume;
   if (!spec.resume.empty()) resume = policy::load_checkpoint(spec.resume);
   const workers::TrainerConfig config = trainer_config(spec, resume ? &*resume : nullptr);
+  // A resumed run (a daemon's restarted job too) is past its warm start.
+  if (!resume && !spec.warm_start.empty()) resume = warm_started(spec, config, callbacks);
   const workers::RunBudget budget{spec.max_steps,  spec.max_seconds, spec.checkpoint_every, spec.keep_checkpoints,
                                   spec.eval_every, spec.eval_episodes};
   if (spec.mode == "serial") {

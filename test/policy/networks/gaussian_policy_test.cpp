@@ -73,6 +73,39 @@ TEST_P(PolicyDerivatives, SurrogateGradientMatchesFiniteDifferences) {
   EXPECT_LT(worst, 1e-7 * std::max(1.0, g.cwiseAbs().maxCoeff()));
 }
 
+// Behaviour cloning's loss: Σ w·‖μ − a‖² / Σ w.
+double mean_error(const GaussianPolicy<double>& policy, const Batch& b, const Vector<double>& theta) {
+  PolicyCache<double> c;
+  policy.evaluate(theta.data(), b.obs, b.steps, b.batch, b.continues, nullptr, c);
+  double num = 0, den = 0;
+  for (Eigen::Index k = 0; k < b.obs.cols(); ++k) {
+    num += b.weights[k] * (c.mean.col(k) - b.actions.col(k)).squaredNorm();
+    den += b.weights[k];
+  }
+  return num / den;
+}
+
+TEST_P(PolicyDerivatives, MeanErrorGradientMatchesFiniteDifferences) {
+  const Batch b = make_batch(std::get<0>(GetParam()), std::get<1>(GetParam()), 23);
+  GaussianPolicy<double> policy(b.spec);
+  PolicyCache<double> c;
+  policy.evaluate(b.theta.data(), b.obs, b.steps, b.batch, b.continues, nullptr, c);
+  Vector<double> g = Vector<double>::Zero(policy.parameter_count());
+  const double value = policy.mean_error_gradient(b.theta.data(), c, b.actions, b.weights, g.data());
+  EXPECT_NEAR(value, mean_error(policy, b, b.theta), 1e-12);
+  double worst = 0;
+  for (Eigen::Index k = 0; k < g.size(); ++k) {
+    Vector<double> p = b.theta, m = b.theta;
+    p[k] += 1e-6;
+    m[k] -= 1e-6;
+    worst = std::max(worst, std::abs((mean_error(policy, b, p) - mean_error(policy, b, m)) / 2e-6 - g[k]));
+  }
+  EXPECT_LT(worst, 1e-7 * std::max(1.0, g.cwiseAbs().maxCoeff()));
+  if (b.spec.sigma_head == SigmaHead::kStateIndependent) {  // σ is not cloned
+    EXPECT_EQ(g.tail(b.spec.action_size).cwiseAbs().maxCoeff(), 0.0);
+  }
+}
+
 TEST_P(PolicyDerivatives, FisherVectorProductIsTheHessianOfKl) {
   const Batch b = make_batch(std::get<0>(GetParam()), std::get<1>(GetParam()), 22);
   GaussianPolicy<double> policy(b.spec);
