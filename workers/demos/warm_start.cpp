@@ -224,9 +224,7 @@ policy::Checkpoint warm_start_checkpoint(const TrainerConfig& config, const std:
   WarmStartReport r;
   const policy::DemonstrationBatch batch = cloning_batch(demos, c.normalizer);
   r.cloning = policy::clone_mean_action(policy, c.theta, batch, {.bptt_truncation = config.trpo.bptt_truncation});
-  policy::ValueFitConfig fit = config.value_fit;
-  fit.max_iterations = policy::CloningConfig{}.max_iterations;
-  r.value = value.fit(c.phi, value_batch(batch, demos, config.gae.gamma, config.reward_scale), fit);
+  r.value = value.fit(c.phi, value_batch(batch, demos, config.gae.gamma, config.reward_scale), config.value_fit);
 
   r.episodes = static_cast<int>(demos.size());
   for (const DemoTransitions& d : demos) r.samples += d.observations.cols();

@@ -20,8 +20,8 @@
 //
 // Then: the observation normaliser is initialised from the demonstrations' observations (when
 // the run normalises), the policy's mean is cloned on them (policy/behaviour_cloning.hpp; σ
-// stays the fresh policy's), and the value network is fitted by L-BFGS to the demonstrations'
-// discounted hover returns (each episode's last reward taken as going on: the pilot ends
+// stays the fresh policy's), and the value network is fitted as in an update (L-BFGS, the
+// run's value_iterations) to the demonstrations' discounted hover returns (each episode's last reward taken as going on: the pilot ends
 // hovering at the target).
 #pragma once
 

@@ -1,6 +1,7 @@
 // quadcrld's privilege model (README, "Security"), with a root daemon and a client of its
 // --group that is nobody: the client's plugin runs as the client, the errors about a path do
-// not tell a file the client may not read from a missing one, shutting down and other users'
+// not tell a file the client may not read from a missing one (a checkpoint to resume, a warm
+// start's demonstrations, which the job then reads as the client), shutting down and other users'
 // jobs need an admin, and a client-named file is never read whole in the event loop.
 #include <fcntl.h>
 #include <grp.h>
@@ -121,6 +122,68 @@ TEST_F(QuadcrldPrivilege, AFileTheClientMayNotReadLooksMissing) {
   told.replace(told.find(secret.string()), secret.string().size(), missing.string());
   EXPECT_EQ(told, reply_error_message(absent)) << absent.dump();
   EXPECT_NE(told.find("cannot read"), std::string::npos) << told;
+  EXPECT_EQ(daemon.stop(), 0);
+}
+
+json warm_start_from(const fs::path& demonstrations, const std::string& task = "hover") {
+  json spec = {{"task", task}, {"mode", "serial"}, {"policy", "mlp"}, {"policy_hidden", 16}, {"policy_trunk", 16},
+               {"batch_steps", 800}, {"envs", 1}, {"max_steps", 800}, {"warm_start", demonstrations.string()}};
+  return {{"cmd", "submit"}, {"spec", spec}};
+}
+
+// Two XY episodes of a steady command (what the job clones, as the client).
+void write_demonstration(const fs::path& path) {
+  std::ofstream csv(path);
+  csv << "episode,plane,time_s,ex_m,ey_m,ez_m,roll,pitch,yaw_rate,vertical_speed\n";
+  for (int e = 0; e < 2; ++e)
+    for (int k = 0; k < 20; ++k) csv << e << ",xy," << 0.05 * k << "," << 0.5 - 0.01 * k << ",0,0,0,0.1,0,0\n";
+}
+
+TEST_F(QuadcrldPrivilege, AWarmStartFileTheClientMayNotReadLooksMissing) {
+  RootDaemon daemon(dir_);
+  const fs::path secret = dir_ / "secret.csv", missing = dir_ / "missing.csv";
+  write_demonstration(secret);
+  fs::permissions(secret, fs::perms(0600));
+  const json unreadable = request_as_nobody(daemon.socket(), warm_start_from(secret));
+  const json absent = request_as_nobody(daemon.socket(), warm_start_from(missing));
+  EXPECT_EQ(reply_error_code(unreadable), "bad_field") << unreadable.dump();
+  std::string told = reply_error_message(unreadable);
+  ASSERT_NE(told.find(secret.string()), std::string::npos) << told;
+  told.replace(told.find(secret.string()), secret.string().size(), missing.string());
+  EXPECT_EQ(told, reply_error_message(absent)) << absent.dump();
+  EXPECT_TRUE(told.starts_with("spec.warm_start: demonstrations ")) << told;
+  EXPECT_EQ(daemon.stop(), 0);
+}
+
+TEST_F(QuadcrldPrivilege, AWarmStartOfAnotherFormatOrTaskIsRefusedAtSubmit) {
+  RootDaemon daemon(dir_);
+  const fs::path notes = dir_ / "notes.csv", demo = dir_ / "demo.csv";
+  std::ofstream(notes) << "x,y\n1,2\n";
+  write_demonstration(demo);
+  fs::permissions(notes, fs::perms(0644));
+  fs::permissions(demo, fs::perms(0644));
+  const json other_format = request_as_nobody(daemon.socket(), warm_start_from(notes));
+  EXPECT_EQ(reply_error_code(other_format), "bad_field") << other_format.dump();
+  EXPECT_NE(reply_error_message(other_format).find("spec.warm_start: demonstrations " + notes.string() + ": neither a SOIAM memory"),
+            std::string::npos) << other_format.dump();
+  const json other_task = request_as_nobody(daemon.socket(), warm_start_from(demo, "cartpole"));
+  EXPECT_EQ(reply_error_message(other_task),
+            "spec.warm_start: demonstrations " + demo.string() + ": demonstrations are of the hover task, not 'cartpole'")
+      << other_task.dump();
+  EXPECT_EQ(daemon.stop(), 0);
+}
+
+TEST_F(QuadcrldPrivilege, AWarmStartJobReadsItsDemonstrationsAsTheClient) {
+  RootDaemon daemon(dir_);
+  const fs::path demo = dir_ / "demo.csv";
+  write_demonstration(demo);
+  fs::permissions(demo, fs::perms(0644));
+  const json submitted = request_as_nobody(daemon.socket(), warm_start_from(demo));
+  ASSERT_TRUE(submitted.value("ok", false)) << submitted.dump();
+  const json end = watch_to_end(daemon.socket(), submitted["job"]);
+  EXPECT_EQ(end.value("state", ""), "done") << end.dump() << daemon.log();
+  const std::string log = file_text(dir_ / "state" / "jobs" / submitted["job"].get<std::string>() / "log");
+  EXPECT_NE(log.find("warm start: 2 demonstration episodes, 40 samples"), std::string::npos) << log;
   EXPECT_EQ(daemon.stop(), 0);
 }
 
