@@ -194,42 +194,49 @@ std::string WarmStartReport::summary() const {
   return s.str();
 }
 
-policy::Checkpoint warm_start_checkpoint(const TrainerConfig& config, const std::filesystem::path& path, WarmStartReport* report) {
-  const auto start = std::chrono::steady_clock::now();
-  const sim::EnvSpec spec = sim::make_env(config.task, config.env)->spec();
-  check_hover_task(config.task, spec, path);
+namespace {
+
+// The demonstrations, read (or flown), as the hover task's transitions.
+std::vector<DemoTransitions> task_demonstrations(const TrainerConfig& config, const std::filesystem::path& path,
+                                                 WarmStartReport& r) {
   LoadedDemonstrations loaded;
   try {
     loaded = load_warm_start_episodes(path, config.seed);
   } catch (const std::runtime_error& e) {
     throw std::invalid_argument(e.what());
   }
-  const std::vector<DemoTransitions> demos = hover_transitions(loaded.episodes, config.env);
+  std::vector<DemoTransitions> demos = hover_transitions(loaded.episodes, config.env);
   if (demos.empty()) throw std::invalid_argument(path.string() + " holds no XY demonstration episode of 3 samples or more");
-
-  const policy::GaussianPolicy<float> policy(policy_spec_for(config, spec));
-  const policy::ValueFunction value(value_spec_for(config, policy.spec()));
-  policy::Checkpoint c{config.task, policy.spec(), value.network().spec(), std::vector<float>(policy.parameter_count()),
-                       std::vector<float>(value.parameter_count()), policy::ObservationNormalizer(spec.observation_size), {}};
-  policy.initialize(c.theta, config.seed);
-  value.initialize(c.phi, config.seed + 1);
-  if (config.normalize_observations) {
-    Eigen::MatrixXd all(kHoverObservations, 0);
-    for (const DemoTransitions& d : demos) {
-      all.conservativeResize(Eigen::NoChange, all.cols() + d.observations.cols());
-      all.rightCols(d.observations.cols()) = d.observations;
-    }
-    c.normalizer.update(all);
-  }
-  WarmStartReport r;
-  const policy::DemonstrationBatch batch = cloning_batch(demos, c.normalizer);
-  r.cloning = policy::clone_mean_action(policy, c.theta, batch, {.bptt_truncation = config.trpo.bptt_truncation});
-  r.value = value.fit(c.phi, value_batch(batch, demos, config.gae.gamma, config.reward_scale), config.value_fit);
-
   r.episodes = static_cast<int>(demos.size());
   for (const DemoTransitions& d : demos) r.samples += d.observations.cols();
   if (loaded.recalled)
     for (const DemoEpisode& e : loaded.episodes) r.flown_steps += static_cast<std::int64_t>(e.samples.size());
+  return demos;
+}
+
+void merge_observations(std::span<const DemoTransitions> demos, policy::ObservationNormalizer& normalizer) {
+  Eigen::MatrixXd all(kHoverObservations, 0);
+  for (const DemoTransitions& d : demos) {
+    all.conservativeResize(Eigen::NoChange, all.cols() + d.observations.cols());
+    all.rightCols(d.observations.cols()) = d.observations;
+  }
+  normalizer.update(all);
+}
+
+}  // namespace
+
+policy::Checkpoint warm_start_checkpoint(const TrainerConfig& config, const std::filesystem::path& path, WarmStartReport* report) {
+  const auto start = std::chrono::steady_clock::now();
+  check_hover_task(config.task, sim::make_env(config.task, config.env)->spec(), path);
+  WarmStartReport r;
+  const std::vector<DemoTransitions> demos = task_demonstrations(config, path, r);
+  policy::Checkpoint c = SerialTrainer(config).checkpoint();  // the fresh run's θ and φ
+  if (config.normalize_observations) merge_observations(demos, c.normalizer);
+  const policy::GaussianPolicy<float> policy(c.policy);
+  const policy::ValueFunction value(c.value);
+  const policy::DemonstrationBatch batch = cloning_batch(demos, c.normalizer);
+  r.cloning = policy::clone_mean_action(policy, c.theta, batch, {.bptt_truncation = config.trpo.bptt_truncation});
+  r.value = value.fit(c.phi, value_batch(batch, demos, config.gae.gamma, config.reward_scale), config.value_fit);
   r.seconds = seconds_since(start);
   c.counters.env_steps = r.flown_steps;
   c.counters.wall_s = r.seconds;

@@ -105,8 +105,8 @@ void visit_job_fields(Spec& s, Visitor& v) {
   v.number("reward_scale", s.reward_scale, 1e-6, 1e6,
            "Rewards are multiplied by it before GAE (metrics.csv and eval.csv report the task's own returns)");
   v.choice("normalize_observations", s.normalize_observations, {"auto", "on", "off"},
-           "Running observation normaliser (auto: on; resuming: as the checkpoint was trained; with warm_start: the "
-           "demonstrations', kept fixed; off: raw observations)");
+           "Running observation normaliser (auto: on; resuming: as the checkpoint was trained; with warm_start: off; on "
+           "with warm_start: started from the demonstrations'; off: raw observations)");
   v.number("max_kl", s.max_kl, 1e-6, 0.5, "TRPO step size δ");
   v.integer("cg_iterations", s.cg_iterations, 1, 1000, "Conjugate-gradient iterations per TRPO step");
   v.number("cg_damping", s.cg_damping, 0.0, 1e3, "Damping added to the Fisher matrix in the conjugate gradient");

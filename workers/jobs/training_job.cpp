@@ -38,15 +38,15 @@ void adopt_checkpoint(const JobSpec& s, const policy::Checkpoint& saved, Trainer
   c.normalize_observations = normalised;
 }
 
-// A warm start's clone is fitted in the demonstrations' normalisation, which then stays as it is
-// unless normalize_observations is given: a running normaliser moves it under the clone (measured
-// on the hover in wind: the clone's evaluated return fell from −220 to −1,970 in the first update,
-// while with the normaliser kept it rose to −48 in five).
-bool keeps_demonstration_normalizer(const JobSpec& s) { return !s.warm_start.empty() && s.normalize_observations == "auto"; }
+// A warm start trains on raw observations unless normalize_observations is given. Measured on the
+// hover in wind (MLP, serial@800/1, 3 seeds): a running normaliser started from the demonstrations
+// moved under the clone, which fell apart in its first update; the demonstrations' normaliser kept
+// fixed made the run slower than no warm start (the demonstrations' narrow attitude rates put
+// exploration's many σ out); raw observations reached the threshold in a fraction of the steps.
+bool raw_observations_for_warm_start(const JobSpec& s) { return !s.warm_start.empty() && s.normalize_observations == "auto"; }
 
 // The fresh run's warm start from demonstrations, as a checkpoint with no updates to resume from.
-policy::Checkpoint warm_started(const JobSpec& spec, TrainerConfig config, const JobCallbacks& callbacks) {
-  config.normalize_observations = spec.normalize_observations != "off";  // whether to start from the demonstrations'
+policy::Checkpoint warm_started(const JobSpec& spec, const TrainerConfig& config, const JobCallbacks& callbacks) {
   WarmStartReport report;
   try {
     policy::Checkpoint c = warm_start_checkpoint(config, spec.warm_start, &report);
@@ -88,7 +88,7 @@ TrainerConfig trainer_config(const JobSpec& s, const policy::Checkpoint* resume)
   c.value_fit.relative_decrease = s.value_relative_decrease;
   c.trpo.bptt_truncation = c.value_fit.bptt_truncation = s.bptt_truncation;
   if (resume) adopt_checkpoint(s, *resume, c);
-  if (keeps_demonstration_normalizer(s)) c.normalize_observations = false;  // normalises, frozen
+  if (!resume && raw_observations_for_warm_start(s)) c.normalize_observations = false;  // resuming: as trained
   return c;
 }
 

@@ -21,8 +21,7 @@ struct JobCallbacks {
 
 // The trainer's configuration for the spec. Resuming, the architecture and normalisation are
 // the checkpoint's; throws FieldError naming a field the spec gives that contradicts them. A
-// warm-started run (fresh or resumed) keeps the demonstrations' normaliser fixed unless the
-// spec gives normalize_observations.
+// warm-started run trains on raw observations unless the spec gives normalize_observations.
 TrainerConfig trainer_config(const JobSpec& spec, const policy::Checkpoint* resume = nullptr);
 
 // Runs the job into `out_dir` (checkpoint.qcrl, metrics.csv, eval.csv, best.qcrl) until its

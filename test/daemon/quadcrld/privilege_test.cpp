@@ -151,7 +151,7 @@ TEST_F(QuadcrldPrivilege, AWarmStartFileTheClientMayNotReadLooksMissing) {
   ASSERT_NE(told.find(secret.string()), std::string::npos) << told;
   told.replace(told.find(secret.string()), secret.string().size(), missing.string());
   EXPECT_EQ(told, reply_error_message(absent)) << absent.dump();
-  EXPECT_TRUE(told.starts_with("spec.warm_start: demonstrations ")) << told;
+  EXPECT_TRUE(told.starts_with("spec.warm_start: cannot read ")) << told;
   EXPECT_EQ(daemon.stop(), 0);
 }
 

@@ -166,13 +166,14 @@ TEST(WarmStart, DaemonHeadCheck) {
   EXPECT_THROW(check_warm_start_head(demonstration_csv_header(), "pole"), std::runtime_error);
 }
 
-// Short and honest: the clone (the default MLP, 600 s of demonstrations), then five TRPO
-// updates from it with the demonstrations' normaliser kept (as a job keeps it), both flown by
-// their mean action in the bench's wind on the evaluation's seeds: the refined policy's worst
-// flight scores at least the clone's.
+// Short and honest: the clone (the default MLP, 600 s of demonstrations, raw observations as
+// a job's warm start), then five TRPO updates from it, both flown by their mean action in the
+// bench's wind on the evaluation's seeds: the refined policy's worst flight scores at least the
+// clone's.
 TEST(WarmStartLearning, RefinedPolicyIsAtLeastAsGoodAsTheClone) {
   TrainerConfig config;
   config.network = policy::Trunk::kMlp;
+  config.normalize_observations = false;
   config.env.wind_force_n = {0.4, 0, 0};
   config.env.gust_sigma_n = 0.1;
   const policy::Checkpoint clone = warm_start_checkpoint(config, demo_csv(record(600), "refine_demo.csv"));
@@ -182,7 +183,6 @@ TEST(WarmStartLearning, RefinedPolicyIsAtLeastAsGoodAsTheClone) {
       worst = std::min(worst, o.episode_return);
     return worst;
   };
-  config.normalize_observations = false;
   SerialTrainer trainer(config, clone);
   for (int k = 0; k < 5; ++k) trainer.iterate();
   const double cloned = worst_return(clone), refined = worst_return(trainer.checkpoint());
@@ -209,13 +209,13 @@ TEST(WarmStartJob, TrainsFromTheCloneAndLogsWhatItDid) {
   ASSERT_EQ(log.size(), 1u);
   EXPECT_TRUE(log[0].starts_with("warm start: 2 demonstration episodes, 400 samples; mean-action error ")) << log[0];
   EXPECT_EQ(r.counters.updates, 1);
-  EXPECT_EQ(policy::load_checkpoint(r.checkpoint).normalizer.count(), 400.0) << "the demonstrations' normaliser, kept";
+  EXPECT_EQ(policy::load_checkpoint(r.checkpoint).normalizer.count(), 0.0) << "raw observations";
   std::filesystem::remove_all(out);
 }
 
-TEST(WarmStartJob, KeepsTheDemonstrationsNormaliserUnlessTold) {
+TEST(WarmStartJob, TrainsOnRawObservationsUnlessTold) {
   JobSpec spec = warm_job("/var/tmp/demo.csv");
-  EXPECT_FALSE(trainer_config(spec).normalize_observations) << "normalises with the demonstrations' statistics, fixed";
+  EXPECT_FALSE(trainer_config(spec).normalize_observations);
   spec.normalize_observations = "on";
   EXPECT_TRUE(trainer_config(spec).normalize_observations);
   spec.warm_start.clear();
