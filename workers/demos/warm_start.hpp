@@ -22,8 +22,8 @@
 // the run normalises; a job's warm start by default does not, workers/jobs/training_job.cpp
 // says why), the policy's mean is cloned on them (policy/behaviour_cloning.hpp; σ
 // stays the fresh policy's), and the value network is fitted as in an update (L-BFGS, the
-// run's value_iterations) to the demonstrations' discounted hover returns (each episode's last reward taken as going on: the pilot ends
-// hovering at the target).
+// run's value_iterations) to the demonstrations' discounted hover returns (each episode's last
+// reward taken as going on: the pilot ends hovering at the target).
 #pragma once
 
 #include <cstdint>
