@@ -41,6 +41,7 @@ quadcrl_test(sim_test
   sim/quadcopter/flight_controller_test.cpp
   sim/quadcopter/flight_metrics_test.cpp
   sim/quadcopter/ode_quad_test.cpp
+  sim/quadcopter/pole_task_test.cpp
   sim/quadcopter/quad_physics_test.cpp
   sim/quadcopter/quad_state_test.cpp
   sim/quadcopter/quad_task_test.cpp

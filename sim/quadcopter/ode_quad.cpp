@@ -62,6 +62,7 @@ void PoleParams::validate() const {
   require_positive(friction, "friction");
   if (!std::isfinite(mount_height_m) || mount_height_m < 0.0)
     throw std::invalid_argument("PoleParams.mount_height_m must be finite and >= 0");
+  if (!(radius_m < 0.5 * length_m)) throw std::invalid_argument("PoleParams.radius_m must be < length_m / 2 (its ends are rounded)");
   if (!(com_from_base_m >= 0.5 * length_m && com_from_base_m < length_m))
     throw std::invalid_argument("PoleParams.com_from_base_m must be in [length/2, length) (rod plus tip mass)");
 }
@@ -122,8 +123,10 @@ OdeQuad::OdeQuad(const QuadParams& params, PoleMount mount, const PoleParams& po
     dGeomSetBody(ode_->platform, ode_->body);
     dGeomSetOffsetPosition(ode_->platform, 0, 0, -(pole.mount_height_m - 0.5 * kPlatformThickness_m));
     // The pole's frame has -z pointing from base to top, like the body's; its geometric
-    // centre sits (com - length/2) below the centre of mass.
-    ode_->pole_geom = dCreateCylinder(nullptr, pole.radius_m, pole.length_m);
+    // centre sits (com - length/2) below the centre of mass. Its ends are rounded (a capsule):
+    // a flat end stands on a point of its rim when tilted, and ODE's contacts on that rim jump
+    // as the tilt turns, walking the foot centimetres across the platform with any friction.
+    ode_->pole_geom = dCreateCapsule(nullptr, pole.radius_m, pole.length_m - 2.0 * pole.radius_m);
     dGeomSetBody(ode_->pole_geom, ode_->pole);
     dGeomSetOffsetPosition(ode_->pole_geom, 0, 0, pole.com_from_base_m - 0.5 * pole.length_m);
     ode_->contacts = dJointGroupCreate(0);

@@ -17,7 +17,7 @@ namespace quadcrl::sim {
 enum class PoleMount {
   kNone,   // bare quadcopter (hover)
   kJoint,  // pole on a 2-DOF universal joint at the top of the body
-  kFree,   // pole standing on a platform, held only by contact and friction
+  kFree,   // pole standing on its rounded foot on a platform, held only by contact and friction
 };
 
 // A pole modelled as a uniform rod plus a small tip marker (the tracked landmark of thesis
@@ -26,7 +26,7 @@ struct PoleParams {
   double length_m = 1.15;        // thesis §5.3.1
   double com_from_base_m = 0.62;  // thesis §5.3.1
   double mass_kg = 0.05;
-  double radius_m = 0.01;
+  double radius_m = 0.01;        // also of its rounded ends
   double mount_height_m = 0.03;  // base of the pole above the body's centre of mass (along -z_B)
   double friction = 0.9;         // Coulomb coefficient between pole and platform (kFree)
 

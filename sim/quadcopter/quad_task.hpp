@@ -55,7 +55,7 @@ struct InitialNoise {
   double velocity_mps = 0.02;
   double attitude_rad = 0.01;   // roll and pitch
   double body_rate_radps = 0.01;
-  double pole_tilt_rad = 0.05;  // about each body axis; smaller tilts stand on the free pole's base
+  double pole_tilt_rad = 0.05;  // about each body axis
 };
 
 // The state estimate a controller sees instead of the true state (off by default). Chapter

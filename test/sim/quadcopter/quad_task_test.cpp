@@ -234,6 +234,10 @@ TEST(TaskConfig, NonPhysicalConfigurationsAreRefusedByName) {
   c.pole.com_from_base_m = 2.0;
   EXPECT_TRUE(refused(c, "com_from_base_m"));
   c = {};
+  c.kind = TaskKind::kPoleFree;
+  c.pole.radius_m = 0.6;  // rounded ends longer than the pole
+  EXPECT_TRUE(refused(c, "radius_m"));
+  c = {};
   c.disturbance.gust_sigma_n = std::numeric_limits<double>::quiet_NaN();
   EXPECT_TRUE(refused(c, "gust sigma"));
   c = {};
