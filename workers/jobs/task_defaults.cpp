@@ -15,6 +15,12 @@ const TaskDefaults& task_defaults() {
       // 4th window it ends at −4.83 (seeds 1–3).
       {"mujoco:reacher",
        {{"batch_steps", 1024}, {"gamma", 0.99}, {"lambda", 0.98}, {"value_targets", "lambda"}, {"value_subsample", 1}}},
+      // The pole tasks' returns span −2,000 (a fall) to 16,000 (40 s up), their discounted
+      // returns ±4,000: value targets a freshly initialised network's 20 L-BFGS iterations do
+      // not reach. Scaled by 0.01 they do: pole-free, async ×2, MLP, seed 1, went from a best
+      // evaluated mean of 2,670 in 830 k env steps to every flight up 40 s at 494 k.
+      {"pole", {{"reward_scale", 0.01}}},
+      {"pole-free", {{"reward_scale", 0.01}}},
   };
   return table;
 }
