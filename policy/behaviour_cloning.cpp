@@ -1,7 +1,5 @@
 #include "policy/behaviour_cloning.hpp"
 
-#include <cmath>
-#include <limits>
 #include <stdexcept>
 #include <string>
 
@@ -24,7 +22,7 @@ class CloningObjective {
  public:
   CloningObjective(const GaussianPolicy<float>& policy, const DemonstrationBatch& batch, const CloningConfig& config)
       : policy_(policy), batch_(batch), config_(config), theta32_(policy.parameter_count()),
-        grad32_(policy.parameter_count()) {}
+        grad32_(policy.parameter_count()), best_(policy.parameter_count()) {}
 
   double operator()(const Eigen::VectorXd& x, Eigen::VectorXd& grad) {
     theta32_ = x.cast<float>();
@@ -33,18 +31,11 @@ class CloningObjective {
     const double loss = policy_.mean_error_gradient(theta32_.data(), cache_, batch_.actions, batch_.weights, grad32_.data(),
                                                     config_.bptt_truncation);
     grad = grad32_.cast<double>();
-    if (evaluations_++ == 0) first_loss_ = loss;
-    if (std::isfinite(loss) && loss < best_loss_) {
-      best_loss_ = loss;
-      best_x_ = x;
-    }
+    best_.record(loss, x);
     return loss;
   }
 
-  int evaluations() const { return evaluations_; }
-  double first_loss() const { return first_loss_; }
-  double best_loss() const { return best_loss_; }
-  const Eigen::VectorXd& best_x() const { return best_x_; }
+  const BestPoint& best() const { return best_; }
 
  private:
   const GaussianPolicy<float>& policy_;
@@ -52,9 +43,7 @@ class CloningObjective {
   const CloningConfig& config_;
   PolicyCache<float> cache_;
   Vector<float> theta32_, grad32_;
-  Eigen::VectorXd best_x_;
-  int evaluations_ = 0;
-  double first_loss_ = 0.0, best_loss_ = std::numeric_limits<double>::infinity();
+  BestPoint best_;
 };
 
 }  // namespace
@@ -83,16 +72,7 @@ CloningStats clone_mean_action(const GaussianPolicy<float>& policy, std::span<fl
   param.max_iterations = config.max_iterations;
   param.epsilon = 1e-8;
   param.max_linesearch = 20;
-  LBFGSpp::LBFGSSolver<double> solver(param);
-  Eigen::VectorXd x = Eigen::Map<const Vector<float>>(theta.data(), n).cast<double>();
-  double fx = 0;
-  try {
-    solver.minimize(objective, x, fx);
-  } catch (const std::exception&) {
-    // LBFGSpp throws when its line search cannot make progress; the best point stands.
-  }
-  if (std::isfinite(objective.best_loss())) Eigen::Map<Vector<float>>(theta.data(), n) = objective.best_x().cast<float>();
-  return {objective.first_loss(), objective.best_loss(), objective.evaluations()};
+  return minimize_keeping_best(objective, theta, param);
 }
 
 }  // namespace quadcrl::policy

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "policy/networks/gaussian_policy.hpp"
+#include "policy/networks/lbfgs_fit.hpp"
 
 namespace quadcrl::policy {
 
@@ -32,10 +33,7 @@ struct CloningConfig {
   void validate() const;     // throws std::invalid_argument naming the field
 };
 
-struct CloningStats {
-  double loss_before = 0.0, loss_after = 0.0;  // the weighted mean squared action error
-  int evaluations = 0;
-};
+using CloningStats = FitStats;  // the weighted mean squared action error
 
 // The loss at θ (no gradient): what a clone is judged by on held-out demonstrations.
 double mean_action_error(const GaussianPolicy<float>& policy, const float* theta, const DemonstrationBatch& batch);

@@ -81,8 +81,7 @@ ValueFitObjective::ValueFitObjective(const ValueFunction& value, const ValueBatc
       phi32_(value.parameter_count()),
       grad32_(value.parameter_count()),
       loss_and_gradient_(value.parameter_count() + 1),
-      best_x_(value.parameter_count()),
-      best_loss_(std::numeric_limits<double>::infinity()) {
+      best_(value.parameter_count()) {
   for (float w : batch.weights) weight_ += w;
 }
 
@@ -98,18 +97,14 @@ double ValueFitObjective::operator()(const Eigen::VectorXd& x, Eigen::VectorXd& 
     loss += config_.l2 * x.squaredNorm();
     grad += 2.0 * config_.l2 * x;
   }
-  if (evaluations_++ == 0) first_loss_ = loss;
-  if (std::isfinite(loss) && loss < best_loss_) {
-    best_loss_ = loss;
-    best_x_ = x;
-  }
+  best_.record(loss, x);
   return std::isfinite(loss) ? loss : std::numeric_limits<double>::max();
 }
 
 ValueFitStats ValueFunction::fit(std::span<float> phi, const ValueBatch& batch, const ValueFitConfig& config,
                                  Reducer* reducer) const {
   config.validate();
-  const Eigen::Index n = net_.parameter_count();
+  if (static_cast<Eigen::Index>(phi.size()) != net_.parameter_count()) throw std::invalid_argument("value fit: φ has the wrong size");
   ValueFitObjective objective(*this, batch, config, reducer);
   LBFGSpp::LBFGSParam<double> param;
   param.max_iterations = config.max_iterations;
@@ -119,16 +114,7 @@ ValueFitStats ValueFunction::fit(std::span<float> phi, const ValueBatch& batch, 
     param.past = 1;
     param.delta = config.relative_decrease;
   }
-  LBFGSpp::LBFGSSolver<double> solver(param);
-  Eigen::VectorXd x = Eigen::Map<const Vector<float>>(phi.data(), n).cast<double>();
-  double fx = 0;
-  try {
-    solver.minimize(objective, x, fx);
-  } catch (const std::exception&) {
-    // LBFGSpp throws when its line search cannot make progress; the best point stands.
-  }
-  if (std::isfinite(objective.best_loss())) Eigen::Map<Vector<float>>(phi.data(), n) = objective.best_x().cast<float>();
-  return {objective.first_loss(), objective.best_loss(), objective.evaluations()};
+  return minimize_keeping_best(objective, phi, param);
 }
 
 }  // namespace quadcrl::policy

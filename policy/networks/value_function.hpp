@@ -6,6 +6,7 @@
 #include <span>
 #include <vector>
 
+#include "policy/networks/lbfgs_fit.hpp"
 #include "policy/networks/network.hpp"
 #include "policy/trpo/reducer.hpp"
 
@@ -34,10 +35,7 @@ struct ValueFitConfig {
   void validate() const;
 };
 
-struct ValueFitStats {
-  double loss_before = 0.0, loss_after = 0.0;  // weighted mean squared error
-  int evaluations = 0;
-};
+using ValueFitStats = FitStats;  // weighted mean squared error
 
 class ValueFunction {
  public:
@@ -89,10 +87,7 @@ class ValueFitObjective {
 
   double operator()(const Eigen::VectorXd& x, Eigen::VectorXd& grad);
 
-  int evaluations() const { return evaluations_; }
-  double first_loss() const { return first_loss_; }
-  double best_loss() const { return best_loss_; }  // +∞ until a finite loss is evaluated
-  const Eigen::VectorXd& best_x() const { return best_x_; }
+  const BestPoint& best() const { return best_; }
 
  private:
   const ValueFunction& value_;
@@ -102,9 +97,8 @@ class ValueFitObjective {
   double weight_ = 0.0;
   NetworkCache<float> cache_;
   Vector<float> phi32_, grad32_;
-  Eigen::VectorXd loss_and_gradient_, best_x_;
-  int evaluations_ = 0;
-  double first_loss_ = 0.0, best_loss_;
+  Eigen::VectorXd loss_and_gradient_;
+  BestPoint best_;
 };
 
 }  // namespace quadcrl::policy

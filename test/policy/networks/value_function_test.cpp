@@ -73,8 +73,8 @@ TEST(ValueFunction, FitsEvaluationsAllocateNothing) {
               }
             }),
             0);
-  EXPECT_EQ(objective.evaluations(), 4);
-  EXPECT_LT(objective.best_loss(), objective.first_loss());
+  EXPECT_EQ(objective.best().evaluations(), 4);
+  EXPECT_LT(objective.best().loss(), objective.best().first_loss());
 }
 
 // The fit's windows start from the states of the pass that predicted V at φ: with those
