@@ -102,6 +102,7 @@ quadcrl_test(workers_test
   workers/job_outputs_test.cpp
   workers/job_spec_test.cpp
   workers/job_runner_test.cpp
+  workers/jobs/hosts_test.cpp
   workers/jobs/training_job_test.cpp
   workers/rollout_test.cpp
   workers/serial_trainer_test.cpp
@@ -174,6 +175,13 @@ if(QUADCRL_MPI)
        "if(quadcrl_mpi_learning_tests)\n  set_tests_properties(\${quadcrl_mpi_learning_tests} PROPERTIES LABELS \"mpi;learning\")\nendif()\n")
   set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${CMAKE_CURRENT_BINARY_DIR}/mpi_learning_labels.cmake)
   add_dependencies(mpi_test quadcrl)
+  # quadcrld running a job on two ranks through mpirun.
+  set(QUADCRL_TEST_LABEL mpi)
+  set(QUADCRL_TEST_LIBS quadcrl_quadcrld quadcrl_client)
+  quadcrl_test(daemon_mpi_test daemon/quadcrld/hosts_job_test.cpp)
+  target_compile_definitions(daemon_mpi_test PRIVATE QUADCRL_MPIEXEC="${MPIEXEC_EXECUTABLE}")
+  add_dependencies(daemon_mpi_test quadcrl quadcrld)
+  set(QUADCRL_TEST_LABEL integration)
 endif()
 
 # The docs against the programs and the field table (run after the programs are built).

@@ -22,6 +22,7 @@ add_library(quadcrl_workers
   demos/soiam_controller.cpp
   demos/warm_start.cpp
   jobs/env_options.cpp
+  jobs/hosts.cpp
   jobs/job_spec.cpp
   jobs/spec_fields.cpp
   jobs/task_defaults.cpp

@@ -1,9 +1,14 @@
 #include "workers/job_runner.hpp"
 
+#include <signal.h>
 #include <unistd.h>
 
 #include <algorithm>
+#include <cerrno>
+#include <charconv>
 #include <chrono>
+#include <filesystem>
+#include <string_view>
 #include <stdexcept>
 #include <thread>
 
@@ -43,6 +48,25 @@ policy::Checkpoint initial_state(const TrainerConfig& c, std::optional<policy::C
   return s;
 }
 
+// The segment of a job `quadcrl train` runs: "train-<pid>". Those of earlier trains whose
+// process is gone are removed first — a runner or an MPI rank killed with SIGKILL cannot remove
+// its own, and no later process takes a dead one's name.
+std::string train_store_name(const LogLine& log) {
+  constexpr std::string_view kPrefix = "quadcrl.train-";
+  std::error_code error;
+  for (const auto& entry : std::filesystem::directory_iterator("/dev/shm", error)) {
+    const std::string file = entry.path().filename();
+    if (!file.starts_with(kPrefix)) continue;
+    pid_t pid = 0;
+    const auto [end, parsed] = std::from_chars(file.data() + kPrefix.size(), file.data() + file.size(), pid);
+    if (parsed != std::errc() || end != file.data() + file.size() || pid <= 0) continue;
+    if (::kill(pid, 0) == 0 || errno != ESRCH) continue;
+    if (shm::ParameterStore::remove("train-" + std::to_string(pid)))
+      log("removed /dev/shm/" + file + ", left by process " + std::to_string(pid) + ", which is gone");
+  }
+  return "train-" + std::to_string(::getpid());
+}
+
 // The run loop: composes the pool, the metrics drain, the checkpointer and the evaluator,
 // and decides when to stop. No step of a round waits for a child (evaluations run in their
 // own process), so a dead or silent worker is noticed within a round of ~20 ms.
@@ -54,7 +78,7 @@ class Supervisor {
       : config_(config),
         state_(std::move(state)),
         layout_(layout_for(config, state_)),
-        job_id_(config.job_id.empty() ? "train-" + std::to_string(::getpid()) : config.job_id),
+        job_id_(config.job_id.empty() ? train_store_name(log) : config.job_id),
         store_(shm::ParameterStore::create(job_id_, layout_)),
         out_dir_(out_dir),
         log_(log),

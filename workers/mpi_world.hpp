@@ -36,8 +36,8 @@
 // Without mpirun nothing changes: MPI is not even initialised (no singleton MPI_Init, which
 // would start an orted for a one-process world), and a world of one rank runs the job exactly
 // as before, without a proxy. So quadcrld's job processes, the tests and `quadcrl train` pay
-// nothing for it; a daemon would start a rank program by exec'ing
-// `mpirun … quadcrl train --spec FILE` from its job process instead of calling the runner.
+// nothing for it. quadcrld runs a job whose spec names hosts by starting
+// `mpirun … quadcrl train --spec FILE` from its job process (daemon/quadcrld/job_process.hpp).
 #pragma once
 
 #include <cstdint>

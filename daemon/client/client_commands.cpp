@@ -100,7 +100,8 @@ void add_submit(CLI::App& app) {
   add_client_options(*c, *o);
   c->add_flag("--watch", *follow, "Then watch it to the end (exit code 1 if it fails)");
   c->callback([o, spec, follow] {
-    if (!spec->resume.empty()) spec->resume = std::filesystem::absolute(spec->resume).string();  // the daemon's cwd differs
+    for (std::string* path : {&spec->resume, &spec->warm_start, &spec->hostfile})  // the daemon's cwd differs
+      if (!path->empty()) *path = std::filesystem::absolute(*path).string();
     DaemonConnection daemon(o->socket);
     const nlohmann::json reply = daemon.request({{"cmd", "submit"}, {"spec", to_json(*spec)}});
     if (o->json) print_json(reply);

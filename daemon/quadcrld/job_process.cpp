@@ -3,15 +3,20 @@
 #include <fcntl.h>
 #include <linux/close_range.h>
 #include <sys/prctl.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
-#include <csignal>
 #include <cerrno>
+#include <csignal>
 #include <cstdio>
 #include <cstring>
+#include <fstream>
+#include <stdexcept>
 #include <string>
+#include <vector>
 
 #include "policy/checkpoint.hpp"
+#include "policy/io/atomic_file.hpp"
 
 namespace quadcrl::daemon {
 
@@ -81,10 +86,103 @@ workers::JobSpec spec_for_this_start(workers::JobSpec spec, const std::filesyste
   return spec;
 }
 
+void print_result(const workers::RunResult& r) {
+  std::printf("%s after %lld env steps, %lld updates, %.1f s; last mean return %.4f\n", r.stopped ? "stopped" : "finished",
+              static_cast<long long>(r.counters.env_steps), static_cast<long long>(r.counters.updates), r.counters.wall_s,
+              r.last_mean_return);
+}
+
+int run_locally(const workers::JobSpec& spec, const std::filesystem::path& dir, const std::string& run_id) {
+  const workers::JobCallbacks callbacks{nullptr, [](const std::string& line) { std::printf("%s\n", line.c_str()); }};
+  const workers::RunResult r = workers::run_training_job(spec, dir, g_signals, callbacks, run_id);
+  print_result(r);
+  return r.stopped ? kRunnerStopped : kRunnerFinished;
+}
+
+// mpirun as this process's child: it dies with us (PDEATHSIG; mpirun ends its ranks on
+// SIGTERM), with the default signal dispositions and without the report pipe.
+pid_t start_mpirun(std::vector<std::string> command) {
+  std::fflush(stdout);
+  const pid_t pid = ::fork();
+  if (pid != 0) return pid;
+  ::prctl(PR_SET_PDEATHSIG, SIGTERM);
+  for (int s : {SIGTERM, SIGINT, SIGUSR1, SIGUSR2, SIGHUP, SIGPIPE}) signal(s, SIG_DFL);
+  ::close(kReportFd);
+  std::vector<char*> argv;
+  for (std::string& a : command) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  ::execvp(argv[0], argv.data());
+  std::printf("error: cannot run %s: %s\n", argv[0], std::strerror(errno));
+  std::fflush(stdout);
+  ::_exit(127);
+}
+
+// Waits for mpirun, forwarding a stop (once) and checkpoint requests as the signals its ranks
+// take for them (daemon/client/train_command.cpp). Returns its wait status.
+int supervise(pid_t mpirun) {
+  bool stop_forwarded = false;
+  for (;;) {
+    int status = 0;
+    const pid_t done = ::waitpid(mpirun, &status, WNOHANG);
+    if (done == mpirun) return status;
+    if (done < 0 && errno != EINTR) throw std::runtime_error(std::string("waitpid on mpirun: ") + std::strerror(errno));
+    if (g_signals.stop.load() && !stop_forwarded) stop_forwarded = ::kill(mpirun, SIGUSR2) == 0;
+    if (g_signals.checkpoint_now.exchange(false)) ::kill(mpirun, SIGUSR1);
+    ::usleep(20'000);
+  }
+}
+
+// Why mpirun failed, from what it and the ranks wrote to the log since `offset`: a rank's own
+// error first (train_command's "…; ending every rank"), else mpirun's notice of a rank that
+// died, else its exit code.
+std::string mpirun_failure(const std::filesystem::path& log, std::streamoff offset, int status) {
+  std::ifstream in(log);
+  in.seekg(offset);
+  std::string rank_error, notice;
+  for (std::string line; std::getline(in, line);) {
+    if (rank_error.empty() && line.find("; ending every rank") != std::string::npos) rank_error = line;
+    if (notice.empty() && line.find("exited on signal") != std::string::npos) notice = line;
+    if (notice.empty() && line.starts_with("error: ")) notice = line.substr(7);
+  }
+  const std::string code = WIFEXITED(status) ? "mpirun exited with code " + std::to_string(WEXITSTATUS(status))
+                                             : "mpirun was killed by signal " + std::to_string(WTERMSIG(status));
+  const std::string why = !rank_error.empty() ? rank_error : !notice.empty() ? notice : "no rank said why (see the job's log)";
+  return code + ": " + why;
+}
+
+// A job on several hosts (the header says how).
+int run_on_hosts(const workers::JobSpec& spec, const std::filesystem::path& dir, const workers::MpirunLauncher& launcher) {
+  const std::vector<std::string> hosts = workers::rank_hosts(spec);
+  const std::filesystem::path folder = std::filesystem::absolute(dir);
+  workers::JobSpec ranks = workers::rank_spec(spec);
+  if (!ranks.resume.empty()) ranks.resume = std::filesystem::absolute(ranks.resume).lexically_normal();
+  const std::filesystem::path spec_file = folder / "mpi-spec.json", result_file = folder / "result.json";
+  policy::write_file_atomically(spec_file, workers::to_json(ranks).dump(1) + "\n");
+  std::filesystem::remove(result_file);
+  const std::vector<std::string> command = workers::mpirun_command(launcher, hosts, spec_file, folder, result_file);
+  std::string shown;
+  for (const std::string& a : command) shown += (shown.empty() ? "" : " ") + a;
+  std::printf("on %zu hosts: %s\n", hosts.size(), shown.c_str());
+  std::fflush(stdout);
+  const std::streamoff log_offset = static_cast<std::streamoff>(std::filesystem::file_size(dir / "log"));
+  const int status = supervise(start_mpirun(command));
+  if (WIFEXITED(status) && WEXITSTATUS(status) == 0) {
+    const workers::RunResult r = workers::read_run_result(result_file);
+    print_result(r);
+    return r.stopped ? kRunnerStopped : kRunnerFinished;
+  }
+  const std::string reason = mpirun_failure(dir / "log", log_offset, status);
+  std::printf("error: %s\n", reason.c_str());
+  [[maybe_unused]] const ssize_t n = ::write(kReportFd, reason.data(), reason.size());
+  // mpirun exits with 128 + the signal of a rank that was killed: a crash, restarted as one.
+  const bool rank_killed = WIFEXITED(status) && WEXITSTATUS(status) > 128;
+  return rank_killed ? kRunnerRankDied : kRunnerFailed;
+}
+
 }  // namespace
 
 void run_job_process(pid_t daemon, const workers::JobSpec& job_spec, const std::filesystem::path& job_dir, const std::string& run_id,
-                     const Credentials& owner) {
+                     const Credentials& owner, const workers::MpirunLauncher& mpirun) {
   close_daemon_descriptors();
   std::filesystem::path dir = job_dir;
   if (switches_to(owner)) {
@@ -98,12 +196,8 @@ void run_job_process(pid_t daemon, const workers::JobSpec& job_spec, const std::
   int code = kRunnerFailed;
   try {
     const workers::JobSpec spec = spec_for_this_start(job_spec, dir);
-    const workers::JobCallbacks callbacks{nullptr, [](const std::string& line) { std::printf("%s\n", line.c_str()); }};
-    const workers::RunResult r = workers::run_training_job(spec, dir, g_signals, callbacks, run_id);
-    std::printf("%s after %lld env steps, %lld updates, %.1f s; last mean return %.4f\n", r.stopped ? "stopped" : "finished",
-                static_cast<long long>(r.counters.env_steps), static_cast<long long>(r.counters.updates), r.counters.wall_s,
-                r.last_mean_return);
-    code = r.stopped ? kRunnerStopped : kRunnerFinished;
+    const bool on_hosts = !spec.hosts.empty() || !spec.hostfile.empty();
+    code = on_hosts ? run_on_hosts(spec, dir, mpirun) : run_locally(spec, dir, run_id);
   } catch (const std::exception& e) {
     std::printf("error: %s\n", e.what());
     const std::string reason = std::string(e.what()).substr(0, 4000);

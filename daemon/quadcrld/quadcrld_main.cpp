@@ -37,6 +37,12 @@ void add_options(CLI::App& app, DaemonConfig& c) {
   app.add_option("--plugin-dir", c.plugin_dir,
                  "A daemon that is not root runs plugin tasks of other users only from libraries in this folder "
                  "(owned by root or the daemon's user, writable by no one else)");
+  app.add_option("--mpirun", c.mpirun, "Runs the jobs whose spec names hosts (a path, or a name looked up in PATH)")
+      ->capture_default_str();
+  app.add_option("--mpirun-options", c.mpirun_options,
+                 "mpirun's options before the job's own, separated by spaces (e.g. --mca btl self,tcp --oversubscribe)");
+  app.add_option("--quadcrl-program", c.quadcrl_program,
+                 "The rank program of a job on several hosts, at this path on every host (default: the quadcrl beside quadcrld)");
   quadcrl::daemon::add_client_limit_options(app, c.clients);
 }
 

@@ -28,6 +28,7 @@
 #include "shm/process_identity.hpp"
 #include "sim/plugins/env_plugin.hpp"
 #include "workers/demos/warm_start.hpp"
+#include "workers/jobs/spec_fields.hpp"
 
 namespace quadcrl::daemon {
 
@@ -137,6 +138,19 @@ void check_warm_start(const Credentials& peer, const workers::JobSpec& spec) {
                   [&](const std::string& head) { workers::check_warm_start_head(head, spec.env.task); });
 }
 
+// The hostfile, read as the client: its hosts must be names the job can run on.
+void check_hostfile(const Credentials& peer, const std::string& path) {
+  try {
+    const OwnedFd file = open_as(peer, path);
+    if (file_size(file) > workers::kMaxHostfileBytes) throw workers::FieldError("hostfile", path + " is larger than 1 MiB");
+    workers::parse_hostfile(read_at(file, 0, static_cast<std::size_t>(file_size(file))), path);
+  } catch (const workers::FieldError& e) {
+    throw ProtocolError("bad_field", std::string("spec.") + e.what());
+  } catch (const std::exception& e) {
+    throw ProtocolError("bad_field", "spec.hostfile: " + path + ": " + e.what());
+  }
+}
+
 }  // namespace
 
 void DaemonConfig::validate() const {
@@ -195,6 +209,9 @@ void Server::reconfigure(const DaemonConfig& c) {
   config_.max_workers = c.max_workers == 0 ? static_cast<int>(std::max(1u, std::thread::hardware_concurrency())) : c.max_workers;
   config_.checkpoint_seconds = c.checkpoint_seconds;
   config_.clients = c.clients;
+  config_.mpirun = c.mpirun;
+  config_.mpirun_options = c.mpirun_options;
+  config_.quadcrl_program = c.quadcrl_program;
   lines_->set_limits(c.clients);
   log_.info("configuration reloaded: up to " + std::to_string(config_.max_jobs) + " jobs and " +
             std::to_string(config_.max_workers) + " workers");
@@ -285,6 +302,7 @@ nlohmann::json Server::submit(const Credentials& peer, const workers::JobSpec& s
   check_plugin(peer, spec.env.task);
   if (!spec.resume.empty()) check_resume(peer, spec);
   if (!spec.warm_start.empty()) check_warm_start(peer, spec);
+  if (!spec.hostfile.empty()) check_hostfile(peer, spec.hostfile);
   const std::string id = record_submit(spec, peer);
   log_.info("job " + id + " queued: " + spec.env.task + ", " + spec.mode + ", " + std::to_string(job_workers(spec)) +
             " workers, " + std::to_string(spec.max_steps) + " steps");
@@ -489,7 +507,7 @@ void Server::start_job(JobRecord& job) {
   }
   if (pid == 0) {
     ::dup2(report[1], kReportFd);  // dup2 clears FD_CLOEXEC
-    run_job_process(daemon, job.spec, dir, run_id, job.owner);
+    run_job_process(daemon, job.spec, dir, run_id, job.owner, mpirun_launcher());
   }
   ::close(report[1]);
   auto running = std::make_unique<RunningJob>();
@@ -506,6 +524,15 @@ void Server::start_job(JobRecord& job) {
   save_table();
   log_.info("job " + job.id + " started (process " + std::to_string(pid) + (job.starts > 1 ? ", resuming" : "") + ")");
   sd_notify(0, ("STATUS=" + std::to_string(running_.size()) + " jobs running").c_str());
+}
+
+workers::MpirunLauncher Server::mpirun_launcher() const {
+  workers::MpirunLauncher launcher;
+  launcher.mpirun = config_.mpirun;
+  launcher.options = workers::split_options(config_.mpirun_options);
+  launcher.program = !config_.quadcrl_program.empty() ? std::filesystem::path(config_.quadcrl_program)
+                                                      : std::filesystem::read_symlink("/proc/self/exe").parent_path() / "quadcrl";
+  return launcher;
 }
 
 void Server::reap_jobs() {
@@ -525,6 +552,7 @@ void Server::finish_job(JobRecord& job, int status) {
   char reason[4096];
   const ssize_t reason_size = ::read(running->report_fd, reason, sizeof reason);
   ::close(running->report_fd);
+  const std::string reason_text = reason_size > 0 ? std::string(reason, static_cast<std::size_t>(reason_size)) : "";
   // A job process that ends removes its segment; one killed leaves it (its workers die with it).
   if (shm::ParameterStore::remove(running->store))
     log_.warning("job " + job.id + ": removed /dev/shm/" + shm::ParameterStore::segment_name(running->store) + ", left by its process");
@@ -535,12 +563,12 @@ void Server::finish_job(JobRecord& job, int status) {
     job.state = JobState::kDone;
   } else if (running->cancel) {
     job.state = JobState::kCancelled;
-  } else if (running->interrupt || (exited && code == kRunnerStopped) || (!exited && restart_after_crash(job, WTERMSIG(status), refused_restart))) {
+  } else if (running->interrupt || (exited && code == kRunnerStopped) || crashed_and_restarts(job, status, reason_text, refused_restart)) {
     job.state = JobState::kQueued;  // resumes from its checkpoint
   } else {
     job.state = JobState::kFailed;
     job.error = !refused_restart.empty() ? refused_restart
-                : reason_size > 0        ? std::string(reason, static_cast<std::size_t>(reason_size))
+                : !reason_text.empty()   ? reason_text
                 : exited                 ? "the job process exited with code " + std::to_string(code) + " (see its log)"
                                          : "the job process was killed by signal " + std::to_string(WTERMSIG(status));
   }
@@ -562,9 +590,16 @@ void Server::finish_job(JobRecord& job, int status) {
                                 {"mean_return", job.mean_return}}));
 }
 
-bool Server::restart_after_crash(const JobRecord& job, int signal, std::string& refusal) {
+// A job process killed, or one whose rank on another host was (kRunnerRankDied): a crash,
+// restarted from the checkpoint within the job's respawn budget.
+bool Server::crashed_and_restarts(const JobRecord& job, int status, const std::string& reason, std::string& refusal) {
+  if (WIFSIGNALED(status)) return restart_after_crash(job, "the job process was killed by signal " + std::to_string(WTERMSIG(status)), refusal);
+  if (WIFEXITED(status) && WEXITSTATUS(status) == kRunnerRankDied) return restart_after_crash(job, reason, refusal);
+  return false;
+}
+
+bool Server::restart_after_crash(const JobRecord& job, const std::string& why, std::string& refusal) {
   auto [budget, _] = restarts_.try_emplace(job.id, job.spec.max_respawns, job.spec.respawn_window);
-  const std::string why = "the job process was killed by signal " + std::to_string(signal);
   const bool allowed = budget->second.take(shm::monotonic_ns());
   if (allowed)
     log_.error("job " + job.id + ": " + why + "; restarting it from its checkpoint " + budget->second.taken_text());

@@ -18,6 +18,7 @@
 #include "daemon/quadcrld/job_table.hpp"
 #include "daemon/common/line_server.hpp"
 #include "daemon/common/log.hpp"
+#include "workers/jobs/hosts.hpp"
 #include "workers/worker_pool.hpp"
 #include "daemon/quadcrld/protocol.hpp"
 
@@ -34,6 +35,9 @@ struct DaemonConfig {
   std::string group;         // clients of this group may connect too (besides the daemon's user and root)
   std::string admin_group;   // its members may also stop the daemon and cancel anyone's jobs
   std::string plugin_dir;    // a daemon that is not root runs other users' plugins only from here
+  std::string mpirun = "mpirun";  // runs the jobs that name hosts (job_process.hpp)
+  std::string mpirun_options;     // before the job's own, split on spaces
+  std::string quadcrl_program;    // the rank program; default: the quadcrl beside quadcrld
   ClientLimits clients;
 
   void validate() const;  // throws std::invalid_argument
@@ -78,7 +82,9 @@ class Server {
   void reap_jobs();
   void finish_job(JobRecord& job, int status);
   // Whether a job whose process `signal` killed may restart; if not, `refusal` says why.
-  bool restart_after_crash(const JobRecord& job, int signal, std::string& refusal);
+  bool crashed_and_restarts(const JobRecord& job, int status, const std::string& reason, std::string& refusal);
+  bool restart_after_crash(const JobRecord& job, const std::string& why, std::string& refusal);
+  workers::MpirunLauncher mpirun_launcher() const;
   void follow_metrics(JobRecord& job, RunningJob& running);
   void notify_watchers(const JobRecord& job, const std::string& line);
   void recover_jobs();

@@ -21,6 +21,7 @@ struct FieldNames {
   void numbers(const char* name, std::vector<double>&, int, double, double, const char*) { names.push_back(name); }
   void choice(const char* name, std::string&, const std::vector<std::string>&, const char*) { names.push_back(name); }
   void path(const char* name, std::string&, const char*) { names.push_back(name); }
+  void hosts(const char* name, std::vector<std::string>&, const char*) { names.push_back(name); }
 };
 
 struct DocField {

@@ -18,6 +18,7 @@ class GivenOptions {
   void numbers(const char* name, std::vector<double>&, int, double, double, const char*) { note(name); }
   void choice(const char* name, std::string&, const std::vector<std::string>&, const char*) { note(name); }
   void path(const char* name, std::string&, const char*) { note(name); }
+  void hosts(const char* name, std::vector<std::string>&, const char*) { note(name); }
   std::set<std::string> names;
 
  private:
@@ -27,7 +28,28 @@ class GivenOptions {
   const CLI::App& command_;
 };
 
+// The workers a host entry names ("a:2" → 2), or 0.
+int workers_named(const std::string& entry) {
+  const std::size_t colon = entry.find(':');
+  return colon == std::string::npos ? 0 : std::stoi(entry.substr(colon + 1));
+}
+
 }  // namespace
+
+void check_hosts_fit(JobSpec& spec) {
+  if (spec.hosts.empty() && spec.hostfile.empty()) return;
+  if (!spec.hosts.empty() && !spec.hostfile.empty()) throw FieldError("hostfile", "give hosts or hostfile, not both");
+  if (spec.mode == "serial") throw FieldError(spec.hosts.empty() ? "hostfile" : "hosts", "a job on several hosts needs mode sync or async");
+  int named = 0;
+  for (const std::string& entry : spec.hosts) {
+    const int n = workers_named(entry);
+    if (n != 0 && named != 0 && n != named)
+      throw FieldError("hosts", "every host runs the same number of workers (the ranks of one job must agree): '" + entry +
+                                    "' names " + std::to_string(n) + ", another " + std::to_string(named));
+    if (n != 0) named = n;
+  }
+  if (named != 0) spec.workers = named;
+}
 
 void add_job_options(CLI::App& command, JobSpec& spec, const TaskDefaults& defaults) {
   CliFields fields(command);
@@ -38,6 +60,7 @@ void add_job_options(CLI::App& command, JobSpec& spec, const TaskDefaults& defau
     GivenOptions given(command);
     visit_job_fields(spec, given);
     apply_task_defaults(spec, given.names, defaults);
+    check_hosts_fit(spec);
   });
 }
 
@@ -56,6 +79,7 @@ JobSpec job_spec_from_json(const nlohmann::json& json, const TaskDefaults& defau
   std::set<std::string> given;
   for (const auto& [field, value] : json.items()) given.insert(field);
   apply_task_defaults(spec, given, defaults);
+  check_hosts_fit(spec);
   return spec;
 }
 

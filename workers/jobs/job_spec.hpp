@@ -7,6 +7,7 @@
 
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
@@ -63,6 +64,8 @@ struct JobSpec {
   int async_max_staleness = AsyncUpdateRule{}.max_staleness;
   std::string resume;  // warm start: θ, φ, normaliser and counters of this checkpoint
   std::string warm_start;  // demonstrations (CSV or SOIAM memory) cloned before TRPO (workers/demos/warm_start.hpp)
+  std::vector<std::string> hosts;  // one MPI rank each (workers/jobs/hosts.hpp); none: this host alone
+  std::string hostfile;            // or the hosts of this file
 };
 
 template <class Spec, class Visitor>
@@ -132,7 +135,16 @@ void visit_job_fields(Spec& s, Visitor& v) {
   v.path("warm_start", s.warm_start,
          "Hover: clone the policy's mean action and fit the value network on these demonstrations (a quadcrl demo CSV or "
          "a SOIAM memory file), then train (an absolute path in a job spec; not again when resuming)");
+  v.hosts("hosts", s.hosts,
+          "Run the job over MPI on these hosts, one rank of `workers` workers each (NAME[:WORKERS]; a name twice: two "
+          "ranks on it; sync, async): train execs mpirun, quadcrld its configured mpirun");
+  v.path("hostfile", s.hostfile, "As hosts, from this file: one host a line, its first word ('#' starts a comment)");
 }
+
+// Checks hosts and hostfile against the rest of the spec — not both, mode sync or async, the
+// same workers on every host, which become `workers` — and throws FieldError if they do not fit.
+// add_job_options and job_spec_from_json call it.
+void check_hosts_fit(JobSpec& spec);
 
 // Also fills, once the command is parsed, the task's defaults of the options not given
 // (workers/jobs/task_defaults.hpp).

@@ -1,6 +1,8 @@
 #include "workers/jobs/spec_fields.hpp"
 
 #include <algorithm>
+#include <cctype>
+#include <charconv>
 #include <filesystem>
 
 namespace quadcrl::workers {
@@ -41,7 +43,29 @@ void check_path(const char* name, const std::string& v) {
     if (part == "..") throw FieldError(name, "must not contain '..'");
 }
 
+void check_hosts(const char* name, const std::vector<std::string>& hosts) {
+  if (hosts.size() > kMaxHosts) throw FieldError(name, "must name at most " + std::to_string(kMaxHosts) + " hosts");
+  for (const std::string& h : hosts) check_host_entry(name, h);
+}
+
+bool host_name_character(char c) { return std::isalnum(static_cast<unsigned char>(c)) || c == '.' || c == '-' || c == '_'; }
+
 }  // namespace
+
+void check_host_entry(const char* field, const std::string& entry) {
+  const std::string shown = "'" + entry.substr(0, 64) + "'";
+  const std::size_t colon = entry.find(':');
+  const std::string host = entry.substr(0, colon);
+  if (host.empty() || host.size() > 253 || !std::isalnum(static_cast<unsigned char>(host[0])) ||
+      !std::all_of(host.begin(), host.end(), host_name_character))
+    throw FieldError(field, shown + " is not a host name (letters, digits, '.', '-', '_'; starting with a letter or a digit)");
+  if (colon == std::string::npos) return;
+  const std::string workers = entry.substr(colon + 1);
+  int n = 0;
+  const auto [end, error] = std::from_chars(workers.data(), workers.data() + workers.size(), n);
+  if (workers.empty() || error != std::errc() || end != workers.data() + workers.size() || n < 1 || n > 256)
+    throw FieldError(field, shown + ": the workers after ':' must be an integer in [1, 256]");
+}
 
 std::string option_name(const std::string& field) {
   std::string out = "--" + field;
@@ -82,11 +106,28 @@ void CliFields::path(const char* name, std::string& field, const char* help) {
   command_.add_option(option_name(name), field, help);
 }
 
+void CliFields::hosts(const char* name, std::vector<std::string>& field, const char* help) {
+  command_.add_option(option_name(name), field, help)->delimiter(',')->check(CLI::Validator(
+      [name](std::string& v) {
+        try {
+          check_host_entry(name, v);
+          return std::string();
+        } catch (const FieldError& e) {
+          return e.problem;
+        }
+      },
+      "HOST[:WORKERS]", "host"));
+}
+
 void JsonWriter::numbers(const char* name, const std::vector<double>& field, int, double, double, const char*) {
   if (!field.empty()) out_[name] = field;
 }
 
 void JsonWriter::path(const char* name, const std::string& field, const char*) {
+  if (!field.empty()) out_[name] = field;
+}
+
+void JsonWriter::hosts(const char* name, const std::vector<std::string>& field, const char*) {
   if (!field.empty()) out_[name] = field;
 }
 
@@ -138,6 +179,20 @@ void JsonReader::path(const char* name, std::string& field, const char*) {
   field = v->get<std::string>();
 }
 
+void JsonReader::hosts(const char* name, std::vector<std::string>& field, const char*) {
+  const nlohmann::json* v = take(name);
+  if (!v) return;
+  if (!v->is_array()) throw FieldError(name, "must be an array of host names");
+  if (v->size() > kMaxHosts) throw FieldError(name, "must name at most " + std::to_string(kMaxHosts) + " hosts");
+  std::vector<std::string> hosts;
+  for (const nlohmann::json& h : *v) {
+    if (!h.is_string()) throw FieldError(name, "must be an array of host names");
+    hosts.push_back(h.get<std::string>());
+  }
+  check_hosts(name, hosts);
+  field = std::move(hosts);
+}
+
 void JsonReader::finish() const {
   for (const auto& [key, value] : object_.items())
     if (!taken_.contains(key)) throw FieldError(key, "unknown field");
@@ -158,5 +213,7 @@ void RangeCheck::choice(const char* name, const std::string& field, const std::v
 }
 
 void RangeCheck::path(const char* name, const std::string& field, const char*) { check_path(name, field); }
+
+void RangeCheck::hosts(const char* name, const std::vector<std::string>& field, const char*) { check_hosts(name, field); }
 
 }  // namespace quadcrl::workers

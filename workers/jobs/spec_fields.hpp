@@ -5,7 +5,8 @@
 //
 // The reader refuses, naming the field: a wrong type (2.5 for an integer, "1" for a number),
 // a value out of range (NaN and ±inf included), a string not among the choices, an array of
-// the wrong length, a path that is not absolute or has a ".." part, and any unknown field.
+// the wrong length, a path that is not absolute or has a ".." part, a host list entry that is
+// not `name[:workers]` (workers/jobs/hosts.hpp), and any unknown field.
 #pragma once
 
 #include <cmath>
@@ -29,6 +30,12 @@ struct FieldError : std::invalid_argument {
 };
 
 std::string option_name(const std::string& field);  // "batch_steps" → "--batch-steps"
+
+inline constexpr std::size_t kMaxHosts = 256;  // entries of a host list (MPI ranks)
+// Throws FieldError(field, …) unless `entry` is "NAME" or "NAME:WORKERS": a host name of at
+// most 253 letters, digits, '.', '-' and '_' that starts with a letter or a digit (so that
+// mpirun never takes it for an option), and WORKERS in [1, 256].
+void check_host_entry(const char* field, const std::string& entry);
 std::string join_choices(const std::vector<std::string>& choices);  // "a | b | c"
 
 // Registers every field as an option of a CLI11 command.
@@ -43,6 +50,7 @@ class CliFields {
   void numbers(const char* name, std::vector<double>& field, int count, double lo, double hi, const char* help);
   void choice(const char* name, std::string& field, const std::vector<std::string>& choices, const char* help);
   void path(const char* name, std::string& field, const char* help);
+  void hosts(const char* name, std::vector<std::string>& field, const char* help);
 
  private:
   CLI::App& command_;
@@ -60,6 +68,7 @@ class JsonWriter {
   void numbers(const char* name, const std::vector<double>& field, int, double, double, const char*);
   void choice(const char* name, const std::string& field, const std::vector<std::string>&, const char*) { out_[name] = field; }
   void path(const char* name, const std::string& field, const char*);
+  void hosts(const char* name, const std::vector<std::string>& field, const char*);
 
  private:
   nlohmann::json& out_;
@@ -91,6 +100,7 @@ class JsonReader {
   void numbers(const char* name, std::vector<double>& field, int count, double lo, double hi, const char*);
   void choice(const char* name, std::string& field, const std::vector<std::string>& choices, const char*);
   void path(const char* name, std::string& field, const char*);
+  void hosts(const char* name, std::vector<std::string>& field, const char*);
   void finish() const;
 
  private:
@@ -110,6 +120,7 @@ class RangeCheck {
   void numbers(const char* name, const std::vector<double>& field, int count, double lo, double hi, const char*);
   void choice(const char* name, const std::string& field, const std::vector<std::string>& choices, const char*);
   void path(const char* name, const std::string& field, const char*);
+  void hosts(const char* name, const std::vector<std::string>& field, const char*);
 };
 
 }  // namespace quadcrl::workers

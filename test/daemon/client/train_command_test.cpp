@@ -214,4 +214,61 @@ TEST(TrainCommand, BadOptionsAreRefused) {
   }
 }
 
+// `--spec FILE`: the job as quadcrld takes it, read as strictly (what an mpirun rank runs).
+std::string stderr_of(const std::string& args, int& code) {
+  const std::string log = (fresh_dir("quadcrl_stderr").string() + ".txt");
+  code = WEXITSTATUS(std::system((kQuadcrl + " " + args + " > /dev/null 2> " + log).c_str()));
+  std::string text = file_text(log);
+  std::filesystem::remove(log);
+  return text;
+}
+
+TEST(TrainCommand, SpecFileRunsTheJobItHoldsAndWritesTheResult) {
+  const auto dir = fresh_dir("quadcrl_spec");
+  std::filesystem::create_directories(dir);
+  std::ofstream(dir / "spec.json") << R"({"task": "cartpole", "policy": "mlp", "batch_steps": 1000, "max_steps": 3000, "seed": 7})";
+  output_of("train --spec " + (dir / "spec.json").string() + " --out " + (dir / "out").string() + " --result " +
+            (dir / "result.json").string());
+  const nlohmann::json result = nlohmann::json::parse(file_text(dir / "result.json"));
+  EXPECT_FALSE(result["stopped"]);
+  EXPECT_GE(result["env_steps"], 3000);
+  EXPECT_EQ(quadcrl::policy::load_checkpoint(dir / "out" / "checkpoint.qcrl").task, "cartpole");
+
+  int code = 0;
+  EXPECT_NE(stderr_of("train --spec " + (dir / "spec.json").string() + " --max-steps 10", code).find("--max-steps"), std::string::npos);
+  EXPECT_EQ(code, 2);
+  std::ofstream(dir / "bad.json") << R"({"task": "cartpole", "max_stepz": 10})";
+  EXPECT_NE(stderr_of("train --spec " + (dir / "bad.json").string(), code).find("max_stepz: unknown field"), std::string::npos);
+  EXPECT_EQ(code, 2);
+  std::ofstream(dir / "torn.json") << R"({"task": "cartp)";
+  EXPECT_NE(stderr_of("train --spec " + (dir / "torn.json").string(), code).find("is not JSON"), std::string::npos);
+  EXPECT_EQ(code, 2);
+  EXPECT_NE(stderr_of("train --spec " + (dir / "missing.json").string(), code).find("cannot read"), std::string::npos);
+  EXPECT_EQ(code, 2);
+  std::filesystem::remove_all(dir);
+}
+
+// A runner or an MPI rank killed with SIGKILL leaves its segment: the next train removes the
+// segments of trains that are gone, and only those.
+TEST(TrainCommand, RemovesTheSegmentsOfTrainsThatAreGone) {
+  const pid_t dead = ::fork();
+  if (dead == 0) ::_exit(0);
+  ::waitpid(dead, nullptr, 0);
+  const std::filesystem::path left = "/dev/shm/quadcrl.train-" + std::to_string(dead);
+  const std::filesystem::path live = "/dev/shm/quadcrl.train-" + std::to_string(::getpid());
+  std::ofstream(left) << "left by a killed train";
+  std::ofstream(live) << "a running train's";
+  const auto dir = fresh_dir("quadcrl_sweep");
+  int code = 0;
+  const std::string log = stderr_of("train --task cartpole --policy mlp --mode sync --workers 1 --batch-steps 1000 --max-steps 1000 --out " +
+                                        dir.string(), code);
+  EXPECT_EQ(code, 0) << log;
+  EXPECT_FALSE(std::filesystem::exists(left)) << log;
+  EXPECT_NE(log.find("removed " + left.string() + ", left by process " + std::to_string(dead) + ", which is gone"), std::string::npos) << log;
+  EXPECT_TRUE(std::filesystem::exists(live));
+  std::filesystem::remove(live);
+  std::filesystem::remove(left);
+  std::filesystem::remove_all(dir);
+}
+
 }  // namespace
