@@ -162,7 +162,7 @@ add_dependencies(fault_soak quadcrld)
 # "mpi", and "mpi;learning" for the learning suites. Each test runs mpirun itself (the
 # "InAChild" suite is its ranks' side), so discovery and ctest run the program without MPI.
 if(QUADCRL_MPI)
-  add_executable(mpi_test workers/mpi_sync_update_test.cpp workers/mpi_training_test.cpp)
+  add_executable(mpi_test workers/mpi_async_exchange_test.cpp workers/mpi_sync_update_test.cpp workers/mpi_training_test.cpp)
   target_link_libraries(mpi_test PRIVATE GTest::gtest_main quadcrl_workers nlohmann_json::nlohmann_json)
   target_include_directories(mpi_test PRIVATE ${PROJECT_SOURCE_DIR})
   target_compile_definitions(mpi_test PRIVATE QUADCRL_BINARY_DIR="${PROJECT_BINARY_DIR}" QUADCRL_MPIEXEC="${MPIEXEC_EXECUTABLE}")

@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cstdio>
 #include <cstring>
+#include <memory>
 #include <stdexcept>
 #include <vector>
 
@@ -50,8 +51,6 @@ struct ProxyContext {
   }
 };
 
-namespace {
-
 // ---- async: the host's state as an exchange sees it, and differences of it ----
 
 // θ, φ, the normaliser as sums (count, Σx, Σx², additive unlike mean and m2) and counters.
@@ -60,6 +59,8 @@ struct HostState {
   std::vector<double> sums;
   std::int64_t steps = 0, updates = 0, version = 0;
 };
+
+namespace {
 
 HostState empty_state(const shm::StoreLayout& l) {
   return {std::vector<float>(l.theta_count), std::vector<float>(l.phi_count),
@@ -169,10 +170,9 @@ class Message {
 // The other ranks' side: exchanges until rank 0 answers with the stop.
 class AsyncClient {
  public:
-  AsyncClient(shm::ParameterStore& store, const ProxyContext& context)
-      : store_(store), context_(context), base_(empty_state(store.layout())), now_(base_), delta_(base_) {
-    read_host_state(store_, base_);
-  }
+  // `start`: the job's state the runner wrote, which rank 0 starts from too.
+  AsyncClient(shm::ParameterStore& store, const ProxyContext& context, HostState start)
+      : store_(store), context_(context), base_(std::move(start)), now_(base_), delta_(base_) {}
 
   void run() {
     for (bool stop = false; !stop;) {
@@ -338,9 +338,27 @@ std::string ProxyTraffic::summary() const {
   return text;
 }
 
+namespace {
+
+// What an async client's first exchange counts from, read in the runner's thread before the
+// proxy's starts: read there, a change a worker made first would never reach rank 0.
+std::unique_ptr<HostState> starting_state(const std::string& job_id, const shm::StoreLayout& layout, const MpiWorld& world,
+                                          const MpiProxyConfig& config) {
+  if (config.sync || world.rank == 0) return nullptr;
+  shm::ParameterStore store = shm::ParameterStore::attach(job_id, layout);
+  auto state = std::make_unique<HostState>(empty_state(layout));
+  read_host_state(store, *state);
+  return state;
+}
+
+}  // namespace
+
 MpiProxy::MpiProxy(const std::string& job_id, const shm::StoreLayout& layout, const MpiWorld& world,
                    const MpiProxyConfig& config)
-    : world_(world), config_(config), thread_([this, job_id, layout] { run(job_id, layout); }) {}
+    : world_(world),
+      config_(config),
+      start_(starting_state(job_id, layout, world, config)),
+      thread_([this, job_id, layout] { run(job_id, layout); }) {}
 
 MpiProxy::~MpiProxy() {
   abandoned_.store(true);
@@ -373,7 +391,7 @@ void MpiProxy::run(const std::string& job_id, const shm::StoreLayout& layout) {
     else if (world_.rank == 0)
       AsyncServer(store, context).run();
     else
-      AsyncClient(store, context).run();
+      AsyncClient(store, context, std::move(*start_)).run();
   } catch (const std::exception& e) {
     fail(e.what());
   }

@@ -16,6 +16,7 @@
 
 #include <atomic>
 #include <cstdint>
+#include <memory>
 #include <mutex>
 #include <string>
 #include <thread>
@@ -40,6 +41,7 @@ struct ProxyTraffic {
 };
 
 struct ProxyContext;
+struct HostState;
 
 struct MpiProxyConfig {
   bool sync = true;
@@ -76,6 +78,7 @@ class MpiProxy {
   mutable std::mutex error_mutex_;
   std::string error_;
   ProxyTraffic traffic_;
+  std::unique_ptr<HostState> start_;  // async, ranks other than 0: the state the job started from
   std::thread thread_;
 };
 
