@@ -117,16 +117,20 @@ pid_t start_mpirun(std::vector<std::string> command) {
   ::_exit(127);
 }
 
-// Waits for mpirun, forwarding a stop (once) and checkpoint requests as the signals its ranks
-// take for them (daemon/client/train_command.cpp). Returns its wait status.
+// Waits for mpirun, forwarding a stop and checkpoint requests as the signals its ranks take
+// for them (daemon/client/train_command.cpp). The stop goes again every second: one that
+// reached mpirun before it could forward signals would be lost. Returns mpirun's wait status.
 int supervise(pid_t mpirun) {
-  bool stop_forwarded = false;
-  for (;;) {
+  constexpr int kTicksPerStop = 50;  // of 20 ms
+  for (int tick = 0, stop_sent = -kTicksPerStop;; ++tick) {
     int status = 0;
     const pid_t done = ::waitpid(mpirun, &status, WNOHANG);
     if (done == mpirun) return status;
     if (done < 0 && errno != EINTR) throw std::runtime_error(std::string("waitpid on mpirun: ") + std::strerror(errno));
-    if (g_signals.stop.load() && !stop_forwarded) stop_forwarded = ::kill(mpirun, SIGUSR2) == 0;
+    if (g_signals.stop.load() && tick - stop_sent >= kTicksPerStop) {
+      ::kill(mpirun, SIGUSR2);
+      stop_sent = tick;
+    }
     if (g_signals.checkpoint_now.exchange(false)) ::kill(mpirun, SIGUSR1);
     ::usleep(20'000);
   }
