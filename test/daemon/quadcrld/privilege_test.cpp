@@ -222,7 +222,8 @@ TEST_F(QuadcrldPrivilege, AHugeResumeFileIsRefusedFromItsHeader) {
   const json refused = request_as_nobody(daemon.socket(), resume_from(huge));
   EXPECT_NE(reply_error_message(refused).find("bad magic"), std::string::npos) << refused.dump();
   EXPECT_TRUE(Connection(daemon.socket()).request({{"cmd", "list"}}).value("ok", false));
-  EXPECT_LT(quadcrl::test::peak_rss_kib(daemon.pid()), 64 * 1024) << "the daemon read the file";
+  // A quarter of the file: ASan's shadow memory alone puts the daemon at ≈ 66 MiB.
+  EXPECT_LT(quadcrl::test::peak_rss_kib(daemon.pid()), 256 * 1024) << "the daemon read the file";
   EXPECT_EQ(daemon.stop(), 0);
 }
 
