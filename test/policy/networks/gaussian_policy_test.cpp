@@ -55,6 +55,19 @@ double surrogate(const GaussianPolicy<double>& policy, const Batch& b, const Vec
 using Variant = std::tuple<SigmaHead, Trunk>;
 class PolicyDerivatives : public ::testing::TestWithParam<Variant> {};
 
+// The largest gap between `g` and the central differences (step 1e-6) of `f` at `theta`.
+template <class F>
+double worst_gradient_error(F f, const Vector<double>& theta, const Vector<double>& g) {
+  double worst = 0;
+  for (Eigen::Index k = 0; k < g.size(); ++k) {
+    Vector<double> p = theta, m = theta;
+    p[k] += 1e-6;
+    m[k] -= 1e-6;
+    worst = std::max(worst, std::abs((f(p) - f(m)) / 2e-6 - g[k]));
+  }
+  return worst;
+}
+
 TEST_P(PolicyDerivatives, SurrogateGradientMatchesFiniteDifferences) {
   const Batch b = make_batch(std::get<0>(GetParam()), std::get<1>(GetParam()), 21);
   GaussianPolicy<double> policy(b.spec);
@@ -63,13 +76,7 @@ TEST_P(PolicyDerivatives, SurrogateGradientMatchesFiniteDifferences) {
   Vector<double> g = Vector<double>::Zero(policy.parameter_count());
   const double value = policy.surrogate_gradient(b.theta.data(), c, b.actions, b.advantages, b.weights, b.old_log_prob, g.data());
   EXPECT_NEAR(value, surrogate(policy, b, b.theta), 1e-12);
-  double worst = 0;
-  for (Eigen::Index k = 0; k < g.size(); ++k) {
-    Vector<double> p = b.theta, m = b.theta;
-    p[k] += 1e-6;
-    m[k] -= 1e-6;
-    worst = std::max(worst, std::abs((surrogate(policy, b, p) - surrogate(policy, b, m)) / 2e-6 - g[k]));
-  }
+  const double worst = worst_gradient_error([&](const Vector<double>& t) { return surrogate(policy, b, t); }, b.theta, g);
   EXPECT_LT(worst, 1e-7 * std::max(1.0, g.cwiseAbs().maxCoeff()));
 }
 
@@ -93,13 +100,7 @@ TEST_P(PolicyDerivatives, MeanErrorGradientMatchesFiniteDifferences) {
   Vector<double> g = Vector<double>::Zero(policy.parameter_count());
   const double value = policy.mean_error_gradient(b.theta.data(), c, b.actions, b.weights, g.data());
   EXPECT_NEAR(value, mean_error(policy, b, b.theta), 1e-12);
-  double worst = 0;
-  for (Eigen::Index k = 0; k < g.size(); ++k) {
-    Vector<double> p = b.theta, m = b.theta;
-    p[k] += 1e-6;
-    m[k] -= 1e-6;
-    worst = std::max(worst, std::abs((mean_error(policy, b, p) - mean_error(policy, b, m)) / 2e-6 - g[k]));
-  }
+  const double worst = worst_gradient_error([&](const Vector<double>& t) { return mean_error(policy, b, t); }, b.theta, g);
   EXPECT_LT(worst, 1e-7 * std::max(1.0, g.cwiseAbs().maxCoeff()));
   if (b.spec.sigma_head == SigmaHead::kStateIndependent) {  // σ is not cloned
     EXPECT_EQ(g.tail(b.spec.action_size).cwiseAbs().maxCoeff(), 0.0);
