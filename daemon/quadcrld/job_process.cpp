@@ -101,18 +101,15 @@ int run_locally(const workers::JobSpec& spec, const std::filesystem::path& dir, 
 
 // mpirun as this process's child: it dies with us (PDEATHSIG; mpirun ends its ranks on
 // SIGTERM), with the default signal dispositions and without the report pipe.
-pid_t start_mpirun(std::vector<std::string> command) {
+pid_t start_mpirun(const std::vector<std::string>& command) {
   std::fflush(stdout);
   const pid_t pid = ::fork();
   if (pid != 0) return pid;
   ::prctl(PR_SET_PDEATHSIG, SIGTERM);
   for (int s : {SIGTERM, SIGINT, SIGUSR1, SIGUSR2, SIGHUP, SIGPIPE}) signal(s, SIG_DFL);
   ::close(kReportFd);
-  std::vector<char*> argv;
-  for (std::string& a : command) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  ::execvp(argv[0], argv.data());
-  std::printf("error: cannot run %s: %s\n", argv[0], std::strerror(errno));
+  workers::exec_command(command);
+  std::printf("error: cannot run %s: %s\n", command.front().c_str(), std::strerror(errno));
   std::fflush(stdout);
   ::_exit(127);
 }
@@ -136,9 +133,13 @@ int supervise(pid_t mpirun) {
   }
 }
 
-// Why mpirun failed, from what it and the ranks wrote to the log since `offset`: a rank's own
-// error first (train_command's "…; ending every rank"), else mpirun's notice of a rank that
-// died, else its exit code.
+// mpirun exits with 128 + the signal of a rank that was killed.
+bool rank_was_killed(int status) { return WIFEXITED(status) && WEXITSTATUS(status) > 128; }
+
+// Why mpirun failed, from what it and the ranks wrote to the log since `offset`: mpirun's
+// notice of the rank that was killed — the others' errors then follow from it (their workers
+// get mpirun's SIGTERM too) — else a rank's own error (train_command's "…; ending every
+// rank"), else its exit code.
 std::string mpirun_failure(const std::filesystem::path& log, std::streamoff offset, int status) {
   std::ifstream in(log);
   in.seekg(offset);
@@ -150,7 +151,9 @@ std::string mpirun_failure(const std::filesystem::path& log, std::streamoff offs
   }
   const std::string code = WIFEXITED(status) ? "mpirun exited with code " + std::to_string(WEXITSTATUS(status))
                                              : "mpirun was killed by signal " + std::to_string(WTERMSIG(status));
-  const std::string why = !rank_error.empty() ? rank_error : !notice.empty() ? notice : "no rank said why (see the job's log)";
+  const std::string& first = rank_was_killed(status) ? notice : rank_error;
+  const std::string& second = rank_was_killed(status) ? rank_error : notice;
+  const std::string why = !first.empty() ? first : !second.empty() ? second : "no rank said why (see the job's log)";
   return code + ": " + why;
 }
 
@@ -178,9 +181,7 @@ int run_on_hosts(const workers::JobSpec& spec, const std::filesystem::path& dir,
   const std::string reason = mpirun_failure(dir / "log", log_offset, status);
   std::printf("error: %s\n", reason.c_str());
   [[maybe_unused]] const ssize_t n = ::write(kReportFd, reason.data(), reason.size());
-  // mpirun exits with 128 + the signal of a rank that was killed: a crash, restarted as one.
-  const bool rank_killed = WIFEXITED(status) && WEXITSTATUS(status) > 128;
-  return rank_killed ? kRunnerRankDied : kRunnerFailed;
+  return rank_was_killed(status) ? kRunnerRankDied : kRunnerFailed;  // a killed rank: a crash, restarted as one
 }
 
 }  // namespace

@@ -133,7 +133,8 @@ TEST(DaemonOnHosts, AKilledRankFailsTheRunClearlyAndTheJobRestartsFromItsCheckpo
   {
     Connection c(daemon.socket());
     json spec = two_rank_job("sync", 60'000);
-    spec.erase("hosts");  // the same two ranks from a hostfile
+    spec.erase("hosts");  // the same two ranks of one worker from a hostfile
+    spec["workers"] = 1;
     std::ofstream(dir / "hosts") << "# this machine twice\nlocalhost slots=2\nlocalhost\n";
     spec["hostfile"] = (dir / "hosts").string();
     spec["checkpoint_every"] = 1;
