@@ -1,7 +1,5 @@
 #include "daemon/client/train_command.hpp"
 
-#include <unistd.h>
-
 #include <atomic>
 #include <cerrno>
 #include <csignal>
@@ -131,13 +129,9 @@ workers::JobSpec spec_of_file(const CLI::App& command, const std::string& file) 
   policy::write_file_atomically(spec_file, workers::to_json(workers::rank_spec(spec)).dump(1) + "\n");
   workers::MpirunLauncher launcher;
   launcher.program = std::filesystem::read_symlink("/proc/self/exe");
-  std::vector<std::string> command = workers::mpirun_command(launcher, hosts, spec_file, std::filesystem::absolute(out),
-                                                             result_file.empty() ? "" : std::filesystem::absolute(result_file));
   std::fprintf(stderr, "quadcrl train: on %zu hosts through mpirun\n", hosts.size());
-  std::vector<char*> argv;
-  for (std::string& a : command) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  ::execvp(argv[0], argv.data());
+  workers::exec_command(workers::mpirun_command(launcher, hosts, spec_file, std::filesystem::absolute(out),
+                                                result_file.empty() ? "" : std::filesystem::absolute(result_file)));
   throw std::runtime_error("cannot run mpirun: " + std::string(std::strerror(errno)) + " (install openmpi-bin, or run mpirun yourself)");
 }
 

@@ -1,5 +1,7 @@
 #include "workers/jobs/hosts.hpp"
 
+#include <unistd.h>
+
 #include <fstream>
 #include <stdexcept>
 #include <sstream>
@@ -24,7 +26,9 @@ std::vector<std::string> parse_hostfile(const std::string& text, const std::file
     if (!(words >> host)) continue;
     if (hosts.size() == kMaxHosts) throw FieldError("hostfile", file.string() + " names more than " + std::to_string(kMaxHosts) + " hosts");
     check_host_entry("hostfile", host);
-    hosts.push_back(without_workers(host));
+    if (host.find(':') != std::string::npos)
+      throw FieldError("hostfile", "'" + host.substr(0, 64) + "': a hostfile names hosts only (the job's `workers` runs on each)");
+    hosts.push_back(host);
   }
   if (hosts.empty()) throw FieldError("hostfile", file.string() + " names no host");
   return hosts;
@@ -94,6 +98,13 @@ RunResult read_run_result(const std::filesystem::path& file) {
   } catch (const nlohmann::json::exception& e) {
     throw std::runtime_error("rank 0's result " + file.string() + " is malformed: " + e.what());
   }
+}
+
+void exec_command(std::vector<std::string> command) {
+  std::vector<char*> argv;
+  for (std::string& a : command) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  ::execvp(argv[0], argv.data());
 }
 
 std::vector<std::string> split_options(const std::string& text) {

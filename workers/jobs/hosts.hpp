@@ -16,7 +16,8 @@ inline constexpr std::size_t kMaxHostfileBytes = 1 << 20;
 
 // The host names of a hostfile `file` holding `text`: each line's first word ('#' starts a
 // comment; the rest of a line, Open MPI's `slots=…` say, is ignored: a job runs one rank per
-// line). Throws FieldError("hostfile", …) for a bad name, none or too many.
+// line, with the job's `workers`). Throws FieldError("hostfile", …) for a bad name, a name
+// with ":WORKERS", none or too many.
 std::vector<std::string> parse_hostfile(const std::string& text, const std::filesystem::path& file);
 // Also for a file it cannot read or one larger than kMaxHostfileBytes.
 std::vector<std::string> read_hostfile(const std::filesystem::path& file);
@@ -43,6 +44,10 @@ std::vector<std::string> mpirun_command(const MpirunLauncher& launcher, const st
 // that started mpirun: whether it stopped on request or spent its budget, and its counters.
 void write_run_result(const std::filesystem::path& file, const RunResult& result);
 RunResult read_run_result(const std::filesystem::path& file);  // throws std::runtime_error
+
+// Replaces this process with `command` (looked up in PATH); returns only if that failed, with
+// errno saying why.
+void exec_command(std::vector<std::string> command);
 
 // Splits a configured option string on spaces (no quoting: mpirun's options need none).
 std::vector<std::string> split_options(const std::string& text);

@@ -77,6 +77,7 @@ TEST(Hosts, AHostfileNamesOneRankPerLine) {
             (std::vector<std::string>{"node1", "node2", "node1"}));
   EXPECT_THROW(parse_hostfile("# nothing\n\n", "f"), FieldError);
   EXPECT_THROW(parse_hostfile("node1\n-oops\n", "f"), FieldError);
+  EXPECT_THROW(parse_hostfile("node1:4\n", "f"), FieldError);  // the workers are the job's, as in `hosts` without them
   std::string many;
   for (int i = 0; i < 257; ++i) many.append("n").append(std::to_string(i)).append("\n");  // GCC 12 warns (-Wrestrict) on "n" + string
   EXPECT_THROW(parse_hostfile(many, "f"), FieldError);
