@@ -1,7 +1,10 @@
 #include "workers/serial_trainer.hpp"
 
+#include <malloc.h>
+
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <numeric>
 #include <stdexcept>
 
@@ -24,6 +27,18 @@ NetworkSizes default_sizes(policy::Trunk kind) {
 }
 
 int size_or(int size, int fallback) { return size > 0 ? size : fallback; }
+
+// An update allocates and frees large buffers every batch (Eigen's GEMM packing blocks, the
+// L-BFGS history, the passes' caches). By default glibc maps blocks over 128 KiB anew and
+// trims the heap's freed top, so each update faulted its memory in again page by page:
+// ≈ 10,000 faults an LSTM update, which made serial LSTM jobs 1.13× and sync ones 1.24×
+// slower here (docs/benchmarks.md; a stalled sync worker keeps its peers waiting at the
+// barriers). Keeping freed memory in the heap costs no more than the update's own peak.
+// Process-wide and idempotent; forked workers inherit it.
+void keep_freed_memory_for_the_next_update() {
+  ::mallopt(M_MMAP_THRESHOLD, 32 << 20);  // glibc's maximum; a fixed value also ends its dynamic threshold
+  ::mallopt(M_TRIM_THRESHOLD, std::numeric_limits<int>::max());
+}
 
 }  // namespace
 
@@ -79,6 +94,7 @@ SerialTrainer::SerialTrainer(const TrainerConfig& config, std::optional<policy::
       value_(resume ? resume->value : value_spec_for(config, policy_.spec())),
       normalizer_(collector_.spec().observation_size),
       reducer_(reducer) {
+  keep_freed_memory_for_the_next_update();
   config_.value_fit.subsample = policy::value_subsample_for(value_.network().spec().trunk, config.value_fit.subsample);
   if (resume) {
     if (resume->task != config.task)

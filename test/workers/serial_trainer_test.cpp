@@ -4,6 +4,7 @@
 // and a resumed run continues exactly as an uninterrupted one.
 #include "workers/serial_trainer.hpp"
 
+#include <sys/resource.h>
 #include <unistd.h>
 
 #include <cmath>
@@ -86,6 +87,39 @@ void expect_exact_resume(const TrainerConfig& config) {
     for (int k = 0; k < 2; ++k) resumed->iterate();
     test::expect_same_training_state(resumed->checkpoint(), straight.checkpoint());
   }
+}
+
+long minor_page_faults() {
+  rusage usage{};
+  ::getrusage(RUSAGE_SELF, &usage);
+  return usage.ru_minflt;
+}
+
+// An update frees and allocates its large buffers (Eigen's GEMM packing, the L-BFGS history,
+// the passes' caches) again every batch; faulting them in page by page each time made a sync
+// LSTM job 1.24× slower. An update must find the memory of one before it in the heap. The
+// same update runs twice (resumed from one checkpoint: the same batch), so that no buffer
+// grows between the two.
+TEST(SerialTrainer, AnUpdateReusesTheMemoryOfTheOneBefore) {
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+  GTEST_SKIP() << "the sanitizer's allocator does not take glibc's mallopt settings";
+#endif
+  TrainerConfig config;
+  config.task = "hover";
+  config.network = policy::Trunk::kLstm;
+  config.envs = 2;
+  config.batch_steps = 1600;  // two whole 800-step episodes at least
+  config.seed = 1;
+  const policy::Checkpoint start = [&] {
+    SerialTrainer warm_up(config);
+    warm_up.iterate();
+    return warm_up.checkpoint();
+  }();
+  SerialTrainer(config, start).iterate();
+  SerialTrainer again(config, start);
+  const long before = minor_page_faults();
+  again.iterate();
+  EXPECT_LT(minor_page_faults() - before, 100);  // ≈ 11,000 when glibc hands the blocks back
 }
 
 TEST(SerialTrainer, ResumesExactlyFromItsCheckpoint) { expect_exact_resume(small_cartpole(policy::Trunk::kMlp, 1000)); }
