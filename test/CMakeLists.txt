@@ -93,6 +93,7 @@ quadcrl_test(shm_test
 set(QUADCRL_TEST_LIBS quadcrl_workers quadcrl_allocation_counter)
 quadcrl_test(workers_test
   workers/async_update_test.cpp
+  workers/background_evaluator_test.cpp
   workers/checkpoint_rotation_test.cpp
   workers/crash_recovery_test.cpp
   workers/demos/demo_recorder_test.cpp

@@ -2,6 +2,7 @@
 
 #include <fcntl.h>
 #include <poll.h>
+#include <sched.h>
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -53,8 +54,12 @@ int wait_for(pid_t pid) {
 }  // namespace
 
 BackgroundEvaluator::BackgroundEvaluator(const std::filesystem::path& out_dir, const RunBudget& budget, std::string task,
-                                         sim::EnvOptions env, std::int64_t updates)
-    : log_(out_dir, budget.eval_episodes), task_(std::move(task)), env_(std::move(env)), schedule_(budget.eval_every, updates) {}
+                                         sim::EnvOptions env, std::int64_t updates, bool on_idle_cores)
+    : log_(out_dir, budget.eval_episodes),
+      task_(std::move(task)),
+      env_(std::move(env)),
+      on_idle_cores_(on_idle_cores),
+      schedule_(budget.eval_every, updates) {}
 
 BackgroundEvaluator::~BackgroundEvaluator() {
   if (child_ > 0) {
@@ -97,6 +102,8 @@ void BackgroundEvaluator::start(policy::Checkpoint snapshot) {
     throw;
   }
   ::close(ends[1]);  // so the child's exit is the end of the pipe
+  const sched_param no_priority{};
+  if (on_idle_cores_) ::sched_setscheduler(child_, SCHED_IDLE, &no_priority);  // failing, it runs as before
   pipe_ = ends[0];
   ::fcntl(pipe_, F_SETFL, O_NONBLOCK);
 }

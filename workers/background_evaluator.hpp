@@ -31,9 +31,13 @@ namespace quadcrl::workers {
 class BackgroundEvaluator {
  public:
   // Every `budget.eval_every` (≥ 1) updates after `updates`, `budget.eval_episodes` episodes
-  // of `task`. Throws std::system_error when eval.csv cannot be opened.
+  // of `task`. With `on_idle_cores` the child runs under SCHED_IDLE: only on a core the
+  // workers leave idle. A sync job wants that — a slice taken from one of its workers keeps
+  // every other one waiting at the next barrier, and its barriers leave idle time enough —
+  // while async workers never wait, so there it would starve. Throws std::system_error when
+  // eval.csv cannot be opened.
   BackgroundEvaluator(const std::filesystem::path& out_dir, const RunBudget& budget, std::string task,
-                      sim::EnvOptions env, std::int64_t updates);
+                      sim::EnvOptions env, std::int64_t updates, bool on_idle_cores = false);
   ~BackgroundEvaluator();  // abandons a running evaluation: kills and reaps its child
   BackgroundEvaluator(const BackgroundEvaluator&) = delete;
   BackgroundEvaluator& operator=(const BackgroundEvaluator&) = delete;
@@ -55,6 +59,7 @@ class BackgroundEvaluator {
   EvalLog log_;
   const std::string task_;
   const sim::EnvOptions env_;
+  const bool on_idle_cores_;
   UpdateSchedule schedule_;
   // The running evaluation: its child, the read end of its pipe, what it evaluates and
   // the bytes received so far.

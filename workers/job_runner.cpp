@@ -98,7 +98,8 @@ class Supervisor {
                              config_.budget.keep_checkpoints, state_.counters.updates);
     std::optional<BackgroundEvaluator> evals;
     if (config_.budget.eval_every > 0)
-      evals.emplace(out_dir_, config_.budget, config_.trainer.task, config_.trainer.env, state_.counters.updates);
+      evals.emplace(out_dir_, config_.budget, config_.trainer.task, config_.trainer.env, state_.counters.updates,
+                    config_.mode == WorkerMode::kSync);
     std::int64_t updates = state_.counters.updates;  // the newest drained
     supervise(signals, [&](bool stopping) {
       updates = std::max(updates, metrics.drain(on_update));
