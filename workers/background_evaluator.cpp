@@ -77,6 +77,10 @@ void BackgroundEvaluator::poll(std::int64_t updates, const std::function<std::op
 }
 
 void BackgroundEvaluator::finish() {
+  // The job is ending and waits for this evaluation: on a machine other work keeps busy,
+  // one on idle cores only would hold it up for minutes.
+  const sched_param no_priority{};
+  if (child_ > 0 && on_idle_cores_) ::sched_setscheduler(child_, SCHED_OTHER, &no_priority);
   while (child_ > 0) {
     pollfd readable{pipe_, POLLIN, 0};
     ::poll(&readable, 1, -1);  // EINTR included: collect() tells

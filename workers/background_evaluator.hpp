@@ -47,7 +47,8 @@ class BackgroundEvaluator {
   // `snapshot` returns (nullopt: skipped). Returns at once. Throws std::runtime_error when
   // an evaluation failed (with its error), std::system_error when a file or fork fails.
   void poll(std::int64_t updates, const std::function<std::optional<policy::Checkpoint>()>& snapshot);
-  // Waits for the running evaluation, if any, and records it.
+  // Waits for the running evaluation, if any, and records it; an evaluation on idle cores is
+  // raised to normal priority for it.
   void finish();
   double best() const { return log_.best(); }
 
