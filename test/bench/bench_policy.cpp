@@ -2,8 +2,12 @@
 //   - forward µs per step at batch 1 and 16 (LSTM and MLP), as in a rollout;
 //   - one TRPO update on 5,000 samples, with the time split into gradient, Fisher-vector
 //     products and line search (counters), and the L-BFGS value fit on the same batch;
-//   - collecting 5,000 hover steps with the policy in the loop (the rollout share).
+//   - collecting 5,000 hover steps with the policy in the loop (the rollout share);
+//   - the hover update on its real batch, serially and as worker 0 of a sync:2 group
+//     (BM_HoverUpdate, BM_HoverSyncUpdate), split by phase.
 //   build/release/test/bench/bench_policy --benchmark_repetitions=3 --benchmark_report_aggregates_only=true
+#include <signal.h>
+#include <sys/prctl.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -22,6 +26,9 @@
 #include "shm/parameter_store.hpp"
 #include "shm/sync_group.hpp"
 #include "workers/serial_trainer.hpp"
+#include "workers/sync_reducer.hpp"
+#include "workers/sync_worker.hpp"
+#include "workers/worker_process.hpp"
 
 namespace {
 
@@ -150,7 +157,7 @@ BENCHMARK(BM_HoverRollout)->ArgNames({"mlp", "threads"})->ArgsProduct({{0, 1}, {
 // iteration is one SerialTrainer::iterate() of a run at that stage. The counters split it as
 // UpdateReport and TrpoStats do: rollout, gradient, Fisher products, line search, value fit
 // (and its L-BFGS evaluations); update_s is everything but the rollout.
-void BM_HoverUpdate(benchmark::State& state) {
+workers::TrainerConfig hover_update_config(const benchmark::State& state) {
   workers::TrainerConfig config;
   config.task = "hover";
   config.env.wind_force_n = {0.4, 0.0, 0.0};
@@ -163,8 +170,11 @@ void BM_HoverUpdate(benchmark::State& state) {
   config.value_fit.relative_decrease = static_cast<double>(state.range(3)) * 1e-4;
   config.value_fit.max_iterations = static_cast<int>(state.range(4));
   if (state.range(5) == 1) config.value_network = policy::Trunk::kMlp;
-  workers::SerialTrainer trainer(config);
-  trainer.iterate();  // sizes the buffers
+  return config;
+}
+
+// Times `trainer`'s iterations and reports their split as counters, averaged.
+void time_updates(benchmark::State& state, workers::SerialTrainer& trainer) {
   std::map<std::string, double> sums;
   for (auto _ : state) {
     const workers::UpdateReport r = trainer.iterate();
@@ -176,10 +186,56 @@ void BM_HoverUpdate(benchmark::State& state) {
       sums[name] += value;
   }
   for (const auto& [name, sum] : sums) state.counters[name] = benchmark::Counter(sum, benchmark::Counter::kAvgIterations);
+}
+
+void BM_HoverUpdate(benchmark::State& state) {
+  const workers::TrainerConfig config = hover_update_config(state);
+  workers::SerialTrainer trainer(config);
+  trainer.iterate();  // sizes the buffers
+  time_updates(state, trainer);
   // What a multi-host sync update reduces (scripts/bench-scale's cost model).
   state.counters["theta_size"] = static_cast<double>(trainer.theta().size());
   state.counters["phi_size"] = static_cast<double>(trainer.phi().size());
   state.SetLabel(policy::trunk_name(config.network) + " hover, 8 envs x 40-s episodes");
+}
+
+// The same update made by a sync group of two processes (this one and a forked partner,
+// each worker 0 or 1 of the job as `quadcrl train --mode sync --workers 2` makes them: half
+// the batch and 4 of the 8 environments, every quantity reduced over the group). Both start
+// from one checkpoint after a serial update; worker 0's split is reported. Beside
+// BM_HoverUpdate's row it gives sync's scaling by phase, measured in the same run.
+void BM_HoverSyncUpdate(benchmark::State& state) {
+  const workers::TrainerConfig job = hover_update_config(state);
+  const policy::Checkpoint start = [&] {
+    workers::SerialTrainer serial(job);
+    serial.iterate();
+    return serial.checkpoint();
+  }();
+  const auto theta = static_cast<std::int64_t>(start.theta.size()), phi = static_cast<std::int64_t>(start.phi.size());
+  const int observations = start.policy.observation_size;
+  const shm::StoreLayout layout{theta, phi, 2, 16, 2 * observations + 1, workers::sync_buffer_size(theta, phi, observations)};
+  const std::string id = "bench-sync-update-" + std::to_string(::getpid());
+  shm::ParameterStore store = shm::ParameterStore::create(id, layout);
+  const std::int64_t rounds = 1 + static_cast<std::int64_t>(state.max_iterations);  // the first sizes the buffers
+  const pid_t partner = ::fork();
+  if (partner == 0) {
+    ::prctl(PR_SET_PDEATHSIG, SIGKILL);  // a failed benchmark leaves no partner waiting at a barrier
+    shm::ParameterStore attached = shm::ParameterStore::attach(id, layout);
+    shm::SyncGroup group(attached, 1);
+    group.rejoin();
+    workers::SyncReducer reducer(group);
+    workers::SerialTrainer trainer(workers::worker_config(job, 1, 2), start, &reducer);
+    for (std::int64_t k = 0; k < rounds; ++k) trainer.iterate();
+    ::_exit(0);
+  }
+  shm::SyncGroup group(store, 0);
+  group.rejoin();
+  workers::SyncReducer reducer(group);
+  workers::SerialTrainer trainer(workers::worker_config(job, 0, 2), start, &reducer);
+  trainer.iterate();
+  time_updates(state, trainer);
+  ::waitpid(partner, nullptr, 0);
+  state.SetLabel(policy::trunk_name(job.network) + " hover, sync:2, worker 0 of 2 (4 of 8 envs)");
 }
 BENCHMARK(BM_HoverUpdate)
     ->ArgNames({"mlp", "window", "every", "decrease_1e4", "iterations", "mlp_value"})
@@ -191,6 +247,13 @@ BENCHMARK(BM_HoverUpdate)
     ->Args({1, 0, 1, 0, 20, 0})
     ->Args({1, 50, 4, 0, 20, 0})  // the defaults
     ->Args({1, 50, 4, 0, 10, 0})
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(5);
+BENCHMARK(BM_HoverSyncUpdate)
+    ->ArgNames({"mlp", "window", "every", "decrease_1e4", "iterations", "mlp_value"})
+    ->Args({0, 50, 4, 0, 20, 0})  // the defaults
+    ->Args({0, 50, 4, 0, 20, 1})  // an MLP value network beside the LSTM policy
+    ->Args({1, 50, 4, 0, 20, 0})
     ->Unit(benchmark::kMillisecond)
     ->Iterations(5);
 
