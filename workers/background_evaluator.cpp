@@ -51,6 +51,12 @@ int wait_for(pid_t pid) {
   return status;
 }
 
+// SCHED_IDLE or SCHED_OTHER, which take no priority. Failing, the child runs as it was.
+void set_scheduler(pid_t child, int policy) {
+  const sched_param no_priority{};
+  ::sched_setscheduler(child, policy, &no_priority);
+}
+
 }  // namespace
 
 BackgroundEvaluator::BackgroundEvaluator(const std::filesystem::path& out_dir, const RunBudget& budget, std::string task,
@@ -79,8 +85,7 @@ void BackgroundEvaluator::poll(std::int64_t updates, const std::function<std::op
 void BackgroundEvaluator::finish() {
   // The job is ending and waits for this evaluation: on a machine other work keeps busy,
   // one on idle cores only would hold it up for minutes.
-  const sched_param no_priority{};
-  if (child_ > 0 && on_idle_cores_) ::sched_setscheduler(child_, SCHED_OTHER, &no_priority);
+  if (child_ > 0 && on_idle_cores_) set_scheduler(child_, SCHED_OTHER);
   while (child_ > 0) {
     pollfd readable{pipe_, POLLIN, 0};
     ::poll(&readable, 1, -1);  // EINTR included: collect() tells
@@ -106,8 +111,7 @@ void BackgroundEvaluator::start(policy::Checkpoint snapshot) {
     throw;
   }
   ::close(ends[1]);  // so the child's exit is the end of the pipe
-  const sched_param no_priority{};
-  if (on_idle_cores_) ::sched_setscheduler(child_, SCHED_IDLE, &no_priority);  // failing, it runs as before
+  if (on_idle_cores_) set_scheduler(child_, SCHED_IDLE);
   pipe_ = ends[0];
   ::fcntl(pipe_, F_SETFL, O_NONBLOCK);
 }
