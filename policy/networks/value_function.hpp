@@ -67,7 +67,7 @@ class ValueFunction {
 };
 
 // The subsample `subsample` 0 stands for: every 4th window for an LSTM value network (its
-// update on a hover batch 0.93 s instead of 1.39 s, docs/benchmarks.md), every window for an
+// update on a hover batch 0.72 s instead of 1.12 s, docs/benchmarks.md), every window for an
 // MLP one (cheap to fit; on every 4th, one hover seed of 3 never learned in 600 k env steps).
 int value_subsample_for(Trunk value_network, int subsample);
 
