@@ -88,12 +88,10 @@ std::uint32_t SyncGroup::pass_barrier() {
   }
 }
 
-std::size_t SyncGroup::capacity() const { return static_cast<std::size_t>(store_.layout().sync_buffer_size); }
-
 bool SyncGroup::proxied() const { return control_.has_proxy.load(std::memory_order_acquire) != 0; }
 
 void SyncGroup::sum(std::span<double> values) {
-  if (values.size() > capacity())
+  if (values.size() > static_cast<std::size_t>(store_.layout().sync_buffer_size))
     throw std::invalid_argument("sync group: " + std::to_string(values.size()) + " values exceed the sync buffer");
   std::memcpy(store_.sync_buffer(worker_).data(), values.data(), values.size_bytes());
   if (proxied()) {

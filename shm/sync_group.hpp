@@ -53,8 +53,6 @@ class SyncGroup {
   // Replaces `values` by their element-wise sum over the group, summed in worker order so
   // every worker receives bit-identical sums; every worker calls it with the same size.
   void sum(std::span<double> values);
-  // The most values one sum() takes: the size of a member's sync buffer.
-  std::size_t capacity() const;
 
   bool leader() const;
 

@@ -10,7 +10,6 @@ add_library(quadcrl_workers
   metrics_drain.cpp
   policy_controller.cpp
   rollout.cpp
-  rollout_exchange.cpp
   step_threads.cpp
   serial_trainer.cpp
   shared_state.cpp

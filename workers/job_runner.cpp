@@ -132,9 +132,9 @@ class Supervisor {
   }
 
   int run_worker(int k) {
-    const JobShare share{config_.world.rank * config_.workers, config_.world.size * config_.workers, config_.world.size};
+    const JobShare share{config_.world.rank * config_.workers, config_.world.size * config_.workers};
     return config_.mode == WorkerMode::kSync
-               ? run_sync_worker(job_id_, layout_, config_.trainer, k, share, config_.budget.max_steps, config_.sync_split)
+               ? run_sync_worker(job_id_, layout_, config_.trainer, k, share, config_.budget.max_steps)
                : run_async_worker(job_id_, layout_, config_.trainer, config_.async_update, k, share, config_.budget.max_steps);
   }
 

@@ -24,7 +24,6 @@
 #include "workers/async_update.hpp"
 #include "workers/log_line.hpp"
 #include "workers/mpi_world.hpp"
-#include "workers/sync_worker.hpp"
 #include "workers/training_run.hpp"
 
 namespace quadcrl::workers {
@@ -37,7 +36,6 @@ struct WorkerJobConfig {
   int workers = 2;
   RunBudget budget;
   AsyncUpdateRule async_update;  // async mode: how a worker's change enters θ, φ
-  SyncSplit sync_split = SyncSplit::kAuto;  // sync mode: what the workers divide
   std::string job_id;  // the segment is quadcrl.<job_id>; empty: "train-<pid>"
   int max_respawns = 3;            // respawns of dead workers within any
   double respawn_window_s = 60.0;  // seconds; one more ends the job

@@ -8,8 +8,6 @@
 #include <numeric>
 #include <stdexcept>
 
-#include "workers/rollout_exchange.hpp"
-
 namespace quadcrl::workers {
 
 namespace {
@@ -89,15 +87,13 @@ policy::NetworkSpec value_spec_for(const TrainerConfig& c, const policy::PolicyS
 }
 
 SerialTrainer::SerialTrainer(const TrainerConfig& config, std::optional<policy::Checkpoint> resume,
-                             policy::Reducer* reducer, UpdateTask task)
+                             policy::Reducer* reducer)
     : config_((config.validate(), config)),
       collector_(factory_for(config), config.envs, config.seed, config.rollout_threads),
       policy_(resume ? resume->policy : policy_spec_for(config, collector_.spec())),
       value_(resume ? resume->value : value_spec_for(config, policy_.spec())),
       normalizer_(collector_.spec().observation_size),
-      reducer_(reducer),
-      task_(task) {
-  if (task != UpdateTask::kBoth && !reducer) throw std::invalid_argument("split update tasks need a sync group");
+      reducer_(reducer) {
   keep_freed_memory_for_the_next_update();
   config_.value_fit.subsample = policy::value_subsample_for(value_.network().spec().trunk, config.value_fit.subsample);
   if (resume) {
@@ -120,43 +116,20 @@ SerialTrainer::SerialTrainer(const TrainerConfig& config, std::optional<policy::
 
 UpdateReport SerialTrainer::iterate() {
   UpdateReport report;
-  // 1. Roll out (split tasks: this worker's part, then the group's whole batch).
+  // 1. Roll out.
   const Clock::time_point start = Clock::now();
   // The batch's random streams follow the update counter, which the checkpoint holds.
-  Rollout* rollout = &collector_.collect(policy_, theta_.data(), normalizer_, config_.batch_steps,
-                                         static_cast<std::uint64_t>(counters_.updates));
-  if (task_ != UpdateTask::kBoth) {
-    gather_rollouts(*reducer_, task_ == UpdateTask::kPolicy ? 0 : 1, 2, *rollout, whole_);
-    rollout = &whole_;
-  }
+  Rollout& rollout = collector_.collect(policy_, theta_.data(), normalizer_, config_.batch_steps,
+                                        static_cast<std::uint64_t>(counters_.updates));
   report.rollout_s = seconds_since(start);
-  // With split tasks every worker holds the whole batch: nothing is reduced until the exchange.
-  policy::Reducer* const reducer = task_ == UpdateTask::kBoth ? reducer_ : nullptr;
 
   // 2. Advantages (GAE) and value targets.
   const Clock::time_point update_start = Clock::now();
-  const std::vector<float> targets = estimate_advantages(*rollout, rollout->batch.advantages, reducer);
-  const policy::PolicyBatch& batch = rollout->batch;
+  const std::vector<float> targets = estimate_advantages(rollout, rollout.batch.advantages);
+  const policy::PolicyBatch& batch = rollout.batch;
 
   // 3. Policy step, 4. value fit.
-  if (task_ != UpdateTask::kValue)
-    report.trpo = policy::trpo_update(policy_, theta_, batch, config_.trpo, reducer, trpo_workspace_);
-  if (task_ != UpdateTask::kPolicy) fit_value(batch, targets, reducer, report);
-  if (task_ != UpdateTask::kBoth) share_task_results(report);
-  if (config_.normalize_observations) normalizer_.update(rollout->raw_observations, reducer);
-  report.update_s = seconds_since(update_start);
-
-  // 5. Log.
-  report_batch(*rollout, report, reducer);
-  const double elapsed = seconds_since(start);
-  counters_.wall_s += elapsed;
-  report.counters = counters_;
-  report.steps_per_s = static_cast<double>(report.batch_steps) / elapsed;
-  return report;
-}
-
-void SerialTrainer::fit_value(const policy::PolicyBatch& batch, const std::vector<float>& targets,
-                              policy::Reducer* reducer, UpdateReport& report) {
+  report.trpo = policy::trpo_update(policy_, theta_, batch, config_.trpo, reducer_, trpo_workspace_);
   value_full_.observations = batch.observations;
   value_full_.steps = batch.steps;
   value_full_.batch = batch.batch;
@@ -166,51 +139,29 @@ void SerialTrainer::fit_value(const policy::PolicyBatch& batch, const std::vecto
   const Clock::time_point value_start = Clock::now();
   const int offset = static_cast<int>(counters_.updates % config_.value_fit.subsample);  // every window in turn
   policy::fit_batch(value_full_, value_pass_, config_.value_fit, offset, value_fit_batch_);
-  const policy::ValueFitStats fit = value_.fit(phi_, value_fit_batch_, config_.value_fit, reducer);
+  const policy::ValueFitStats fit = value_.fit(phi_, value_fit_batch_, config_.value_fit, reducer_);
   report.value_fit_s = seconds_since(value_start);
   report.value_loss = fit.loss_after;
   report.value_evaluations = fit.evaluations;
+  if (config_.normalize_observations) normalizer_.update(rollout.raw_observations, reducer_);
+  report.update_s = seconds_since(update_start);
+
+  // 5. Log.
+  report_batch(rollout, report);
+  const double elapsed = seconds_since(start);
+  counters_.wall_s += elapsed;
+  report.counters = counters_;
+  report.steps_per_s = static_cast<double>(report.batch_steps) / elapsed;
+  return report;
 }
 
-namespace {
-
-// Replaces `values` by the owner's: the others contribute zeros to the sum.
-void share_from_owner(policy::Reducer& reducer, std::vector<float>& values, bool owner) {
-  std::vector<double> sum(values.size(), 0.0);
-  if (owner) std::copy(values.begin(), values.end(), sum.begin());
-  reducer.sum(sum);
-  std::copy(sum.begin(), sum.end(), values.begin());
-}
-
-}  // namespace
-
-void SerialTrainer::share_task_results(UpdateReport& report) {
-  share_from_owner(*reducer_, theta_, task_ == UpdateTask::kPolicy);
-  share_from_owner(*reducer_, phi_, task_ == UpdateTask::kValue);
-  // Each worker's statistics of the task it did not run are zero: the sum is the other's.
-  policy::TrpoStats& t = report.trpo;
-  double stats[] = {t.surrogate_gain,     t.expected_gain,     t.kl,
-                    t.entropy,            t.step_fraction,     static_cast<double>(t.accepted),
-                    static_cast<double>(t.cg_iterations),      static_cast<double>(t.fisher_products),
-                    t.gradient_s,         t.fisher_s,          t.line_search_s,
-                    report.value_loss,    static_cast<double>(report.value_evaluations), report.value_fit_s};
-  reducer_->sum(stats);
-  t = {.surrogate_gain = stats[0], .expected_gain = stats[1], .kl = stats[2], .entropy = stats[3],
-       .step_fraction = stats[4], .accepted = stats[5] > 0, .cg_iterations = static_cast<int>(stats[6]),
-       .fisher_products = static_cast<int>(stats[7]), .gradient_s = stats[8], .fisher_s = stats[9],
-       .line_search_s = stats[10]};
-  report.value_loss = stats[11];
-  report.value_evaluations = static_cast<int>(stats[12]);
-  report.value_fit_s = stats[13];
-}
-
-void SerialTrainer::report_batch(const Rollout& rollout, UpdateReport& report, policy::Reducer* reducer) {
+void SerialTrainer::report_batch(const Rollout& rollout, UpdateReport& report) {
   // Episodes, Σ return, Σ episode steps, env steps.
   double sums[4] = {static_cast<double>(rollout.episode_returns.size()),
                     std::accumulate(rollout.episode_returns.begin(), rollout.episode_returns.end(), 0.0),
                     std::accumulate(rollout.episode_steps.begin(), rollout.episode_steps.end(), 0.0),
                     static_cast<double>(rollout.env_steps)};
-  if (reducer) reducer->sum(sums);
+  if (reducer_) reducer_->sum(sums);
   report.mean_return = sums[1] / sums[0];
   report.mean_episode_s = sums[2] / sums[0] * collector_.spec().control_period_s;
   report.batch_steps = static_cast<std::int64_t>(sums[3]);
@@ -219,8 +170,7 @@ void SerialTrainer::report_batch(const Rollout& rollout, UpdateReport& report, p
   counters_.episodes += static_cast<std::int64_t>(sums[0]);
 }
 
-std::vector<float> SerialTrainer::estimate_advantages(const Rollout& rollout, std::vector<float>& batch_advantages,
-                                                      policy::Reducer* reducer) {
+std::vector<float> SerialTrainer::estimate_advantages(const Rollout& rollout, std::vector<float>& batch_advantages) {
   const policy::PolicyBatch& b = rollout.batch;
   const std::size_t n = b.weights.size();
   batch_advantages.assign(n, 0.0f);
@@ -250,7 +200,7 @@ std::vector<float> SerialTrainer::estimate_advantages(const Rollout& rollout, st
       targets[index[j]] = static_cast<float>(config_.lambda_returns ? advantages[j] + v[j] : returns[j]);
     }
   }
-  policy::normalize_weighted(batch_advantages, b.weights, reducer);
+  policy::normalize_weighted(batch_advantages, b.weights, reducer_);
   return targets;
 }
 

@@ -49,15 +49,6 @@ struct TrainerConfig {
   void validate() const;  // throws std::invalid_argument naming the field
 };
 
-// What one worker of a sync group computes of an update. kBoth: the whole update on its
-// part of the batch, every quantity reduced over the group (the batch is split). A group of
-// two may split the tasks instead: both workers receive the whole batch
-// (workers/rollout_exchange.hpp), one takes the TRPO step, the other fits the value
-// function, and they exchange θ, φ and their statistics once. Each task then runs over the
-// whole batch's width, as serially, with no reduction inside it; the two take about as long
-// with LSTM networks (docs/benchmarks.md).
-enum class UpdateTask { kBoth, kPolicy, kValue };
-
 struct UpdateReport {
   policy::TrainingCounters counters;  // after this update
   double mean_return = 0.0;           // episodes completed in this batch
@@ -78,9 +69,8 @@ class SerialTrainer {
   // With a reducer it is one worker of a sync group: its batch is its part of the group's,
   // every quantity of the update is reduced over the group, and the report and counters
   // describe the whole group's batch.
-  // A task other than kBoth needs a reducer over exactly two workers, one of each task.
   explicit SerialTrainer(const TrainerConfig& config, std::optional<policy::Checkpoint> resume = std::nullopt,
-                         policy::Reducer* reducer = nullptr, UpdateTask task = UpdateTask::kBoth);
+                         policy::Reducer* reducer = nullptr);
 
   UpdateReport iterate();  // one batch and one update
   policy::Checkpoint checkpoint() const;
@@ -103,15 +93,9 @@ class SerialTrainer {
   // Writes the normalised advantages of every packed sample (into `advantages`, which may be
   // the rollout's own batch.advantages: only weights, rewards and values are read) and
   // returns the value targets.
-  std::vector<float> estimate_advantages(const Rollout& rollout, std::vector<float>& advantages, policy::Reducer* reducer);
-  // 4. The value fit on the batch with these targets.
-  void fit_value(const policy::PolicyBatch& batch, const std::vector<float>& targets, policy::Reducer* reducer,
-                 UpdateReport& report);
-  // Split tasks: the policy worker's θ and step statistics and the value worker's φ and fit
-  // statistics, to both.
-  void share_task_results(UpdateReport& report);
+  std::vector<float> estimate_advantages(const Rollout& rollout, std::vector<float>& advantages);
   // Episode statistics and counters of this batch (of the group's batch with a reducer).
-  void report_batch(const Rollout& rollout, UpdateReport& report, policy::Reducer* reducer);
+  void report_batch(const Rollout& rollout, UpdateReport& report);
 
   TrainerConfig config_;
   RolloutCollector collector_;
@@ -124,8 +108,6 @@ class SerialTrainer {
   policy::ObservationNormalizer normalizer_;
   policy::TrainingCounters counters_;
   policy::Reducer* reducer_;
-  UpdateTask task_;
-  Rollout whole_;  // split tasks: the group's batch
 };
 
 // Policy and value architectures for a task's sizes: the kind's defaults (lstm: 128 → 128,

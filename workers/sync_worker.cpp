@@ -1,7 +1,6 @@
 #include "workers/sync_worker.hpp"
 
 #include <algorithm>
-#include <stdexcept>
 
 #include "faults/crash_point.hpp"
 #include "shm/sync_group.hpp"
@@ -29,23 +28,6 @@ bool group_agrees_to_stop(shm::ParameterStore& store, shm::SyncGroup& group, std
 
 }  // namespace
 
-SyncSplit parse_sync_split(const std::string& name) {
-  if (name == "auto") return SyncSplit::kAuto;
-  if (name == "batch") return SyncSplit::kBatch;
-  if (name == "tasks") return SyncSplit::kTasks;
-  throw std::invalid_argument("unknown sync split '" + name + "' (auto, batch or tasks)");
-}
-
-UpdateTask update_task(SyncSplit split, const TrainerConfig& job, JobShare share, int worker) {
-  const bool two_on_one_host = share.total == 2 && share.hosts == 1;
-  if (split == SyncSplit::kTasks && !two_on_one_host)
-    throw std::invalid_argument("sync split 'tasks' needs 2 workers on one host");
-  const bool lstms = job.network == policy::Trunk::kLstm && job.value_network.value_or(job.network) == policy::Trunk::kLstm;
-  const bool tasks = split == SyncSplit::kTasks || (split == SyncSplit::kAuto && two_on_one_host && lstms);
-  if (!tasks) return UpdateTask::kBoth;
-  return worker == 0 ? UpdateTask::kPolicy : UpdateTask::kValue;
-}
-
 std::int64_t sync_buffer_size(std::int64_t theta_count, std::int64_t phi_count, int observation_size) {
   // The largest reduction: a gradient plus its weight, a value gradient plus loss and weight,
   // or the normaliser's 2·d + 1 sums.
@@ -53,12 +35,11 @@ std::int64_t sync_buffer_size(std::int64_t theta_count, std::int64_t phi_count, 
 }
 
 int run_sync_worker(const std::string& job_id, const shm::StoreLayout& layout, const TrainerConfig& job, int worker,
-                    JobShare share, std::int64_t max_steps, SyncSplit split) {
+                    JobShare share, std::int64_t max_steps) {
   return run_worker_process(job_id, layout, worker, [&](shm::ParameterStore& store, shm::WorkerSlot& slot) {
     shm::SyncGroup group(store, worker);
     SyncReducer reducer(group);
-    SerialTrainer trainer(worker_config(job, share.first + worker, share.total), std::nullopt, &reducer,
-                          update_task(split, job, share, worker));
+    SerialTrainer trainer(worker_config(job, share.first + worker, share.total), std::nullopt, &reducer);
     load_shared(store, trainer);  // the job's start (or, respawned, the last published state)
     slot.state.store(shm::WorkerState::kRunning);
     for (;;) {

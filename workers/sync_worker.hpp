@@ -19,21 +19,12 @@
 
 namespace quadcrl::workers {
 
-// How a sync group divides an update (UpdateTask in serial_trainer.hpp): its batch, or —
-// two workers on one host — its tasks. Auto: the tasks when the policy and the value
-// network are both LSTMs, whose TRPO step and value fit take about as long; the batch
-// otherwise (an MLP's value fit, or the value fit beside an LSTM policy, is lopsided).
-enum class SyncSplit { kAuto, kBatch, kTasks };
-SyncSplit parse_sync_split(const std::string& name);  // auto | batch | tasks
-// Worker `worker`'s task in a job of this split, networks and share of workers.
-UpdateTask update_task(SyncSplit split, const TrainerConfig& job, JobShare share, int worker);
-
 // Runs until the group agrees to stop (the store's stop flag, or T ≥ `max_steps`; on several
 // hosts the vote is summed over them too), then raises the store's stop flag so that its
 // runner knows it was the end. Returns the process exit code: 0 after a clean stop, 1 after
 // an error.
 int run_sync_worker(const std::string& job_id, const shm::StoreLayout& layout, const TrainerConfig& job, int worker,
-                    JobShare share, std::int64_t max_steps, SyncSplit split = SyncSplit::kAuto);
+                    JobShare share, std::int64_t max_steps);
 
 // Doubles per worker the sync buffers need for a job of these sizes.
 std::int64_t sync_buffer_size(std::int64_t theta_count, std::int64_t phi_count, int observation_size);

@@ -23,7 +23,6 @@ TrainerConfig worker_config(const TrainerConfig& job, int worker, int workers);
 struct JobShare {
   int first = 0;
   int total = 1;
-  int hosts = 1;  // MPI ranks of the job
 };
 
 // Attaches, marks the slot starting, runs `loop(store, slot)` (which sets kRunning once it

@@ -51,12 +51,6 @@ void check_hosts_fit(JobSpec& spec) {
   if (named != 0) spec.workers = named;
 }
 
-void check_sync_split_fits(const JobSpec& spec, bool distributed) {
-  if (spec.sync_split != "tasks") return;
-  if (spec.mode != "sync" || spec.workers != 2 || distributed || !spec.hosts.empty() || !spec.hostfile.empty())
-    throw FieldError("sync_split", "tasks needs mode sync with 2 workers on one host");
-}
-
 void add_job_options(CLI::App& command, JobSpec& spec, const TaskDefaults& defaults) {
   CliFields fields(command);
   visit_job_fields(spec, fields);
@@ -67,7 +61,6 @@ void add_job_options(CLI::App& command, JobSpec& spec, const TaskDefaults& defau
     visit_job_fields(spec, given);
     apply_task_defaults(spec, given.names, defaults);
     check_hosts_fit(spec);
-    check_sync_split_fits(spec);
   });
 }
 
@@ -87,7 +80,6 @@ JobSpec job_spec_from_json(const nlohmann::json& json, const TaskDefaults& defau
   for (const auto& [field, value] : json.items()) given.insert(field);
   apply_task_defaults(spec, given, defaults);
   check_hosts_fit(spec);
-  check_sync_split_fits(spec);
   return spec;
 }
 

@@ -62,7 +62,6 @@ struct JobSpec {
   int bptt_truncation = policy::TrpoConfig{}.bptt_truncation;
   std::string async_update = async_update_name(AsyncUpdateRule{}.update);
   int async_max_staleness = AsyncUpdateRule{}.max_staleness;
-  std::string sync_split = "auto";
   std::string resume;  // warm start: θ, φ, normaliser and counters of this checkpoint
   std::string warm_start;  // demonstrations (CSV or SOIAM memory) cloned before TRPO (workers/demos/warm_start.hpp)
   std::vector<std::string> hosts;  // one MPI rank each (workers/jobs/hosts.hpp); none: this host alone
@@ -132,9 +131,6 @@ void visit_job_fields(Spec& s, Visitor& v) {
            "How an async worker's change enters θ, φ (scaled: Δ/N, the thesis's Algorithm 4; split_kl: Δ whole, each worker's trust region δ/N; unscaled: Δ whole, δ each)");
   v.integer("async_max_staleness", s.async_max_staleness, 0, 1'000'000,
             "Async: refuse a change computed from θ more than this many updates old (0: never)");
-  v.choice("sync_split", s.sync_split, {"auto", "batch", "tasks"},
-           "What sync workers divide (batch: each its part of every step; tasks: 2 workers on one host, one the TRPO step, "
-           "the other the value fit, each on the whole batch; auto: tasks when the policy and the value network are LSTMs)");
   v.path("resume", s.resume, "Continue from this checkpoint (an absolute path in a job spec)");
   v.path("warm_start", s.warm_start,
          "Hover: clone the policy's mean action and fit the value network on these demonstrations (a quadcrl demo CSV or "
@@ -149,8 +145,6 @@ void visit_job_fields(Spec& s, Visitor& v) {
 // same workers on every host, which become `workers` — and throws FieldError if they do not fit.
 // add_job_options and job_spec_from_json call it.
 void check_hosts_fit(JobSpec& spec);
-// Throws FieldError unless sync_split tasks comes with mode sync, 2 workers and one host.
-void check_sync_split_fits(const JobSpec& spec, bool distributed = false);
 
 // Also fills, once the command is parsed, the task's defaults of the options not given
 // (workers/jobs/task_defaults.hpp).

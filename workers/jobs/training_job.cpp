@@ -106,14 +106,12 @@ workers::RunResult run_training_job(const JobSpec& spec, const std::filesystem::
     workers::SerialTrainer trainer(config, std::move(resume));
     return workers::run_training(trainer, budget, out_dir, signals, callbacks.on_update);
   }
-  check_sync_split_fits(spec, world.distributed());
   const auto mode = spec.mode == "sync" ? workers::WorkerMode::kSync : workers::WorkerMode::kAsync;
   const workers::WorkerJobConfig job{.trainer = config,
                                      .mode = mode,
                                      .workers = spec.workers,
                                      .budget = budget,
                                      .async_update = {parse_async_update(spec.async_update), spec.async_max_staleness},
-                                     .sync_split = workers::parse_sync_split(spec.sync_split),
                                      .job_id = job_id,
                                      .max_respawns = spec.max_respawns,
                                      .respawn_window_s = spec.respawn_window,
