@@ -145,7 +145,9 @@ class Supervisor {
     Clock::time_point stop_time;
     for (;;) {
       outputs(stopping);
-      pool_.reap(stopping);
+      // A stop signal may have reached the workers too (mpirun signals a rank's process
+      // group): workers it killed are part of the stop, not crashes to respawn.
+      pool_.reap(stopping || signals.stop.load());
       pool_.check_heartbeats(stopping);
       throw_if_proxy_failed();
       if (!stopping && should_stop(signals)) {

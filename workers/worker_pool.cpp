@@ -33,7 +33,8 @@ bool RespawnBudget::take(std::int64_t now_ns) {
 }
 
 std::string RespawnBudget::taken_text() const {
-  return "(" + std::to_string(in_window()) + " of " + std::to_string(max_respawns_) + " in the last " + seconds_text(window_s_) + " s)";
+  // Not "(" + std::to_string(…): GCC 12 warns falsely (-Wrestrict) on a literal plus a temporary.
+  return std::string("(").append(std::to_string(in_window())) + " of " + std::to_string(max_respawns_) + " in the last " + seconds_text(window_s_) + " s)";
 }
 
 std::string RespawnBudget::exhausted_text(const std::string& what) const {
@@ -83,7 +84,7 @@ void WorkerPool::on_exit(int k, pid_t pid, int status, bool stopping) {
   const shm::WorkerSlot& slot = store_.slot(k);
   if (slot.state.load() == shm::WorkerState::kFailed) why += ": " + std::string(slot.last_error);
   if (stopping) {
-    log_(why);
+    log_(why.append(" while the job stops"));
     // The rest of a sync group would wait for it at the next barrier.
     if (config_.sync_group) kill_all();
     return;

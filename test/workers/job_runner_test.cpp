@@ -2,10 +2,12 @@
 // the cart-pole far better than a random policy (≈ 20 steps) within a small budget. A sync
 // job resumed from its checkpoint ends exactly where an uninterrupted one ends. And the
 // supervision does not wait for evaluations: a worker killed while a slow one runs is
-// respawned at once, and a job that fails meanwhile abandons it.
+// respawned at once, and a job that fails meanwhile abandons it. Workers that the job's own
+// stop signal killed are not respawned.
 #include "workers/job_runner.hpp"
 
 #include <signal.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -14,6 +16,7 @@
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -103,6 +106,40 @@ TEST(JobRunner, AJobThatFailsDuringAnEvaluationAbandonsItAtOnce) {
   EXPECT_TRUE(children().empty()) << "a worker or the evaluation outlived the job";
   EXPECT_EQ(eval_rows(dir), 0);
   EXPECT_FALSE(std::filesystem::exists("/dev/shm/quadcrl." + job.job_id));
+  std::filesystem::remove_all(dir);
+}
+
+// A signal that stops the job may reach its workers too (mpirun ends a rank's process group
+// with SIGTERM): a worker it killed is part of the stop, not a crash to respawn. The stop is
+// raised and the workers are dead (not yet reaped) before the runner's next reap, the
+// window in which a runner that looks at its signals only after reaping respawned them.
+TEST(JobRunner, WorkersKilledByTheJobsOwnStopSignalAreNotRespawned) {
+  WorkerJobConfig job;
+  job.trainer.task = "cartpole";
+  job.trainer.network = policy::Trunk::kMlp;
+  job.trainer.batch_steps = 500;
+  job.budget = {1'000'000'000, 0.0, 1000, 1, 0, 1};
+  job.job_id = "test-stop-signal-" + std::to_string(::getpid());
+  const auto dir = std::filesystem::temp_directory_path() / job.job_id;
+  RunSignals signals;
+  bool signalled = false;
+  const auto stop_with_the_workers = [&](const UpdateReport&) {
+    if (std::exchange(signalled, true)) return;
+    signals.stop.store(true);
+    for (const pid_t worker : children()) {
+      ::kill(worker, SIGTERM);
+      siginfo_t info{};
+      ASSERT_EQ(::waitid(P_PID, static_cast<id_t>(worker), &info, WEXITED | WNOWAIT), 0);  // dead, left to reap
+    }
+  };
+  std::vector<std::string> lines;
+  const RunResult r = run_worker_training(job, std::nullopt, dir, signals, stop_with_the_workers,
+                                          [&](const std::string& line) { lines.push_back(line); });
+  ASSERT_TRUE(signalled);
+  EXPECT_TRUE(r.stopped);
+  for (const std::string& line : lines) EXPECT_EQ(line.find("respawning"), std::string::npos) << line;
+  EXPECT_TRUE(children().empty());
+  EXPECT_TRUE(std::filesystem::exists(dir / "checkpoint.qcrl"));
   std::filesystem::remove_all(dir);
 }
 
