@@ -60,11 +60,11 @@ void set_scheduler(pid_t child, int policy) {
 }  // namespace
 
 BackgroundEvaluator::BackgroundEvaluator(const std::filesystem::path& out_dir, const RunBudget& budget, std::string task,
-                                         sim::EnvOptions env, std::int64_t updates, bool on_idle_cores)
+                                         sim::EnvOptions env, std::int64_t updates, double idle_cores_for_s)
     : log_(out_dir, budget.eval_episodes),
       task_(std::move(task)),
       env_(std::move(env)),
-      on_idle_cores_(on_idle_cores),
+      idle_cores_for_s_(idle_cores_for_s),
       schedule_(budget.eval_every, updates) {}
 
 BackgroundEvaluator::~BackgroundEvaluator() {
@@ -76,7 +76,11 @@ BackgroundEvaluator::~BackgroundEvaluator() {
 }
 
 void BackgroundEvaluator::poll(std::int64_t updates, const std::function<std::optional<policy::Checkpoint>()>& snapshot) {
-  if (child_ > 0 && !collect()) return;
+  if (child_ > 0 && !collect()) {
+    if (idle_ && std::chrono::steady_clock::now() - started_ >= std::chrono::duration<double>(idle_cores_for_s_))
+      raise_to_normal_priority();
+    return;
+  }
   if (!schedule_.due(updates)) return;
   if (auto state = snapshot()) start(std::move(*state));
   schedule_.done(updates);
@@ -85,7 +89,7 @@ void BackgroundEvaluator::poll(std::int64_t updates, const std::function<std::op
 void BackgroundEvaluator::finish() {
   // The job is ending and waits for this evaluation: on a machine other work keeps busy,
   // one on idle cores only would hold it up for minutes.
-  if (child_ > 0 && on_idle_cores_) set_scheduler(child_, SCHED_OTHER);
+  raise_to_normal_priority();
   while (child_ > 0) {
     pollfd readable{pipe_, POLLIN, 0};
     ::poll(&readable, 1, -1);  // EINTR included: collect() tells
@@ -111,9 +115,17 @@ void BackgroundEvaluator::start(policy::Checkpoint snapshot) {
     throw;
   }
   ::close(ends[1]);  // so the child's exit is the end of the pipe
-  if (on_idle_cores_) set_scheduler(child_, SCHED_IDLE);
+  started_ = std::chrono::steady_clock::now();
+  idle_ = idle_cores_for_s_ > 0;
+  if (idle_) set_scheduler(child_, SCHED_IDLE);
   pipe_ = ends[0];
   ::fcntl(pipe_, F_SETFL, O_NONBLOCK);
+}
+
+void BackgroundEvaluator::raise_to_normal_priority() {
+  if (child_ <= 0 || !idle_) return;
+  set_scheduler(child_, SCHED_OTHER);
+  idle_ = false;
 }
 
 bool BackgroundEvaluator::collect() {

@@ -15,6 +15,7 @@
 
 #include <sys/types.h>
 
+#include <chrono>
 #include <cstdint>
 #include <filesystem>
 #include <functional>
@@ -31,20 +32,23 @@ namespace quadcrl::workers {
 class BackgroundEvaluator {
  public:
   // Every `budget.eval_every` (≥ 1) updates after `updates`, `budget.eval_episodes` episodes
-  // of `task`. With `on_idle_cores` the child runs under SCHED_IDLE: only on a core the
-  // workers leave idle. A sync job wants that — a slice taken from one of its workers keeps
-  // every other one waiting at the next barrier, and its barriers leave idle time enough —
-  // while async workers never wait, so there it would starve. Throws std::system_error when
-  // eval.csv cannot be opened.
+  // of `task`. With `idle_cores_for_s` > 0 the child runs under SCHED_IDLE, only on a core
+  // the workers leave idle, for up to that many seconds, then at normal priority. A sync job
+  // wants that — a slice taken from one of its workers keeps every other one waiting at the
+  // next barrier, and its barriers leave idle time enough — while async workers never wait,
+  // so there it would starve (0: normal priority from the start). The limit is for a machine
+  // that other work keeps busy, where the idle time never comes. Throws std::system_error
+  // when eval.csv cannot be opened.
   BackgroundEvaluator(const std::filesystem::path& out_dir, const RunBudget& budget, std::string task,
-                      sim::EnvOptions env, std::int64_t updates, bool on_idle_cores = false);
+                      sim::EnvOptions env, std::int64_t updates, double idle_cores_for_s = 0.0);
   ~BackgroundEvaluator();  // abandons a running evaluation: kills and reaps its child
   BackgroundEvaluator(const BackgroundEvaluator&) = delete;
   BackgroundEvaluator& operator=(const BackgroundEvaluator&) = delete;
 
   // Records the running evaluation if it has finished; then, if none runs and the
   // schedule (`updates`: the newest drained count) calls for one, starts one on what
-  // `snapshot` returns (nullopt: skipped). Returns at once. Throws std::runtime_error when
+  // `snapshot` returns (nullopt: skipped); raises a running one whose time on idle cores is
+  // up. Returns at once. Throws std::runtime_error when
   // an evaluation failed (with its error), std::system_error when a file or fork fails.
   void poll(std::int64_t updates, const std::function<std::optional<policy::Checkpoint>()>& snapshot);
   // Waits for the running evaluation, if any, and records it; an evaluation on idle cores is
@@ -54,17 +58,20 @@ class BackgroundEvaluator {
 
  private:
   void start(policy::Checkpoint snapshot);
+  void raise_to_normal_priority();
   bool collect();  // reads what the child sent; true once it is recorded
   void record(int status);
 
   EvalLog log_;
   const std::string task_;
   const sim::EnvOptions env_;
-  const bool on_idle_cores_;
+  const double idle_cores_for_s_;
   UpdateSchedule schedule_;
   // The running evaluation: its child, the read end of its pipe, what it evaluates and
   // the bytes received so far.
   pid_t child_ = 0;
+  bool idle_ = false;                               // the child runs under SCHED_IDLE
+  std::chrono::steady_clock::time_point started_;  // the child
   int pipe_ = -1;
   policy::Checkpoint evaluating_;
   std::string received_;

@@ -27,6 +27,12 @@ namespace quadcrl::workers {
 
 namespace {
 
+// How long a sync job's evaluation runs on idle cores only (BackgroundEvaluator). On a
+// machine with nothing else to do, one takes about a second in the time the workers' barriers
+// leave idle; one that has not finished in 30 s is on cores other work keeps busy, and
+// eval.csv would otherwise wait for the job's end.
+constexpr double kSyncEvaluationOnIdleCoresS = 30.0;
+
 // The initial parameters, sizes and statistics of the job, fresh or from a checkpoint.
 policy::Checkpoint initial_state(const TrainerConfig& c, std::optional<policy::Checkpoint> resume) {
   if (resume) {
@@ -99,7 +105,7 @@ class Supervisor {
     std::optional<BackgroundEvaluator> evals;
     if (config_.budget.eval_every > 0)
       evals.emplace(out_dir_, config_.budget, config_.trainer.task, config_.trainer.env, state_.counters.updates,
-                    config_.mode == WorkerMode::kSync);
+                    config_.mode == WorkerMode::kSync ? kSyncEvaluationOnIdleCoresS : 0.0);
     std::int64_t updates = state_.counters.updates;  // the newest drained
     supervise(signals, [&](bool stopping) {
       updates = std::max(updates, metrics.drain(on_update));
