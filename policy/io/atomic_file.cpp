@@ -5,7 +5,9 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <charconv>
 #include <string>
+#include <string_view>
 #include <system_error>
 
 namespace quadcrl::policy {
@@ -53,9 +55,11 @@ int remove_abandoned_temporaries(const std::filesystem::path& path) {
   for (const auto& entry : std::filesystem::directory_iterator(dir, error)) {
     const std::string name = entry.path().filename();
     if (!name.starts_with(stem)) continue;
-    const std::string pid = name.substr(stem.size());
-    const bool writer_alive = !pid.empty() && pid.find_first_not_of("0123456789") == std::string::npos &&
-                              (::kill(std::stoi(pid), 0) == 0 || errno == EPERM);
+    const std::string_view suffix = std::string_view(name).substr(stem.size());
+    pid_t pid = 0;
+    const auto [end, parsed] = std::from_chars(suffix.data(), suffix.data() + suffix.size(), pid);
+    if (parsed != std::errc() || end != suffix.data() + suffix.size() || pid <= 0) continue;  // no writer's name: not ours
+    const bool writer_alive = ::kill(pid, 0) == 0 || errno == EPERM;
     if (!writer_alive && std::filesystem::remove(entry.path(), error)) ++removed;
   }
   return removed;

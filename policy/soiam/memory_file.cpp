@@ -1,6 +1,8 @@
 #include "policy/soiam/memory_file.hpp"
 
+#include <algorithm>
 #include <cstring>
+#include <unordered_set>
 #include <stdexcept>
 
 #include "policy/io/atomic_file.hpp"
@@ -63,8 +65,11 @@ AssociativeMemory get_memory(Reader& r, std::string& name) {
   }
   const auto edges = r.get<std::int64_t>();
   if (edges < 0 || edges > nodes * nodes) throw std::runtime_error("implausible edge count");
+  std::unordered_set<std::uint64_t> seen;
   for (std::int64_t e = 0; e < edges; ++e) {
     const auto a = r.get<std::int32_t>(), b = r.get<std::int32_t>(), age = r.get<std::int32_t>();
+    const auto low = static_cast<std::uint32_t>(std::min(a, b)), high = static_cast<std::uint32_t>(std::max(a, b));
+    if (!seen.insert(std::uint64_t{low} << 32 | high).second) throw std::runtime_error("inconsistent (an edge given twice)");
     net.add_edge(a, b, age);
   }
   return m;

@@ -1,6 +1,7 @@
 #include "policy/soiam/soinn.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <limits>
 #include <stdexcept>
 #include <string>
@@ -210,6 +211,11 @@ void Soinn::grow() {
 
 int Soinn::add_node(std::span<const float> w, double wins) {
   if (static_cast<int>(w.size()) != dimension_) throw std::invalid_argument("soinn: a node has the wrong dimension");
+  // A learned node's wins start at 1 and only grow, and its weights are means of inputs: a
+  // non-finite or huge value would make every distance to it NaN or ∞, and no node the nearest.
+  if (!(std::isfinite(wins) && wins >= 1.0)) throw std::invalid_argument("soinn: a node's win count is below 1 or not finite");
+  for (const float x : w)
+    if (!(std::abs(x) <= kMaxLoadedWeight)) throw std::invalid_argument("soinn: a node's weight is not finite or beyond ±10^6");
   if (wins_.size() == capacity_) grow();
   const std::size_t node = wins_.size();
   for (int k = 0; k < dimension_; ++k) weights_[k * capacity_ + node] = w[k];
@@ -220,9 +226,13 @@ int Soinn::add_node(std::span<const float> w, double wins) {
 
 void Soinn::add_edge(int a, int b, int age) {
   if (a < 0 || b < 0 || a >= size() || b >= size() || a == b) throw std::invalid_argument("soinn: an edge names no two nodes");
-  connect(a, b);
-  find_edge(edges_[a], b)->age = age;
-  find_edge(edges_[b], a)->age = age;
+  if (age < 0) throw std::invalid_argument("soinn: an edge's age is negative");
+  // Appended without looking for the edge (the loader refuses one given twice): looking
+  // would make loading a node of many edges quadratic in them.
+  if (edges_[a].size() >= kMaxLoadedEdgesPerNode || edges_[b].size() >= kMaxLoadedEdgesPerNode)
+    throw std::invalid_argument("soinn: a node has more than 10^4 edges");
+  edges_[a].push_back({b, age});
+  edges_[b].push_back({a, age});
 }
 
 int Soinn::cluster_count() const {

@@ -76,7 +76,12 @@ class Soinn {
   // The cluster (0 … cluster_count() − 1) of every node.
   std::vector<int> cluster_labels() const;
 
-  // For loading a saved network: appends a node or an edge as they were.
+  // For loading a saved network: appends a node or an edge as they were, refusing what no
+  // learning makes (std::invalid_argument): a win count below 1 or not finite, a weight not
+  // finite or beyond ±kMaxLoadedWeight, a negative age, more than kMaxLoadedEdgesPerNode
+  // edges at a node. add_edge does not look for the edge: give each one once.
+  static constexpr float kMaxLoadedWeight = 1e6f;
+  static constexpr std::size_t kMaxLoadedEdgesPerNode = 10'000;
   int add_node(std::span<const float> w, double wins);
   void add_edge(int a, int b, int age);
   void set_inputs_seen(std::int64_t n) { inputs_ = n; }

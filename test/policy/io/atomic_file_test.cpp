@@ -109,5 +109,19 @@ TEST(AtomicFile, OnlyTheTemporariesOfDeadWritersAreRemoved) {
   std::filesystem::remove_all(dir);
 }
 
+// A suffix no pid can be (past int, or not a number) names no writer of ours: it is left
+// alone, and the files after it are still looked at.
+TEST(AtomicFile, ATemporaryNamedByNoPidIsLeftAlone) {
+  const auto dir = fresh_dir();
+  const auto target = dir / "memory.soim";
+  const auto huge = dir / "memory.soim.tmp.99999999999", word = dir / "memory.soim.tmp.x1", zero = dir / "memory.soim.tmp.0";
+  const auto dead = dir / ("memory.soim.tmp." + std::to_string(dead_pid()));
+  for (const auto& p : {huge, word, zero, dead}) std::ofstream(p) << "x";
+  EXPECT_EQ(remove_abandoned_temporaries(target), 1);
+  EXPECT_FALSE(std::filesystem::exists(dead));
+  for (const auto& p : {huge, word, zero}) EXPECT_TRUE(std::filesystem::exists(p)) << p;
+  std::filesystem::remove_all(dir);
+}
+
 }  // namespace
 }  // namespace quadcrl::policy

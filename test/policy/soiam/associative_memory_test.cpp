@@ -1,14 +1,19 @@
 // SOIAM recall: stored pairs come back exactly, recall under key noise degrades gracefully,
-// and the memory file round-trips and refuses damage.
+// and the memory file round-trips and refuses damage and content no learning makes.
 #include "policy/soiam/associative_memory.hpp"
 
 #include <cmath>
 #include <cstdio>
+#include <cstdint>
 #include <filesystem>
+#include <functional>
+#include <limits>
 #include <random>
+#include <string>
 
 #include <gtest/gtest.h>
 
+#include "policy/io/binary_io.hpp"
 #include "policy/soiam/memory_file.hpp"
 
 namespace quadcrl::policy::soiam {
@@ -123,6 +128,57 @@ TEST(MemoryFile, DamageIsRefusedClearly) {
     FAIL();
   } catch (const std::runtime_error& e) {
     EXPECT_NE(std::string(e.what()).find("/nonexistent/soiam.mem"), std::string::npos);
+  }
+}
+
+// A memory file's bytes with `edit` applied and the CRC made right again: what a hostile or
+// buggy writer could hand over, with nothing but the content to catch it.
+std::string edited_with_valid_crc(std::string bytes, const std::function<void(std::string&)>& edit) {
+  bytes.resize(bytes.size() - sizeof(std::uint32_t));
+  edit(bytes);
+  const std::uint32_t crc = crc32(bytes.data(), bytes.size());
+  bytes.append(reinterpret_cast<const char*>(&crc), sizeof crc);
+  return bytes;
+}
+
+template <class T>
+std::string bytes_of(T value) {
+  return std::string(reinterpret_cast<const char*>(&value), sizeof value);
+}
+
+// Node 0's weights and wins stand in the file as written; a NaN, ∞ or huge weight or a win
+// count below 1 — which no learning makes, and which would leave no node the nearest and
+// crash the next learn — is refused as inconsistent, as an edge given twice is.
+TEST(MemoryFile, RefusesWhatNoLearningMakes) {
+  NamedMemories pool;
+  pool.emplace_back("xy", trained_memory(300, 1));
+  const Soinn& net = pool[0].second.network();
+  const std::string bytes = serialize_memories(pool);
+  const std::size_t weight_at = bytes.find(bytes_of(net.weight(0, 0)));
+  const std::size_t wins_at = bytes.find(bytes_of(net.wins(0)), weight_at);
+  ASSERT_NE(weight_at, std::string::npos);
+  ASSERT_EQ(wins_at, weight_at + net.dimension() * sizeof(float));  // the node as put_memory writes it
+  const auto replaced = [&](std::size_t at, const std::string& value) {
+    return edited_with_valid_crc(bytes, [&](std::string& b) { b.replace(at, value.size(), value); });
+  };
+  EXPECT_NO_THROW(parse_memories(replaced(weight_at, bytes_of(net.weight(0, 0)))));  // the edit alone is harmless
+  for (const float weight : {std::numeric_limits<float>::quiet_NaN(), std::numeric_limits<float>::infinity(), 1e30f})
+    EXPECT_THROW(parse_memories(replaced(weight_at, bytes_of(weight))), std::runtime_error) << weight;
+  for (const double wins : {0.0, -3.0, std::numeric_limits<double>::quiet_NaN()})
+    EXPECT_THROW(parse_memories(replaced(wins_at, bytes_of(wins))), std::runtime_error) << wins;
+  // The last edge once more: the edge count stands before the edges, 12 bytes each.
+  const auto edges = static_cast<std::int64_t>(net.edge_count());
+  ASSERT_GT(edges, 0);
+  const std::string twice = edited_with_valid_crc(bytes, [&](std::string& b) {
+    const std::size_t count_at = b.size() - static_cast<std::size_t>(edges) * 12 - sizeof(std::int64_t);
+    b.replace(count_at, sizeof(std::int64_t), bytes_of(edges + 1));
+    b += b.substr(b.size() - 12);
+  });
+  try {
+    parse_memories(twice);
+    FAIL() << "an edge given twice was loaded";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("an edge given twice"), std::string::npos) << e.what();
   }
 }
 

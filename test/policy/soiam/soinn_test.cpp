@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <numbers>
 #include <random>
 #include <type_traits>
@@ -141,6 +142,26 @@ int large_clusters(std::uint64_t seed) {
 
 TEST(Soinn, FindsTwoBlobsAndARingInNoise) {
   for (std::uint64_t seed = 1; seed <= 5; ++seed) EXPECT_EQ(large_clusters(seed), 3) << "seed " << seed;
+}
+
+// What a loaded network may hold: finite weights within ±10^6, wins of at least 1,
+// non-negative ages, at most 10^4 edges at a node (so a learn next to one stays cheap).
+TEST(Soinn, LoadingRefusesNodesAndEdgesNoLearningMakes) {
+  Soinn s(2, {.lambda = 100, .age_max = 50});
+  const float ok[2] = {0.5f, -0.5f};
+  EXPECT_EQ(s.add_node(ok, 1.0), 0);
+  for (const float bad : {std::numeric_limits<float>::quiet_NaN(), -std::numeric_limits<float>::infinity(), 2e6f}) {
+    const float w[2] = {0.0f, bad};
+    EXPECT_THROW(s.add_node(w, 1.0), std::invalid_argument) << bad;
+  }
+  for (const double wins : {0.5, std::numeric_limits<double>::infinity()}) EXPECT_THROW(s.add_node(ok, wins), std::invalid_argument);
+  EXPECT_EQ(s.size(), 1);
+  while (s.size() <= static_cast<int>(Soinn::kMaxLoadedEdgesPerNode) + 1) s.add_node(ok, 1.0);
+  EXPECT_THROW(s.add_edge(0, 1, -1), std::invalid_argument);
+  for (int n = 1; n <= static_cast<int>(Soinn::kMaxLoadedEdgesPerNode); ++n) s.add_edge(0, n, 3);
+  EXPECT_EQ(s.neighbours(0).size(), Soinn::kMaxLoadedEdgesPerNode);
+  EXPECT_THROW(s.add_edge(0, s.size() - 1, 3), std::invalid_argument);
+  EXPECT_EQ(s.neighbours(5).front().age, 3);
 }
 
 }  // namespace
