@@ -108,7 +108,10 @@ JobRecord* JobTable::find(const std::string& id) {
 void JobTable::save() const {
   nlohmann::json table{{"version", 1}, {"next_id", next_id_}, {"jobs", nlohmann::json::array()}};
   for (const JobRecord& r : jobs_) table["jobs"].push_back(to_json(r));
-  policy::write_file_atomically(path_, table.dump(1) + "\n", faults::CrashPoint::kJobTableSave);
+  // Replacing what is no UTF-8 rather than refusing it: a table that cannot be written
+  // would stop every job from starting (the records' texts are made valid as they come in).
+  policy::write_file_atomically(path_, table.dump(1, ' ', false, nlohmann::json::error_handler_t::replace) + "\n",
+                                faults::CrashPoint::kJobTableSave);
 }
 
 }  // namespace quadcrl::daemon

@@ -475,6 +475,15 @@ void Server::start_queued_jobs() {
   for (const auto& [id, r] : running_) workers += job_workers(table_.find(id)->spec);
   for (JobRecord& j : table_.jobs()) {
     if (j.state != JobState::kQueued) continue;
+    if (job_workers(j.spec) > config_.max_workers) {
+      // Queued under a larger --max-workers (a reload, a restart): it would never start,
+      // and the queue waits for its head.
+      j.state = JobState::kFailed;
+      j.error = "needs " + std::to_string(job_workers(j.spec)) + " workers (worker processes × rollout_threads), more than "
+                "this daemon's " + std::to_string(config_.max_workers) + " since it was queued";
+      record_change(j);
+      continue;
+    }
     if (static_cast<int>(running_.size()) >= config_.max_jobs || workers + job_workers(j.spec) > config_.max_workers) return;
     start_job(j);
     workers += job_workers(j.spec);
@@ -552,7 +561,7 @@ void Server::finish_job(JobRecord& job, int status) {
   char reason[4096];
   const ssize_t reason_size = ::read(running->report_fd, reason, sizeof reason);
   ::close(running->report_fd);
-  const std::string reason_text = reason_size > 0 ? std::string(reason, static_cast<std::size_t>(reason_size)) : "";
+  const std::string reason_text = reason_size > 0 ? valid_utf8({reason, static_cast<std::size_t>(reason_size)}) : "";
   // A job process that ends removes its segment; one killed leaves it (its workers die with it).
   if (shm::ParameterStore::remove(running->store))
     log_.warning("job " + job.id + ": removed /dev/shm/" + shm::ParameterStore::segment_name(running->store) + ", left by its process");
@@ -572,12 +581,16 @@ void Server::finish_job(JobRecord& job, int status) {
                 : exited                 ? "the job process exited with code " + std::to_string(code) + " (see its log)"
                                          : "the job process was killed by signal " + std::to_string(WTERMSIG(status));
   }
+  job.runner_pid = 0;
+  job.runner_start_ticks = 0;
+  record_change(job);
+}
+
+void Server::record_change(JobRecord& job) {
   if (is_final(job.state)) {
     job.finished_unix = wall_clock_s();
     restarts_.erase(job.id);
   }
-  job.runner_pid = 0;
-  job.runner_start_ticks = 0;
   save_table();
   (job.state == JobState::kFailed ? log_.error("job " + job.id + " failed: " + job.error)
                                   : log_.info("job " + job.id + " " + to_string(job.state)));

@@ -81,6 +81,9 @@ class Server {
   void start_job(JobRecord& job);
   void reap_jobs();
   void finish_job(JobRecord& job, int status);
+  // Saves and logs the job's new state and tells its watchers: an end event, or an
+  // interruption for a job queued again.
+  void record_change(JobRecord& job);
   // Whether a job whose process `signal` killed may restart; if not, `refusal` says why.
   bool crashed_and_restarts(const JobRecord& job, int status, const std::string& reason, std::string& refusal);
   bool restart_after_crash(const JobRecord& job, const std::string& why, std::string& refusal);

@@ -2,6 +2,7 @@
 // what the quadcrld tests ask of a job: submit it, wait for its updates, watch it to its end.
 #pragma once
 
+#include <algorithm>
 #include <chrono>
 #include <filesystem>
 #include <string>
@@ -27,7 +28,8 @@ class Quadcrld : public Process {
 
   void start() {
     std::filesystem::create_directories(dir_);
-    std::vector<std::string> args = {kQuadcrld, "--socket", socket(), "--state-dir", state_dir().string(), "--max-workers", "4"};
+    std::vector<std::string> args = {kQuadcrld, "--socket", socket(), "--state-dir", state_dir().string()};
+    if (std::find(options_.begin(), options_.end(), "--max-workers") == options_.end()) args.insert(args.end(), {"--max-workers", "4"});
     args.insert(args.end(), options_.begin(), options_.end());
     Process::start(args, dir_ / "daemon.log");
     wait_for_answer(socket(), 20);

@@ -425,6 +425,30 @@ TEST(Daemon, FullDiskFailsTheJobClearlyAndKeepsTheLastCheckpoint) {
   fs::remove_all(dir);
 }
 
+// A job process's failure is its text, any bytes: a demonstration whose second row holds a
+// byte that is no UTF-8 fails the job with an error that quotes it. The record keeps a valid
+// form of it, and the table still saves: the next submit is taken and a stop exits 0.
+TEST(Daemon, AFailureTextThatIsNotUtf8IsRecordedAndTheTableStillSaves) {
+  const fs::path dir = fresh_dir("not_utf8");
+  fs::create_directories(dir);
+  const fs::path demo = dir / "bad_demo.csv";
+  std::ofstream(demo) << "episode,plane,time_s,ex_m,ey_m,ez_m,roll,pitch,yaw_rate,vertical_speed\n\xff,xy,0,0,0,0,0,0,0,0\n";
+  Daemon daemon(dir);
+  Connection c(daemon.socket());
+  const json spec = {{"task", "hover"}, {"mode", "serial"}, {"policy", "mlp"}, {"batch_steps", 800}, {"envs", 1},
+                     {"max_steps", 800}, {"warm_start", demo.string()}};
+  const std::string job = submit(c, spec);
+  const json end = watch_to_end(daemon.socket(), job);
+  ASSERT_EQ(end.value("state", ""), "failed") << end.dump();
+  EXPECT_NE(end.value("error", "").find(demo.string()), std::string::npos) << end.dump();
+  EXPECT_NE(job_status(daemon.socket(), job)["error"].get<std::string>().find("\xef\xbf\xbd"), std::string::npos)
+      << "the byte was not replaced by U+FFFD";
+  EXPECT_FALSE(submit(c, cartpole_job("serial", 2000)).empty());
+  EXPECT_EQ(daemon.log().find("could not save the job table"), std::string::npos) << daemon.log();
+  EXPECT_EQ(daemon.stop(), 0);
+  fs::remove_all(dir);
+}
+
 std::vector<std::string> folder_names(const fs::path& dir) {
   std::vector<std::string> names;
   for (const auto& entry : fs::directory_iterator(dir)) names.push_back(entry.path().filename());
@@ -710,6 +734,34 @@ TEST(Daemon, SighupReloadsTheConfigFile) {
   EXPECT_EQ(job_status(daemon.socket(), second)["state"], "running") << daemon.log();
   EXPECT_NE(daemon.log().find("configuration reloaded"), std::string::npos);
   for (const std::string& job : {first, second}) c.request({{"cmd", "cancel"}, {"job", job}});
+  EXPECT_EQ(daemon.stop(), 0);
+  fs::remove_all(dir);
+}
+
+// A job queued under a larger --max-workers than the daemon has after a restart would never
+// start: it fails, saying why, and the jobs queued behind it start when there is room.
+TEST(Daemon, AQueuedJobThatNoLongerFitsFailsAndTheQueueMovesOn) {
+  const fs::path dir = fresh_dir("no_longer_fits");
+  std::string running, big, small;
+  {
+    Daemon daemon(dir, {"--max-jobs", "1"});
+    Connection c(daemon.socket());
+    running = submit(c, cartpole_job("serial", 100'000'000));
+    big = submit(c, cartpole_job("async", 100'000'000));  // 2 workers
+    small = submit(c, cartpole_job("serial", 100'000'000));
+    EXPECT_EQ(daemon.stop(), 0);  // all three queued again
+  }
+  Daemon daemon(dir, {"--max-jobs", "2", "--max-workers", "1"});
+  const json refused = job_status(daemon.socket(), big);
+  EXPECT_EQ(refused["state"], "failed") << refused.dump();
+  EXPECT_NE(refused.value("error", "").find("more than this daemon's 1"), std::string::npos) << refused.dump();
+  Connection c(daemon.socket());
+  c.request({{"cmd", "cancel"}, {"job", running}});
+  const auto deadline = Clock::now() + std::chrono::seconds(20);
+  while (job_status(daemon.socket(), small)["state"] != "running" && Clock::now() < deadline)
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  EXPECT_EQ(job_status(daemon.socket(), small)["state"], "running") << daemon.log();
+  c.request({{"cmd", "cancel"}, {"job", small}});
   EXPECT_EQ(daemon.stop(), 0);
   fs::remove_all(dir);
 }
