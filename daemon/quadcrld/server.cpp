@@ -274,8 +274,8 @@ JobRecord& Server::own_job(const Credentials& peer, const std::string& id, const
 // the daemon's user or root). A daemon that is not root would run another user's plugin as
 // itself: it takes those only from --plugin-dir, files of its own user or root that no one
 // else may change.
-void Server::check_plugin(const Credentials& peer, const std::string& task) const {
-  if (!sim::is_plugin_task(task) || switches_to(peer) || peer.uid == ::geteuid() || peer.uid == 0) return;
+std::string Server::vetted_task(const Credentials& peer, const std::string& task) const {
+  if (!sim::is_plugin_task(task) || switches_to(peer) || peer.uid == ::geteuid() || peer.uid == 0) return task;
   const std::string refusal = "spec.task: this daemon is not root and runs plugins of other users only from its --plugin-dir" +
                               (plugin_dir_.empty() ? std::string(" (it has none)") : " " + plugin_dir_.string());
   std::error_code error;
@@ -284,6 +284,9 @@ void Server::check_plugin(const Credentials& peer, const std::string& task) cons
   const bool vetted = !error && !plugin_dir_.empty() && library.parent_path() == plugin_dir_ && ::stat(library.c_str(), &st) == 0 &&
                       S_ISREG(st.st_mode) && (st.st_uid == 0 || st.st_uid == ::geteuid()) && !(st.st_mode & (S_IWGRP | S_IWOTH));
   if (!vetted) throw ProtocolError("forbidden", refusal);
+  // The job loads the file vetted here, not the path given: a link the client can re-point
+  // (or a folder of theirs on the way) would otherwise swap the library before the job starts.
+  return std::string(sim::kPluginTaskPrefix) + library.string();
 }
 
 JobRecord& Server::existing_job(const std::string& id) {
@@ -294,12 +297,13 @@ JobRecord& Server::existing_job(const std::string& id) {
 
 std::filesystem::path Server::job_dir(const JobRecord& job) const { return state_dir_ / "jobs" / job.id; }
 
-nlohmann::json Server::submit(const Credentials& peer, const workers::JobSpec& spec) {
+nlohmann::json Server::submit(const Credentials& peer, const workers::JobSpec& submitted) {
+  workers::JobSpec spec = submitted;
   if (job_workers(spec) > config_.max_workers)
     throw ProtocolError("bad_field", "spec.workers: " + std::to_string(job_workers(spec)) +
                                          " (worker processes × rollout_threads) exceeds this daemon's " +
                                          std::to_string(config_.max_workers) + " workers");
-  check_plugin(peer, spec.env.task);
+  spec.env.task = vetted_task(peer, spec.env.task);
   if (!spec.resume.empty()) check_resume(peer, spec);
   if (!spec.warm_start.empty()) check_warm_start(peer, spec);
   if (!spec.hostfile.empty()) check_hostfile(peer, spec.hostfile);

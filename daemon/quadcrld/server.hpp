@@ -71,7 +71,9 @@ class Server {
   nlohmann::json checkpoint(const Credentials& peer, const std::string& id);
   nlohmann::json shutdown(const Credentials& peer);
   JobRecord& own_job(const Credentials& peer, const std::string& id, const char* action);
-  void check_plugin(const Credentials& peer, const std::string& task) const;
+  // The task to record: `task` itself, or — a plugin of another user run by a daemon that
+  // is not root — its library's canonical path once vetted in --plugin-dir (else forbidden).
+  std::string vetted_task(const Credentials& peer, const std::string& task) const;
   void watch(Client& c, const std::string& id);
 
   void handle_signals();

@@ -10,6 +10,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -228,7 +229,8 @@ TEST_F(QuadcrldPrivilege, AHugeResumeFileIsRefusedFromItsHeader) {
 }
 
 // A daemon that is not root (nobody here) cannot run another user's plugin as them: it takes
-// it only from --plugin-dir, never from anywhere the client names.
+// it only from --plugin-dir, never from anywhere the client names, nor through a link the
+// client re-points after the submit.
 TEST_F(QuadcrldPrivilege, ADaemonThatIsNotRootRunsOtherUsersPluginsOnlyFromItsPluginDir) {
   fs::create_directories(dir_ / "plugins");
   fs::copy_file(kRecordsEuid, dir_ / "plugins" / "librecords_euid.so");
@@ -258,6 +260,18 @@ TEST_F(QuadcrldPrivilege, ADaemonThatIsNotRootRunsOtherUsersPluginsOnlyFromItsPl
   EXPECT_NE(reply_error_message(elsewhere).find("--plugin-dir"), std::string::npos) << elsewhere.dump();
   const json vetted = submit_plugin(dir_ / "plugins" / "librecords_euid.so");
   EXPECT_TRUE(vetted.value("ok", false)) << vetted.dump() << file_text(dir_ / "daemon.log");
+  // Through a link the client owns: the job records the library vetted, so re-pointing the
+  // link afterwards changes nothing of what it loads.
+  const fs::path link = dir_ / "link.so";
+  fs::create_symlink(dir_ / "plugins" / "librecords_euid.so", link);
+  const json linked = submit_plugin(link);
+  ASSERT_TRUE(linked.value("ok", false)) << linked.dump();
+  fs::remove(link);
+  fs::create_symlink(dir_ / "librecords_euid.so", link);
+  const json jobs = json::parse(file_text(dir_ / "state" / "jobs.json"))["jobs"];
+  const auto recorded = std::find_if(jobs.begin(), jobs.end(), [&](const json& job) { return job["id"] == linked["job"]; });
+  ASSERT_NE(recorded, jobs.end());
+  EXPECT_EQ((*recorded)["spec"]["task"], "plugin:" + fs::canonical(dir_ / "plugins" / "librecords_euid.so").string());
   ::kill(daemon, SIGTERM);
   int status = 0;
   ::waitpid(daemon, &status, 0);
