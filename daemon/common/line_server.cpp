@@ -123,7 +123,8 @@ void LineServer::reserve_descriptor() {
 void LineServer::serve(std::span<pollfd> extra, int timeout_ms) {
   poll_fds_.assign(extra.begin(), extra.end());
   poll_fds_.push_back({listen_fd_, POLLIN, 0});
-  for (auto& [fd, c] : clients_) poll_fds_.push_back({fd, static_cast<short>(POLLIN | (c->out.empty() ? 0 : POLLOUT)), 0});
+  for (auto& [fd, c] : clients_)
+    poll_fds_.push_back({fd, static_cast<short>((c->input_ended ? 0 : POLLIN) | (c->out.empty() ? 0 : POLLOUT)), 0});
   if (::poll(poll_fds_.data(), poll_fds_.size(), timeout_ms) < 0) {
     if (errno != EINTR) throw_errno("poll");
     for (pollfd& p : poll_fds_) p.revents = 0;
@@ -134,6 +135,10 @@ void LineServer::serve(std::span<pollfd> extra, int timeout_ms) {
     const auto it = clients_.find(poll_fds_[k].fd);
     if (it == clients_.end()) continue;
     Client& c = *it->second;
+    if (c.input_ended && (poll_fds_[k].revents & (POLLHUP | POLLERR))) {  // gone altogether: nobody to serve
+      close_client(c.fd);
+      continue;
+    }
     if (poll_fds_[k].revents & (POLLIN | POLLHUP | POLLERR)) read_client(c);
     if (clients_.count(poll_fds_[k].fd) && (poll_fds_[k].revents & POLLOUT)) write_client(c);
   }
@@ -225,7 +230,10 @@ void LineServer::read_client(Client& c) {
       return;
     }
     if (n == 0) {
-      c.close_after_flush = true;
+      // A half-close after the last request: its replies are still sent, and what it
+      // follows (a watched job) to the end.
+      c.input_ended = true;
+      c.close_after_flush = c.following.empty();
       break;
     }
     if (c.close_after_flush) continue;  // discard what follows a refused line
@@ -237,12 +245,14 @@ void LineServer::read_client(Client& c) {
     bool requested = false;
     for (std::size_t end = c.in.find('\n', searched); !c.close_after_flush && end != std::string::npos;
          end = c.in.find('\n', start)) {
+      if (end - start > config_.max_line_bytes) break;  // refused below, complete or not
       requested |= handle_line(c, c.in.substr(start, end - start));
       start = end + 1;
     }
     c.in.erase(0, start);
     if (requested) c.line_started = c.in.empty() ? -1 : c.last_active;
-    if (c.in.size() > config_.max_line_bytes) {
+    const std::size_t line_bytes = std::min(c.in.find('\n'), c.in.size());
+    if (!c.close_after_flush && line_bytes > config_.max_line_bytes) {
       send(c, error_line("line_too_long", "a request line is at most " + std::to_string(config_.max_line_bytes) +
                                               " bytes; closing the connection"));
       c.in.clear();
@@ -264,10 +274,11 @@ void LineServer::write_client(Client& c) {
 }
 
 void LineServer::send(Client& c, const std::string& line) {
+  if (c.dropped) return;
   if (c.out.size() + line.size() > kMaxOutputBytes) {
     log_.warning("dropped a client that reads too slowly (" + std::to_string(c.out.size()) + " bytes unread)");
     c.out.clear();
-    c.close_after_flush = true;
+    c.dropped = true;  // closed by close_expired_clients: a caller may still hold it
     return;
   }
   c.out += line;
@@ -306,7 +317,9 @@ void LineServer::close_expired_clients() {
   const ClientLimits& limits = config_.limits;
   std::vector<int> idle, late;
   for (auto& [fd, c] : clients_)
-    if (c->line_started >= 0 && now - c->line_started > limits.line_deadline_s) late.push_back(fd);
+    if (c->dropped || (c->input_ended && c->following.empty() && c->out.empty())) idle.push_back(fd);
+    else if (c->input_ended && c->following.empty()) c->close_after_flush = true;  // once its replies are out
+    else if (c->line_started >= 0 && now - c->line_started > limits.line_deadline_s) late.push_back(fd);
     else if (c->following.empty() && c->out.empty() && now - c->last_active > limits.idle_timeout_s) idle.push_back(fd);
   for (int fd : idle) close_client(fd);
   for (int fd : late)

@@ -74,6 +74,8 @@ class LineServer {
     double line_started = 0;  // when the line being received began (accept, for the first); < 0: none
     std::string following;   // what the client follows (quadcrld: a watched job); never idle then
     bool close_after_flush = false;
+    bool input_ended = false;  // it half-closed: served what it follows, then closed
+    bool dropped = false;      // it read too slowly: closed at the end of this serve(), sent nothing more
   };
   // Answers one request line: the reply body (sent as {"ok": true, ...}), or null for no
   // reply. A ProtocolError becomes its error line, any other exception an "internal" one.

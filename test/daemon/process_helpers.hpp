@@ -84,6 +84,32 @@ class Connection {
     return send_raw(r.dump() + "\n") ? reply() : nlohmann::json(nullptr);
   }
 
+  // Ends what this side sends; the daemon's replies still come.
+  void half_close() { ::shutdown(fd_, SHUT_WR); }
+
+  // Whether the daemon closes the connection within `timeout_s`, seen without reading
+  // anything of what it sent (reading would make room for a daemon that waits for it).
+  bool hung_up_within(double timeout_s) {
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+    while (std::chrono::steady_clock::now() < deadline) {
+      pollfd p{fd_, 0, 0};  // POLLHUP is reported unasked
+      if (::poll(&p, 1, 100) > 0 && (p.revents & POLLHUP)) return true;
+    }
+    return false;
+  }
+
+  // Whether the daemon closes the connection within `timeout_s`; what it sent until then is
+  // read and discarded.
+  bool closed_within(double timeout_s) {
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+    for (char chunk[65536]; std::chrono::steady_clock::now() < deadline;) {
+      pollfd p{fd_, POLLIN, 0};
+      if (::poll(&p, 1, 100) <= 0) continue;
+      if (::recv(fd_, chunk, sizeof chunk, 0) <= 0) return true;
+    }
+    return false;
+  }
+
  private:
   int fd_ = -1;
   bool connected_ = false;

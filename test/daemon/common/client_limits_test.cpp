@@ -2,7 +2,8 @@
 // end with the real quadcrld and soiamd: connections that trickle a request line byte by
 // byte neither lock out another user nor their own user's next request, and are closed at
 // the line deadline however they trickle; at the descriptor limit a new client is told
-// `busy` and the daemon does not spin.
+// `busy` and the daemon does not spin; a line over the limit and a client that never reads
+// its replies end their connections.
 #include <grp.h>
 #include <sys/socket.h>
 #include <sys/stat.h>
@@ -37,15 +38,16 @@ struct DaemonKind {
   std::string name;
   std::vector<std::string> (*state_options)(const fs::path& dir);
   std::string command;
+  std::size_t max_line_bytes;
 };
 
 const DaemonKind kQuadcrld{"quadcrld", [](const fs::path& dir) { return std::vector<std::string>{"--state-dir", (dir / "state").string()}; },
-                           "list"};
+                           "list", 65536};
 const DaemonKind kSoiamd{"soiamd",
                          [](const fs::path& dir) {
                            return std::vector<std::string>{"--memory", (dir / "memory.soim").string(), "--save-every", "0"};
                          },
-                         "stats"};
+                         "stats", 4 << 20};
 
 class LimitedDaemon : public quadcrl::test::Process {
  public:
@@ -206,6 +208,41 @@ TEST_P(ClientLimits, AtTheDescriptorLimitRepliesBusyWithoutSpinning) {
   std::this_thread::sleep_for(std::chrono::seconds(1));
   EXPECT_LT(cpu_seconds(daemon.pid()) - before, 0.1) << "the daemon spins at the descriptor limit";
   clients.clear();
+  EXPECT_EQ(daemon.stop(), 0) << daemon.log();
+  fs::remove_all(dir);
+}
+
+// A line over the limit that arrives whole, with a request after it, is refused and closes
+// the connection: the request after it is not served.
+TEST_P(ClientLimits, ALineOverTheLimitClosesTheConnectionEvenWhenItArrivesWhole) {
+  const fs::path dir = fresh_dir("long_line");
+  LimitedDaemon daemon(GetParam(), dir, {});
+  Connection c(daemon.socket());
+  const std::string request = json{{"v", 1}, {"cmd", GetParam().command}}.dump() + "\n";
+  // Past the limit by less than one read (the daemon reads 16 KiB at a time): the line ends
+  // within the read that crosses the limit.
+  ASSERT_TRUE(c.send_raw(std::string(GetParam().max_line_bytes + 10'000, ' ') + request + request));
+  EXPECT_EQ(quadcrl::test::reply_error_code(c.reply(10)), "line_too_long");
+  EXPECT_TRUE(c.closed_within(10)) << "the connection stayed open after a refused line";
+  EXPECT_EQ(daemon.stop(), 0) << daemon.log();
+  fs::remove_all(dir);
+}
+
+// A client that sends requests and never reads their replies is closed once 4 MiB of them
+// wait, not kept open with its replies thrown away.
+TEST_P(ClientLimits, AClientThatNeverReadsIsClosedAtTheOutputLimit) {
+  const fs::path dir = fresh_dir("never_reads");
+  LimitedDaemon daemon(GetParam(), dir, {});
+  Connection c(daemon.socket());
+  const std::string requests = [&] {
+    std::string batch;
+    for (int k = 0; k < 1000; ++k) batch += json{{"v", 1}, {"cmd", GetParam().command}}.dump() + "\n";
+    return batch;
+  }();
+  for (int k = 0; k < 400 && daemon.log().find("dropped a client that reads too slowly") == std::string::npos; ++k)
+    if (!c.send_raw(requests)) break;  // closed meanwhile
+  ASSERT_NE(daemon.log().find("dropped a client that reads too slowly"), std::string::npos) << daemon.log();
+  EXPECT_TRUE(c.hung_up_within(10)) << "a dropped client stayed connected";
   EXPECT_EQ(daemon.stop(), 0) << daemon.log();
   fs::remove_all(dir);
 }

@@ -48,6 +48,7 @@ using quadcrl::test::job_status;
 using quadcrl::test::submit;
 using quadcrl::test::wait_for_updates;
 using quadcrl::test::watch_to_end;
+using quadcrl::test::state_of;
 
 fs::path fresh_dir(const std::string& name) { return quadcrl::test::fresh_dir("qd_" + name); }
 
@@ -449,6 +450,29 @@ TEST(Daemon, AFailureTextThatIsNotUtf8IsRecordedAndTheTableStillSaves) {
   fs::remove_all(dir);
 }
 
+// A watcher that half-closes after its request (as socat does) is still sent the job's
+// events to the end, and then the connection ends.
+TEST(Daemon, AWatcherThatHalfClosesIsServedToTheJobsEnd) {
+  const fs::path dir = fresh_dir("half_close");
+  Daemon daemon(dir);
+  Connection c(daemon.socket());
+  const std::string job = submit(c, cartpole_job("serial", 100'000'000));
+  Connection watcher(daemon.socket());
+  ASSERT_TRUE(watcher.send_raw(json{{"v", 1}, {"cmd", "watch"}, {"job", job}}.dump() + "\n"));
+  watcher.half_close();
+  int progress = 0;
+  for (json event = watcher.reply(30); !event.is_null() && progress < 3; event = watcher.reply(30))
+    progress += event.value("event", "") == "progress";
+  EXPECT_EQ(progress, 3) << "events stopped after the half-close";
+  c.request({{"cmd", "cancel"}, {"job", job}});
+  json event = watcher.reply(30);
+  while (!event.is_null() && event.value("event", "") != "end") event = watcher.reply(30);
+  EXPECT_EQ(state_of(event), "cancelled");
+  EXPECT_TRUE(watcher.closed_within(10)) << "the connection stayed open after the job's end";
+  EXPECT_EQ(daemon.stop(), 0);
+  fs::remove_all(dir);
+}
+
 std::vector<std::string> folder_names(const fs::path& dir) {
   std::vector<std::string> names;
   for (const auto& entry : fs::directory_iterator(dir)) names.push_back(entry.path().filename());
@@ -471,6 +495,32 @@ bool eventually_contains(const fs::path& file, const std::string& text) {
     if (Clock::now() > deadline) return false;
     else std::this_thread::sleep_for(std::chrono::milliseconds(20));
   return true;
+}
+
+// A watcher that never reads while its job's progress runs on is closed once 4 MiB of events
+// wait for it. The rows the events come from are appended to the job's metrics.csv here, as
+// fast as the daemon follows them, beside the job's own.
+TEST(Daemon, AWatcherThatNeverReadsIsClosedAtTheOutputLimit) {
+  const fs::path dir = fresh_dir("never_reads");
+  Daemon daemon(dir);
+  Connection c(daemon.socket());
+  json spec = cartpole_job("serial", 100'000'000);
+  spec["batch_steps"] = 100'000;  // a second or more before its first row
+  const std::string job = submit(c, spec);
+  Connection watcher(daemon.socket());
+  ASSERT_TRUE(watcher.send_raw(json{{"v", 1}, {"cmd", "watch"}, {"job", job}}.dump() + "\n"));
+  const fs::path metrics = daemon.job_dir(job) / "metrics.csv";
+  std::string rows;
+  for (int k = 0; k < 20'000; ++k) rows += "1.5,1000,1,-20.5,0.5,0.01,1.4,30.2,5000\n";
+  for (int k = 0; k < 10 && daemon.log().find("dropped a client that reads too slowly") == std::string::npos; ++k) {
+    std::ofstream(metrics, std::ios::app) << rows;
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  }
+  ASSERT_NE(daemon.log().find("dropped a client that reads too slowly"), std::string::npos) << daemon.log();
+  EXPECT_TRUE(watcher.hung_up_within(10)) << "a dropped watcher stayed connected";
+  c.request({{"cmd", "cancel"}, {"job", job}});
+  EXPECT_EQ(daemon.stop(), 0);
+  fs::remove_all(dir);
 }
 
 bool exited_with_error(int status) { return WIFEXITED(status) && WEXITSTATUS(status) != 0; }
