@@ -298,6 +298,8 @@ JobRecord& Server::existing_job(const std::string& id) {
 std::filesystem::path Server::job_dir(const JobRecord& job) const { return state_dir_ / "jobs" / job.id; }
 
 nlohmann::json Server::submit(const Credentials& peer, const workers::JobSpec& submitted) {
+  // A submit read with the shutdown that came before it, in one write.
+  if (stopping_) throw ProtocolError("invalid_state", "quadcrld is stopping: it takes no new job");
   workers::JobSpec spec = submitted;
   if (job_workers(spec) > config_.max_workers)
     throw ProtocolError("bad_field", "spec.workers: " + std::to_string(job_workers(spec)) +

@@ -473,6 +473,22 @@ TEST(Daemon, AWatcherThatHalfClosesIsServedToTheJobsEnd) {
   fs::remove_all(dir);
 }
 
+// A submit that arrives with the shutdown before it, in one write, is refused: the daemon
+// that stops takes no new job, and records none.
+TEST(Daemon, ASubmitAfterAShutdownIsRefused) {
+  const fs::path dir = fresh_dir("after_shutdown");
+  Daemon daemon(dir);
+  Connection c(daemon.socket());
+  ASSERT_TRUE(c.send_raw(json{{"v", 1}, {"cmd", "shutdown"}}.dump() + "\n" +
+                         json{{"v", 1}, {"cmd", "submit"}, {"spec", cartpole_job("serial", 2000)}}.dump() + "\n"));
+  EXPECT_TRUE(c.reply(10).value("stopping", false));
+  EXPECT_EQ(quadcrl::test::reply_error_code(c.reply(10)), "invalid_state");
+  EXPECT_EQ(daemon.wait(), 0);
+  const fs::path table = daemon.state_dir() / "jobs.json";  // written once a job is recorded
+  EXPECT_TRUE(!fs::exists(table) || json::parse(file_text(table))["jobs"].empty()) << file_text(table);
+  fs::remove_all(dir);
+}
+
 std::vector<std::string> folder_names(const fs::path& dir) {
   std::vector<std::string> names;
   for (const auto& entry : fs::directory_iterator(dir)) names.push_back(entry.path().filename());
