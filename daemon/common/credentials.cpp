@@ -20,7 +20,7 @@ namespace quadcrl::daemon {
 namespace {
 
 constexpr int kOpenTimeoutMs = 5000;  // a hung file system must not hold the daemon longer
-constexpr int kMaxGroups = 256;
+constexpr int kMaxGroups = 256;  // the first guess at a peer's supplementary groups
 
 [[noreturn]] void throw_errno(const std::string& what) { throw std::system_error(errno, std::generic_category(), what); }
 
@@ -115,14 +115,19 @@ Credentials peer_credentials(int fd) {
   if (::getsockopt(fd, SOL_SOCKET, SO_PEERCRED, &peer, &size) != 0) throw_errno("SO_PEERCRED");
   std::vector<gid_t> groups(kMaxGroups);
   socklen_t groups_size = static_cast<socklen_t>(groups.size() * sizeof(gid_t));
-  if (::getsockopt(fd, SOL_SOCKET, SO_PEERGROUPS, groups.data(), &groups_size) != 0) throw_errno("SO_PEERGROUPS");
+  if (::getsockopt(fd, SOL_SOCKET, SO_PEERGROUPS, groups.data(), &groups_size) != 0) {
+    // More groups than the first guess: the kernel says how many (at most NGROUPS_MAX).
+    if (errno != ERANGE) throw_errno("SO_PEERGROUPS");
+    groups.resize(groups_size / sizeof(gid_t));
+    if (::getsockopt(fd, SOL_SOCKET, SO_PEERGROUPS, groups.data(), &groups_size) != 0) throw_errno("SO_PEERGROUPS");
+  }
   groups.resize(groups_size / sizeof(gid_t));
   return {peer.uid, peer.gid, groups};
 }
 
 Credentials own_credentials() {
-  std::vector<gid_t> groups(kMaxGroups);
-  const int n = ::getgroups(kMaxGroups, groups.data());
+  std::vector<gid_t> groups(static_cast<std::size_t>(std::max(::getgroups(0, nullptr), 0)));
+  const int n = ::getgroups(static_cast<int>(groups.size()), groups.data());
   if (n < 0) throw_errno("getgroups");
   groups.resize(static_cast<std::size_t>(n));
   return {::geteuid(), ::getegid(), groups};

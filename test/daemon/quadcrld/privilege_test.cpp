@@ -110,6 +110,17 @@ TEST_F(QuadcrldPrivilege, AClientsPluginRunsAsTheClient) {
   EXPECT_EQ(daemon.stop(), 0);
 }
 
+// A client in more supplementary groups than the daemon's first guess (256) is still known:
+// its request is answered, not failed as internal.
+TEST_F(QuadcrldPrivilege, AClientInManyGroupsIsServed) {
+  RootDaemon daemon(dir_);
+  std::vector<gid_t> groups;
+  for (gid_t g = 2000; g < 2300; ++g) groups.push_back(g);
+  const json reply = request_as_nobody(daemon.socket(), {{"cmd", "cancel"}, {"job", "job-99"}}, groups);
+  EXPECT_EQ(reply_error_code(reply), "not_found") << reply.dump();
+  EXPECT_EQ(daemon.stop(), 0);
+}
+
 TEST_F(QuadcrldPrivilege, AFileTheClientMayNotReadLooksMissing) {
   RootDaemon daemon(dir_);
   const fs::path secret = dir_ / "secret.qcrl", missing = dir_ / "missing.qcrl";
