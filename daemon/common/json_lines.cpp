@@ -55,11 +55,6 @@ std::string printable_field(const std::string& name) {
   return nlohmann::json(name.substr(0, 64)).dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
 }
 
-std::string valid_utf8(std::string_view text) {
-  const std::string quoted = nlohmann::json(std::string(text)).dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
-  return nlohmann::json::parse(quoted).get<std::string>();
-}
-
 namespace detail {
 
 const std::string& command_name(const nlohmann::json& request) {

@@ -40,11 +40,6 @@ struct CommandEntry {
 // 64 characters, else JSON-quoted (so "\u0000" shows instead of cutting the message short).
 std::string printable_field(const std::string& name);
 
-// `text` with each byte that is no part of valid UTF-8 replaced by U+FFFD: text from
-// elsewhere (a job process's error, cut at any byte) as a JSON string may hold it, which
-// nlohmann's strict dump would refuse.
-std::string valid_utf8(std::string_view text);
-
 namespace detail {
 const std::string& command_name(const nlohmann::json& request);
 [[noreturn]] void unknown_command(const std::string& name, const std::string& expected);

@@ -108,8 +108,8 @@ JobRecord* JobTable::find(const std::string& id) {
 void JobTable::save() const {
   nlohmann::json table{{"version", 1}, {"next_id", next_id_}, {"jobs", nlohmann::json::array()}};
   for (const JobRecord& r : jobs_) table["jobs"].push_back(to_json(r));
-  // Replacing what is no UTF-8 rather than refusing it: a table that cannot be written
-  // would stop every job from starting (the records' texts are made valid as they come in).
+  // Replacing what is no UTF-8 rather than refusing it: a job's error is its process's text,
+  // any bytes, and a table that cannot be written would stop every job from starting.
   policy::write_file_atomically(path_, table.dump(1, ' ', false, nlohmann::json::error_handler_t::replace) + "\n",
                                 faults::CrashPoint::kJobTableSave);
 }

@@ -567,7 +567,7 @@ void Server::finish_job(JobRecord& job, int status) {
   char reason[4096];
   const ssize_t reason_size = ::read(running->report_fd, reason, sizeof reason);
   ::close(running->report_fd);
-  const std::string reason_text = reason_size > 0 ? valid_utf8({reason, static_cast<std::size_t>(reason_size)}) : "";
+  const std::string reason_text = reason_size > 0 ? std::string(reason, static_cast<std::size_t>(reason_size)) : "";
   // A job process that ends removes its segment; one killed leaves it (its workers die with it).
   if (shm::ParameterStore::remove(running->store))
     log_.warning("job " + job.id + ": removed /dev/shm/" + shm::ParameterStore::segment_name(running->store) + ", left by its process");

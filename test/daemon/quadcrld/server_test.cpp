@@ -427,8 +427,8 @@ TEST(Daemon, FullDiskFailsTheJobClearlyAndKeepsTheLastCheckpoint) {
 }
 
 // A job process's failure is its text, any bytes: a demonstration whose second row holds a
-// byte that is no UTF-8 fails the job with an error that quotes it. The record keeps a valid
-// form of it, and the table still saves: the next submit is taken and a stop exits 0.
+// byte that is no UTF-8 fails the job with an error that quotes it. The table still saves,
+// with U+FFFD for the byte: the next submit is taken and a stop exits 0.
 TEST(Daemon, AFailureTextThatIsNotUtf8IsRecordedAndTheTableStillSaves) {
   const fs::path dir = fresh_dir("not_utf8");
   fs::create_directories(dir);
@@ -442,11 +442,11 @@ TEST(Daemon, AFailureTextThatIsNotUtf8IsRecordedAndTheTableStillSaves) {
   const json end = watch_to_end(daemon.socket(), job);
   ASSERT_EQ(end.value("state", ""), "failed") << end.dump();
   EXPECT_NE(end.value("error", "").find(demo.string()), std::string::npos) << end.dump();
-  EXPECT_NE(job_status(daemon.socket(), job)["error"].get<std::string>().find("\xef\xbf\xbd"), std::string::npos)
-      << "the byte was not replaced by U+FFFD";
   EXPECT_FALSE(submit(c, cartpole_job("serial", 2000)).empty());
   EXPECT_EQ(daemon.log().find("could not save the job table"), std::string::npos) << daemon.log();
   EXPECT_EQ(daemon.stop(), 0);
+  EXPECT_NE(file_text(daemon.state_dir() / "jobs.json").find("\xef\xbf\xbd"), std::string::npos)
+      << "the table does not hold the byte as U+FFFD";
   fs::remove_all(dir);
 }
 
