@@ -53,9 +53,10 @@ find_package(SUNDIALS REQUIRED)
 find_package(nlohmann_json 3.11 REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(PkgConfig REQUIRED)
+find_package(Threads REQUIRED)
 pkg_check_modules(ODE REQUIRED IMPORTED_TARGET ode>=0.16)
 find_package(Boost 1.74 REQUIRED)
-# Open MPI (libopenmpi-dev): jobs across hosts under mpirun (workers/mpi_world.hpp); its C API,
+# Open MPI (libopenmpi-dev): jobs across hosts under mpirun (workers/mpi/mpi_world.hpp); its C API,
 # not the deprecated C++ bindings.
 set(MPI_CXX_SKIP_MPICXX TRUE)
 find_package(MPI COMPONENTS CXX)
@@ -74,6 +75,7 @@ endif()
 # first: the package needs the programs and their man pages, not the tests and benchmarks.
 set(CMAKE_SKIP_INSTALL_ALL_DEPENDENCY ON)
 
+add_subdirectory(core)
 add_subdirectory(faults)
 add_subdirectory(sim)
 add_subdirectory(policy)

@@ -21,7 +21,7 @@ inline constexpr std::uint32_t kCheckpointVersion = 1;
 
 struct TrainingCounters {
   std::int64_t env_steps = 0;
-  // Also numbers the batches' random streams (workers/rollout.hpp), so resuming at it
+  // Also numbers the batches' random streams (workers/training/rollout.hpp), so resuming at it
   // continues the run exactly: no generator state needs saving.
   std::int64_t updates = 0;
   std::int64_t episodes = 0;

@@ -1,111 +1,22 @@
 #include "shm/parameter_store.hpp"
 
-#include "faults/crash_point.hpp"
-#include "shm/process_identity.hpp"
-
-#include <pthread.h>
-#include <signal.h>
-#include <time.h>
 #include <unistd.h>
 
-#include <algorithm>
-#include <array>
 #include <cerrno>
 #include <cstring>
 #include <new>
-#include <optional>
-#include <type_traits>
 #include <stdexcept>
 #include <system_error>
 
-#include <boost/interprocess/mapped_region.hpp>
-#include <boost/interprocess/shared_memory_object.hpp>
+#include "core/process_identity.hpp"
+#include "shm/segment.hpp"
 
 namespace quadcrl::shm {
 
-std::int64_t monotonic_ns() {
-  timespec t{};
-  ::clock_gettime(CLOCK_MONOTONIC, &t);
-  return static_cast<std::int64_t>(t.tv_sec) * 1'000'000'000 + t.tv_nsec;
-}
-
 namespace bip = boost::interprocess;
+using namespace segment;
 
 namespace {
-
-constexpr char kMagic[8] = {'Q', 'C', 'R', 'L', 'S', 'H', 'M', '1'};
-constexpr std::size_t kAlign = 64;
-
-struct alignas(64) SegmentHeader {
-  char magic[8];
-  std::uint32_t layout_version;
-  std::uint64_t total_bytes;
-  StoreLayout layout;
-  std::int32_t creator_pid;
-  std::uint64_t creator_start_ticks;
-  std::atomic<std::int64_t> env_steps{0}, updates{0}, version{0};
-  std::atomic<std::int64_t> ring_head{0};
-  std::atomic<std::int32_t> stop{0};
-  SyncControl sync;
-};
-
-// A record travels through the ring as atomic words, so that a reader copying it while a
-// later lap overwrites it reads stale or new words, never a torn one (the sequence check then
-// discards the copy) — and no plain access races with another.
-static_assert(std::is_trivially_copyable_v<MetricsRecord>);
-constexpr std::size_t kRecordWords = (sizeof(MetricsRecord) + 7) / 8;
-using RecordWords = std::array<std::uint64_t, kRecordWords>;
-
-struct RingEntry {
-  // 2t+1 while ticket t is being written, 2t+2 once it is complete (a seqlock).
-  std::atomic<std::int64_t> sequence{0};
-  // Who writes ticket t, set before the sequence turns odd: a reader that finds the entry
-  // odd and this process gone knows the record is torn for good.
-  std::atomic<std::int32_t> writer_pid{0};
-  std::atomic<std::uint64_t> writer_start_ticks{0};
-  std::array<std::atomic<std::uint64_t>, kRecordWords> words{};
-};
-
-static_assert(std::atomic<std::int64_t>::is_always_lock_free && std::atomic<double>::is_always_lock_free &&
-                  std::atomic_ref<float>::is_always_lock_free,
-              "cross-process atomics must be lock-free");
-
-std::size_t align_up(std::size_t n) { return (n + kAlign - 1) / kAlign * kAlign; }
-
-// Two copies of {count, mean[statistics_size], m2[statistics_size]} follow (64-byte aligned):
-// the committed one and the scratch one a holder of the mutex works on (with_statistics).
-struct Statistics {
-  pthread_mutex_t mutex;  // PTHREAD_PROCESS_SHARED and PTHREAD_MUTEX_ROBUST
-  int committed = 0;      // which copy; read and written only under the mutex
-};
-
-std::size_t statistics_copy_doubles(const StoreLayout& l) { return 1 + 2 * static_cast<std::size_t>(l.statistics_size); }
-
-void init_robust_mutex(pthread_mutex_t& mutex, const std::string& name) {
-  pthread_mutexattr_t attributes;
-  int rc = ::pthread_mutexattr_init(&attributes);
-  if (rc == 0) rc = ::pthread_mutexattr_setpshared(&attributes, PTHREAD_PROCESS_SHARED);
-  if (rc == 0) rc = ::pthread_mutexattr_setrobust(&attributes, PTHREAD_MUTEX_ROBUST);
-  if (rc == 0) rc = ::pthread_mutex_init(&mutex, &attributes);
-  ::pthread_mutexattr_destroy(&attributes);
-  if (rc != 0) throw std::system_error(rc, std::generic_category(), "statistics mutex of " + name);
-}
-
-struct Offsets {
-  std::size_t slots, ring, statistics, theta, phi, sync, total;
-};
-
-Offsets offsets_of(const StoreLayout& l) {
-  Offsets o;
-  o.slots = align_up(sizeof(SegmentHeader));
-  o.ring = align_up(o.slots + sizeof(WorkerSlot) * static_cast<std::size_t>(l.worker_count));
-  o.statistics = align_up(o.ring + sizeof(RingEntry) * static_cast<std::size_t>(l.metrics_capacity));
-  o.theta = align_up(o.statistics + align_up(sizeof(Statistics)) + 2 * sizeof(double) * statistics_copy_doubles(l));
-  o.phi = align_up(o.theta + sizeof(float) * static_cast<std::size_t>(l.theta_count));
-  o.sync = align_up(o.phi + sizeof(float) * static_cast<std::size_t>(l.phi_count));
-  o.total = align_up(o.sync + sizeof(double) * static_cast<std::size_t>(l.sync_buffer_size) * l.worker_count);
-  return o;
-}
 
 [[noreturn]] void rethrow_as_system_error(const bip::interprocess_exception& e, const std::string& what) {
   const int native = e.get_native_error();
@@ -165,13 +76,6 @@ void StoreLayout::validate() const {
     throw std::invalid_argument("parameter store: sync buffer size must be in [0, 2^30]");
 }
 
-struct ParameterStore::Mapping {
-  bip::shared_memory_object object;
-  bip::mapped_region region;
-  SegmentHeader& header() { return *static_cast<SegmentHeader*>(region.get_address()); }
-  char* base() { return static_cast<char*>(region.get_address()); }
-};
-
 std::string ParameterStore::segment_name(const std::string& job_id) {
   validate_job_id(job_id);
   return "quadcrl." + job_id;
@@ -216,7 +120,7 @@ ParameterStore ParameterStore::create(const std::string& job_id, const StoreLayo
   auto* header = new (base) SegmentHeader{};
   for (int w = 0; w < layout.worker_count; ++w) new (base + off.slots + w * sizeof(WorkerSlot)) WorkerSlot{};
   for (int r = 0; r < layout.metrics_capacity; ++r) new (base + off.ring + r * sizeof(RingEntry)) RingEntry{};
-  init_robust_mutex((new (base + off.statistics) Statistics{})->mutex, name);
+  init_statistics(*new (base + off.statistics) Statistics{}, name);
   header->layout_version = kLayoutVersion;
   header->total_bytes = off.total;
   header->layout = layout;
@@ -299,115 +203,5 @@ void ParameterStore::add_theta(std::span<const float> d, Accumulate mode) {
 void ParameterStore::add_phi(std::span<const float> d, Accumulate mode) {
   accumulate(floats(mapping_->base(), offsets_of(layout_).phi, layout_.phi_count), d, mode);
 }
-
-ParameterStore::StatisticsView ParameterStore::statistics_copy(int which) {
-  char* statistics = mapping_->base() + offsets_of(layout_).statistics;
-  double* first = reinterpret_cast<double*>(statistics + align_up(sizeof(Statistics))) + which * statistics_copy_doubles(layout_);
-  const auto d = static_cast<std::size_t>(layout_.statistics_size);
-  return {first, {first + 1, d}, {first + 1 + d, d}};
-}
-
-ParameterStore::StatisticsView ParameterStore::lock_statistics() {
-  auto& statistics = *reinterpret_cast<Statistics*>(mapping_->base() + offsets_of(layout_).statistics);
-  const int rc = ::pthread_mutex_lock(&statistics.mutex);
-  // EOWNERDEAD: the holder died; what it left half-merged is in the scratch copy, which is
-  // about to be overwritten, and the committed copy is whole.
-  if (rc == EOWNERDEAD) ::pthread_mutex_consistent(&statistics.mutex);
-  else if (rc != 0) throw std::system_error(rc, std::generic_category(), "lock the statistics of " + segment_name(job_id_));
-  const StatisticsView committed = statistics_copy(statistics.committed), scratch = statistics_copy(1 - statistics.committed);
-  std::copy_n(committed.count, statistics_copy_doubles(layout_), scratch.count);
-  return scratch;
-}
-
-void ParameterStore::unlock_statistics(bool commit) {
-  auto& statistics = *reinterpret_cast<Statistics*>(mapping_->base() + offsets_of(layout_).statistics);
-  if (commit) {
-    faults::crash_point(faults::CrashPoint::kStatisticsLock);
-    statistics.committed = 1 - statistics.committed;
-  }
-  ::pthread_mutex_unlock(&statistics.mutex);
-}
-
-void ParameterStore::publish(const MetricsRecord& record) {
-  if (writer_pid_ != ::getpid()) {  // first publish, or in a forked child
-    writer_pid_ = ::getpid();
-    writer_start_ticks_ = process_start_ticks(writer_pid_);
-  }
-  RecordWords words{};
-  std::memcpy(words.data(), &record, sizeof record);
-  SegmentHeader& h = mapping_->header();
-  // A writer killed between taking its ticket and the odd store below (two instructions,
-  // no crash point) would still stall the drain at that ticket: nothing names it yet.
-  const std::int64_t ticket = h.ring_head.fetch_add(1, std::memory_order_relaxed);
-  auto* entry = reinterpret_cast<RingEntry*>(mapping_->base() + offsets_of(layout_).ring) + ticket % layout_.metrics_capacity;
-  entry->writer_pid.store(writer_pid_, std::memory_order_relaxed);
-  entry->writer_start_ticks.store(writer_start_ticks_, std::memory_order_relaxed);
-  entry->sequence.store(2 * ticket + 1, std::memory_order_release);
-  // Release stores: a reader that sees one of these words sees the odd value above too.
-  for (std::size_t i = 0; i < kRecordWords; ++i) {
-    if (i == kRecordWords / 2) faults::crash_point(faults::CrashPoint::kMetricsRingWrite);
-    entry->words[i].store(words[i], std::memory_order_release);
-  }
-  entry->sequence.store(2 * ticket + 2, std::memory_order_release);
-}
-
-namespace {
-
-// The record of `ticket` as complete in `entry`, or nullopt if the entry changed meanwhile.
-std::optional<MetricsRecord> copy_record(const RingEntry& entry, std::int64_t complete) {
-  RecordWords words;
-  // Acquire loads keep the second look at the sequence after them.
-  for (std::size_t i = 0; i < kRecordWords; ++i) words[i] = entry.words[i].load(std::memory_order_acquire);
-  if (entry.sequence.load(std::memory_order_relaxed) != complete) return std::nullopt;
-  MetricsRecord record;
-  std::memcpy(static_cast<void*>(&record), words.data(), sizeof record);  // trivially copyable (static_assert)
-  return record;
-}
-
-bool writer_died(const RingEntry& entry) {
-  return !process_alive(entry.writer_pid.load(std::memory_order_relaxed), entry.writer_start_ticks.load(std::memory_order_relaxed));
-}
-
-}  // namespace
-
-bool ParameterStore::drain_one(MetricsRecord& out, std::int64_t& dropped) {
-  SegmentHeader& h = mapping_->header();
-  auto* ring = reinterpret_cast<RingEntry*>(mapping_->base() + offsets_of(layout_).ring);
-  for (;;) {
-    const RingEntry& entry = ring[read_cursor_ % layout_.metrics_capacity];
-    const std::int64_t being_written = 2 * read_cursor_ + 1;
-    const std::int64_t before = entry.sequence.load(std::memory_order_acquire);
-    if (before < being_written) return false;  // not written yet
-    if (before == being_written) {
-      if (!writer_died(entry)) return false;  // still being written
-      ++dropped;  // torn for good: its writer died half-way
-      ++read_cursor_;
-      continue;
-    }
-    if (before == being_written + 1) {
-      if (const std::optional<MetricsRecord> record = copy_record(entry, before)) {
-        out = *record;
-        ++read_cursor_;
-        return true;
-      }
-    }
-    // Overwritten by a later lap: skip to the oldest record still in the ring.
-    const std::int64_t oldest = h.ring_head.load(std::memory_order_acquire) - layout_.metrics_capacity;
-    const std::int64_t next = std::max(read_cursor_ + 1, oldest);
-    dropped += next - read_cursor_;
-    read_cursor_ = next;
-  }
-}
-
-std::uint64_t begin_publish(SyncControl& sync) {
-  const std::uint64_t found = sync.publish_sequence.load(std::memory_order_relaxed);
-  const std::uint64_t begun = found % 2 == 0 ? found + 1 : found + 2;  // past a dead writer's odd value
-  // Relaxed: write_theta and write_phi store with release, which keeps this value before
-  // theirs; the statistics are written under their mutex.
-  sync.publish_sequence.store(begun, std::memory_order_relaxed);
-  return begun;
-}
-
-void end_publish(SyncControl& sync, std::uint64_t begun) { sync.publish_sequence.store(begun + 1, std::memory_order_release); }
 
 }  // namespace quadcrl::shm

@@ -7,6 +7,8 @@
 
 #include <cstring>
 
+#include "core/clock.hpp"
+
 namespace quadcrl::shm {
 
 namespace {

@@ -10,7 +10,7 @@
 // Recovery: when a worker dies the job runner calls abort_sync_round(), which bumps the
 // epoch. Every barrier of the old epoch that has not completed then throws SyncAborted in
 // its waiters; they rejoin() at the new epoch together with the respawned worker, and the
-// round restarts from the leader's θ, φ and statistics (see workers/sync_worker.hpp).
+// round restarts from the leader's θ, φ and statistics (see workers/concurrent/sync_worker.hpp).
 //
 // Proxy: a group may end in one member that is no worker but a thread of the job runner,
 // which takes the host's sum on to other hosts (workers/mpi_sync_proxy.hpp: forked workers

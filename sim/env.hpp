@@ -6,7 +6,7 @@
 // Action scaling: an environment sees actions in its own units, within [action_low,
 // action_high]. The learned policy acts in [−1, 1] per dimension; rollouts and evaluations
 // clip its output to [−1, 1] and map it linearly, a = low + (u + 1)/2 · (high − low)
-// (workers::to_env_action, workers/rollout.hpp), so u = −1, 0, 1 become low, the middle and
+// (workers::to_env_action, workers/training/rollout.hpp), so u = −1, 0, 1 become low, the middle and
 // high. Choose the bounds so that the middle is a sensible neutral action. Other callers
 // (pilots, tests) pass actions directly and may exceed the bounds: step() clips them.
 #pragma once

@@ -92,25 +92,27 @@ quadcrl_test(shm_test
 
 set(QUADCRL_TEST_LIBS quadcrl_workers quadcrl_allocation_counter)
 quadcrl_test(workers_test
-  workers/async_update_test.cpp
-  workers/background_evaluator_test.cpp
-  workers/checkpoint_rotation_test.cpp
-  workers/crash_recovery_test.cpp
+  workers/concurrent/async_update_test.cpp
+  workers/concurrent/sync_reducer_test.cpp
+  workers/concurrent/worker_process_test.cpp
   workers/demos/demo_recorder_test.cpp
   workers/demos/demonstration_test.cpp
   workers/demos/soiam_controller_test.cpp
   workers/demos/warm_start_test.cpp
-  workers/job_outputs_test.cpp
-  workers/job_spec_test.cpp
-  workers/job_runner_test.cpp
+  workers/evaluation/background_evaluator_test.cpp
   workers/jobs/hosts_test.cpp
+  workers/jobs/job_spec_test.cpp
   workers/jobs/training_job_test.cpp
-  workers/rollout_test.cpp
-  workers/serial_trainer_test.cpp
-  workers/sync_reducer_test.cpp
-  workers/training_run_test.cpp
-  workers/worker_pool_test.cpp
-  workers/worker_process_test.cpp
+  workers/mpi/host_state_test.cpp
+  workers/supervision/crash_recovery_test.cpp
+  workers/supervision/job_outputs_test.cpp
+  workers/supervision/job_runner_test.cpp
+  workers/supervision/worker_pool_test.cpp
+  workers/training/checkpoint_rotation_test.cpp
+  workers/training/metrics_rows_test.cpp
+  workers/training/rollout_test.cpp
+  workers/training/serial_trainer_test.cpp
+  workers/training/training_run_test.cpp
 )
 add_dependencies(workers_test quadcrl_point_mass)
 
@@ -163,7 +165,7 @@ add_dependencies(fault_soak quadcrld)
 # "mpi", and "mpi;learning" for the learning suites. Each test runs mpirun itself (the
 # "InAChild" suite is its ranks' side), so discovery and ctest run the program without MPI.
 if(QUADCRL_MPI)
-  add_executable(mpi_test workers/mpi_async_exchange_test.cpp workers/mpi_sync_update_test.cpp workers/mpi_training_test.cpp)
+  add_executable(mpi_test workers/mpi/mpi_async_exchange_test.cpp workers/mpi/mpi_sync_update_test.cpp workers/mpi/mpi_training_test.cpp)
   target_link_libraries(mpi_test PRIVATE GTest::gtest_main quadcrl_workers nlohmann_json::nlohmann_json)
   target_include_directories(mpi_test PRIVATE ${PROJECT_SOURCE_DIR})
   target_compile_definitions(mpi_test PRIVATE QUADCRL_BINARY_DIR="${PROJECT_BINARY_DIR}" QUADCRL_MPIEXEC="${MPIEXEC_EXECUTABLE}")

@@ -25,26 +25,28 @@ std::string room_of(const std::string& path) {
 }
 
 const std::map<std::string, std::set<std::string>> kMayUse = {
-    // Crash points sit below everything: every room may name the windows it can die in.
-    {"faults", {}},
-    {"sim", {"faults"}},
-    {"policy/io", {"faults"}},
-    {"policy/soiam", {"faults", "policy/io"}},
-    {"policy", {"faults", "policy/io"}},
-    {"shm", {"faults"}},
-    {"workers", {"faults", "sim", "policy", "policy/io", "policy/soiam", "shm"}},
-    {"daemon/common", {"faults"}},
-    {"daemon/soiamd", {"faults", "daemon/common", "policy/soiam", "policy/io"}},
-    {"daemon/quadcrld", {"faults", "daemon/common", "workers", "sim", "policy", "policy/io", "policy/soiam", "shm"}},
+    // The clock and the crash points sit below everything: every room may read the one clock
+    // and name the windows it can die in.
+    {"core", {}},
+    {"faults", {"core"}},
+    {"sim", {"core", "faults"}},
+    {"policy/io", {"core", "faults"}},
+    {"policy/soiam", {"core", "faults", "policy/io"}},
+    {"policy", {"core", "faults", "policy/io"}},
+    {"shm", {"core", "faults"}},
+    {"workers", {"core", "faults", "sim", "policy", "policy/io", "policy/soiam", "shm"}},
+    {"daemon/common", {"core", "faults"}},
+    {"daemon/soiamd", {"core", "faults", "daemon/common", "policy/soiam", "policy/io"}},
+    {"daemon/quadcrld", {"core", "faults", "daemon/common", "workers", "sim", "policy", "policy/io", "policy/soiam", "shm"}},
     // The client speaks quadcrld's protocol (its requests' definitions, header only).
-    {"daemon/client", {"faults", "daemon/common", "daemon/quadcrld", "daemon/soiamd", "workers", "sim", "policy", "policy/io", "policy/soiam", "shm"}},
+    {"daemon/client", {"core", "faults", "daemon/common", "daemon/quadcrld", "daemon/soiamd", "workers", "sim", "policy", "policy/io", "policy/soiam", "shm"}},
 };
 
 TEST(Layout, NoRoomIncludesARoomAboveIt) {
   const fs::path root = QUADCRL_SOURCE_DIR;
   const std::regex include(R"(#include\s+"([^"]+)\")");
   int sources = 0;
-  for (const char* top : {"faults", "sim", "policy", "shm", "workers", "daemon"}) {
+  for (const char* top : {"core", "faults", "sim", "policy", "shm", "workers", "daemon"}) {
     for (const auto& entry : fs::recursive_directory_iterator(root / top)) {
       const std::string ext = entry.path().extension();
       if (ext != ".cpp" && ext != ".hpp") continue;

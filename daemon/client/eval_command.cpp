@@ -9,7 +9,7 @@
 #include "daemon/common/json_lines.hpp"
 #include "daemon/client/fly_command.hpp"
 #include "daemon/client/plot.hpp"
-#include "workers/evaluation.hpp"
+#include "workers/evaluation/evaluation.hpp"
 
 namespace quadcrl::daemon {
 

@@ -11,7 +11,7 @@
 #include "policy/soiam/memory_file.hpp"
 #include "sim/quadcopter/baseline_controllers.hpp"
 #include "sim/pilots/scripted_pilot.hpp"
-#include "workers/policy_controller.hpp"
+#include "workers/evaluation/policy_controller.hpp"
 #include "workers/demos/soiam_controller.hpp"
 
 namespace quadcrl::daemon {

@@ -6,7 +6,7 @@
 #include <cstdio>
 #include <string>
 
-#include "daemon/common/clock.hpp"
+#include "core/clock.hpp"
 
 namespace quadcrl::daemon {
 

@@ -4,7 +4,7 @@
 
 #include <cstdint>
 
-#include "workers/serial_trainer.hpp"
+#include "workers/training/serial_trainer.hpp"
 
 namespace quadcrl::daemon {
 

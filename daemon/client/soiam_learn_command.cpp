@@ -3,7 +3,7 @@
 #include <cstdio>
 #include <filesystem>
 
-#include "daemon/common/clock.hpp"
+#include "core/clock.hpp"
 #include "daemon/soiamd/soiam_client.hpp"
 #include "daemon/client/soiam_local.hpp"
 #include "policy/soiam/teacher_delay.hpp"

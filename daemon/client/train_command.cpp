@@ -16,7 +16,7 @@
 #include "workers/jobs/hosts.hpp"
 #include "workers/jobs/spec_fields.hpp"
 #include "workers/jobs/training_job.hpp"
-#include "workers/mpi_world.hpp"
+#include "workers/mpi/mpi_world.hpp"
 
 namespace quadcrl::daemon {
 

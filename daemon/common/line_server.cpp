@@ -19,7 +19,7 @@
 #include <stdexcept>
 #include <system_error>
 
-#include "daemon/common/clock.hpp"
+#include "core/clock.hpp"
 #include "daemon/common/json_lines.hpp"
 #include "daemon/common/unix_socket.hpp"
 

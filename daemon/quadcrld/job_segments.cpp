@@ -13,7 +13,7 @@
 #include <system_error>
 
 #include "shm/parameter_store.hpp"
-#include "shm/process_identity.hpp"
+#include "core/process_identity.hpp"
 
 namespace quadcrl::daemon {
 
@@ -46,8 +46,8 @@ std::optional<DaemonIdentity> creator_daemon(std::string_view file) {
 }
 
 bool alive(const DaemonIdentity& d) {
-  if (d.start_ticks) return shm::process_alive(d.pid, *d.start_ticks);
-  return ::kill(d.pid, 0) == 0 || errno == EPERM;
+  if (d.start_ticks) return process_alive(d.pid, *d.start_ticks);
+  return pid_alive(d.pid);
 }
 
 }  // namespace
@@ -57,7 +57,7 @@ std::string job_store_name(const std::string& job, int start) {
     std::string name = "d";  // appended piece by piece: GCC 12 warns (-Wrestrict) on "d" + string
     name += std::to_string(::getpid());
     name += '-';
-    name += std::to_string(shm::process_start_ticks(::getpid()));
+    name += std::to_string(process_start_ticks(::getpid()));
     return name + '-';
   }();
   return daemon + job + "-" + std::to_string(start);

@@ -17,7 +17,7 @@
 #include <thread>
 #include <vector>
 
-#include "daemon/common/clock.hpp"
+#include "core/clock.hpp"
 #include "daemon/common/daemon_runtime.hpp"
 #include "daemon/quadcrld/job_process.hpp"
 #include "daemon/quadcrld/job_segments.hpp"
@@ -25,7 +25,7 @@
 #include "policy/io/binary_io.hpp"
 #include "policy/checkpoint.hpp"
 #include "shm/parameter_store.hpp"
-#include "shm/process_identity.hpp"
+#include "core/process_identity.hpp"
 #include "sim/plugins/env_plugin.hpp"
 #include "workers/demos/warm_start.hpp"
 #include "workers/jobs/spec_fields.hpp"
@@ -532,7 +532,7 @@ void Server::start_job(JobRecord& job) {
   running_[job.id] = std::move(running);
   job.state = JobState::kRunning;
   job.runner_pid = pid;
-  job.runner_start_ticks = shm::process_start_ticks(pid);
+  job.runner_start_ticks = process_start_ticks(pid);
   job.started_unix = wall_clock_s();
   ++job.starts;
   job.error.clear();
@@ -619,7 +619,7 @@ bool Server::crashed_and_restarts(const JobRecord& job, int status, const std::s
 
 bool Server::restart_after_crash(const JobRecord& job, const std::string& why, std::string& refusal) {
   auto [budget, _] = restarts_.try_emplace(job.id, job.spec.max_respawns, job.spec.respawn_window);
-  const bool allowed = budget->second.take(shm::monotonic_ns());
+  const bool allowed = budget->second.take(monotonic_ns());
   if (allowed)
     log_.error("job " + job.id + ": " + why + "; restarting it from its checkpoint " + budget->second.taken_text());
   else
@@ -631,14 +631,14 @@ void Server::recover_jobs() {
   bool changed = false;
   for (JobRecord& j : table_.jobs()) {
     if (j.state != JobState::kRunning) continue;
-    if (shm::process_alive(j.runner_pid, j.runner_start_ticks)) {
+    if (process_alive(j.runner_pid, j.runner_start_ticks)) {
       // The previous daemon's job process, still finishing (it got SIGTERM when that daemon died).
       log_.info("job " + j.id + ": waiting for the previous daemon's process " + std::to_string(j.runner_pid) + " to stop");
       ::kill(j.runner_pid, SIGTERM);
       const double deadline = monotonic_s() + kStopTimeoutS;
-      while (shm::process_alive(j.runner_pid, j.runner_start_ticks) && monotonic_s() < deadline)
+      while (process_alive(j.runner_pid, j.runner_start_ticks) && monotonic_s() < deadline)
         std::this_thread::sleep_for(std::chrono::milliseconds(50));
-      if (shm::process_alive(j.runner_pid, j.runner_start_ticks)) ::kill(j.runner_pid, SIGKILL);
+      if (process_alive(j.runner_pid, j.runner_start_ticks)) ::kill(j.runner_pid, SIGKILL);
     }
     j.runner_pid = 0;
     j.runner_start_ticks = 0;

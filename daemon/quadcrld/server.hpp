@@ -19,7 +19,7 @@
 #include "daemon/common/line_server.hpp"
 #include "daemon/common/log.hpp"
 #include "workers/jobs/hosts.hpp"
-#include "workers/worker_pool.hpp"
+#include "workers/supervision/worker_pool.hpp"
 #include "daemon/quadcrld/protocol.hpp"
 
 namespace quadcrl::daemon {

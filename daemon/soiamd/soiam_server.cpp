@@ -13,7 +13,7 @@
 #include <system_error>
 #include <thread>
 
-#include "daemon/common/clock.hpp"
+#include "core/clock.hpp"
 #include "daemon/common/credentials.hpp"
 #include "daemon/common/daemon_runtime.hpp"
 #include "policy/io/binary_io.hpp"

@@ -10,6 +10,8 @@
 #include <string_view>
 #include <system_error>
 
+#include "core/process_identity.hpp"
+
 namespace quadcrl::policy {
 
 namespace {
@@ -59,7 +61,7 @@ int remove_abandoned_temporaries(const std::filesystem::path& path) {
     pid_t pid = 0;
     const auto [end, parsed] = std::from_chars(suffix.data(), suffix.data() + suffix.size(), pid);
     if (parsed != std::errc() || end != suffix.data() + suffix.size() || pid <= 0) continue;  // no writer's name: not ours
-    const bool writer_alive = ::kill(pid, 0) == 0 || errno == EPERM;
+    const bool writer_alive = pid_alive(pid);
     if (!writer_alive && std::filesystem::remove(entry.path(), error)) ++removed;
   }
   return removed;

@@ -4,13 +4,13 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "core/clock.hpp"
+
 namespace quadcrl::policy {
 
 namespace {
 
-using Clock = std::chrono::steady_clock;
 
-double seconds_since(Clock::time_point start) { return std::chrono::duration<double>(Clock::now() - start).count(); }
 
 struct SurrogateAndKl {
   double surrogate = 0.0, kl = 0.0;
@@ -106,7 +106,7 @@ TrpoStats trpo_update(const GaussianPolicy<float>& policy, std::span<float> thet
   config.validate();
   TrpoStats stats;
   const std::int64_t n_params = policy.parameter_count();
-  auto start = Clock::now();
+  auto start = SteadyClock::now();
 
   policy.evaluate(theta.data(), b.observations, b.steps, b.batch, b.continues, nullptr, ws.old);
   ws.old_log_prob.resize(b.observations.cols());
@@ -124,7 +124,7 @@ TrpoStats trpo_update(const GaussianPolicy<float>& policy, std::span<float> thet
   if (!gradient.allFinite()) throw std::runtime_error("trpo: the policy gradient is not finite");
   if (gradient.squaredNorm() == 0.0) return stats;
 
-  start = Clock::now();
+  start = SteadyClock::now();
   const bool subsampled = config.fisher_subsample > 1;
   if (subsampled) every_kth_sequence(b, config.fisher_subsample, ws.subsample);
   const PolicyBatch& fisher_batch = subsampled ? ws.subsample : b;
@@ -150,7 +150,7 @@ TrpoStats trpo_update(const GaussianPolicy<float>& policy, std::span<float> thet
   if (!(shs > 0.0) || !std::isfinite(shs)) return stats;
   ws.full_step = x * std::sqrt(config.max_kl / shs);
 
-  start = Clock::now();
+  start = SteadyClock::now();
   ws.theta_old = Eigen::Map<const Vector<float>>(theta.data(), n_params);
   // At θ_old every probability ratio is 1: the surrogate is the mean advantage.
   double surrogate_old = mean_advantage(b);

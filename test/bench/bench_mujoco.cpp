@@ -22,7 +22,7 @@
 #include "policy/networks/gaussian_policy.hpp"
 #include "sim/env_factory.hpp"
 #include "sim/mujoco/mujoco_env.hpp"
-#include "workers/rollout.hpp"
+#include "workers/training/rollout.hpp"
 
 namespace {
 

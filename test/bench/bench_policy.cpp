@@ -22,13 +22,13 @@
 #include "policy/trpo/trpo.hpp"
 #include "policy/networks/value_function.hpp"
 #include "sim/env_factory.hpp"
-#include "workers/rollout.hpp"
+#include "workers/training/rollout.hpp"
 #include "shm/parameter_store.hpp"
 #include "shm/sync_group.hpp"
-#include "workers/serial_trainer.hpp"
-#include "workers/sync_reducer.hpp"
-#include "workers/sync_worker.hpp"
-#include "workers/worker_process.hpp"
+#include "workers/training/serial_trainer.hpp"
+#include "workers/concurrent/sync_reducer.hpp"
+#include "workers/concurrent/sync_worker.hpp"
+#include "workers/concurrent/worker_process.hpp"
 
 namespace {
 

@@ -167,7 +167,7 @@ TEST_P(CrashPoints, PromisesHold) {
     case CrashPoint::kMemorySave:
       return memory_survives(point);
     case CrashPoint::kMpiExchange:  // only in jobs under mpirun, which quadcrld does not start yet
-      GTEST_SKIP() << "test/workers/mpi_training_test.cpp kills a rank here";
+      GTEST_SKIP() << "test/workers/mpi/mpi_training_test.cpp kills a rank here";
   }
 }
 

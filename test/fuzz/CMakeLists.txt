@@ -9,7 +9,7 @@ add_executable(fuzz_request
   ${PROJECT_SOURCE_DIR}/workers/jobs/job_spec.cpp
   ${PROJECT_SOURCE_DIR}/workers/jobs/spec_fields.cpp
   ${PROJECT_SOURCE_DIR}/workers/jobs/task_defaults.cpp
-  ${PROJECT_SOURCE_DIR}/workers/async_update_rule.cpp
+  ${PROJECT_SOURCE_DIR}/workers/concurrent/async_update_rule.cpp
 )
 target_include_directories(fuzz_request PRIVATE ${PROJECT_SOURCE_DIR})
 target_compile_options(fuzz_request PRIVATE -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined)

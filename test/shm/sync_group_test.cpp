@@ -1,5 +1,6 @@
 // The sync group's barrier and allreduce with real threads on a real segment: identical sums
 // in every worker, aborted rounds, stale arrivals, bounds, and a group with a proxy.
+#include "core/clock.hpp"
 #include "shm/sync_group.hpp"
 
 #include <atomic>

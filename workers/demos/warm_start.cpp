@@ -8,6 +8,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "core/clock.hpp"
 #include "policy/io/binary_io.hpp"
 #include "policy/soiam/memory_file.hpp"
 #include "sim/env_factory.hpp"
@@ -122,9 +123,6 @@ void check_hover_task(const std::string& task, const sim::EnvSpec& spec, const s
   throw std::invalid_argument(message.str());
 }
 
-double seconds_since(std::chrono::steady_clock::time_point start) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-}
 
 }  // namespace
 

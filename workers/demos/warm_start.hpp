@@ -38,7 +38,7 @@
 #include "policy/checkpoint.hpp"
 #include "policy/networks/value_function.hpp"
 #include "workers/demos/demonstration.hpp"
-#include "workers/serial_trainer.hpp"
+#include "workers/training/serial_trainer.hpp"
 
 namespace quadcrl::workers {
 

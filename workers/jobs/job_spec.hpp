@@ -12,12 +12,12 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
-#include "workers/async_update_rule.hpp"
-#include "workers/job_runner.hpp"
+#include "workers/concurrent/async_update_rule.hpp"
+#include "workers/supervision/job_runner.hpp"
 #include "workers/jobs/env_options.hpp"
 #include "workers/jobs/task_defaults.hpp"
-#include "workers/serial_trainer.hpp"
-#include "workers/training_run.hpp"
+#include "workers/training/serial_trainer.hpp"
+#include "workers/training/training_run.hpp"
 
 namespace quadcrl::workers {
 

@@ -9,8 +9,8 @@
 
 #include "policy/checkpoint.hpp"
 #include "workers/jobs/job_spec.hpp"
-#include "workers/job_runner.hpp"
-#include "workers/training_run.hpp"
+#include "workers/supervision/job_runner.hpp"
+#include "workers/training/training_run.hpp"
 
 namespace quadcrl::workers {
 

@@ -1,6 +1,8 @@
 #include "daemon/client/dashboard/job_events.hpp"
 
-#include "daemon/common/clock.hpp"
+#include <algorithm>
+
+#include "core/clock.hpp"
 
 namespace quadcrl::daemon {
 
@@ -11,9 +13,13 @@ namespace {
 constexpr int kHistoryRows = 5'000;
 constexpr int kEvalRowsPerPoll = 20;
 constexpr double kEvalPollInterval_s = 1.0;
-constexpr std::size_t kUpdatesColumn = 2;  // of eval.csv (workers::kEvalHeader)
-
-double updates_of(const nlohmann::json& eval_row) { return eval_row.at(kUpdatesColumn).get<double>(); }
+// The update count of a row of a `metrics` reply, found by the column's name.
+double updates_of(const nlohmann::json& reply, const nlohmann::json& row) {
+  const nlohmann::json& columns = reply.at("columns");
+  const auto column = std::find(columns.begin(), columns.end(), "updates");
+  const auto index = static_cast<std::size_t>(column - columns.begin());
+  return column != columns.end() && index < row.size() ? row.at(index).get<double>() : 0.0;
+}
 
 }  // namespace
 
@@ -24,7 +30,7 @@ std::string sse_message(const std::string& event, const nlohmann::json& data) {
 JobEvents::JobEvents(const std::string& socket, const std::string& job) : socket_(socket), job_(job), watch_(socket) {
   const nlohmann::json first = watch_.request({{"cmd", "watch"}, {"job", job}});
   nlohmann::json evaluations = rows_of("eval", kHistoryRows);
-  if (!evaluations["rows"].empty()) last_eval_updates_ = updates_of(evaluations["rows"].back());
+  if (!evaluations["rows"].empty()) last_eval_updates_ = updates_of(evaluations, evaluations["rows"].back());
   pending_ = sse_message("history", {{"watching", first}, {"metrics", rows_of("metrics", kHistoryRows)}, {"evals", evaluations}});
   last_eval_poll_s_ = monotonic_s();
 }
@@ -38,9 +44,9 @@ std::string JobEvents::new_evaluations() {
   nlohmann::json reply = rows_of("eval", kEvalRowsPerPoll);
   nlohmann::json fresh = nlohmann::json::array();
   for (const nlohmann::json& row : reply["rows"])
-    if (row.size() > kUpdatesColumn && updates_of(row) > last_eval_updates_) fresh.push_back(row);
+    if (updates_of(reply, row) > last_eval_updates_) fresh.push_back(row);
   if (fresh.empty()) return "";
-  last_eval_updates_ = updates_of(fresh.back());
+  last_eval_updates_ = updates_of(reply, fresh.back());
   reply["rows"] = fresh;
   return sse_message("eval", reply);
 }

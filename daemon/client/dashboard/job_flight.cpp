@@ -6,7 +6,7 @@
 
 #include "daemon/client/fly_command.hpp"
 #include "policy/checkpoint.hpp"
-#include "workers/evaluation.hpp"
+#include "workers/evaluation/evaluation.hpp"
 #include "workers/jobs/job_spec.hpp"
 
 namespace quadcrl::daemon {

@@ -19,7 +19,7 @@
 #include "policy/checkpoint.hpp"
 #include "test/csv_rows.hpp"
 #include "test/daemon/process_helpers.hpp"
-#include "workers/training_run.hpp"
+#include "workers/training/training_run.hpp"
 
 namespace {
 

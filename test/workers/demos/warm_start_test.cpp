@@ -16,8 +16,8 @@
 
 #include "policy/soiam/memory_file.hpp"
 #include "test/workers/demos/demo_rig.hpp"
-#include "workers/evaluation.hpp"
-#include "workers/training_run.hpp"
+#include "workers/evaluation/evaluation.hpp"
+#include "workers/training/training_run.hpp"
 #include "workers/jobs/spec_fields.hpp"
 #include "workers/jobs/training_job.hpp"
 
