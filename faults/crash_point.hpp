@@ -7,8 +7,12 @@
 //   QUADCRL_CRASH_ONCE=<file>      only the first process to get there dies: it creates
 //                                  <file> first, and a process that finds it goes on (so a
 //                                  respawned worker that inherited the variable survives).
+//   QUADCRL_STALL_AT=<point>:<ms>[,<point>:<ms>…]
+//                                  every pass through each <point> sleeps <ms> milliseconds
+//                                  first (a slow disk, a hung file system), so that a test
+//                                  holds the window open instead of hoping it stays open.
 //
-// Without QUADCRL_CRASH_AT a pass costs one relaxed load. The variable is read once per
+// Without either variable a pass costs two relaxed loads. The variables are read once per
 // process, at the first pass through any point.
 #pragma once
 
@@ -28,6 +32,7 @@ enum class CrashPoint {
   kJobTableSave,      // quadcrld, with half of jobs.json's temporary file written
   kMemorySave,        // soiamd, with half of a memory file's temporary file written
   kMpiExchange,       // a rank's job runner, about to exchange its host's sum or change with the other ranks
+  kSubmitCheck,       // quadcrld's vetting thread, about to open a file a submit names, as the client
 };
 
 struct CrashPointName {
@@ -36,7 +41,7 @@ struct CrashPointName {
 };
 
 // Every point and its name in QUADCRL_CRASH_AT; the crash-point test covers each of them.
-inline constexpr std::array<CrashPointName, 9> kCrashPoints = {{
+inline constexpr std::array<CrashPointName, 10> kCrashPoints = {{
     {CrashPoint::kSyncPublish, "sync-publish"},
     {CrashPoint::kStatisticsLock, "statistics-lock"},
     {CrashPoint::kParameterAdd, "parameter-add"},
@@ -46,13 +51,15 @@ inline constexpr std::array<CrashPointName, 9> kCrashPoints = {{
     {CrashPoint::kJobTableSave, "job-table-save"},
     {CrashPoint::kMemorySave, "memory-save"},
     {CrashPoint::kMpiExchange, "mpi-exchange"},
+    {CrashPoint::kSubmitCheck, "submit-check"},
 }};
 
 std::string_view crash_point_name(CrashPoint point);
 std::optional<CrashPoint> crash_point_named(std::string_view name);
 
-// Dies here if QUADCRL_CRASH_AT asks for it; otherwise returns at once. Async-signal-safe
-// and fork-safe once the variable has been read (the pass counts are per process).
+// Sleeps here if QUADCRL_STALL_AT asks for it, then dies here if QUADCRL_CRASH_AT does;
+// otherwise returns at once. Async-signal-safe and fork-safe once the variables have been
+// read (the pass counts are per process).
 void crash_point(CrashPoint point);
 
 }  // namespace quadcrl::faults

@@ -132,6 +132,7 @@ quadcrl_test(daemon_test
   daemon/client/fly_command_test.cpp
   daemon/client/train_command_test.cpp
   daemon/crash_points_test.cpp
+  daemon/quadcrld/loop_stall_test.cpp
   daemon/quadcrld/privilege_test.cpp
   daemon/quadcrld/server_test.cpp
   daemon/soiamd/soiam_privilege_test.cpp

@@ -9,9 +9,10 @@ add_library(quadcrl_daemon_common
   log.cpp
   unix_socket.cpp
   version.cpp
+  work_queue.cpp
 )
 target_include_directories(quadcrl_daemon_common PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(quadcrl_daemon_common PUBLIC nlohmann_json::nlohmann_json CLI11::CLI11 PkgConfig::SYSTEMD)
+target_link_libraries(quadcrl_daemon_common PUBLIC nlohmann_json::nlohmann_json CLI11::CLI11 PkgConfig::SYSTEMD Threads::Threads)
 
 # The commit the build was configured from (git describe: the tag, commits since, -dirty),
 # for --version; "unknown" when the sources are not a git checkout or git is missing.

@@ -124,7 +124,7 @@ void LineServer::serve(std::span<pollfd> extra, int timeout_ms) {
   poll_fds_.assign(extra.begin(), extra.end());
   poll_fds_.push_back({listen_fd_, POLLIN, 0});
   for (auto& [fd, c] : clients_)
-    poll_fds_.push_back({fd, static_cast<short>((c->input_ended ? 0 : POLLIN) | (c->out.empty() ? 0 : POLLOUT)), 0});
+    poll_fds_.push_back({fd, static_cast<short>((c->input_ended || c->awaiting ? 0 : POLLIN) | (c->out.empty() ? 0 : POLLOUT)), 0});
   if (::poll(poll_fds_.data(), poll_fds_.size(), timeout_ms) < 0) {
     if (errno != EINTR) throw_errno("poll");
     for (pollfd& p : poll_fds_) p.revents = 0;
@@ -201,7 +201,7 @@ LineServer::Client* LineServer::eviction_candidate(const uid_t* uid) const {
   const double latest = monotonic_s() - config_.limits.eviction_grace_s();
   Client* oldest = nullptr;
   for (const auto& [fd, c] : clients_) {
-    if ((uid && c->uid != *uid) || !c->following.empty() || !c->out.empty() || c->close_after_flush) continue;
+    if ((uid && c->uid != *uid) || !c->following.empty() || c->awaiting || !c->out.empty() || c->close_after_flush) continue;
     if (waiting_since(*c) <= latest && (!oldest || waiting_since(*c) < waiting_since(*oldest))) oldest = c.get();
   }
   return oldest;
@@ -230,36 +230,58 @@ void LineServer::read_client(Client& c) {
       return;
     }
     if (n == 0) {
-      // A half-close after the last request: its replies are still sent, and what it
-      // follows (a watched job) to the end.
+      // A half-close after the last request: its replies are still sent (a deferred one
+      // included), and what it follows (a watched job) to the end.
       c.input_ended = true;
-      c.close_after_flush = c.following.empty();
+      c.close_after_flush = c.following.empty() && !c.awaiting;
       break;
     }
     if (c.close_after_flush) continue;  // discard what follows a refused line
-    const std::size_t searched = c.in.size();  // holds no newline: search only what arrived
     c.in.append(buffer, static_cast<std::size_t>(n));
     c.last_active = monotonic_s();
     if (c.line_started < 0) c.line_started = c.last_active;
-    std::size_t start = 0;
-    bool requested = false;
-    for (std::size_t end = c.in.find('\n', searched); !c.close_after_flush && end != std::string::npos;
-         end = c.in.find('\n', start)) {
-      if (end - start > config_.max_line_bytes) break;  // refused below, complete or not
-      requested |= handle_line(c, c.in.substr(start, end - start));
-      start = end + 1;
-    }
-    c.in.erase(0, start);
-    if (requested) c.line_started = c.in.empty() ? -1 : c.last_active;
-    const std::size_t line_bytes = std::min(c.in.find('\n'), c.in.size());
-    if (!c.close_after_flush && line_bytes > config_.max_line_bytes) {
-      send(c, error_line("line_too_long", "a request line is at most " + std::to_string(config_.max_line_bytes) +
-                                              " bytes; closing the connection"));
-      c.in.clear();
-      c.close_after_flush = true;
-    }
+    if (c.awaiting) continue;  // woken by a hang-up: its lines wait for the deferred reply
+    serve_lines(c);
+    if (c.awaiting) break;
   }
   write_client(c);
+}
+
+// A deferred request stops the lines after it: they are served once it is answered.
+void LineServer::serve_lines(Client& c) {
+  std::size_t start = 0;
+  bool requested = false;
+  for (std::size_t end = c.in.find('\n'); !c.close_after_flush && !c.awaiting && end != std::string::npos;
+       end = c.in.find('\n', start)) {
+    if (end - start > config_.max_line_bytes) break;  // refused below, complete or not
+    requested |= handle_line(c, c.in.substr(start, end - start));
+    start = end + 1;
+  }
+  c.in.erase(0, start);
+  if (requested) c.line_started = c.in.empty() ? -1 : monotonic_s();
+  const std::size_t line_bytes = std::min(c.in.find('\n'), c.in.size());
+  if (!c.close_after_flush && line_bytes > config_.max_line_bytes) {
+    send(c, error_line("line_too_long", "a request line is at most " + std::to_string(config_.max_line_bytes) +
+                                            " bytes; closing the connection"));
+    c.in.clear();
+    c.close_after_flush = true;
+  }
+}
+
+std::uint64_t LineServer::defer(Client& c) { return c.awaiting = next_ticket_++; }
+
+bool LineServer::answer(std::uint64_t ticket, const std::string& line) {
+  for (auto& [fd, c] : clients_) {
+    if (c->awaiting != ticket) continue;
+    send(*c, line);
+    c->awaiting = 0;
+    c->last_active = monotonic_s();
+    serve_lines(*c);
+    if (c->input_ended && c->following.empty() && !c->awaiting) c->close_after_flush = true;
+    write_client(*c);  // may close it
+    return true;
+  }
+  return false;
 }
 
 void LineServer::write_client(Client& c) {
@@ -317,7 +339,9 @@ void LineServer::close_expired_clients() {
   const ClientLimits& limits = config_.limits;
   std::vector<int> idle, late;
   for (auto& [fd, c] : clients_)
-    if (c->dropped || (c->input_ended && c->following.empty() && c->out.empty())) idle.push_back(fd);
+    if (c->dropped) idle.push_back(fd);
+    else if (c->awaiting) continue;  // its lines wait for the reply, not the client
+    else if (c->input_ended && c->following.empty() && c->out.empty()) idle.push_back(fd);
     else if (c->input_ended && c->following.empty()) c->close_after_flush = true;  // once its replies are out
     else if (c->line_started >= 0 && now - c->line_started > limits.line_deadline_s) late.push_back(fd);
     else if (c->following.empty() && c->out.empty() && now - c->last_active > limits.idle_timeout_s) idle.push_back(fd);

@@ -24,6 +24,12 @@
 //   ENFILE) it is closed to accept the new client, which gets `busy` and is closed, and is
 //   then reserved again. The listening socket never stays readable unanswered (no busy loop).
 //
+// A request whose answer needs work that must not block the loop (a file read as the client,
+// a save to disk) is answered later: the handler calls defer() and returns null, and the
+// daemon calls answer() with the ticket once the work is done. Until then that client's
+// later lines wait unread (its socket is not read), so its replies keep the order of its
+// requests; it is neither idle nor evictable meanwhile.
+//
 // Not thread-safe: one thread owns a LineServer and everything it calls back.
 #pragma once
 
@@ -31,6 +37,7 @@
 #include <sys/types.h>
 
 #include <cstddef>
+#include <cstdint>
 #include <functional>
 #include <map>
 #include <memory>
@@ -76,6 +83,7 @@ class LineServer {
     bool close_after_flush = false;
     bool input_ended = false;  // it half-closed: served what it follows, then closed
     bool dropped = false;      // it read too slowly: closed at the end of this serve(), sent nothing more
+    std::uint64_t awaiting = 0;  // the ticket of its deferred reply; 0: none
   };
   // Answers one request line: the reply body (sent as {"ok": true, ...}), or null for no
   // reply. A ProtocolError becomes its error line, any other exception an "internal" one.
@@ -96,6 +104,11 @@ class LineServer {
   // Queues a line (newline included) for the client; a client with more than 4 MiB unread
   // is dropped instead.
   void send(Client& client, const std::string& line);
+  // Marks the client's current request as answered later; returns its ticket for answer().
+  std::uint64_t defer(Client& client);
+  // Sends a deferred reply (a whole line, newline included) and serves the lines its client
+  // sent meanwhile. Returns false if the client is gone (the reply is dropped).
+  bool answer(std::uint64_t ticket, const std::string& line);
   std::map<int, std::unique_ptr<Client>>& clients() { return clients_; }
   bool owns_socket_file() const { return own_socket_; }
   // New limits (the socket and the group stay as they were).
@@ -109,6 +122,7 @@ class LineServer {
   bool peer_allowed(int fd, uid_t& uid) const;
   void read_client(Client& c);
   void write_client(Client& c);
+  void serve_lines(Client& c);  // the complete lines waiting in c.in, up to a deferred one
   bool handle_line(Client& c, const std::string& line);  // false for a blank line
   void drop_client(Client& c, const std::string& line);
   void close_client(int fd);
@@ -125,6 +139,7 @@ class LineServer {
   std::map<int, std::unique_ptr<Client>> clients_;
   std::map<uid_t, int> clients_of_uid_;
   std::vector<pollfd> poll_fds_;  // reused by serve()
+  std::uint64_t next_ticket_ = 1;
 };
 
 }  // namespace quadcrl::daemon

@@ -1,5 +1,15 @@
 # quadcrld: the parameter daemon — control socket, job table, job processes.
-add_library(quadcrl_quadcrld job_process.cpp job_segments.cpp job_table.cpp protocol.cpp server.cpp)
+add_library(quadcrl_quadcrld
+  job_files.cpp
+  job_process.cpp
+  job_recorder.cpp
+  job_segments.cpp
+  job_supervisor.cpp
+  job_table.cpp
+  protocol.cpp
+  server.cpp
+  submit_checks.cpp
+)
 target_include_directories(quadcrl_quadcrld PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(quadcrl_quadcrld PUBLIC quadcrl_workers quadcrl_daemon_common)
 target_compile_options(quadcrl_quadcrld PRIVATE ${QUADCRL_EIGEN_WARNING_FLAGS})

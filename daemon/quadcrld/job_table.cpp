@@ -68,6 +68,12 @@ nlohmann::json to_json(const JobRecord& r) {
           {"steps_per_s", r.steps_per_s}};
 }
 
+nlohmann::json progress_of(const JobRecord& j) {
+  return {{"job", j.id},          {"state", to_string(j.state)},   {"env_steps", j.env_steps},
+          {"max_steps", j.spec.max_steps}, {"max_seconds", j.spec.max_seconds}, {"updates", j.updates},
+          {"wall_s", j.wall_s},   {"mean_return", j.mean_return},  {"steps_per_s", j.steps_per_s}};
+}
+
 JobTable::JobTable(std::filesystem::path path) : path_(std::move(path)) {
   policy::remove_abandoned_temporaries(path_);  // jobs.json.tmp.<pid> of a writer that died mid-save
   std::ifstream in(path_);
@@ -89,14 +95,12 @@ JobRecord& JobTable::add(const workers::JobSpec& spec, const Credentials& owner,
   r.owner = owner;
   r.submitted_unix = now_unix;
   jobs_.push_back(std::move(r));
-  try {
-    save();
-  } catch (...) {
-    jobs_.pop_back();
-    --next_id_;
-    throw;
-  }
   return jobs_.back();
+}
+
+void JobTable::withdraw(const std::string& id) {
+  std::erase_if(jobs_, [&](const JobRecord& r) { return r.id == id; });
+  if (id == "job-" + std::to_string(next_id_ - 1)) --next_id_;
 }
 
 JobRecord* JobTable::find(const std::string& id) {
@@ -105,13 +109,16 @@ JobRecord* JobTable::find(const std::string& id) {
   return nullptr;
 }
 
-void JobTable::save() const {
+std::string JobTable::text() const {
   nlohmann::json table{{"version", 1}, {"next_id", next_id_}, {"jobs", nlohmann::json::array()}};
   for (const JobRecord& r : jobs_) table["jobs"].push_back(to_json(r));
   // Replacing what is no UTF-8 rather than refusing it: a job's error is its process's text,
   // any bytes, and a table that cannot be written would stop every job from starting.
-  policy::write_file_atomically(path_, table.dump(1, ' ', false, nlohmann::json::error_handler_t::replace) + "\n",
-                                faults::CrashPoint::kJobTableSave);
+  return table.dump(1, ' ', false, nlohmann::json::error_handler_t::replace) + "\n";
+}
+
+void JobTable::write(const std::filesystem::path& path, const std::string& text) {
+  policy::write_file_atomically(path, text, faults::CrashPoint::kJobTableSave);
 }
 
 }  // namespace quadcrl::daemon

@@ -1,6 +1,7 @@
 // quadcrld's job table: every job it was given, its state and where it stands, persisted as
-// JSON (STATE_DIRECTORY/jobs.json, written atomically on every state change) so that a
-// restarted daemon knows what was running and resumes it.
+// JSON (STATE_DIRECTORY/jobs.json, written atomically after every state change) so that a
+// restarted daemon knows what was running and resumes it. Not thread-safe: the daemon's loop
+// owns the table; a save elsewhere writes its text().
 //
 // Lifecycle: queued → running → done | failed | cancelled. A running job whose daemon stops
 // or dies goes back to queued and resumes from its last checkpoint.
@@ -41,6 +42,8 @@ struct JobRecord {
 };
 
 nlohmann::json to_json(const JobRecord& job);
+// Where the job stands, as status lists and watchers see it.
+nlohmann::json progress_of(const JobRecord& job);
 
 class JobTable {
  public:
@@ -48,12 +51,20 @@ class JobTable {
   // Removes the temporary files of saves that a crash cut short.
   explicit JobTable(std::filesystem::path path);
 
-  // A new queued job of `owner` with a fresh id, saved before it returns. If the save fails
-  // (it throws std::system_error) the table is as it was: no job added, no id used.
+  // A new queued job of `owner` with a fresh id, in memory (saved by whoever saves the table).
   JobRecord& add(const workers::JobSpec& spec, const Credentials& owner, double now_unix);
+  // Takes back a job whose addition could not be saved; its id is used again if no job was
+  // added after it.
+  void withdraw(const std::string& id);
   JobRecord* find(const std::string& id);
   std::vector<JobRecord>& jobs() { return jobs_; }
-  void save() const;  // atomically; throws std::system_error (ENOSPC, ...) and keeps the old file
+  const std::filesystem::path& path() const { return path_; }
+  // The table as its file holds it.
+  std::string text() const;
+  // Writes `text` to `path` atomically (write, fsync, rename); throws std::system_error
+  // (ENOSPC, ...) and keeps the old file. Any thread: it touches no table.
+  static void write(const std::filesystem::path& path, const std::string& text);
+  void save() const { write(path_, text()); }
 
  private:
   std::filesystem::path path_;

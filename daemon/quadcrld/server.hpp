@@ -1,8 +1,14 @@
-// quadcrld's server: one thread, one poll() loop (daemon/common/line_server.hpp) over the control
-// socket, its clients, a signalfd (SIGCHLD, SIGTERM, SIGINT, SIGHUP) and a 200-ms tick. It owns the job table,
-// starts queued jobs as job processes (daemon/quadcrld/job_process.hpp) within the configured limits,
-// follows their metrics.csv for status and watch, and turns their exits into job states.
-// Nothing in the loop blocks: clients are non-blocking with bounded buffers.
+// quadcrld's server: one poll() loop (daemon/common/line_server.hpp) over the control socket,
+// its clients, a signalfd (SIGCHLD, SIGTERM, SIGINT, SIGHUP), the completions of its two work
+// threads and a 200-ms tick. It parses and authorises requests and answers them; what they do
+// is its parts':
+//   JobRecorder    the job table, saved on its disk thread (daemon/quadcrld/job_recorder.hpp);
+//   vetting        a thread that checks the files a submit names (submit_checks.hpp);
+//   JobSupervisor  the running jobs: start, reap, restart, follow metrics, adopt the job
+//                  processes a previous daemon left (daemon/quadcrld/job_supervisor.hpp).
+// Nothing in the loop blocks: clients are non-blocking with bounded buffers, a file read or
+// saved is the threads' work (a submit is answered once it is done, its client's later lines
+// waiting), and no process is waited for.
 #pragma once
 
 #include <sys/types.h>
@@ -10,16 +16,16 @@
 #include <cstdint>
 #include <filesystem>
 #include <functional>
-#include <map>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "daemon/common/credentials.hpp"
-#include "daemon/quadcrld/job_table.hpp"
 #include "daemon/common/line_server.hpp"
 #include "daemon/common/log.hpp"
-#include "workers/jobs/hosts.hpp"
-#include "workers/supervision/worker_pool.hpp"
+#include "daemon/common/work_queue.hpp"
+#include "daemon/quadcrld/job_recorder.hpp"
+#include "daemon/quadcrld/job_supervisor.hpp"
 #include "daemon/quadcrld/protocol.hpp"
 
 namespace quadcrl::daemon {
@@ -45,9 +51,9 @@ struct DaemonConfig {
 
 class Server {
  public:
-  // Opens the state directory and the job table, and recovers jobs a previous daemon left
-  // running. `listen_fd` >= 0: a socket passed by systemd; otherwise one is created.
-  // `reload` re-reads the configuration on SIGHUP (and may throw: the old one stays).
+  // Opens the state directory and the job table, and adopts the job processes a previous
+  // daemon left running. `listen_fd` >= 0: a socket passed by systemd; otherwise one is
+  // created. `reload` re-reads the configuration on SIGHUP (and may throw: the old one stays).
   Server(const DaemonConfig& config, Log& log, int listen_fd, std::function<DaemonConfig()> reload);
   ~Server();
 
@@ -60,64 +66,43 @@ class Server {
 
  private:
   using Client = LineServer::Client;
-  struct RunningJob;
 
   nlohmann::json handle(Client& c, const std::string& line);
-  nlohmann::json submit(const Credentials& peer, const workers::JobSpec& spec);
+  nlohmann::json submit(Client& c, const workers::JobSpec& spec);
+  void submit_vetted(std::uint64_t ticket, const Credentials& peer, const workers::JobSpec& spec);
   nlohmann::json status(const std::string& id);
   nlohmann::json list();
   nlohmann::json cancel(const Credentials& peer, const std::string& id);
   nlohmann::json metrics(const std::string& id, int rows, const std::string& file);
   nlohmann::json checkpoint(const Credentials& peer, const std::string& id);
   nlohmann::json shutdown(const Credentials& peer);
-  JobRecord& own_job(const Credentials& peer, const std::string& id, const char* action);
-  // The task to record: `task` itself, or — a plugin of another user run by a daemon that
-  // is not root — its library's canonical path once vetted in --plugin-dir (else forbidden).
-  std::string vetted_task(const Credentials& peer, const std::string& task) const;
   void watch(Client& c, const std::string& id);
+  // A recorded job the peer may act on: its own, or anyone's for an admin.
+  JobRecord& own_job(const Credentials& peer, const std::string& id, const char* action);
+  JobRecord& existing_job(const std::string& id);  // recorded; else not_found
+  void notify_watchers(const JobRecord& job, const std::string& line);
+  // Refuses a job larger than this daemon (bad_field).
+  void check_fits(const workers::JobSpec& spec) const;
 
   void handle_signals();
   void reload();
   void tick();
   void start_queued_jobs();
-  void start_job(JobRecord& job);
-  void reap_jobs();
-  void finish_job(JobRecord& job, int status);
-  // Saves and logs the job's new state and tells its watchers: an end event, or an
-  // interruption for a job queued again.
-  void record_change(JobRecord& job);
-  // Whether a job whose process `signal` killed may restart; if not, `refusal` says why.
-  bool crashed_and_restarts(const JobRecord& job, int status, const std::string& reason, std::string& refusal);
-  bool restart_after_crash(const JobRecord& job, const std::string& why, std::string& refusal);
-  workers::MpirunLauncher mpirun_launcher() const;
-  void follow_metrics(JobRecord& job, RunningJob& running);
-  void notify_watchers(const JobRecord& job, const std::string& line);
-  void recover_jobs();
-  void remove_leftovers();
-  void shutdown_jobs();
-  bool save_table();
-  std::string record_submit(const workers::JobSpec& spec, const Credentials& owner);  // the new job's id
-  JobRecord& existing_job(const std::string& id);
-  std::filesystem::path job_dir(const JobRecord& job) const;
+  void report_unknown_folders();
 
   DaemonConfig config_;
   Log& log_;
   std::function<DaemonConfig()> reload_;
   std::filesystem::path state_dir_;
-  JobTable table_;
   gid_t admin_gid_ = kNoGroup;
-  std::filesystem::path plugin_dir_;           // canonical; empty: none
+  std::filesystem::path plugin_dir_;  // canonical; empty: none
+  JobRecorder recorder_;
+  JobSupervisor supervisor_;
   int signal_fd_ = -1;
-  std::unique_ptr<LineServer> lines_;  // created after the jobs are recovered
+  std::unique_ptr<LineServer> lines_;
+  std::vector<pollfd> poll_fds_;  // reused by run()
   bool stopping_ = false;
-  // The last save of the table failed: no job starts (its start could not be recorded) and
-  // every tick tries again.
-  bool table_unsaved_ = false;
-  std::map<std::string, std::unique_ptr<RunningJob>> running_;  // by job id
-  // A job process killed by a signal restarts from its checkpoint within its spec's
-  // max_respawns per respawn_window, like a worker (by job id, for this daemon's life).
-  std::map<std::string, workers::RespawnBudget> restarts_;
-  double last_checkpoint_request_ = 0;
+  WorkQueue vetting_{"quadcrld-vet"};  // last: its thread stops before what its work reaches
 };
 
 }  // namespace quadcrl::daemon

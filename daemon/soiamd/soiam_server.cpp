@@ -11,7 +11,6 @@
 #include <cstring>
 #include <stdexcept>
 #include <system_error>
-#include <thread>
 
 #include "core/clock.hpp"
 #include "daemon/common/credentials.hpp"
@@ -42,9 +41,6 @@ std::unique_ptr<DataPool> load_pool(const policy::soiam::PoolConfig& config, con
   }
 }
 
-// What a client's `load` follows until its loader thread is done (never idle meanwhile).
-constexpr const char* kLoading = "load";
-
 bool is_fine(const std::string& network) { return network.ends_with("_fine"); }
 
 // What the coarse networks (those a demonstration always teaches) have seen.
@@ -65,27 +61,28 @@ json recalled_json(const Recalled& r) {
   return {{"command", {r.roll, r.pitch, r.vertical}}, {"fine_xy", r.fine_xy}, {"fine_z", r.fine_z}};
 }
 
-}  // namespace
-
-// A load in flight: its thread checks the file's first bytes, then reads and parses it
-// whole — never the event loop — into `pool`, or says in `error` why not.
-struct SoiamServer::Load {
-  std::filesystem::path path;
-  std::thread thread;
+// A load: the file opened as `who`, its first bytes checked, then read and parsed whole, on
+// the loader thread — never the event loop; `pool`, or in `error` why not.
+struct Loaded {
   std::unique_ptr<DataPool> pool;
   std::string error;
-
-  void read(const policy::soiam::PoolConfig& config, const OwnedFd& file) {
-    try {
-      const std::uintmax_t size = file_size(file);
-      if (size > policy::kMaxBinaryFileBytes) throw std::runtime_error("larger than 1 GiB");
-      policy::soiam::check_memory_file_head(read_at(file, 0, policy::kFrameHeaderBytes));  // a foreign file is read no further
-      pool = std::make_unique<DataPool>(config, policy::soiam::parse_memories(read_at(file, 0, static_cast<std::size_t>(size))));
-    } catch (const std::exception& e) {  // damaged, or a sound file of another shape
-      error = "memory file " + path.string() + ": " + e.what();
-    }
-  }
 };
+
+void load_file(const Credentials& who, const std::filesystem::path& path, const policy::soiam::PoolConfig& config, Loaded& out) {
+  try {
+    const OwnedFd file = open_as(who, path);
+    const std::uintmax_t size = file_size(file);
+    if (size > policy::kMaxBinaryFileBytes) throw std::runtime_error("larger than 1 GiB");
+    policy::soiam::check_memory_file_head(read_at(file, 0, policy::kFrameHeaderBytes));  // a foreign file is read no further
+    out.pool = std::make_unique<DataPool>(config, policy::soiam::parse_memories(read_at(file, 0, static_cast<std::size_t>(size))));
+  } catch (const UnreadableFile& e) {
+    out.error = e.what();
+  } catch (const std::exception& e) {  // damaged, or a sound file of another shape
+    out.error = "memory file " + path.string() + ": " + e.what();
+  }
+}
+
+}  // namespace
 
 void SoiamConfig::validate() const {
   if (memory_path.empty()) throw std::invalid_argument("no memory file (--memory, or STATE_DIRECTORY from systemd)");
@@ -107,7 +104,6 @@ SoiamServer::SoiamServer(const SoiamConfig& config, Log& log, int listen_fd)
   pool_ = exists ? load_pool(pool_config_, config_.memory_path) : std::make_unique<DataPool>(pool_config_);
   admin_gid_ = admin_group_id(config_.admin_group);
   signal_fd_ = create_signal_fd({SIGTERM, SIGINT});
-  if (::pipe2(load_done_, O_CLOEXEC | O_NONBLOCK) != 0) throw std::system_error(errno, std::generic_category(), "pipe");
   last_save_attempt_ = monotonic_s();
   const LineServerConfig lines{"soiamd", config_.socket_path, config_.group, config_.clients, kMaxSoiamLineBytes};
   lines_ = std::make_unique<LineServer>(lines, log_, listen_fd, [this](Client& c, const std::string& line) { return handle(c, line); });
@@ -117,19 +113,17 @@ SoiamServer::SoiamServer(const SoiamConfig& config, Log& log, int listen_fd)
 }
 
 SoiamServer::~SoiamServer() {
-  if (load_) load_->thread.join();  // stopped while loading: the load is dropped
   lines_.reset();
-  for (int fd : {signal_fd_, load_done_[0], load_done_[1]})
-    if (fd >= 0) ::close(fd);
+  if (signal_fd_ >= 0) ::close(signal_fd_);
 }
 
 bool SoiamServer::run() {
   sd_notify(0, "READY=1\nSTATUS=serving");
   while (!stopping_) {
-    pollfd extra[] = {{signal_fd_, POLLIN, 0}, {load_done_[0], POLLIN, 0}};
+    pollfd extra[] = {{signal_fd_, POLLIN, 0}, {loader_.fd(), POLLIN, 0}};
     lines_->serve(extra, kTickMs);
     if (extra[0].revents) handle_signals();
-    if (extra[1].revents) finish_load();
+    if (extra[1].revents) loader_.finish();
     save_if_due();
   }
   sd_notify(0, "STOPPING=1\nSTATUS=stopping: saving the memory");
@@ -251,48 +245,29 @@ void SoiamServer::save_if_due() {
   }
 }
 
-// The memory file is opened as the daemon, a file the client names as the client; the
-// reply follows when the loader thread is done (finish_load).
+// The memory file is opened as the daemon, a file the client names as the client, both on
+// the loader thread; the reply follows when it is done, the client's later requests waiting.
 json SoiamServer::load(Client& c) {
-  if (load_) throw ProtocolError("busy", "another load is in progress; try again when it is answered");
+  if (loading_) throw ProtocolError("busy", "another load is in progress; try again when it is answered");
   const bool own = request_.path.empty();
-  auto load = std::make_unique<Load>();
-  load->path = own ? config_.memory_path : request_.path;
-  OwnedFd file;
-  try {
-    file = open_as(own ? own_credentials() : peer_credentials(c.fd), load->path);
-  } catch (const UnreadableFile& e) {
-    throw ProtocolError("bad_memory_file", std::string(e.what()) + "; the memory is unchanged");
-  }
-  load->thread = std::thread([this, file = std::move(file), &loading = *load] {
-    loading.read(pool_config_, file);
-    [[maybe_unused]] const ssize_t n = ::write(load_done_[1], "x", 1);
-  });
-  load_ = std::move(load);
-  c.following = kLoading;
+  const std::filesystem::path path = own ? config_.memory_path : request_.path;
+  const Credentials who = own ? own_credentials() : peer_credentials(c.fd);
+  const std::uint64_t ticket = lines_->defer(c);
+  auto loaded = std::make_shared<Loaded>();
+  loading_ = true;
+  loader_.post([who, path, config = pool_config_, loaded] { load_file(who, path, config, *loaded); },
+               [this, ticket, path, loaded] {
+                 loading_ = false;
+                 if (!loaded->pool) {
+                   lines_->answer(ticket, error_line("bad_memory_file", loaded->error + "; the memory is unchanged"));
+                   return;
+                 }
+                 pool_ = std::move(loaded->pool);
+                 unsaved_ = path != config_.memory_path;
+                 log_.info("memory loaded from " + path.string());
+                 lines_->answer(ticket, ok_line({{"loaded", path.string()}}));
+               });
   return nullptr;
-}
-
-void SoiamServer::finish_load() {
-  char byte;
-  while (::read(load_done_[0], &byte, 1) > 0) {
-  }
-  load_->thread.join();
-  const std::unique_ptr<Load> done = std::move(load_);
-  std::string reply;
-  if (done->pool) {
-    pool_ = std::move(done->pool);
-    unsaved_ = done->path != config_.memory_path;
-    log_.info("memory loaded from " + done->path.string());
-    reply = ok_line({{"loaded", done->path.string()}});
-  } else {
-    reply = error_line("bad_memory_file", done->error + "; the memory is unchanged");
-  }
-  for (auto& [fd, client] : lines_->clients())
-    if (client->following == kLoading) {
-      lines_->send(*client, reply);
-      client->following.clear();
-    }
 }
 
 json SoiamServer::set_mode() {

@@ -5,8 +5,9 @@
 // memory file at start (a damaged file is an error, never overwritten), saved atomically
 // every save-every seconds when it changed, on a save request and on the way out; a failed
 // save is logged and reported, the previous file stays, and serving goes on. A `load` opens
-// its file as the client (daemon/common/credentials.hpp) and reads it in a thread of its own:
-// the loop serves on and answers the load when the thread is done.
+// its file as the client (daemon/common/credentials.hpp) and reads it on a thread of its own
+// (daemon/common/work_queue.hpp): the loop serves on and answers the load when the thread is
+// done — before any request that client sent after it.
 #pragma once
 
 #include <filesystem>
@@ -15,6 +16,7 @@
 
 #include "daemon/common/credentials.hpp"
 #include "daemon/common/line_server.hpp"
+#include "daemon/common/work_queue.hpp"
 #include "daemon/common/log.hpp"
 #include "daemon/soiamd/pool_options_cli.hpp"
 #include "daemon/soiamd/soiam_protocol.hpp"
@@ -58,13 +60,10 @@ class SoiamServer {
   nlohmann::json stats() const;
   nlohmann::json save();
   nlohmann::json load(Client& c);
-  void finish_load();
   nlohmann::json set_mode();
   void save_memory();  // throws (std::system_error, …); the previous file stays
   void save_if_due();
   void handle_signals();
-
-  struct Load;
 
   SoiamConfig config_;
   Log& log_;
@@ -77,10 +76,10 @@ class SoiamServer {
   double last_save_attempt_ = 0;   // monotonic s
   int signal_fd_ = -1;
   gid_t admin_gid_ = kNoGroup;
-  std::unique_ptr<Load> load_;  // the load in flight, if any
-  int load_done_[2] = {-1, -1};  // a pipe: its loader thread writes a byte when it is done
   std::unique_ptr<LineServer> lines_;
   bool stopping_ = false;
+  bool loading_ = false;  // a load is in flight on loader_
+  WorkQueue loader_{"soiamd-load"};  // last: its thread stops before what its work reaches
 };
 
 }  // namespace quadcrl::daemon

@@ -128,6 +128,29 @@ void job_table_survives(const CrashPointName& point) {
   }
 }
 
+// quadcrld dies checking the file a submit names (on its vetting thread, before the job is
+// recorded); restarted, it knows no such job, keeps no folder of it and takes the next submit.
+void submit_check_survives(const CrashPointName& point) {
+  const fs::path dir = fresh_dir("qc_" + std::string(point.name));
+  ArmedCrash crash(dir, std::string(point.name));
+  Quadcrld daemon(dir);
+  std::vector<pid_t> daemons = {daemon.pid()};
+  json spec = cartpole_job("async", kBudget);
+  spec["resume"] = (dir / "daemon.log").string();  // never opened: the daemon dies first
+  EXPECT_TRUE(Connection(daemon.socket()).request({{"cmd", "submit"}, {"spec", spec}}).is_null()) << "the submit was answered";
+  ASSERT_TRUE(crash.fired()) << "quadcrld checked no file of the submit\n" << daemon.log();
+  EXPECT_TRUE(killed_by_sigkill(daemon.wait()));
+  daemon.start();
+  daemons.push_back(daemon.pid());
+  EXPECT_EQ(list_jobs(daemon.socket()), json::array());
+  expect_table_agrees_with_folders(daemon.state_dir());
+  Connection c(daemon.socket());
+  EXPECT_EQ(submit(c, cartpole_job("async", 4'000)), "job-1");
+  EXPECT_EQ(daemon.stop(), 0) << daemon.log();
+  expect_nothing_leaked(crash, daemons);
+  fs::remove_all(dir);
+}
+
 // soiamd dies in its second save; restarted, it holds the first save, intact.
 void memory_survives(const CrashPointName& point) {
   const fs::path dir = fresh_dir("qc_" + std::string(point.name));
@@ -166,6 +189,8 @@ TEST_P(CrashPoints, PromisesHold) {
       return job_table_survives(point);
     case CrashPoint::kMemorySave:
       return memory_survives(point);
+    case CrashPoint::kSubmitCheck:
+      return submit_check_survives(point);
     case CrashPoint::kMpiExchange:  // only in jobs under mpirun, which quadcrld does not start yet
       GTEST_SKIP() << "test/workers/mpi/mpi_training_test.cpp kills a rank here";
   }

@@ -6,6 +6,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <chrono>
 #include <cstdlib>
 #include <filesystem>
 #include <functional>
@@ -70,6 +71,40 @@ TEST(CrashPoint, AMalformedVariableArmsNothing) {
   for (const char* at : {"sync-publsh", "sync-publish:0", "sync-publish:x", "sync-publish:2x"}) {
     EXPECT_EQ(run_child(at, "", [] { crash_point(CrashPoint::kSyncPublish); }), 0) << at;
   }
+}
+
+// The milliseconds `body` took in a child with QUADCRL_STALL_AT=stall_at (its exit code:
+// tenths of a second, so the parent need not time the fork).
+int stalled_tenths(const std::string& stall_at, const std::function<void()>& body) {
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    ::setenv("QUADCRL_STALL_AT", stall_at.c_str(), 1);
+    const auto start = std::chrono::steady_clock::now();
+    body();
+    ::_exit(static_cast<int>(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() * 10));
+  }
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+TEST(StallPoint, EveryPassThroughAListedPointSleepsItsTime) {
+  const auto body = [] {
+    crash_point(CrashPoint::kJobTableSave);
+    crash_point(CrashPoint::kJobTableSave);
+    crash_point(CrashPoint::kSubmitCheck);
+    crash_point(CrashPoint::kSyncPublish);
+  };
+  EXPECT_EQ(stalled_tenths("job-table-save:200,submit-check:300", body), 7);
+  EXPECT_EQ(stalled_tenths("memory-save:500", body), 0);
+  EXPECT_EQ(stalled_tenths("", body), 0);
+}
+
+TEST(StallPoint, AMalformedListStallsNothing) {
+  const auto body = [] { crash_point(CrashPoint::kJobTableSave); };
+  for (const char* at : {"job-table-save", "job-table-save:x", "job-table-sav:300", "job-table-save:300,", "job-table-save:-1",
+                         "job-table-save:300,nope:1"})
+    EXPECT_EQ(stalled_tenths(at, body), 0) << at;
 }
 
 TEST(CrashPoint, OnceFileLetsOnlyTheFirstProcessDie) {

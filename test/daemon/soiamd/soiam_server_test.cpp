@@ -370,6 +370,22 @@ TEST(Soiamd, RefusesToLoadADamagedMemoryAndKeepsItsOwn) {
   fs::remove_all(dir);
 }
 
+// A load is answered once its thread is done; a request sent behind it in the same write waits
+// for that answer: replies keep the order of requests.
+TEST(Soiamd, ARequestPipelinedBehindALoadIsAnsweredAfterIt) {
+  const fs::path dir = fresh_dir("load_order");
+  Soiamd d(dir);
+  Connection c(d.socket());
+  learn_two_demonstrations(c);
+  ASSERT_TRUE(c.request({{"cmd", "save"}}).value("ok", false));
+  ASSERT_TRUE(c.send_raw(json{{"cmd", "load"}, {"v", 1}}.dump() + "\n" + json{{"cmd", "stats"}, {"v", 1}}.dump() + "\n"));
+  const json first = c.reply(10), second = c.reply(10);
+  EXPECT_TRUE(first.contains("loaded")) << first.dump();
+  EXPECT_TRUE(second.contains("networks")) << second.dump();
+  EXPECT_EQ(d.stop(), 0);
+  fs::remove_all(dir);
+}
+
 TEST(Soiamd, ReportsAFailedSaveAndKeepsServing) {
   const fs::path dir = fresh_dir("nospace");
   Soiamd d(dir, {}, dir / "gone" / "memory.soim");

@@ -1,0 +1,79 @@
+// quadcrld's job table on disk: every change of the table is saved by a thread of its own
+// (daemon/common/work_queue.hpp), so an fsync on a slow disk never stalls the loop. Saves
+// coalesce: at most one is in flight; changes made meanwhile go with the next one.
+//
+// A submitted job is recorded before its client is told: its folder (with spec.json) is
+// written aside, the table saved with it, and only then the folder moved to its name — so a
+// job folder never exists without its table entry, and a submit that cannot be recorded
+// leaves nothing behind (no folder, no id used). Until then the job is in the table but not
+// yet recorded(): the daemon neither shows nor starts it.
+//
+// When a save fails the previous file stays intact, unsaved() holds, and retry() (each tick)
+// saves again. Not thread-safe: the daemon's loop owns the recorder.
+#pragma once
+
+#include <filesystem>
+#include <functional>
+#include <optional>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "daemon/common/credentials.hpp"
+#include "daemon/common/json_lines.hpp"
+#include "daemon/common/log.hpp"
+#include "daemon/common/work_queue.hpp"
+#include "daemon/quadcrld/job_table.hpp"
+
+namespace quadcrl::daemon {
+
+class JobRecorder {
+ public:
+  // The new job's id, or why it could not be recorded (disk_full, io_error).
+  using Recorded = std::function<void(const std::string& id, const std::optional<ProtocolError>& error)>;
+
+  // Loads STATE_DIR/jobs.json (throws std::runtime_error if it is damaged).
+  JobRecorder(const std::filesystem::path& state_dir, Log& log);
+
+  JobTable& table() { return table_; }
+  // The table changed: it is saved soon.
+  void changed();
+  // Adds a queued job and records it; `done` runs once it is on disk or refused.
+  void record_submit(const workers::JobSpec& spec, const Credentials& owner, Recorded done);
+  // False for a submitted job whose save is in flight.
+  bool recorded(const std::string& id) const { return !unrecorded_.count(id); }
+  // The last save failed: what jobs.json holds is older than the table.
+  bool unsaved() const { return unsaved_; }
+  void retry();  // saves again if the last save failed
+  int fd() const { return disk_.fd(); }
+  void finish() { disk_.finish(); }  // when fd() is readable
+  // For a daemon on its way out: waits for the save in flight, then saves what is left in
+  // this thread. Returns whether jobs.json holds the table.
+  bool save_before_exit();
+
+  // Where submitted folders are written before the table records their jobs.
+  static std::filesystem::path staged_folder(const std::filesystem::path& state_dir, const std::string& id);
+  // Removes what a daemon that died left staged; returns the folders removed.
+  std::vector<std::filesystem::path> remove_staged();
+
+ private:
+  struct Submit {
+    std::string id, spec_text;
+    Recorded done;
+  };
+  struct Outcome;
+  void start_save();
+  void saved(const Outcome& outcome, std::vector<Submit>& submits);
+
+  std::filesystem::path state_dir_;
+  Log& log_;
+  JobTable table_;
+  WorkQueue disk_{"quadcrld-disk"};
+  std::set<std::string> unrecorded_;
+  std::vector<Submit> waiting_;  // submits for the next save
+  bool saving_ = false;
+  bool dirty_ = false;    // changed since the save in flight began
+  bool unsaved_ = false;
+};
+
+}  // namespace quadcrl::daemon
