@@ -17,6 +17,10 @@ install(CODE "set(quadcrl_systemd_dir \"${CMAKE_CURRENT_SOURCE_DIR}/systemd\")
 install(SCRIPT systemd/install_units.cmake)
 install(FILES systemd/quadcrl.sysusers DESTINATION lib/sysusers.d RENAME quadcrl.conf)
 install(FILES systemd/quadcrl.tmpfiles DESTINATION lib/tmpfiles.d RENAME quadcrl.conf)
-install(FILES ${PROJECT_SOURCE_DIR}/README.md ${PROJECT_SOURCE_DIR}/docs/protocol.md DESTINATION ${CMAKE_INSTALL_DOCDIR})
+# The README with the docs/ it links (as in the source tree), and the license as the package's
+# copyright file.
+install(FILES ${PROJECT_SOURCE_DIR}/README.md ${PROJECT_SOURCE_DIR}/CONTRIBUTING.md DESTINATION ${CMAKE_INSTALL_DOCDIR})
+install(FILES ${PROJECT_SOURCE_DIR}/LICENSE DESTINATION ${CMAKE_INSTALL_DOCDIR} RENAME copyright)
+install(DIRECTORY ${PROJECT_SOURCE_DIR}/docs/ DESTINATION ${CMAKE_INSTALL_DOCDIR}/docs FILES_MATCHING PATTERN "*.md" PATTERN "*.png")
 include(man_pages.cmake)
 include(debian/package.cmake)

@@ -13,7 +13,7 @@
 // round restarts from the leader's θ, φ and statistics (see workers/concurrent/sync_worker.hpp).
 //
 // Proxy: a group may end in one member that is no worker but a thread of the job runner,
-// which takes the host's sum on to other hosts (workers/mpi_sync_proxy.hpp: forked workers
+// which takes the host's sum on to other hosts (workers/mpi/mpi_proxy.hpp: forked workers
 // must not call MPI themselves). Then a sum is: write your part, barrier; the proxy adds the
 // parts in worker order and turns that into the sum over every host, in its own buffer;
 // barrier; every worker copies the proxy's buffer, so all workers of all hosts hold the same

@@ -121,7 +121,7 @@ workers::JobSpec spec_of_file(const CLI::App& command, const std::string& file) 
 }
 
 // `--hosts`/`--hostfile`: the job becomes `mpirun … quadcrl train --spec OUT/mpi-spec.json`,
-// one rank on each host; mpirun's own options need mpirun on the command line (README).
+// one rank on each host; mpirun's own options need mpirun on the command line (docs/scaling.md).
 [[noreturn]] void exec_mpirun(const workers::JobSpec& spec, const std::filesystem::path& out, const std::string& result_file) {
   const std::vector<std::string> hosts = workers::rank_hosts(spec);
   std::filesystem::create_directories(out);

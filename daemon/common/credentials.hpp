@@ -1,6 +1,6 @@
 // Who a client is, and acting as that client: both daemons open every file a client names —
 // and quadcrld runs a client's job — with the client's uid, gid and groups, so that a client
-// reaches through a daemon only what it could reach itself (README, "Security").
+// reaches through a daemon only what it could reach itself (docs/service.md, "Security").
 //
 // A daemon running as root switches to the client; one that is not root cannot, and acts as
 // itself (for its own user and for root, that is the same trust).

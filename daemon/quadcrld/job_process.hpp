@@ -3,7 +3,7 @@
 // job's workers itself, so the daemon's event loop never blocks on training. It dies with
 // the daemon (PR_SET_PDEATHSIG: SIGTERM, then a final checkpoint), resumes from the folder's
 // checkpoint when there is one, and answers SIGTERM (stop, with a checkpoint) and SIGUSR1
-// (checkpoint now). It runs as the job's owner (README, "Security").
+// (checkpoint now). It runs as the job's owner (docs/service.md, "Security").
 //
 // A job on several hosts (its spec names `hosts` or a `hostfile`; workers/jobs/hosts.hpp) is
 // run by mpirun instead: the job process writes the ranks' spec (mpi-spec.json, resuming from

@@ -29,7 +29,7 @@ bool is_final(JobState state);
 struct JobRecord {
   std::string id;
   workers::JobSpec spec;
-  Credentials owner;  // who submitted it: its job process runs as them (README, "Security")
+  Credentials owner;  // who submitted it: its job process runs as them (docs/service.md, "Security")
   JobState state = JobState::kQueued;
   std::string error;  // why it failed
   double submitted_unix = 0, started_unix = 0, finished_unix = 0;

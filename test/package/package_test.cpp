@@ -56,7 +56,7 @@ const std::vector<std::string> kInstalledFiles = {
     "/usr/lib/systemd/system/soiamd.service", "/usr/lib/systemd/system/soiamd.socket",
     "/usr/lib/sysusers.d/quadcrl.conf", "/usr/lib/tmpfiles.d/quadcrl.conf", "/etc/quadcrl/quadcrld.conf",
     "/usr/share/quadcrl/mujoco/inverted_pendulum.xml", "/usr/share/quadcrl/mujoco/reacher.xml",
-    "/usr/share/doc/quadcrl/protocol.md", "/usr/share/doc/quadcrl/README.md",
+    "/usr/share/doc/quadcrl/docs/protocol.md", "/usr/share/doc/quadcrl/README.md", "/usr/share/doc/quadcrl/copyright",
     "/usr/share/man/man1/quadcrl.1.gz", "/usr/share/man/man1/quadcrld.1.gz", "/usr/share/man/man1/soiamd.1.gz",
 };
 const std::vector<std::string> kEnabledSockets = {"/etc/systemd/system/sockets.target.wants/quadcrld.socket",

@@ -1,7 +1,7 @@
 // Per-task defaults: a task may override the global default of any job field. The table
 // (task_defaults.cpp) holds one row per task, fields in their JSON form. A row applies only to
 // the fields the user did not give — neither as an option of `train`/`submit` nor in a submit
-// request's JSON — so an explicit value always wins. README's "Hyperparameters" lists them.
+// request's JSON — so an explicit value always wins. docs/usage.md's "Hyperparameters" lists them.
 #pragma once
 
 #include <map>

@@ -1,4 +1,4 @@
-// quadcrld's privilege model (README, "Security"), with a root daemon and a client of its
+// quadcrld's privilege model (docs/service.md, "Security"), with a root daemon and a client of its
 // --group that is nobody: the client's plugin runs as the client, the errors about a path do
 // not tell a file the client may not read from a missing one (a checkpoint to resume, a warm
 // start's demonstrations, which the job then reads as the client), shutting down and other users'

@@ -1,4 +1,4 @@
-// soiamd's side of the privilege model (README, "Security"), with a root soiamd and a client
+// soiamd's side of the privilege model (docs/service.md, "Security"), with a root soiamd and a client
 // of its --group that is nobody: `load` opens the file as the client, so a file the client
 // may not read looks missing; a huge file is refused from its first bytes without the daemon
 // reading it; and only an admin may shut it down.
