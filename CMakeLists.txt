@@ -24,6 +24,10 @@ if(QUADCRL_CCACHE AND QUADCRL_CCACHE_PROGRAM AND NOT CMAKE_CXX_COMPILER_LAUNCHER
 endif()
 
 add_compile_options(-Wall -Wextra -Wpedantic)
+option(QUADCRL_WERROR "Make every warning an error (.ci/run's builds)" OFF)
+if(QUADCRL_WERROR)
+  add_compile_options(-Werror)
+endif()
 if(QUADCRL_NATIVE)
   add_compile_options(-march=native)
 endif()
@@ -56,14 +60,57 @@ find_package(PkgConfig REQUIRED)
 find_package(Threads REQUIRED)
 pkg_check_modules(ODE REQUIRED IMPORTED_TARGET ode>=0.16)
 find_package(Boost 1.74 REQUIRED)
+# The optional parts. Each defaults to ON where what it needs is installed (scripts/setup-deps
+# installs all of it) and can be turned OFF: what needs it is left out, and configuring says
+# so. docs/building.md lists them.
+function(quadcrl_optional name found doc needs)
+  option(${name} "${doc} (needs ${needs})" ${found})
+  if(${name} AND NOT found)
+    message(FATAL_ERROR "${name} is ON but ${needs} is missing: run scripts/setup-deps or pass -D${name}=OFF")
+  elseif(NOT ${name})
+    message(STATUS "${name} is OFF, so this is left out: ${doc}")
+  endif()
+endfunction()
+
 # Open MPI (libopenmpi-dev): jobs across hosts under mpirun (workers/mpi/mpi_world.hpp); its C API,
 # not the deprecated C++ bindings.
 set(MPI_CXX_SKIP_MPICXX TRUE)
 find_package(MPI COMPONENTS CXX)
-option(QUADCRL_MPI "Train one job on several hosts under mpirun (needs MPI)" ${MPI_CXX_FOUND})
-if(QUADCRL_MPI AND NOT MPI_CXX_FOUND)
-  message(FATAL_ERROR "QUADCRL_MPI is ON but no MPI was found: install libopenmpi-dev (scripts/setup-deps) or pass -DQUADCRL_MPI=OFF")
+quadcrl_optional(QUADCRL_MPI "${MPI_CXX_FOUND}" "one job on several hosts under mpirun, and its tests" "libopenmpi-dev")
+
+# MuJoCo (Debian's libmujoco-dev), linked directly (sim/CMakeLists.txt): its CMake package
+# names an include folder of libqhull that Debian does not install.
+find_library(MUJOCO_LIBRARY mujoco)
+find_path(MUJOCO_INCLUDE_DIR mujoco/mujoco.h)
+set(quadcrl_found OFF)
+if(MUJOCO_LIBRARY AND MUJOCO_INCLUDE_DIR)
+  set(quadcrl_found ON)
 endif()
+quadcrl_optional(QUADCRL_MUJOCO ${quadcrl_found} "the MuJoCo tasks of chapter 4 (named, but refused without it), their tests and bench_mujoco" "libmujoco-dev")
+
+# libsystemd: readiness notification and socket activation of quadcrld and soiamd; without it
+# they run as plain daemons, and the units and the Debian package are left out.
+pkg_check_modules(SYSTEMD IMPORTED_TARGET libsystemd)
+quadcrl_optional(QUADCRL_SYSTEMD "${SYSTEMD_FOUND}" "systemd's notification and socket activation, the units, the Debian package and their tests" "libsystemd-dev")
+
+# quadcrl dashboard: an HTTP server (cpp-httplib) and its page with uPlot from npm, embedded at
+# build time (daemon/client/dashboard/dashboard.cmake).
+pkg_check_modules(HTTPLIB IMPORTED_TARGET cpp-httplib)
+set(quadcrl_found OFF)
+if(HTTPLIB_FOUND AND EXISTS ${PROJECT_SOURCE_DIR}/daemon/client/dashboard/web/node_modules/uplot/dist/uPlot.iife.min.js)
+  set(quadcrl_found ON)
+endif()
+quadcrl_optional(QUADCRL_DASHBOARD ${quadcrl_found} "quadcrl dashboard and its tests" "libcpp-httplib-dev and the dashboard's npm packages")
+
+# The dashboard in headless Chromium, driven by node and playwright-core (test/browser/).
+find_program(QUADCRL_NODE node)
+find_program(QUADCRL_CHROMIUM NAMES chromium)
+set(quadcrl_found OFF)
+if(QUADCRL_DASHBOARD AND QUADCRL_NODE AND QUADCRL_CHROMIUM
+   AND EXISTS ${PROJECT_SOURCE_DIR}/daemon/client/dashboard/web/node_modules/playwright-core/package.json)
+  set(quadcrl_found ON)
+endif()
+quadcrl_optional(QUADCRL_BROWSER_TEST ${quadcrl_found} "the dashboard's browser test" "the dashboard, node, chromium and playwright-core from npm")
 
 option(QUADCRL_FUZZ "Build only the libFuzzer target of quadcrld's request parser (clang)" OFF)
 if(QUADCRL_FUZZ)

@@ -1,6 +1,4 @@
 # The three programs, one room each, and what they share (daemon/common).
-find_package(PkgConfig REQUIRED)
-pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
 
 add_subdirectory(common)
 add_subdirectory(soiamd)
@@ -9,18 +7,23 @@ add_subdirectory(client)
 
 # The installed service (FHS paths under the prefix): the units and the example configuration
 # (systemd/install_units.cmake), the system user and the state directory (sysusers.d,
-# tmpfiles.d), the docs and the man pages.
+# tmpfiles.d), the docs, the man pages and the Debian package — the service parts only with
+# systemd (QUADCRL_SYSTEMD).
 include(GNUInstallDirs)
-install(CODE "set(quadcrl_systemd_dir \"${CMAKE_CURRENT_SOURCE_DIR}/systemd\")
-              set(quadcrl_config_file \"${CMAKE_CURRENT_SOURCE_DIR}/quadcrld/quadcrld.conf\")
-              set(quadcrl_staged_units_dir \"${CMAKE_CURRENT_BINARY_DIR}/installed_units\")")
-install(SCRIPT systemd/install_units.cmake)
-install(FILES systemd/quadcrl.sysusers DESTINATION lib/sysusers.d RENAME quadcrl.conf)
-install(FILES systemd/quadcrl.tmpfiles DESTINATION lib/tmpfiles.d RENAME quadcrl.conf)
+if(QUADCRL_SYSTEMD)
+  install(CODE "set(quadcrl_systemd_dir \"${CMAKE_CURRENT_SOURCE_DIR}/systemd\")
+                set(quadcrl_config_file \"${CMAKE_CURRENT_SOURCE_DIR}/quadcrld/quadcrld.conf\")
+                set(quadcrl_staged_units_dir \"${CMAKE_CURRENT_BINARY_DIR}/installed_units\")")
+  install(SCRIPT systemd/install_units.cmake)
+  install(FILES systemd/quadcrl.sysusers DESTINATION lib/sysusers.d RENAME quadcrl.conf)
+  install(FILES systemd/quadcrl.tmpfiles DESTINATION lib/tmpfiles.d RENAME quadcrl.conf)
+endif()
 # The README with the docs/ it links (as in the source tree), and the license as the package's
 # copyright file.
 install(FILES ${PROJECT_SOURCE_DIR}/README.md ${PROJECT_SOURCE_DIR}/CONTRIBUTING.md DESTINATION ${CMAKE_INSTALL_DOCDIR})
 install(FILES ${PROJECT_SOURCE_DIR}/LICENSE DESTINATION ${CMAKE_INSTALL_DOCDIR} RENAME copyright)
 install(DIRECTORY ${PROJECT_SOURCE_DIR}/docs/ DESTINATION ${CMAKE_INSTALL_DOCDIR}/docs FILES_MATCHING PATTERN "*.md" PATTERN "*.png")
 include(man_pages.cmake)
-include(debian/package.cmake)
+if(QUADCRL_SYSTEMD)
+  include(debian/package.cmake)
+endif()

@@ -19,7 +19,7 @@ add_library(quadcrl_sim
   pilots/joystick.cpp
   cartpole/cartpole.cpp
   plugins/env_plugin.cpp
-  mujoco/mujoco_env.cpp
+  mujoco/mujoco_task.cpp
 )
 target_include_directories(quadcrl_sim PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(quadcrl_sim
@@ -27,10 +27,13 @@ target_link_libraries(quadcrl_sim
   PRIVATE PkgConfig::ODE SUNDIALS::cvode_shared SUNDIALS::nvecserial_shared
           SUNDIALS::sunnonlinsolfixedpoint_shared)
 
-# MuJoCo (Debian's libmujoco-dev), linked directly: its CMake package names an include
-# folder of libqhull that Debian does not install.
-find_library(MUJOCO_LIBRARY mujoco REQUIRED)
-find_path(MUJOCO_INCLUDE_DIR mujoco/mujoco.h REQUIRED)
+# MuJoCo (the top-level CMakeLists.txt finds it): without it the MuJoCo tasks are named but
+# refused (mujoco/mujoco_none.cpp).
+if(NOT QUADCRL_MUJOCO)
+  target_sources(quadcrl_sim PRIVATE mujoco/mujoco_none.cpp)
+  return()
+endif()
+target_sources(quadcrl_sim PRIVATE mujoco/mujoco_env.cpp)
 include(GNUInstallDirs)
 set(QUADCRL_MODEL_INSTALL_DIR ${CMAKE_INSTALL_DATADIR}/quadcrl/mujoco)
 target_include_directories(quadcrl_sim SYSTEM PUBLIC ${MUJOCO_INCLUDE_DIR})

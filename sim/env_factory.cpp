@@ -4,7 +4,7 @@
 
 #include "sim/cartpole/cartpole.hpp"
 #include "sim/plugins/env_plugin.hpp"
-#include "sim/mujoco/mujoco_env.hpp"
+#include "sim/mujoco/mujoco_task.hpp"
 #include "sim/quadcopter/ode_quad.hpp"
 
 namespace quadcrl::sim {
@@ -47,7 +47,7 @@ std::unique_ptr<Env> make_env(const std::string& task, const EnvOptions& options
     c.task = parse_mujoco_task(task);
     c.model = options.model_path;
     c.max_episode_steps = options.episode_steps;
-    return std::make_unique<MujocoEnv>(c);
+    return make_mujoco_env(c);
   }
   throw std::invalid_argument("unknown task '" + task +
                               "' (expected hover, pole, pole-free, cartpole, mujoco:inverted-pendulum, mujoco:reacher, mujoco:humanoid or plugin:PATH)");

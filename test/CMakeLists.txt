@@ -10,7 +10,8 @@ function(quadcrl_test name)
   add_executable(${name} ${ARGN})
   target_link_libraries(${name} PRIVATE GTest::gtest_main ${QUADCRL_TEST_LIBS})
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR})
-  target_compile_definitions(${name} PRIVATE QUADCRL_BINARY_DIR="${PROJECT_BINARY_DIR}" QUADCRL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  target_compile_definitions(${name} PRIVATE QUADCRL_BINARY_DIR="${PROJECT_BINARY_DIR}" QUADCRL_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                                             QUADCRL_WITH_MUJOCO=$<BOOL:${QUADCRL_MUJOCO}> QUADCRL_WITH_SYSTEMD=$<BOOL:${QUADCRL_SYSTEMD}>)
   target_compile_options(${name} PRIVATE ${QUADCRL_EIGEN_WARNING_FLAGS})
   # Suites ending in "InAChild" are the child's side of a test that re-runs its program: not tests of their own.
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 TEST_FILTER "-*Learning.*:*InAChild.*" PROPERTIES LABELS ${QUADCRL_TEST_LABEL})
@@ -32,7 +33,6 @@ set(QUADCRL_TEST_LIBS quadcrl_sim quadcrl_allocation_counter)
 quadcrl_test(sim_test
   allocation_counter_test.cpp
   sim/cartpole/cartpole_test.cpp
-  sim/mujoco/mujoco_env_test.cpp
   sim/pilots/joystick_test.cpp
   sim/pilots/scripted_pilot_test.cpp
   sim/plugins/env_plugin_test.cpp
@@ -62,6 +62,9 @@ foreach(plugin no_factory wrong_abi checks_arguments)
 endforeach()
 quadcrl_test_plugin(old_string_abi ${PROJECT_SOURCE_DIR}/examples/plugin/point_mass.cpp)
 target_compile_definitions(quadcrl_test_plugin_old_string_abi PRIVATE _GLIBCXX_USE_CXX11_ABI=0)
+if(QUADCRL_MUJOCO)
+  target_sources(sim_test PRIVATE sim/mujoco/mujoco_env_test.cpp)
+endif()
 # allocation_counter_test.cpp calls ODE itself.
 target_link_libraries(sim_test PRIVATE PkgConfig::ODE)
 add_dependencies(sim_test quadcrl_point_mass)
@@ -119,11 +122,13 @@ add_dependencies(workers_test quadcrl_point_mass)
 set(QUADCRL_TEST_LIBS quadcrl_quadcrld)
 quadcrl_test(protocol_test daemon/quadcrld/protocol_test.cpp)
 
-set(QUADCRL_TEST_LIBS quadcrl_client)
-quadcrl_test(dashboard_test
-  daemon/client/dashboard/dashboard_server_test.cpp
-  daemon/client/dashboard/request_guard_test.cpp
-)
+if(QUADCRL_DASHBOARD)
+  set(QUADCRL_TEST_LIBS quadcrl_client)
+  quadcrl_test(dashboard_test
+    daemon/client/dashboard/dashboard_server_test.cpp
+    daemon/client/dashboard/request_guard_test.cpp
+  )
+endif()
 
 set(QUADCRL_TEST_LABEL integration)
 set(QUADCRL_TEST_LIBS quadcrl_quadcrld quadcrl_client quadcrl_faults)
@@ -145,15 +150,13 @@ add_dependencies(daemon_test quadcrl_test_plugin_records_euid)
 
 # The dashboard in headless Chromium: node runs test/browser/dashboard_test.mjs itself (its
 # checks drive the browser in JavaScript; a GoogleTest wrapper would only pass its exit code on).
-# Label "browser": .ci/run runs it in a stage of its own.
-find_program(QUADCRL_NODE node)
-if(NOT QUADCRL_NODE)
-  message(FATAL_ERROR "node is missing: the dashboard's browser test needs Node.js (and scripts/setup-deps its npm packages)")
+# Label "browser".
+if(QUADCRL_BROWSER_TEST)
+  add_test(NAME DashboardInHeadlessChromium
+           COMMAND ${QUADCRL_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/browser/dashboard_test.mjs ${PROJECT_BINARY_DIR}/bin
+                   ${PROJECT_SOURCE_DIR}/daemon/client/dashboard/web)
+  set_tests_properties(DashboardInHeadlessChromium PROPERTIES LABELS browser TIMEOUT 180)
 endif()
-add_test(NAME DashboardInHeadlessChromium
-         COMMAND ${QUADCRL_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/browser/dashboard_test.mjs ${PROJECT_BINARY_DIR}/bin
-                 ${PROJECT_SOURCE_DIR}/daemon/client/dashboard/web)
-set_tests_properties(DashboardInHeadlessChromium PROPERTIES LABELS browser TIMEOUT 180)
 
 # scripts/fault-soak's engine (a program, not a test: its rounds take minutes).
 add_executable(fault_soak soak/fault_soak.cpp)
@@ -197,7 +200,8 @@ quadcrl_test(docs_test
 )
 add_dependencies(docs_test quadcrl quadcrld soiamd)
 
-# `cmake --install`'s tree, moved and run without the source and build trees (root only).
+# `cmake --install`'s tree, moved and run without the source and build trees (root only; it
+# trains a MuJoCo task, whose model the tree must hold).
 set(QUADCRL_TEST_LABEL integration)
 set(QUADCRL_TEST_LIBS nlohmann_json::nlohmann_json)
 quadcrl_test(install_test package/installed_tree_test.cpp)
@@ -205,9 +209,12 @@ add_dependencies(install_test quadcrl quadcrld soiamd man_pages)
 
 # The Debian package, built and installed into this machine, run and purged: only as root with
 # dpkg (it skips otherwise), in .ci/run's package stage; scripts/test leaves the label out.
-set(QUADCRL_TEST_LABEL package)
-quadcrl_test(package_test package/package_test.cpp)
-set(QUADCRL_TEST_LABEL integration)  # for whatever follows
+# The package is the service's: it needs systemd, and its job trains a MuJoCo task.
+if(QUADCRL_SYSTEMD AND QUADCRL_MUJOCO)
+  set(QUADCRL_TEST_LABEL package)
+  quadcrl_test(package_test package/package_test.cpp)
+  set(QUADCRL_TEST_LABEL integration)  # for whatever follows
+endif()
 
 if(QUADCRL_BUILD_BENCHMARKS)
   add_subdirectory(bench)

@@ -4,10 +4,8 @@
 #include <memory>
 
 #include <gtest/gtest.h>
-#include <mujoco/mujoco.h>
 #include <ode/ode.h>
 
-#include "sim/mujoco/mujoco_env.hpp"
 
 namespace quadcrl::testing {
 namespace {
@@ -37,15 +35,6 @@ TEST(AllocationCounter, CountsAllocationsInsideLibode) {
   EXPECT_GT(allocations_during([&] { world = dWorldCreate(); }), 0);
   dWorldDestroy(world);
   dCloseODE();
-}
-
-TEST(AllocationCounter, CountsAllocationsInsideLibmujoco) {
-  sim::MujocoConfig config;
-  config.task = sim::MujocoTask::kReacher;
-  const sim::MujocoEnv env(config);
-  mjData* data = nullptr;
-  EXPECT_GT(allocations_during([&] { data = mj_makeData(env.model()); }), 0);
-  mj_deleteData(data);
 }
 
 }  // namespace

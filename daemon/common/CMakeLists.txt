@@ -12,7 +12,13 @@ add_library(quadcrl_daemon_common
   work_queue.cpp
 )
 target_include_directories(quadcrl_daemon_common PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(quadcrl_daemon_common PUBLIC nlohmann_json::nlohmann_json CLI11::CLI11 PkgConfig::SYSTEMD Threads::Threads)
+target_link_libraries(quadcrl_daemon_common PUBLIC nlohmann_json::nlohmann_json CLI11::CLI11 Threads::Threads)
+if(QUADCRL_SYSTEMD)
+  target_sources(quadcrl_daemon_common PRIVATE service_manager.cpp)
+  target_link_libraries(quadcrl_daemon_common PRIVATE PkgConfig::SYSTEMD)
+else()
+  target_sources(quadcrl_daemon_common PRIVATE service_manager_none.cpp)
+endif()
 
 # The commit the build was configured from (git describe: the tag, commits since, -dirty),
 # for --version; "unknown" when the sources are not a git checkout or git is missing.

@@ -2,14 +2,14 @@
 
 #include <signal.h>
 #include <sys/signalfd.h>
-#include <sys/socket.h>
 #include <sys/stat.h>
-#include <systemd/sd-daemon.h>
 
 #include <cerrno>
 #include <cstdlib>
 #include <stdexcept>
 #include <system_error>
+
+#include "daemon/common/service_manager.hpp"
 
 namespace quadcrl::daemon {
 
@@ -44,18 +44,9 @@ int run_daemon(const std::string& daemon, const Log& log, const std::function<in
     return 2;
   } catch (const std::exception& e) {
     log.error(daemon + ": " + e.what());
-    sd_notifyf(0, "STATUS=failed: %s", e.what());
+    notify_service_manager(std::string("STATUS=failed: ") + e.what());
     return 1;
   }
-}
-
-int socket_from_systemd() {
-  const int n = sd_listen_fds(1);
-  if (n <= 0) return -1;
-  if (n > 1) throw std::runtime_error("systemd passed " + std::to_string(n) + " sockets; expected one");
-  if (sd_is_socket_unix(SD_LISTEN_FDS_START, SOCK_STREAM, 1, nullptr, 0) <= 0)
-    throw std::runtime_error("the socket systemd passed is not a listening Unix stream socket");
-  return SD_LISTEN_FDS_START;
 }
 
 int create_signal_fd(std::initializer_list<int> signals, std::initializer_list<int> also_blocked) {

@@ -1,4 +1,4 @@
-// The start-up steps quadcrld and soiamd share: their command line, systemd's socket, the
+// The start-up steps quadcrld and soiamd share: their command line, the
 // signalfd their event loops read, and the exit codes of a daemon's main body.
 #pragma once
 
@@ -10,6 +10,7 @@
 
 #include "daemon/common/line_server.hpp"
 #include "daemon/common/log.hpp"
+#include "daemon/common/service_manager.hpp"
 
 namespace quadcrl::daemon {
 
@@ -30,9 +31,5 @@ void parse_daemon_command_line(CLI::App& app, int argc, char** argv);
 // std::invalid_argument 2 (bad options or configuration), any other exception 1 (also told
 // to systemd as STATUS=failed). Otherwise returns what `body` returns.
 int run_daemon(const std::string& daemon, const Log& log, const std::function<int()>& body);
-
-// The listening socket systemd passed (a .socket unit), or -1; throws std::runtime_error
-// if it passed several or something else.
-int socket_from_systemd();
 
 }  // namespace quadcrl::daemon

@@ -7,7 +7,6 @@
 #include <sys/socket.h>
 #include <sys/stat.h>
 #include <sys/un.h>
-#include <systemd/sd-daemon.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -338,13 +337,15 @@ void LineServer::close_expired_clients() {
   const double now = monotonic_s();
   const ClientLimits& limits = config_.limits;
   std::vector<int> idle, late;
-  for (auto& [fd, c] : clients_)
-    if (c->dropped) idle.push_back(fd);
-    else if (c->awaiting) continue;  // its lines wait for the reply, not the client
-    else if (c->input_ended && c->following.empty() && c->out.empty()) idle.push_back(fd);
-    else if (c->input_ended && c->following.empty()) c->close_after_flush = true;  // once its replies are out
-    else if (c->line_started >= 0 && now - c->line_started > limits.line_deadline_s) late.push_back(fd);
-    else if (c->following.empty() && c->out.empty() && now - c->last_active > limits.idle_timeout_s) idle.push_back(fd);
+  for (auto& [fd, c] : clients_) {
+    if (c->awaiting && !c->dropped) continue;  // its lines wait for the reply, not the client
+    const bool ended = c->input_ended && c->following.empty();  // half-closed, following nothing
+    const bool line_late = c->line_started >= 0 && now - c->line_started > limits.line_deadline_s;
+    const bool silent = c->following.empty() && c->out.empty() && now - c->last_active > limits.idle_timeout_s;
+    if (c->dropped || (ended && c->out.empty()) || (!ended && !line_late && silent)) idle.push_back(fd);
+    else if (ended) c->close_after_flush = true;  // once its replies are out
+    else if (line_late) late.push_back(fd);
+  }
   for (int fd : idle) close_client(fd);
   for (int fd : late)
     drop_client(*clients_.at(fd), error_line("timeout", "a request line must be complete within " + seconds_text(limits.line_deadline_s) +

@@ -4,7 +4,6 @@
 #include <signal.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
-#include <systemd/sd-daemon.h>
 #include <unistd.h>
 
 // glibc 2.36 declares these without C linkage.
@@ -19,6 +18,7 @@ extern "C" {
 
 #include "core/clock.hpp"
 #include "core/process_identity.hpp"
+#include "daemon/common/service_manager.hpp"
 #include "daemon/common/json_lines.hpp"
 #include "daemon/quadcrld/job_files.hpp"
 #include "daemon/quadcrld/job_process.hpp"
@@ -203,7 +203,7 @@ void JobSupervisor::start(JobRecord& job) {
   job.error.clear();
   recorder_.changed();
   log_.info("job " + job.id + " started (process " + std::to_string(pid) + (job.starts > 1 ? ", resuming" : "") + ")");
-  sd_notify(0, ("STATUS=" + std::to_string(running_.size()) + " jobs running").c_str());
+  notify_service_manager("STATUS=" + std::to_string(running_.size()) + " jobs running");
 }
 
 workers::MpirunLauncher JobSupervisor::mpirun_launcher() const {

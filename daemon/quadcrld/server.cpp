@@ -2,13 +2,13 @@
 
 #include <signal.h>
 #include <sys/signalfd.h>
-#include <systemd/sd-daemon.h>
 #include <unistd.h>
 
 #include <cstring>
 #include <memory>
 #include <thread>
 
+#include "daemon/common/service_manager.hpp"
 #include "daemon/common/daemon_runtime.hpp"
 #include "daemon/quadcrld/job_files.hpp"
 #include "daemon/quadcrld/submit_checks.hpp"
@@ -106,7 +106,7 @@ void Server::reconfigure(const DaemonConfig& c) {
 
 bool Server::run() {
   start_queued_jobs();
-  sd_notify(0, "READY=1\nSTATUS=serving");
+  notify_service_manager("READY=1\nSTATUS=serving");
   while (!stopping_) {
     poll_fds_.assign({{signal_fd_, POLLIN, 0}, {recorder_.fd(), POLLIN, 0}, {vetting_.fd(), POLLIN, 0}});
     supervisor_.add_poll_fds(poll_fds_);
@@ -117,7 +117,7 @@ bool Server::run() {
     supervisor_.handle(std::span(poll_fds_).subspan(3));
     tick();
   }
-  sd_notify(0, "STOPPING=1\nSTATUS=stopping: checkpointing the running jobs");
+  notify_service_manager("STOPPING=1\nSTATUS=stopping: checkpointing the running jobs");
   log_.info("stopping: no new requests; checkpointing and stopping " + std::to_string(supervisor_.running()) + " running jobs");
   supervisor_.stop_all();
   vetting_.drain();  // submits checked meanwhile are refused: the daemon stops

@@ -3,7 +3,6 @@
 #include <fcntl.h>
 #include <signal.h>
 #include <sys/signalfd.h>
-#include <systemd/sd-daemon.h>
 #include <unistd.h>
 
 #include <chrono>
@@ -13,6 +12,7 @@
 #include <system_error>
 
 #include "core/clock.hpp"
+#include "daemon/common/service_manager.hpp"
 #include "daemon/common/credentials.hpp"
 #include "daemon/common/daemon_runtime.hpp"
 #include "policy/io/binary_io.hpp"
@@ -118,7 +118,7 @@ SoiamServer::~SoiamServer() {
 }
 
 bool SoiamServer::run() {
-  sd_notify(0, "READY=1\nSTATUS=serving");
+  notify_service_manager("READY=1\nSTATUS=serving");
   while (!stopping_) {
     pollfd extra[] = {{signal_fd_, POLLIN, 0}, {loader_.fd(), POLLIN, 0}};
     lines_->serve(extra, kTickMs);
@@ -126,7 +126,7 @@ bool SoiamServer::run() {
     if (extra[1].revents) loader_.finish();
     save_if_due();
   }
-  sd_notify(0, "STOPPING=1\nSTATUS=stopping: saving the memory");
+  notify_service_manager("STOPPING=1\nSTATUS=stopping: saving the memory");
   if (!unsaved_) return true;
   try {
     save_memory();

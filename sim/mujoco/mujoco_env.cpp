@@ -116,13 +116,9 @@ std::filesystem::path model_folder() {
 
 }  // namespace
 
-bool is_mujoco_task(const std::string& name) { return name.rfind("mujoco:", 0) == 0; }
+bool mujoco_built() { return true; }
 
-MujocoTask parse_mujoco_task(const std::string& name) {
-  for (MujocoTask t : {MujocoTask::kInvertedPendulum, MujocoTask::kReacher, MujocoTask::kHumanoid})
-    if (name == traits(t).name) return t;
-  throw std::invalid_argument("unknown task '" + name + "' (expected mujoco:inverted-pendulum, mujoco:reacher or mujoco:humanoid)");
-}
+std::unique_ptr<Env> make_mujoco_env(const MujocoConfig& config) { return std::make_unique<MujocoEnv>(config); }
 
 std::filesystem::path default_mujoco_model(MujocoTask task) {
   if (task != MujocoTask::kHumanoid) {

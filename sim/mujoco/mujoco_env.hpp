@@ -30,20 +30,9 @@
 #include <mujoco/mujoco.h>
 
 #include "sim/env.hpp"
+#include "sim/mujoco/mujoco_task.hpp"
 
 namespace quadcrl::sim {
-
-enum class MujocoTask { kInvertedPendulum, kReacher, kHumanoid };
-
-bool is_mujoco_task(const std::string& name);
-// "mujoco:inverted-pendulum" | "mujoco:reacher" | "mujoco:humanoid"; throws std::invalid_argument.
-MujocoTask parse_mujoco_task(const std::string& name);
-
-struct MujocoConfig {
-  MujocoTask task = MujocoTask::kInvertedPendulum;
-  std::filesystem::path model;         // empty: the task's own model file
-  std::int64_t max_episode_steps = 0;  // 0: the task's default
-};
 
 // The task's own model file: ours (QUADCRL_MODEL_DIR, the share/quadcrl/mujoco folder
 // nearest above the running program, or the configured installation's) or Debian's humanoid. Throws std::runtime_error saying what to install.

@@ -15,9 +15,11 @@ target_include_directories(bench_soiamd PRIVATE ${PROJECT_SOURCE_DIR})
 target_compile_definitions(bench_soiamd PRIVATE QUADCRL_BINARY_DIR="${PROJECT_BINARY_DIR}")
 add_dependencies(bench_soiamd soiamd)
 
-add_executable(bench_mujoco bench_mujoco.cpp)
-target_link_libraries(bench_mujoco PRIVATE quadcrl_workers benchmark::benchmark)
-target_compile_options(bench_mujoco PRIVATE ${QUADCRL_EIGEN_WARNING_FLAGS})
+if(QUADCRL_MUJOCO)
+  add_executable(bench_mujoco bench_mujoco.cpp)
+  target_link_libraries(bench_mujoco PRIVATE quadcrl_workers benchmark::benchmark)
+  target_compile_options(bench_mujoco PRIVATE ${QUADCRL_EIGEN_WARNING_FLAGS})
+endif()
 
 # MPI_Allreduce latency for θ-sized vectors (scripts/bench-scale).
 if(QUADCRL_MPI)

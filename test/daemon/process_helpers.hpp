@@ -220,8 +220,11 @@ inline bool wait_for_answer(const std::string& socket, double seconds) {
 inline std::vector<std::string> open_to_others(const std::filesystem::path& root) {
   std::vector<std::string> open;
   const auto check = [&](const std::filesystem::path& p) {
-    if ((std::filesystem::status(p).permissions() & std::filesystem::perms::others_all) != std::filesystem::perms::none)
-      open.push_back(p.string());
+    std::error_code error;
+    const std::filesystem::file_status status = std::filesystem::status(p, error);
+    // A file renamed away since it was listed (a temporary of a save in flight) is no one's.
+    if (!std::filesystem::exists(status)) return;
+    if ((status.permissions() & std::filesystem::perms::others_all) != std::filesystem::perms::none) open.push_back(p.string());
   };
   check(root);
   for (const auto& entry : std::filesystem::recursive_directory_iterator(root)) check(entry.path());

@@ -280,6 +280,7 @@ std::vector<std::string> problems_of_program(const Invocation& call) {
     if (!subcommands.contains(word)) return {name() + ": unknown subcommand " + word};
     path.push_back(word);
     help = &help_of(call.program, path);
+    if (help->text.find("(not in this build") != std::string::npos) return problems;  // an optional part left out
   }
   return problems;
 }

@@ -3,6 +3,7 @@
 #include <cstdlib>
 #include <stdexcept>
 
+#include "workers/mpi/host_state.hpp"
 #include "workers/mpi/mpi_proxy.hpp"
 #include "workers/mpi/mpi_world.hpp"
 

@@ -2,9 +2,11 @@
 # the target that compiles it). quadcrl dashboard: an HTTP server (cpp-httplib, Debian's libcpp-httplib-dev) and its page,
 # whose files — with the charting library uPlot, installed from npm by scripts/setup-deps
 # (web/package.json, web/package-lock.json) — are embedded into the program at build time.
-pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
-
 set(dashboard_dir ${CMAKE_CURRENT_LIST_DIR})
+if(NOT QUADCRL_DASHBOARD)  # the top-level CMakeLists.txt found no cpp-httplib or no npm packages
+  target_sources(quadcrl_client PRIVATE dashboard/dashboard_none.cpp)
+  return()
+endif()
 set(dashboard_web ${dashboard_dir}/web)
 set(dashboard_assets
   ${dashboard_web}/src/index.html
@@ -13,13 +15,6 @@ set(dashboard_assets
   ${dashboard_web}/node_modules/uplot/dist/uPlot.iife.min.js
   ${dashboard_web}/node_modules/uplot/dist/uPlot.min.css
 )
-# The build fails rather than making a quadcrl without its documented dashboard command: the
-# library is one command away, as every other dependency is.
-foreach(asset IN LISTS dashboard_assets)
-  if(NOT EXISTS ${asset})
-    message(FATAL_ERROR "${asset} is missing: run scripts/setup-deps (it installs the dashboard's npm packages with npm ci in ${dashboard_web})")
-  endif()
-endforeach()
 
 set(dashboard_assets_cpp ${CMAKE_CURRENT_BINARY_DIR}/dashboard_assets.cpp)
 add_custom_command(

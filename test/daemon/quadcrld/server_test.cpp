@@ -860,6 +860,7 @@ TEST(Daemon, SubmittedJobTrainsExactlyAsTrainDoes) {
 }
 
 TEST(Daemon, TakesASocketFromSystemdAndNotifiesIt) {
+  if (!QUADCRL_WITH_SYSTEMD) GTEST_SKIP() << "built without systemd (QUADCRL_SYSTEMD=OFF): no socket activation";
   const fs::path dir = fresh_dir("systemd");
   fs::create_directories(dir);
   const std::string socket_path = (dir / "activated.sock").string(), notify_path = (dir / "notify").string();
@@ -928,6 +929,7 @@ TEST(Daemon, RefusesAClientOfAnotherUser) {
 }
 
 TEST(Daemon, SystemdUnitsVerify) {
+  if (!QUADCRL_WITH_SYSTEMD) GTEST_SKIP() << "built without systemd (QUADCRL_SYSTEMD=OFF): no units";
   if (!fs::exists("/usr/bin/systemd-analyze")) GTEST_SKIP() << "no systemd-analyze here";
   const fs::path dir = fresh_dir("units");
   fs::create_directories(dir);

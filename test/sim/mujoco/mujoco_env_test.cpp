@@ -176,5 +176,15 @@ TEST(MujocoTasks, MissingOrMismatchedModelsAreRefusedByName) {
   EXPECT_EQ(make_env("mujoco:inverted-pendulum", o)->spec().max_episode_steps, 30);
 }
 
+// The allocation counter's point: it counts the allocations inside libmujoco too.
+TEST(AllocationCounter, CountsAllocationsInsideLibmujoco) {
+  MujocoConfig config;
+  config.task = MujocoTask::kReacher;
+  const MujocoEnv env(config);
+  mjData* data = nullptr;
+  EXPECT_GT(quadcrl::testing::allocations_during([&] { data = mj_makeData(env.model()); }), 0);
+  mj_deleteData(data);
+}
+
 }  // namespace
 }  // namespace quadcrl::sim

@@ -18,6 +18,8 @@
 
 #include <gtest/gtest.h>
 
+#include "sim/mujoco/mujoco_task.hpp"
+
 #include "policy/checkpoint.hpp"
 #include "test/workers/mpi/mpirun.hpp"
 #include "workers/training/training_run.hpp"
@@ -146,6 +148,7 @@ TEST(MpiAsyncTrainingLearning, TwoRanksBalanceTheCartPole) {
 
 // A random policy keeps the pole up for ≈ 5 steps (return ≈ 5); 1,000 is the whole episode.
 TEST(MpiAsyncTrainingLearning, TwoRanksBalanceTheMujocoPendulum) {
+  if (!sim::mujoco_built()) GTEST_SKIP() << "built without MuJoCo (QUADCRL_MUJOCO=OFF)";
   EXPECT_GT(best_async_evaluation("mpi_async_pendulum", "mujoco:inverted-pendulum", 150'000), 500.0);
 }
 

@@ -13,6 +13,8 @@
 
 #include <gtest/gtest.h>
 
+#include "sim/mujoco/mujoco_task.hpp"
+
 #include "test/policy/same_training_state.hpp"
 #include "workers/evaluation/evaluation.hpp"
 #include "workers/jobs/spec_fields.hpp"
@@ -38,6 +40,7 @@ TEST(SerialTrainerLearning, MlpBalancesTheCartPole) { EXPECT_GT(train_and_evalua
 
 // A random policy keeps the pole up for ≈ 5 steps (return ≈ 5); 1,000 is the whole episode.
 TEST(SerialTrainerLearning, MlpBalancesTheMujocoPendulum) {
+  if (!sim::mujoco_built()) GTEST_SKIP() << "built without MuJoCo (QUADCRL_MUJOCO=OFF)";
   EXPECT_GT(train_and_evaluate(policy::Trunk::kMlp, 150'000, "mujoco:inverted-pendulum"), 500.0);
 }
 
