@@ -9,7 +9,7 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
 
-option(QUADCRL_NATIVE "Compile for this machine's CPU (-march=native); ~3x faster float GEMM" ON)
+option(QUADCRL_NATIVE "Compile for this machine's CPU (-march=native; float GEMM is much faster: docs/building.md)" ON)
 # OFF, address (ASan + UBSan; ON means the same) or thread (ThreadSanitizer).
 set(QUADCRL_SANITIZE OFF CACHE STRING "Build with sanitizers: OFF, address (ASan + UBSan; or ON) or thread (TSan)")
 set_property(CACHE QUADCRL_SANITIZE PROPERTY STRINGS OFF ON address thread)

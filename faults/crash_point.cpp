@@ -22,7 +22,7 @@ namespace {
 struct Armed {
   std::optional<CrashPoint> point;
   long pass = 1;
-  const char* once_file = nullptr;  // the environment's own string
+  const char* once_file = nullptr;                   // the environment's own string
   std::array<long, kCrashPoints.size()> stall_ms{};  // by the point's place in kCrashPoints
 };
 static_assert(std::is_trivially_destructible_v<Armed>);
@@ -74,7 +74,8 @@ Armed read_environment() {
   }
   armed.point = crash_point_named(name);
   if (!armed.point) {
-    std::fprintf(stderr, "QUADCRL_CRASH_AT=%s ignored: no crash point is named %.*s\n", at, static_cast<int>(name.size()), name.data());
+    std::fprintf(stderr, "QUADCRL_CRASH_AT=%s ignored: no crash point is named %.*s\n", at, static_cast<int>(name.size()),
+                 name.data());
     return armed;
   }
   armed.pass = pass;

@@ -21,8 +21,12 @@ void check_batch(const GaussianPolicy<float>& policy, const DemonstrationBatch& 
 class CloningObjective {
  public:
   CloningObjective(const GaussianPolicy<float>& policy, const DemonstrationBatch& batch, const CloningConfig& config)
-      : policy_(policy), batch_(batch), config_(config), theta32_(policy.parameter_count()),
-        grad32_(policy.parameter_count()), best_(policy.parameter_count()) {}
+      : policy_(policy),
+        batch_(batch),
+        config_(config),
+        theta32_(policy.parameter_count()),
+        grad32_(policy.parameter_count()),
+        best_(policy.parameter_count()) {}
 
   double operator()(const Eigen::VectorXd& x, Eigen::VectorXd& grad) {
     theta32_ = x.cast<float>();

@@ -29,8 +29,8 @@ struct CloningConfig {
   // L-BFGS iterations. On 8,000 samples of the scripted pilot's hover: the mean squared error
   // 0.0025 after 50, 0.0015 after 200 (from 0.051), the LSTM's 50 taking 3.8 s, its 200 22 s.
   int max_iterations = 50;
-  int bptt_truncation = 0;   // 0: through whole sequences
-  void validate() const;     // throws std::invalid_argument naming the field
+  int bptt_truncation = 0;  // 0: through whole sequences
+  void validate() const;    // throws std::invalid_argument naming the field
 };
 
 using CloningStats = FitStats;  // the weighted mean squared action error

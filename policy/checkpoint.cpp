@@ -143,8 +143,6 @@ void save_checkpoint(const std::filesystem::path& path, const Checkpoint& checkp
   write_file_atomically(path, bytes, faults::CrashPoint::kCheckpointWrite);
 }
 
-Checkpoint load_checkpoint(const std::filesystem::path& path) {
-  return load_binary_file(path, "checkpoint", parse_checkpoint);
-}
+Checkpoint load_checkpoint(const std::filesystem::path& path) { return load_binary_file(path, "checkpoint", parse_checkpoint); }
 
 }  // namespace quadcrl::policy

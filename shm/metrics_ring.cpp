@@ -6,9 +6,9 @@
 
 #include <unistd.h>
 
+#include "core/process_identity.hpp"
 #include "faults/crash_point.hpp"
 #include "shm/parameter_store.hpp"
-#include "core/process_identity.hpp"
 #include "shm/segment.hpp"
 
 namespace quadcrl::shm {
@@ -52,7 +52,8 @@ std::optional<MetricsRecord> copy_record(const RingEntry& entry, std::int64_t co
 }
 
 bool writer_died(const RingEntry& entry) {
-  return !process_alive(entry.writer_pid.load(std::memory_order_relaxed), entry.writer_start_ticks.load(std::memory_order_relaxed));
+  return !process_alive(entry.writer_pid.load(std::memory_order_relaxed),
+                        entry.writer_start_ticks.load(std::memory_order_relaxed));
 }
 
 }  // namespace
@@ -67,7 +68,7 @@ bool ParameterStore::drain_one(MetricsRecord& out, std::int64_t& dropped) {
     if (before < being_written) return false;  // not written yet
     if (before == being_written) {
       if (!writer_died(entry)) return false;  // still being written
-      ++dropped;  // torn for good: its writer died half-way
+      ++dropped;                              // torn for good: its writer died half-way
       ++read_cursor_;
       continue;
     }

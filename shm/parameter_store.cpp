@@ -127,7 +127,8 @@ ParameterStore ParameterStore::create(const std::string& job_id, const StoreLayo
   header->creator_pid = ::getpid();
   header->creator_start_ticks = process_start_ticks(::getpid());
   // Last, each byte a release store (after everything above): attachers check it first.
-  for (std::size_t i = 0; i < sizeof kMagic; ++i) std::atomic_ref<char>(header->magic[i]).store(kMagic[i], std::memory_order_release);
+  for (std::size_t i = 0; i < sizeof kMagic; ++i)
+    std::atomic_ref<char>(header->magic[i]).store(kMagic[i], std::memory_order_release);
   return ParameterStore(std::move(mapping), layout, true, job_id);
 }
 
@@ -173,14 +174,16 @@ void ParameterStore::request_stop() { mapping_->header().stop.store(1, std::memo
 bool ParameterStore::stop_requested() const { return mapping_->header().stop.load(std::memory_order_acquire) != 0; }
 
 WorkerSlot& ParameterStore::slot(int worker) {
-  if (worker < 0 || worker >= layout_.worker_count) throw std::out_of_range("parameter store: no worker slot " + std::to_string(worker));
+  if (worker < 0 || worker >= layout_.worker_count)
+    throw std::out_of_range("parameter store: no worker slot " + std::to_string(worker));
   return *reinterpret_cast<WorkerSlot*>(mapping_->base() + offsets_of(layout_).slots + worker * sizeof(WorkerSlot));
 }
 
 SyncControl& ParameterStore::sync_control() { return mapping_->header().sync; }
 
 std::span<double> ParameterStore::sync_buffer(int worker) {
-  if (worker < 0 || worker >= layout_.worker_count) throw std::out_of_range("parameter store: no sync buffer " + std::to_string(worker));
+  if (worker < 0 || worker >= layout_.worker_count)
+    throw std::out_of_range("parameter store: no sync buffer " + std::to_string(worker));
   const std::size_t size = static_cast<std::size_t>(layout_.sync_buffer_size);
   return {reinterpret_cast<double*>(mapping_->base() + offsets_of(layout_).sync) + worker * size, size};
 }

@@ -45,8 +45,8 @@ struct StoreLayout {
   std::int64_t theta_count = 0;
   std::int64_t phi_count = 0;
   int worker_count = 1;
-  int metrics_capacity = 1024;  // records in the ring
-  int statistics_size = 0;      // doubles of shared running statistics (observation normaliser)
+  int metrics_capacity = 1024;        // records in the ring
+  int statistics_size = 0;            // doubles of shared running statistics (observation normaliser)
   std::int64_t sync_buffer_size = 0;  // doubles per worker for sync mode's allreduce (0: none)
 
   void validate() const;  // throws std::invalid_argument

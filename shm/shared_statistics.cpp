@@ -36,8 +36,10 @@ ParameterStore::StatisticsView ParameterStore::lock_statistics() {
   const int rc = ::pthread_mutex_lock(&statistics.mutex);
   // EOWNERDEAD: the holder died; what it left half-merged is in the scratch copy, which is
   // about to be overwritten, and the committed copy is whole.
-  if (rc == EOWNERDEAD) ::pthread_mutex_consistent(&statistics.mutex);
-  else if (rc != 0) throw std::system_error(rc, std::generic_category(), "lock the statistics of " + segment_name(job_id_));
+  if (rc == EOWNERDEAD)
+    ::pthread_mutex_consistent(&statistics.mutex);
+  else if (rc != 0)
+    throw std::system_error(rc, std::generic_category(), "lock the statistics of " + segment_name(job_id_));
   const StatisticsView committed = statistics_copy(statistics.committed), scratch = statistics_copy(1 - statistics.committed);
   std::copy_n(committed.count, statistics_copy_doubles(layout_), scratch.count);
   return scratch;

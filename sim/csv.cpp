@@ -18,7 +18,8 @@ std::vector<std::string> split_fields(const std::string& line) {
 double parse_finite(const std::string& text, const std::string& name) {
   char* end = nullptr;
   const double v = std::strtod(text.c_str(), &end);
-  if (text.empty() || *end != '\0' || !std::isfinite(v)) throw std::invalid_argument(name + " '" + text + "' is not a finite number");
+  if (text.empty() || *end != '\0' || !std::isfinite(v))
+    throw std::invalid_argument(name + " '" + text + "' is not a finite number");
   return v;
 }
 

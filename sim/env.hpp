@@ -65,8 +65,7 @@ class Env {
 
 // Checks buffer sizes and that every action is finite; names the offending index. Inline,
 // so that an environment plugin can call it without quadcrl exporting anything to it.
-inline void check_step_arguments(const EnvSpec& spec, std::span<const double> action,
-                                 std::span<const double> observation) {
+inline void check_step_arguments(const EnvSpec& spec, std::span<const double> action, std::span<const double> observation) {
   if (static_cast<int>(action.size()) != spec.action_size)
     throw std::invalid_argument(spec.name + ": action has " + std::to_string(action.size()) + " values, expected " +
                                 std::to_string(spec.action_size));

@@ -3,8 +3,8 @@
 #include <stdexcept>
 
 #include "sim/cartpole/cartpole.hpp"
-#include "sim/plugins/env_plugin.hpp"
 #include "sim/mujoco/mujoco_task.hpp"
+#include "sim/plugins/env_plugin.hpp"
 #include "sim/quadcopter/ode_quad.hpp"
 
 namespace quadcrl::sim {
@@ -49,8 +49,9 @@ std::unique_ptr<Env> make_env(const std::string& task, const EnvOptions& options
     c.max_episode_steps = options.episode_steps;
     return make_mujoco_env(c);
   }
-  throw std::invalid_argument("unknown task '" + task +
-                              "' (expected hover, pole, pole-free, cartpole, mujoco:inverted-pendulum, mujoco:reacher, mujoco:humanoid or plugin:PATH)");
+  throw std::invalid_argument(
+      "unknown task '" + task +
+      "' (expected hover, pole, pole-free, cartpole, mujoco:inverted-pendulum, mujoco:reacher, mujoco:humanoid or plugin:PATH)");
 }
 
 void begin_simulation_thread() { allocate_ode_thread_data(); }

@@ -16,13 +16,13 @@ struct EnvOptions {
   Eigen::Vector3d wind_force_n = Eigen::Vector3d::Zero();
   double gust_sigma_n = 0.0;
   double actuator_noise = 0.0;
-  SensingConfig sensing;    // quadcopter tasks: the state estimate the controller sees
+  SensingConfig sensing;                      // quadcopter tasks: the state estimate the controller sees
   double episode_s = TaskConfig{}.episode_s;  // quadcopter tasks
   double start_x_m = 0.0, start_y_m = 0.0;
   double altitude_m = FlightControllerConfig{}.target_altitude_m;  // quadcopter tasks: above the ground
   PhysicsBackend physics = PhysicsBackend::kOde;
-  std::string model_path;            // MuJoCo tasks: another model file (empty: the task's own)
-  std::int64_t episode_steps = 0;    // MuJoCo tasks: the episode limit (0: the task's default)
+  std::string model_path;          // MuJoCo tasks: another model file (empty: the task's own)
+  std::int64_t episode_steps = 0;  // MuJoCo tasks: the episode limit (0: the task's default)
 };
 
 // Task names: hover | pole | pole-free | cartpole | mujoco:inverted-pendulum | mujoco:reacher |

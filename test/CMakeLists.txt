@@ -93,7 +93,7 @@ quadcrl_test(shm_test
   shm/sync_group_test.cpp
 )
 
-set(QUADCRL_TEST_LIBS quadcrl_workers quadcrl_allocation_counter)
+set(QUADCRL_TEST_LIBS quadcrl_workers quadcrl_allocation_counter CLI11::CLI11)
 quadcrl_test(workers_test
   workers/concurrent/async_update_test.cpp
   workers/concurrent/sync_reducer_test.cpp

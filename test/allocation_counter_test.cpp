@@ -6,7 +6,6 @@
 #include <gtest/gtest.h>
 #include <ode/ode.h>
 
-
 namespace quadcrl::testing {
 namespace {
 

@@ -6,6 +6,7 @@
 #include <map>
 #include <regex>
 #include <set>
+#include <sstream>
 #include <string>
 
 #include <gtest/gtest.h>
@@ -39,7 +40,9 @@ const std::map<std::string, std::set<std::string>> kMayUse = {
     {"daemon/soiamd", {"core", "faults", "daemon/common", "policy/soiam", "policy/io"}},
     {"daemon/quadcrld", {"core", "faults", "daemon/common", "workers", "sim", "policy", "policy/io", "policy/soiam", "shm"}},
     // The client speaks quadcrld's protocol (its requests' definitions, header only).
-    {"daemon/client", {"core", "faults", "daemon/common", "daemon/quadcrld", "daemon/soiamd", "workers", "sim", "policy", "policy/io", "policy/soiam", "shm"}},
+    {"daemon/client",
+     {"core", "faults", "daemon/common", "daemon/quadcrld", "daemon/soiamd", "workers", "sim", "policy", "policy/io",
+      "policy/soiam", "shm"}},
 };
 
 TEST(Layout, NoRoomIncludesARoomAboveIt) {
@@ -59,11 +62,33 @@ TEST(Layout, NoRoomIncludesARoomAboveIt) {
         std::smatch m;
         if (!std::regex_search(line, m, include)) continue;
         const std::string used = room_of(m[1].str());
-        EXPECT_TRUE(used == room || kMayUse.at(room).count(used)) << path << " includes " << m[1] << " (" << room << " -> " << used << ")";
+        EXPECT_TRUE(used == room || kMayUse.at(room).count(used))
+            << path << " includes " << m[1] << " (" << room << " -> " << used << ")";
       }
     }
   }
   EXPECT_GT(sources, 100);
+}
+
+// docs/architecture.md's table of who may include whom is kMayUse, row for row: the map a
+// newcomer reads is the rule the build enforces.
+TEST(Layout, TheArchitecturePageListsTheRuleAsItIs) {
+  std::ifstream page(fs::path(QUADCRL_SOURCE_DIR) / "docs" / "architecture.md");
+  const std::regex row(R"(^\| `([a-z/]+)` \| (.+) \|$)");
+  std::map<std::string, std::set<std::string>> documented;
+  bool in_section = false;
+  for (std::string line; std::getline(page, line);) {
+    if (line.starts_with("## ")) in_section = line == "## Who may include whom";
+    std::smatch m;
+    if (!in_section || !std::regex_match(line, m, row)) continue;
+    std::set<std::string>& uses = documented[m[1].str()];
+    std::stringstream list(m[2].str());
+    for (std::string room; std::getline(list, room, ',');) {
+      room.erase(0, room.find_first_not_of(' '));
+      if (room != "nothing else") uses.insert(room);
+    }
+  }
+  EXPECT_EQ(documented, kMayUse);
 }
 
 }  // namespace

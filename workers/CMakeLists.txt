@@ -35,8 +35,9 @@ add_library(quadcrl_workers
   training/training_run.cpp
 )
 target_include_directories(quadcrl_workers PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(quadcrl_workers PUBLIC quadcrl_sim quadcrl_policy quadcrl_soiam quadcrl_shm
-                                             nlohmann_json::nlohmann_json CLI11::CLI11)
+# CLI11 is the command-line programs' (workers/jobs/command_options.hpp), not the specs'.
+target_link_libraries(quadcrl_workers PUBLIC quadcrl_sim quadcrl_policy quadcrl_soiam quadcrl_shm nlohmann_json::nlohmann_json
+                                      PRIVATE CLI11::CLI11)
 target_compile_options(quadcrl_workers PRIVATE ${QUADCRL_EIGEN_WARNING_FLAGS})
 # Several hosts under mpirun (workers/mpi/mpi_world.hpp); without MPI, a world of one rank.
 if(QUADCRL_MPI)

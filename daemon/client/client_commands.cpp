@@ -19,6 +19,7 @@
 #include "daemon/common/daemon_connection.hpp"
 #include "daemon/common/json_lines.hpp"
 #include "daemon/quadcrld/protocol.hpp"
+#include "workers/jobs/command_options.hpp"
 
 namespace quadcrl::daemon {
 
@@ -35,9 +36,7 @@ void add_client_options(CLI::App& c, ClientOptions& o) {
   c.add_flag("--json", o.json, "Print the daemon's replies as JSON lines");
 }
 
-void add_job_argument(CLI::App& c, ClientOptions& o) {
-  c.add_option("job", o.job, "Job id (job-N)")->required();
-}
+void add_job_argument(CLI::App& c, ClientOptions& o) { c.add_option("job", o.job, "Job id (job-N)")->required(); }
 
 void print_json(const nlohmann::json& j) { std::cout << j.dump() << std::endl; }
 
@@ -46,10 +45,9 @@ void print_job_rows(const nlohmann::json& jobs) {
               "mean return", "steps/s");
   for (const nlohmann::json& j : jobs)
     std::printf("%-10s %-10s %-10s %-6s %7d %14lld %12.4f %10.0f%s\n", j["job"].get<std::string>().c_str(),
-                j["state"].get<std::string>().c_str(), j["task"].get<std::string>().c_str(),
-                j["mode"].get<std::string>().c_str(), j["workers"].get<int>(), j["env_steps"].get<long long>(),
-                j["mean_return"].get<double>(), j["steps_per_s"].get<double>(),
-                j.contains("error") ? ("  " + j["error"].get<std::string>()).c_str() : "");
+                j["state"].get<std::string>().c_str(), j["task"].get<std::string>().c_str(), j["mode"].get<std::string>().c_str(),
+                j["workers"].get<int>(), j["env_steps"].get<long long>(), j["mean_return"].get<double>(),
+                j["steps_per_s"].get<double>(), j.contains("error") ? ("  " + j["error"].get<std::string>()).c_str() : "");
 }
 
 // The fields of a "progress" event that the progress bar shows.
@@ -72,8 +70,10 @@ int watch_job(const ClientOptions& o) {
                   event.value("max_seconds", 0.0));
   while (event.value("event", "") != "end") {
     event = daemon.next();
-    if (o.json) print_json(event);
-    else if (event["event"] == "progress") bar.update(report_from_progress_event(event));
+    if (o.json)
+      print_json(event);
+    else if (event["event"] == "progress")
+      bar.update(report_from_progress_event(event));
     else if (event["event"] == "interrupted") {
       bar.finish();
       std::fprintf(stderr, "quadcrl watch: %s was interrupted (the daemon is stopping); it resumes when it restarts\n",
@@ -104,9 +104,11 @@ void add_submit(CLI::App& app) {
       if (!path->empty()) *path = std::filesystem::absolute(*path).string();
     DaemonConnection daemon(o->socket);
     const nlohmann::json reply = daemon.request({{"cmd", "submit"}, {"spec", to_json(*spec)}});
-    if (o->json) print_json(reply);
-    else std::printf("%s %s; its folder: %s\n", reply["job"].get<std::string>().c_str(), reply["state"].get<std::string>().c_str(),
-                     reply["dir"].get<std::string>().c_str());
+    if (o->json)
+      print_json(reply);
+    else
+      std::printf("%s %s; its folder: %s\n", reply["job"].get<std::string>().c_str(), reply["state"].get<std::string>().c_str(),
+                  reply["dir"].get<std::string>().c_str());
     if (!*follow) return;
     o->job = reply["job"];
     if (const int code = watch_job(*o); code != 0) throw CLI::RuntimeError(code);
@@ -123,9 +125,12 @@ void add_status_and_list(CLI::App& app) {
     nlohmann::json request{{"cmd", "status"}};
     if (!o->job.empty()) request["job"] = o->job;
     const nlohmann::json reply = daemon.request(request);
-    if (o->json) print_json(reply);
-    else if (reply.contains("jobs")) print_job_rows(reply["jobs"]);
-    else std::cout << reply["job"].dump(2) << '\n';
+    if (o->json)
+      print_json(reply);
+    else if (reply.contains("jobs"))
+      print_job_rows(reply["jobs"]);
+    else
+      std::cout << reply["job"].dump(2) << '\n';
   });
   auto l = std::make_shared<ClientOptions>();
   CLI::App* list = app.add_subcommand("list", "All jobs, one line each");
@@ -133,16 +138,20 @@ void add_status_and_list(CLI::App& app) {
   list->callback([l] {
     DaemonConnection daemon(l->socket);
     const nlohmann::json reply = daemon.request({{"cmd", "list"}});
-    if (l->json) print_json(reply);
-    else print_job_rows(reply["jobs"]);
+    if (l->json)
+      print_json(reply);
+    else
+      print_job_rows(reply["jobs"]);
   });
 }
 
 // A metrics.csv value: integers (env steps, updates) in full, the rest to 6 digits.
 std::string metric_text(double v) {
   char text[32];
-  if (v == std::floor(v) && std::fabs(v) < 1e15) std::snprintf(text, sizeof text, "%lld", static_cast<long long>(v));
-  else std::snprintf(text, sizeof text, "%.6g", v);
+  if (v == std::floor(v) && std::fabs(v) < 1e15)
+    std::snprintf(text, sizeof text, "%lld", static_cast<long long>(v));
+  else
+    std::snprintf(text, sizeof text, "%.6g", v);
   return text;
 }
 
@@ -172,8 +181,10 @@ void add_metrics(CLI::App& app) {
   c->callback([o, rows] {
     DaemonConnection daemon(o->socket);
     const nlohmann::json reply = daemon.request({{"cmd", "metrics"}, {"job", o->job}, {"rows", *rows}});
-    if (o->json) print_json(reply);
-    else print_metrics_table(reply);
+    if (o->json)
+      print_json(reply);
+    else
+      print_metrics_table(reply);
   });
 }
 
@@ -194,9 +205,11 @@ void add_job_commands(CLI::App& app) {
       }
       DaemonConnection daemon(o->socket);
       const nlohmann::json reply = daemon.request({{"cmd", command}, {"job", o->job}});
-      if (o->json) print_json(reply);
-      else std::printf("%s: %s\n", o->job.c_str(), command == "cancel" ? reply["state"].get<std::string>().c_str()
-                                                                        : "checkpoint requested");
+      if (o->json)
+        print_json(reply);
+      else
+        std::printf("%s: %s\n", o->job.c_str(),
+                    command == "cancel" ? reply["state"].get<std::string>().c_str() : "checkpoint requested");
     });
   }
   auto o = std::make_shared<ClientOptions>();

@@ -6,15 +6,16 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
-#include <system_error>
 #include <map>
 #include <memory>
+#include <system_error>
 
-#include "workers/jobs/env_options.hpp"
 #include "policy/io/atomic_file.hpp"
 #include "sim/pilots/joystick.hpp"
 #include "sim/pilots/scripted_pilot.hpp"
 #include "workers/demos/demo_recorder.hpp"
+#include "workers/jobs/command_options.hpp"
+#include "workers/jobs/env_options.hpp"
 
 namespace quadcrl::daemon {
 
@@ -32,7 +33,9 @@ struct DemoOptions {
 };
 
 sim::PilotPlane pilot_plane(policy::soiam::Planes p) {
-  return p == policy::soiam::Planes::kXy ? sim::PilotPlane::kXy : p == policy::soiam::Planes::kZ ? sim::PilotPlane::kZ : sim::PilotPlane::kBoth;
+  return p == policy::soiam::Planes::kXy  ? sim::PilotPlane::kXy
+         : p == policy::soiam::Planes::kZ ? sim::PilotPlane::kZ
+                                          : sim::PilotPlane::kBoth;
 }
 
 void print_summary(const std::vector<workers::DemoEpisode>& episodes, const std::string& out) {
@@ -109,19 +112,32 @@ void add_demo_command(CLI::App& app) {
   CLI::App* record = demo->add_subcommand("record", "Fly hover demonstrations and record the state-command pairs as CSV");
   workers::add_env_options(*record, o->env, {"hover"});
   record->remove_option(record->get_option("--seconds"));
-  record->add_option("--seconds", o->record.seconds, "Seconds of demonstration in all")->check(CLI::Range(0.05, 1e6))->capture_default_str();
+  record->add_option("--seconds", o->record.seconds, "Seconds of demonstration in all")
+      ->check(CLI::Range(0.05, 1e6))
+      ->capture_default_str();
   record->add_option("--episode-seconds", o->record.episode_s, "Seconds per episode (each from a random start)")
-      ->check(CLI::Range(0.05, 1e6))->capture_default_str();
-  record->add_option("--pilot", o->pilot, "scripted | joystick")->check(CLI::IsMember({"scripted", "joystick"}))->capture_default_str();
+      ->check(CLI::Range(0.05, 1e6))
+      ->capture_default_str();
+  record->add_option("--pilot", o->pilot, "scripted | joystick")
+      ->check(CLI::IsMember({"scripted", "joystick"}))
+      ->capture_default_str();
   record->add_option("--pilot-delay", o->scripted.reaction_delay_s, "The scripted pilot's reaction delay (s)")
-      ->check(CLI::Range(0.0, 3.0))->capture_default_str();
-  record->add_option("--pilot-gains", o->pilot_gains, "The scripted pilot's position and velocity gains KP,KD (1/s², 1/s; default 2,2)")
-      ->expected(2)->delimiter(',')->check(CLI::Range(0.0, 100.0));
+      ->check(CLI::Range(0.0, 3.0))
+      ->capture_default_str();
+  record
+      ->add_option("--pilot-gains", o->pilot_gains,
+                   "The scripted pilot's position and velocity gains KP,KD (1/s², 1/s; default 2,2)")
+      ->expected(2)
+      ->delimiter(',')
+      ->check(CLI::Range(0.0, 100.0));
   record->add_option("--device", o->device, "Joystick device (default: the first /dev/input/js*)");
   record->add_option("--planes", o->planes, "separate (XY and Z in their own episodes, as the thesis did) | xy | z | both")
-      ->check(CLI::IsMember({"separate", "xy", "z", "both"}))->capture_default_str();
-  record->add_option("--start-radius", o->record.start_radius_m, "XY starts: uniform in a disc of this radius (m)")->capture_default_str();
-  record->add_option("--start-altitude", o->record.start_altitude_m, "Z starts: uniform within ± this (m)")->capture_default_str();
+      ->check(CLI::IsMember({"separate", "xy", "z", "both"}))
+      ->capture_default_str();
+  record->add_option("--start-radius", o->record.start_radius_m, "XY starts: uniform in a disc of this radius (m)")
+      ->capture_default_str();
+  record->add_option("--start-altitude", o->record.start_altitude_m, "Z starts: uniform within ± this (m)")
+      ->capture_default_str();
   record->add_option("--seed", o->record.seed, "Episode k starts from seed + k")->capture_default_str();
   record->add_option("--out", o->out, "The demonstration CSV")->required();
   record->callback([o] { run_demo_record(*o); });

@@ -4,12 +4,13 @@
 #include <cstdio>
 #include <iostream>
 
-#include "daemon/common/daemon_connection.hpp"
-#include "workers/jobs/env_options.hpp"
-#include "daemon/common/json_lines.hpp"
 #include "daemon/client/fly_command.hpp"
 #include "daemon/client/plot.hpp"
+#include "daemon/common/daemon_connection.hpp"
+#include "daemon/common/json_lines.hpp"
 #include "workers/evaluation/evaluation.hpp"
+#include "workers/jobs/command_options.hpp"
+#include "workers/jobs/env_options.hpp"
 
 namespace quadcrl::daemon {
 
@@ -67,8 +68,11 @@ void eval_flights(const EvalOptions& o, const policy::Checkpoint& checkpoint) {
   if (!o.plot_png.empty())
     plot_flight(flights.front(), 2.5, o.env.task + ", policy " + o.checkpoint + ", seed " + std::to_string(o.seed), o.plot_png);
   if (o.json) {
-    nlohmann::json out{{"episodes", o.episodes}, {"survived_episodes", survived}, {"mean", metrics_json(mean)},
-                       {"worst", metrics_json(worst)}, {"worst_absement_sum", worst_sum}};
+    nlohmann::json out{{"episodes", o.episodes},
+                       {"survived_episodes", survived},
+                       {"mean", metrics_json(mean)},
+                       {"worst", metrics_json(worst)},
+                       {"worst_absement_sum", worst_sum}};
     out["per_episode"] = nlohmann::json::array();
     for (const auto& f : flights) out["per_episode"].push_back(metrics_json(f.metrics));
     if (!o.plot_png.empty()) out["plot"] = o.plot_png;
@@ -93,7 +97,9 @@ void eval_episodes(const EvalOptions& o, const policy::Checkpoint& checkpoint) {
     lowest = std::min(lowest, e.episode_return);
   }
   if (o.json) {
-    std::cout << nlohmann::json{{"episodes", o.episodes}, {"mean_return", mean}, {"min_return", lowest},
+    std::cout << nlohmann::json{{"episodes", o.episodes},
+                                {"mean_return", mean},
+                                {"min_return", lowest},
                                 {"mean_steps", mean_steps}}
                      .dump()
               << '\n';
@@ -124,8 +130,10 @@ void add_eval_command(CLI::App& app) {
     }
     if (o->checkpoint.empty()) throw std::invalid_argument("eval: give --checkpoint FILE or --job JOB");
     const policy::Checkpoint checkpoint = policy::load_checkpoint(o->checkpoint);
-    if (sim::is_quad_task(o->env.task)) eval_flights(*o, checkpoint);
-    else eval_episodes(*o, checkpoint);
+    if (sim::is_quad_task(o->env.task))
+      eval_flights(*o, checkpoint);
+    else
+      eval_episodes(*o, checkpoint);
   });
 }
 

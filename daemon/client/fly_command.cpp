@@ -9,10 +9,11 @@
 #include "daemon/client/soiam_local.hpp"
 #include "policy/io/atomic_file.hpp"
 #include "policy/soiam/memory_file.hpp"
-#include "sim/quadcopter/baseline_controllers.hpp"
 #include "sim/pilots/scripted_pilot.hpp"
-#include "workers/evaluation/policy_controller.hpp"
+#include "sim/quadcopter/baseline_controllers.hpp"
 #include "workers/demos/soiam_controller.hpp"
+#include "workers/evaluation/policy_controller.hpp"
+#include "workers/jobs/command_options.hpp"
 
 namespace quadcrl::daemon {
 
@@ -21,15 +22,21 @@ void add_fly_command(CLI::App& app) {
   CLI::App* fly = app.add_subcommand("fly", "Fly a controller through one episode and print the flight metrics");
   workers::add_env_options(*fly, options->env, workers::kQuadTasks);
   fly->add_option("--controller", options->controller,
-                  "none | pid | pid:KP,KI,KD | onboard | policy:CHECKPOINT | soiam (recall from soiamd) | soiam:MEMORY_FILE | pilot (the scripted pilot)")
+                  "none | pid | pid:KP,KI,KD | onboard | policy:CHECKPOINT | soiam (recall from soiamd) | soiam:MEMORY_FILE | "
+                  "pilot (the scripted pilot)")
       ->capture_default_str();
   fly->add_flag("--learn-online", options->learn_online,
                 "soiam: the scripted pilot takes over beyond 0.25 m and what it flies is learned while flying");
-  fly->add_option("--takeover", options->online.takeover_m, "soiam --learn-online: the pilot takes over beyond this position error (m)")
-      ->check(CLI::Range(0.01, 10.0))->capture_default_str();
-  fly->add_option("--release", options->online.release_m, "soiam --learn-online: … and hands back within this one (m; ≤ --takeover)")
-      ->check(CLI::Range(0.001, 10.0))->capture_default_str();
-  fly->add_option("--soiam-socket", options->soiam_socket, "soiamd's socket (default: $SOIAMD_SOCKET, else the runtime directory's)");
+  fly->add_option("--takeover", options->online.takeover_m,
+                  "soiam --learn-online: the pilot takes over beyond this position error (m)")
+      ->check(CLI::Range(0.01, 10.0))
+      ->capture_default_str();
+  fly->add_option("--release", options->online.release_m,
+                  "soiam --learn-online: … and hands back within this one (m; ≤ --takeover)")
+      ->check(CLI::Range(0.001, 10.0))
+      ->capture_default_str();
+  fly->add_option("--soiam-socket", options->soiam_socket,
+                  "soiamd's socket (default: $SOIAMD_SOCKET, else the runtime directory's)");
   fly->add_option("--save-memory", options->save_memory, "soiam:MEMORY_FILE with --learn-online: write the adapted memory here");
   fly->add_option("--waypoints", options->waypoints, "Fly this waypoint sequence (CSV x_m,y_m,altitude_m,hold_s; world frame)")
       ->check(CLI::ExistingFile);
@@ -106,8 +113,8 @@ void make_soiam_controller(const FlyOptions& o, double period_s, FlightSetup& f)
   if (o.controller == "soiam") {
     f.memory = std::make_unique<RemoteSoiamMemory>(o.soiam_socket.empty() ? default_soiamd_socket() : o.soiam_socket);
   } else {
-    f.pool = std::make_unique<policy::soiam::DataPool>(
-        policy::soiam::PoolConfig{}, policy::soiam::load_memory_file(o.controller.substr(kSoiamPrefix.size())));
+    f.pool = std::make_unique<policy::soiam::DataPool>(policy::soiam::PoolConfig{},
+                                                       policy::soiam::load_memory_file(o.controller.substr(kSoiamPrefix.size())));
     f.memory = std::make_unique<workers::LocalSoiamMemory>(*f.pool);
   }
   std::unique_ptr<sim::Controller> teacher;
@@ -124,15 +131,20 @@ void make_soiam_controller(const FlyOptions& o, double period_s, FlightSetup& f)
 FlightSetup make_controller(const FlyOptions& o, const sim::EnvSpec& spec) {
   if (flies_drone_commands(o.controller) && o.env.task != "hover")
     throw std::invalid_argument("--controller " + o.controller + " flies the hover task only");
-  if (o.learn_online && !is_soiam(o.controller)) throw std::invalid_argument("--learn-online needs --controller soiam or soiam:MEMORY_FILE");
+  if (o.learn_online && !is_soiam(o.controller))
+    throw std::invalid_argument("--learn-online needs --controller soiam or soiam:MEMORY_FILE");
   if (!o.save_memory.empty() && !(o.controller.starts_with(kSoiamPrefix) && o.learn_online))
     throw std::invalid_argument("--save-memory needs --controller soiam:MEMORY_FILE and --learn-online");
   FlightSetup f;
-  if (is_soiam(o.controller)) make_soiam_controller(o, spec.control_period_s, f);
-  else if (o.controller == "pilot") f.controller = std::make_unique<sim::ScriptedPilot>(spec.control_period_s, sim::PilotPlane::kBoth);
+  if (is_soiam(o.controller))
+    make_soiam_controller(o, spec.control_period_s, f);
+  else if (o.controller == "pilot")
+    f.controller = std::make_unique<sim::ScriptedPilot>(spec.control_period_s, sim::PilotPlane::kBoth);
   else if (o.controller.starts_with(kPolicyPrefix))
-    f.controller = std::make_unique<workers::PolicyController>(policy::load_checkpoint(o.controller.substr(kPolicyPrefix.size())), spec);
-  else f.controller = sim::make_baseline_controller(o.controller, spec.control_period_s);
+    f.controller =
+        std::make_unique<workers::PolicyController>(policy::load_checkpoint(o.controller.substr(kPolicyPrefix.size())), spec);
+  else
+    f.controller = sim::make_baseline_controller(o.controller, spec.control_period_s);
   return f;
 }
 
@@ -167,8 +179,8 @@ int run_fly(const FlyOptions& o) {
     std::cout << out.dump() << '\n';
     return 0;
   }
-  std::printf("quadcrl fly: task %s, controller %s, %.1f s, seed %llu, physics %s\n", o.env.task.c_str(),
-              o.controller.c_str(), o.env.seconds, static_cast<unsigned long long>(o.seed), o.env.physics.c_str());
+  std::printf("quadcrl fly: task %s, controller %s, %.1f s, seed %llu, physics %s\n", o.env.task.c_str(), o.controller.c_str(),
+              o.env.seconds, static_cast<unsigned long long>(o.seed), o.env.physics.c_str());
   print_metrics_table(flight.metrics, o.env.seconds);
   if (setup.soiam && o.learn_online) {
     const workers::SoiamFlightStats& st = setup.soiam->stats();

@@ -8,9 +8,9 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
-#include "workers/jobs/env_options.hpp"
 #include "sim/quadcopter/flight_runner.hpp"
 #include "workers/demos/soiam_controller.hpp"
+#include "workers/jobs/env_options.hpp"
 
 namespace quadcrl::daemon {
 
@@ -20,8 +20,8 @@ struct FlyOptions {
   bool learn_online = false;       // soiam: the scripted pilot teaches while flying
   workers::OnlineLearning online;  // … taking over and handing back at these errors
   std::string soiam_socket;
-  std::string save_memory;         // soiam:MEMORY with learn_online: the adapted memory
-  std::string waypoints;           // CSV file
+  std::string save_memory;  // soiam:MEMORY with learn_online: the adapted memory
+  std::string waypoints;    // CSV file
   std::uint64_t seed = 1;
   bool json = false;
   std::string trajectory_csv;

@@ -67,7 +67,8 @@ void plot_flight(const sim::Flight& flight, double half_width_m, const std::stri
      << (pole ? ", '' using 4:5 with lines lw 1 dt 2 lc rgb '#ff7f0e' title 'pole top'\n" : "\n")
      << "unset object 1\nset size noratio\nset xlabel 't (s)'\nset ylabel 'position (m)'\n"
      << "plot " << quoted(data.string()) << " using 1:2 with lines lw 1.5 title 'x', '' using 1:3 with lines lw 1.5 title 'y'"
-     << (pole ? ", '' using 1:4 with lines lw 1 dt 2 title 'pole top x', '' using 1:5 with lines lw 1 dt 2 title 'pole top y'\n" : "\n")
+     << (pole ? ", '' using 1:4 with lines lw 1 dt 2 title 'pole top x', '' using 1:5 with lines lw 1 dt 2 title 'pole top y'\n"
+              : "\n")
      << "unset multiplot\n";
   try {
     run_gnuplot(gp.str());

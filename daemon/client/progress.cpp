@@ -41,8 +41,8 @@ void ProgressBar::update(const workers::UpdateReport& r) {
     const int filled = static_cast<int>(fraction * kWidth);
     std::fprintf(stderr, "\r[%s%s] %3.0f%%  %lld steps  update %lld  return %10.3f  %6.0f steps/s  ETA %s ",
                  std::string(filled, '#').c_str(), std::string(kWidth - filled, '.').c_str(), 100 * fraction,
-                 static_cast<long long>(r.counters.env_steps), static_cast<long long>(r.counters.updates), r.mean_return,
-                 rate, clock_text(eta).c_str());
+                 static_cast<long long>(r.counters.env_steps), static_cast<long long>(r.counters.updates), r.mean_return, rate,
+                 clock_text(eta).c_str());
     drawn_ = true;
   } else if (now - last_line_s_ >= 2.0) {
     std::fprintf(stderr, "train: %lld steps (%.0f%%), update %lld, return %.3f, %.0f steps/s, ETA %s\n",

@@ -15,10 +15,10 @@
 #include "daemon/client/demo_command.hpp"
 #include "daemon/client/eval_command.hpp"
 #include "daemon/client/fly_command.hpp"
-#include "daemon/soiamd/soiam_client.hpp"
 #include "daemon/client/soiam_learn_command.hpp"
 #include "daemon/client/train_command.hpp"
 #include "daemon/common/version.hpp"
+#include "daemon/soiamd/soiam_client.hpp"
 
 int main(int argc, char** argv) {
   CLI::App app{"quadcrl — learn quadcopter maneuvers: train, evaluate and fly here, or submit jobs to quadcrld"};

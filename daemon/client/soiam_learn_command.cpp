@@ -4,8 +4,8 @@
 #include <filesystem>
 
 #include "core/clock.hpp"
-#include "daemon/soiamd/soiam_client.hpp"
 #include "daemon/client/soiam_local.hpp"
+#include "daemon/soiamd/soiam_client.hpp"
 #include "policy/soiam/teacher_delay.hpp"
 #include "workers/demos/demonstration.hpp"
 
@@ -64,7 +64,8 @@ std::vector<DemoEpisode> with_command_means(std::vector<DemoEpisode> episodes) {
 
 void run_learn(const LearnOptions& o) {
   const auto episodes = with_command_means(slice(workers::load_demonstration(o.demo), o.skip, o.max_samples));
-  if (episodes.empty()) throw std::invalid_argument("quadcrl soiam learn: " + o.demo + " holds no episode of 3 samples or more to learn");
+  if (episodes.empty())
+    throw std::invalid_argument("quadcrl soiam learn: " + o.demo + " holds no episode of 3 samples or more to learn");
   const int delay = teacher_delay(episodes, o.teacher_delay_steps);
   const double start_s = monotonic_s();
   policy::soiam::DemonstrationLearned total;
@@ -101,15 +102,18 @@ void run_learn(const LearnOptions& o) {
 
 void add_soiam_learn_command(CLI::App& soiam) {
   auto o = std::make_shared<LearnOptions>();
-  CLI::App* learn = soiam.add_subcommand("learn", "Learn a recorded demonstration (quadcrl demo record) into soiamd or a memory file");
+  CLI::App* learn =
+      soiam.add_subcommand("learn", "Learn a recorded demonstration (quadcrl demo record) into soiamd or a memory file");
   learn->add_option("--demo", o->demo, "The demonstration CSV")->required()->check(CLI::ExistingFile);
   learn->add_option("--memory", o->memory, "Learn into this memory file instead of soiamd (created when missing)");
   learn->add_option("--socket", o->socket, "soiamd's socket (default: $SOIAMD_SOCKET, else the runtime directory's)");
   learn->add_option("--skip", o->skip, "Skip the first N samples")->check(CLI::Range(std::int64_t{0}, std::int64_t{1} << 40));
-  learn->add_option("--max-samples", o->max_samples, "Learn at most N samples")->check(CLI::Range(std::int64_t{3}, std::int64_t{1} << 40));
-  learn->add_option("--teacher-delay", o->teacher_delay_steps,
-                     "The teacher's reaction delay in control steps (default: estimated from the demonstration); a pool that "
-                     "undoes it pairs each command with the positions that many steps before")
+  learn->add_option("--max-samples", o->max_samples, "Learn at most N samples")
+      ->check(CLI::Range(std::int64_t{3}, std::int64_t{1} << 40));
+  learn
+      ->add_option("--teacher-delay", o->teacher_delay_steps,
+                   "The teacher's reaction delay in control steps (default: estimated from the demonstration); a pool that "
+                   "undoes it pairs each command with the positions that many steps before")
       ->check(CLI::Range(0, policy::soiam::kMaxTeacherDelaySteps));
   add_soiam_memory_options(*learn, o->local);
   learn->callback([o] { run_learn(*o); });

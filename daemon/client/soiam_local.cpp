@@ -15,9 +15,15 @@ constexpr std::size_t kLearnBatch = 10000;  // samples per request, well inside 
 
 void add_soiam_memory_options(CLI::App& command, SoiamMemoryOptions& o) {
   auto& s = o.pool.soinn;
-  command.add_option("--age-max", s.age_max, "SOINN: edges older than this are removed (a new memory)")->check(CLI::Range(1, 1 << 30))->capture_default_str();
-  command.add_option("--lambda", s.lambda, "SOINN: sparse nodes are deleted every λ inputs (a new memory)")->check(CLI::Range(1, 1 << 30))->capture_default_str();
-  command.add_option("--eta", s.eta, "SOINN: nodes with fewer neighbours are deleted (a new memory)")->check(CLI::Range(0, 1 << 20))->capture_default_str();
+  command.add_option("--age-max", s.age_max, "SOINN: edges older than this are removed (a new memory)")
+      ->check(CLI::Range(1, 1 << 30))
+      ->capture_default_str();
+  command.add_option("--lambda", s.lambda, "SOINN: sparse nodes are deleted every λ inputs (a new memory)")
+      ->check(CLI::Range(1, 1 << 30))
+      ->capture_default_str();
+  command.add_option("--eta", s.eta, "SOINN: nodes with fewer neighbours are deleted (a new memory)")
+      ->check(CLI::Range(0, 1 << 20))
+      ->capture_default_str();
   add_pool_options(command, o.choice);
 }
 

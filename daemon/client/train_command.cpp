@@ -13,8 +13,9 @@
 #include "daemon/client/progress.hpp"
 #include "policy/checkpoint.hpp"
 #include "policy/io/atomic_file.hpp"
+#include "workers/jobs/command_options.hpp"
+#include "workers/jobs/field_error.hpp"
 #include "workers/jobs/hosts.hpp"
-#include "workers/jobs/spec_fields.hpp"
 #include "workers/jobs/training_job.hpp"
 #include "workers/mpi/mpi_world.hpp"
 
@@ -44,13 +45,15 @@ void install_signal_handlers() {
 
 // Runs the job; under mpirun as one rank of `world`, of which only rank 0 reports (the
 // others' lines in the log are prefixed with their rank).
-int run_job(const workers::JobSpec& spec, const std::string& out, const std::string& result_file, const workers::MpiWorld& world) {
+int run_job(const workers::JobSpec& spec, const std::string& out, const std::string& result_file,
+            const workers::MpiWorld& world) {
   install_signal_handlers();
   if (world.rank != 0) {
     const std::string rank = "rank " + std::to_string(world.rank) + ": ";
-    workers::run_training_job(spec, out, g_signals,
-                              {nullptr, [&](const std::string& line) { std::fprintf(stderr, "quadcrl train: %s%s\n", rank.c_str(), line.c_str()); }},
-                              "", world);
+    workers::run_training_job(
+        spec, out, g_signals,
+        {nullptr, [&](const std::string& line) { std::fprintf(stderr, "quadcrl train: %s%s\n", rank.c_str(), line.c_str()); }},
+        "", world);
     return 0;
   }
   const std::int64_t start_steps = spec.resume.empty() ? 0 : policy::load_checkpoint(spec.resume).counters.env_steps;
@@ -63,10 +66,10 @@ int run_job(const workers::JobSpec& spec, const std::string& out, const std::str
                out.c_str());
   ProgressBar progress(spec.max_steps, start_steps, spec.max_seconds);
   const workers::JobCallbacks callbacks{[&](const workers::UpdateReport& r) { progress.update(r); },
-                               [&](const std::string& line) {
-                                 progress.finish();
-                                 std::fprintf(stderr, "quadcrl train: %s\n", line.c_str());
-                               }};
+                                        [&](const std::string& line) {
+                                          progress.finish();
+                                          std::fprintf(stderr, "quadcrl train: %s\n", line.c_str());
+                                        }};
   const workers::RunResult result = workers::run_training_job(spec, out, g_signals, callbacks, "", world);
   progress.finish();
   std::printf("%s after %lld env steps, %lld updates, %.1f s; last mean return %.4f\ncheckpoint: %s\nmetrics: %s/metrics.csv\n",
@@ -132,7 +135,8 @@ workers::JobSpec spec_of_file(const CLI::App& command, const std::string& file) 
   std::fprintf(stderr, "quadcrl train: on %zu hosts through mpirun\n", hosts.size());
   workers::exec_command(workers::mpirun_command(launcher, hosts, spec_file, std::filesystem::absolute(out),
                                                 result_file.empty() ? "" : std::filesystem::absolute(result_file)));
-  throw std::runtime_error("cannot run mpirun: " + std::string(std::strerror(errno)) + " (install openmpi-bin, or run mpirun yourself)");
+  throw std::runtime_error("cannot run mpirun: " + std::string(std::strerror(errno)) +
+                           " (install openmpi-bin, or run mpirun yourself)");
 }
 
 }  // namespace

@@ -20,7 +20,7 @@ namespace quadcrl::daemon {
 namespace {
 
 constexpr int kOpenTimeoutMs = 5000;  // a hung file system must not hold the daemon longer
-constexpr int kMaxGroups = 256;  // the first guess at a peer's supplementary groups
+constexpr int kMaxGroups = 256;       // the first guess at a peer's supplementary groups
 
 [[noreturn]] void throw_errno(const std::string& what) { throw std::system_error(errno, std::generic_category(), what); }
 

@@ -13,7 +13,8 @@ namespace quadcrl::daemon {
 
 // A request the daemon answered with {"ok": false}: an std::invalid_argument (exit code 2).
 struct DaemonRefusal : std::invalid_argument {
-  DaemonRefusal(const std::string& code, const std::string& message) : std::invalid_argument(message + " [" + code + "]"), code(code) {}
+  DaemonRefusal(const std::string& code, const std::string& message)
+      : std::invalid_argument(message + " [" + code + "]"), code(code) {}
   std::string code;
 };
 

@@ -14,15 +14,20 @@
 namespace quadcrl::daemon {
 
 void add_client_limit_options(CLI::App& app, ClientLimits& limits) {
-  app.add_option("--max-clients", limits.max_clients, "Connected clients at once")->capture_default_str()->check(CLI::Range(1, 10000));
+  app.add_option("--max-clients", limits.max_clients, "Connected clients at once")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 10000));
   app.add_option("--max-clients-per-uid", limits.max_clients_per_uid,
                  "Connected clients of one user at once (root and the daemon's own user too)")
-      ->capture_default_str()->check(CLI::Range(1, 10000));
-  app.add_option("--idle-timeout", limits.idle_timeout_s, "Close a client idle this long (s)")->capture_default_str()
+      ->capture_default_str()
+      ->check(CLI::Range(1, 10000));
+  app.add_option("--idle-timeout", limits.idle_timeout_s, "Close a client idle this long (s)")
+      ->capture_default_str()
       ->check(CLI::Range(1.0, 1e6));
   app.add_option("--line-deadline", limits.line_deadline_s,
                  "Close a client that takes longer than this to send one request line, from its first byte (s)")
-      ->capture_default_str()->check(CLI::Range(0.1, 1e6));
+      ->capture_default_str()
+      ->check(CLI::Range(0.1, 1e6));
 }
 
 void parse_daemon_command_line(CLI::App& app, int argc, char** argv) {

@@ -49,8 +49,9 @@ class DuplicateKeyFinder {
 }  // namespace
 
 std::string printable_field(const std::string& name) {
-  const bool plain = !name.empty() && name.size() <= 64 &&
-                     name.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_-.") == std::string::npos;
+  const bool plain =
+      !name.empty() && name.size() <= 64 &&
+      name.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_-.") == std::string::npos;
   if (plain) return name;
   return nlohmann::json(name.substr(0, 64)).dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
 }
@@ -79,7 +80,8 @@ void refuse_unknown_fields(const nlohmann::json& request, std::span<const std::s
 }  // namespace detail
 
 nlohmann::json parse_request_object(std::string_view line, std::size_t max_bytes) {
-  if (line.size() > max_bytes) throw ProtocolError("line_too_long", "a request line is at most " + std::to_string(max_bytes) + " bytes");
+  if (line.size() > max_bytes)
+    throw ProtocolError("line_too_long", "a request line is at most " + std::to_string(max_bytes) + " bytes");
   DuplicateKeyFinder duplicates;
   nlohmann::json request = nlohmann::json::parse(line, std::ref(duplicates), false);
   if (request.is_discarded()) throw ProtocolError("bad_json", "the request is not valid JSON");

@@ -6,8 +6,8 @@
 #pragma once
 
 #include <array>
-#include <span>
 #include <cstddef>
+#include <span>
 #include <stdexcept>
 #include <string>
 #include <string_view>

@@ -45,7 +45,8 @@ void remove_stale_socket(const std::string& path, const std::string& daemon) {
 
 int create_listen_socket(const std::string& path, const std::string& daemon) {
   const sockaddr_un a = socket_address(path);
-  if (const std::filesystem::path dir = std::filesystem::path(path).parent_path(); !dir.empty()) std::filesystem::create_directories(dir);
+  if (const std::filesystem::path dir = std::filesystem::path(path).parent_path(); !dir.empty())
+    std::filesystem::create_directories(dir);
   remove_stale_socket(path, daemon);
   const int fd = ::socket(AF_UNIX, SOCK_STREAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0);
   if (fd < 0) throw_errno("socket");
@@ -80,7 +81,8 @@ double waiting_since(const LineServer::Client& c) { return c.line_started >= 0 ?
 
 void ClientLimits::validate() const {
   if (max_clients < 1 || max_clients > 10000) throw std::invalid_argument("max-clients must be in [1, 10000]");
-  if (max_clients_per_uid < 1 || max_clients_per_uid > 10000) throw std::invalid_argument("max-clients-per-uid must be in [1, 10000]");
+  if (max_clients_per_uid < 1 || max_clients_per_uid > 10000)
+    throw std::invalid_argument("max-clients-per-uid must be in [1, 10000]");
   if (!(idle_timeout_s > 0 && idle_timeout_s <= 1e6)) throw std::invalid_argument("idle-timeout must be in (0, 10^6] s");
   if (!(line_deadline_s > 0 && line_deadline_s <= 1e6)) throw std::invalid_argument("line-deadline must be in (0, 10^6] s");
 }
@@ -123,7 +125,8 @@ void LineServer::serve(std::span<pollfd> extra, int timeout_ms) {
   poll_fds_.assign(extra.begin(), extra.end());
   poll_fds_.push_back({listen_fd_, POLLIN, 0});
   for (auto& [fd, c] : clients_)
-    poll_fds_.push_back({fd, static_cast<short>((c->input_ended || c->awaiting ? 0 : POLLIN) | (c->out.empty() ? 0 : POLLOUT)), 0});
+    poll_fds_.push_back(
+        {fd, static_cast<short>((c->input_ended || c->awaiting ? 0 : POLLIN) | (c->out.empty() ? 0 : POLLOUT)), 0});
   if (::poll(poll_fds_.data(), poll_fds_.size(), timeout_ms) < 0) {
     if (errno != EINTR) throw_errno("poll");
     for (pollfd& p : poll_fds_) p.revents = 0;
@@ -147,10 +150,12 @@ void LineServer::serve(std::span<pollfd> extra, int timeout_ms) {
 void LineServer::accept_clients() {
   for (;;) {
     const int fd = ::accept4(listen_fd_, nullptr, nullptr, SOCK_NONBLOCK | SOCK_CLOEXEC);
-    if (fd >= 0) admit(fd);
+    if (fd >= 0)
+      admit(fd);
     else if (errno == EMFILE || errno == ENFILE) {
       if (!accept_without_descriptors()) return;
-    } else if (errno != ECONNABORTED && errno != EINTR) return;  // EAGAIN: no more
+    } else if (errno != ECONNABORTED && errno != EINTR)
+      return;  // EAGAIN: no more
   }
 }
 
@@ -179,12 +184,15 @@ void LineServer::admit(int fd) {
   if (uid_full || static_cast<int>(clients_.size()) >= limits.max_clients) {
     Client* victim = eviction_candidate(uid_full ? &uid : nullptr);
     if (!victim) {
-      send_and_close(fd, error_line("busy", uid_full ? "too many clients of this user; try again later" : "too many clients; try again later"));
+      send_and_close(fd, error_line("busy", uid_full ? "too many clients of this user; try again later"
+                                                     : "too many clients; try again later"));
       return;
     }
     log_.info("closed a client of uid " + std::to_string(victim->uid) + " that had waited " +
-              seconds_text(monotonic_s() - waiting_since(*victim)) + " for a line, to make room for a client of uid " + std::to_string(uid));
-    drop_client(*victim, error_line("busy", "closed to make room for another client: this one was idle or sending its line slowly"));
+              seconds_text(monotonic_s() - waiting_since(*victim)) + " for a line, to make room for a client of uid " +
+              std::to_string(uid));
+    drop_client(*victim,
+                error_line("busy", "closed to make room for another client: this one was idle or sending its line slowly"));
   }
   auto c = std::make_unique<Client>();
   c->fd = fd;
@@ -260,8 +268,8 @@ void LineServer::serve_lines(Client& c) {
   if (requested) c.line_started = c.in.empty() ? -1 : monotonic_s();
   const std::size_t line_bytes = std::min(c.in.find('\n'), c.in.size());
   if (!c.close_after_flush && line_bytes > config_.max_line_bytes) {
-    send(c, error_line("line_too_long", "a request line is at most " + std::to_string(config_.max_line_bytes) +
-                                            " bytes; closing the connection"));
+    send(c, error_line("line_too_long",
+                       "a request line is at most " + std::to_string(config_.max_line_bytes) + " bytes; closing the connection"));
     c.in.clear();
     c.close_after_flush = true;
   }
@@ -338,18 +346,22 @@ void LineServer::close_expired_clients() {
   const ClientLimits& limits = config_.limits;
   std::vector<int> idle, late;
   for (auto& [fd, c] : clients_) {
-    if (c->awaiting && !c->dropped) continue;  // its lines wait for the reply, not the client
+    if (c->awaiting && !c->dropped) continue;                   // its lines wait for the reply, not the client
     const bool ended = c->input_ended && c->following.empty();  // half-closed, following nothing
     const bool line_late = c->line_started >= 0 && now - c->line_started > limits.line_deadline_s;
     const bool silent = c->following.empty() && c->out.empty() && now - c->last_active > limits.idle_timeout_s;
-    if (c->dropped || (ended && c->out.empty()) || (!ended && !line_late && silent)) idle.push_back(fd);
-    else if (ended) c->close_after_flush = true;  // once its replies are out
-    else if (line_late) late.push_back(fd);
+    if (c->dropped || (ended && c->out.empty()) || (!ended && !line_late && silent))
+      idle.push_back(fd);
+    else if (ended)
+      c->close_after_flush = true;  // once its replies are out
+    else if (line_late)
+      late.push_back(fd);
   }
   for (int fd : idle) close_client(fd);
   for (int fd : late)
-    drop_client(*clients_.at(fd), error_line("timeout", "a request line must be complete within " + seconds_text(limits.line_deadline_s) +
-                                                         " of its first byte; closing the connection"));
+    drop_client(*clients_.at(fd),
+                error_line("timeout", "a request line must be complete within " + seconds_text(limits.line_deadline_s) +
+                                          " of its first byte; closing the connection"));
 }
 
 }  // namespace quadcrl::daemon

@@ -77,12 +77,12 @@ class LineServer {
     int fd = -1;
     uid_t uid = 0;
     std::string in, out;
-    double last_active = 0;  // monotonic s
+    double last_active = 0;   // monotonic s
     double line_started = 0;  // when the line being received began (accept, for the first); < 0: none
-    std::string following;   // what the client follows (quadcrld: a watched job); never idle then
+    std::string following;    // what the client follows (quadcrld: a watched job); never idle then
     bool close_after_flush = false;
-    bool input_ended = false;  // it half-closed: served what it follows, then closed
-    bool dropped = false;      // it read too slowly: closed at the end of this serve(), sent nothing more
+    bool input_ended = false;    // it half-closed: served what it follows, then closed
+    bool dropped = false;        // it read too slowly: closed at the end of this serve(), sent nothing more
     std::uint64_t awaiting = 0;  // the ticket of its deferred reply; 0: none
   };
   // Answers one request line: the reply body (sent as {"ok": true, ...}), or null for no
@@ -122,7 +122,7 @@ class LineServer {
   bool peer_allowed(int fd, uid_t& uid) const;
   void read_client(Client& c);
   void write_client(Client& c);
-  void serve_lines(Client& c);  // the complete lines waiting in c.in, up to a deferred one
+  void serve_lines(Client& c);                           // the complete lines waiting in c.in, up to a deferred one
   bool handle_line(Client& c, const std::string& line);  // false for a blank line
   void drop_client(Client& c, const std::string& line);
   void close_client(int fd);

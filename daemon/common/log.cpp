@@ -57,7 +57,7 @@ void Log::write(LogLevel level, const std::string& line) const {
     std::snprintf(prefix, sizeof prefix, "<%d>", kSyslogPriority[k]);
   } else {
     const std::time_t now = std::time(nullptr);
-    std::tm tm {};
+    std::tm tm{};
     ::localtime_r(&now, &tm);
     const std::size_t n = std::strftime(prefix, sizeof prefix, "%Y-%m-%d %H:%M:%S", &tm);
     std::snprintf(prefix + n, sizeof prefix - n, " [%s] ", kNames[k]);

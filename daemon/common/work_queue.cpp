@@ -68,7 +68,6 @@ void WorkQueue::run() {
   }
 }
 
-
 int WorkQueue::finish() {
   std::uint64_t count = 0;
   [[maybe_unused]] const ssize_t n = ::read(event_fd_, &count, sizeof count);

@@ -186,15 +186,15 @@ int run_on_hosts(const workers::JobSpec& spec, const std::filesystem::path& dir,
 
 }  // namespace
 
-void run_job_process(pid_t daemon, const workers::JobSpec& job_spec, const std::filesystem::path& job_dir, const std::string& run_id,
-                     const Credentials& owner, const workers::MpirunLauncher& mpirun) {
+void run_job_process(pid_t daemon, const workers::JobSpec& job_spec, const std::filesystem::path& job_dir,
+                     const std::string& run_id, const Credentials& owner, const workers::MpirunLauncher& mpirun) {
   close_daemon_descriptors();
   std::filesystem::path dir = job_dir;
   if (switches_to(owner)) {
     become_owner(owner, job_dir);
     dir = ".";
   }
-  ::prctl(PR_SET_PDEATHSIG, SIGTERM);  // after the switch: a change of credentials clears it
+  ::prctl(PR_SET_PDEATHSIG, SIGTERM);                  // after the switch: a change of credentials clears it
   if (::getppid() != daemon) ::_exit(kRunnerStopped);  // the daemon died before the prctl
   install_handlers();
   redirect_output(dir);

@@ -34,12 +34,11 @@ inline constexpr int kReportFd = 3;
 
 // Called in the child right after fork(), with the report pipe's write end on kReportFd;
 // never returns. `daemon` is the pid of the process that forked it (taken before the fork:
-// if the daemon dies right after it, the child's getppid() already names another). `run_id` names the job's shared-memory segment for this start. A daemon
-// running as root has handed `dir` over to `owner` (Server::start_job): the process
-// drops to `owner` — before it opens anything the spec names or loads a plugin — and
-// works in `dir` as its working directory.
-// `mpirun` runs the jobs that name hosts.
-[[noreturn]] void run_job_process(pid_t daemon, const workers::JobSpec& spec, const std::filesystem::path& dir, const std::string& run_id,
-                                  const Credentials& owner, const workers::MpirunLauncher& mpirun);
+// if the daemon dies right after it, the child's getppid() already names another). `run_id` names the job's shared-memory segment
+// for this start. A daemon running as root has handed `dir` over to `owner` (Server::start_job): the process drops to `owner` —
+// before it opens anything the spec names or loads a plugin — and works in `dir` as its working directory. `mpirun` runs the jobs
+// that name hosts.
+[[noreturn]] void run_job_process(pid_t daemon, const workers::JobSpec& spec, const std::filesystem::path& dir,
+                                  const std::string& run_id, const Credentials& owner, const workers::MpirunLauncher& mpirun);
 
 }  // namespace quadcrl::daemon

@@ -31,7 +31,9 @@ struct JobRecorder::Outcome {
 };
 
 JobRecorder::JobRecorder(const std::filesystem::path& state_dir, Log& log)
-    : state_dir_(state_dir), log_(log), table_((std::filesystem::create_directories(state_dir / "jobs"), state_dir / "jobs.json")) {}
+    : state_dir_(state_dir),
+      log_(log),
+      table_((std::filesystem::create_directories(state_dir / "jobs"), state_dir / "jobs.json")) {}
 
 std::filesystem::path JobRecorder::staged_folder(const std::filesystem::path& state_dir, const std::string& id) {
   return state_dir / "jobs" / (std::string(kStagedPrefix) + id);

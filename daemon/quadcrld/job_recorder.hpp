@@ -72,7 +72,7 @@ class JobRecorder {
   std::set<std::string> unrecorded_;
   std::vector<Submit> waiting_;  // submits for the next save
   bool saving_ = false;
-  bool dirty_ = false;    // changed since the save in flight began
+  bool dirty_ = false;  // changed since the save in flight began
   bool unsaved_ = false;
 };
 

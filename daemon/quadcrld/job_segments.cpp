@@ -12,8 +12,8 @@
 #include <string_view>
 #include <system_error>
 
-#include "shm/parameter_store.hpp"
 #include "core/process_identity.hpp"
+#include "shm/parameter_store.hpp"
 
 namespace quadcrl::daemon {
 

@@ -18,8 +18,8 @@ extern "C" {
 
 #include "core/clock.hpp"
 #include "core/process_identity.hpp"
-#include "daemon/common/service_manager.hpp"
 #include "daemon/common/json_lines.hpp"
+#include "daemon/common/service_manager.hpp"
 #include "daemon/quadcrld/job_files.hpp"
 #include "daemon/quadcrld/job_process.hpp"
 #include "daemon/quadcrld/job_segments.hpp"
@@ -39,9 +39,9 @@ constexpr std::size_t kMaxMetricsBytesPerTick = 1 << 20;
 // adopted (watched through its pidfd, killed past `kill_at_s`).
 struct JobSupervisor::RunningJob {
   pid_t pid = 0;
-  std::string store;   // its shared-memory store (job_segments.hpp); empty when adopted
-  int report_fd = -1;  // the read end of the job process's report pipe; -1 when adopted
-  int pidfd = -1;      // adopted only
+  std::string store;     // its shared-memory store (job_segments.hpp); empty when adopted
+  int report_fd = -1;    // the read end of the job process's report pipe; -1 when adopted
+  int pidfd = -1;        // adopted only
   double kill_at_s = 0;  // adopted only: monotonic_s() past which it is killed
   std::uintmax_t metrics_offset = 0;
   bool cancel = false;     // stop it and mark it cancelled
@@ -61,7 +61,11 @@ struct JobSupervisor::RunningJob {
 };
 
 JobSupervisor::JobSupervisor(const std::filesystem::path& state_dir, JobRecorder& recorder, Log& log, Notify notify)
-    : state_dir_(state_dir), recorder_(recorder), log_(log), notify_(std::move(notify)), last_checkpoint_request_(monotonic_s()) {}
+    : state_dir_(state_dir),
+      recorder_(recorder),
+      log_(log),
+      notify_(std::move(notify)),
+      last_checkpoint_request_(monotonic_s()) {}
 
 JobSupervisor::~JobSupervisor() = default;
 
@@ -94,7 +98,8 @@ void JobSupervisor::adopt_previous() {
     if (pidfd >= 0) ::close(pidfd);
     finish_adopted(j);
   }
-  if (adopting()) segments_pending_ = true;
+  if (adopting())
+    segments_pending_ = true;
   else
     for (const std::string& segment : remove_segments_of_dead_daemons())
       log_.warning("removed /dev/shm/" + segment + ": left by a job process of a daemon that is gone");
@@ -150,8 +155,10 @@ void JobSupervisor::start_queued(bool hold) {
       // Queued under a larger --max-workers (a reload, a restart): it would never start,
       // and the queue waits for its head.
       j.state = JobState::kFailed;
-      j.error = "needs " + std::to_string(workers_of(j.spec)) + " workers (worker processes × rollout_threads), more than "
-                "this daemon's " + std::to_string(limits_.max_workers) + " since it was queued";
+      j.error = "needs " + std::to_string(workers_of(j.spec)) +
+                " workers (worker processes × rollout_threads), more than "
+                "this daemon's " +
+                std::to_string(limits_.max_workers) + " since it was queued";
       record_change(j);
       continue;
     }
@@ -234,7 +241,8 @@ void JobSupervisor::finish(JobRecord& job, int status) {
   const std::string reason_text = reason_size > 0 ? std::string(reason, static_cast<std::size_t>(reason_size)) : "";
   // A job process that ends removes its segment; one killed leaves it (its workers die with it).
   if (shm::ParameterStore::remove(running->store))
-    log_.warning("job " + job.id + ": removed /dev/shm/" + shm::ParameterStore::segment_name(running->store) + ", left by its process");
+    log_.warning("job " + job.id + ": removed /dev/shm/" + shm::ParameterStore::segment_name(running->store) +
+                 ", left by its process");
   const bool exited = WIFEXITED(status);
   const int code = exited ? WEXITSTATUS(status) : -1;
   std::string refused_restart;
@@ -242,7 +250,8 @@ void JobSupervisor::finish(JobRecord& job, int status) {
     job.state = JobState::kDone;
   } else if (running->cancel) {
     job.state = JobState::kCancelled;
-  } else if (running->interrupt || (exited && code == kRunnerStopped) || crashed_and_restarts(job, status, reason_text, refused_restart)) {
+  } else if (running->interrupt || (exited && code == kRunnerStopped) ||
+             crashed_and_restarts(job, status, reason_text, refused_restart)) {
     job.state = JobState::kQueued;  // resumes from its checkpoint
   } else {
     job.state = JobState::kFailed;
@@ -277,9 +286,12 @@ void JobSupervisor::record_change(JobRecord& job) {
 // restarted from the checkpoint within the job's respawn budget.
 bool JobSupervisor::crashed_and_restarts(const JobRecord& job, int status, const std::string& reason, std::string& refusal) {
   std::string why;
-  if (WIFSIGNALED(status)) why = "the job process was killed by signal " + std::to_string(WTERMSIG(status));
-  else if (WIFEXITED(status) && WEXITSTATUS(status) == kRunnerRankDied) why = reason;
-  else return false;
+  if (WIFSIGNALED(status))
+    why = "the job process was killed by signal " + std::to_string(WTERMSIG(status));
+  else if (WIFEXITED(status) && WEXITSTATUS(status) == kRunnerRankDied)
+    why = reason;
+  else
+    return false;
   auto [budget, _] = restarts_.try_emplace(job.id, job.spec.max_respawns, job.spec.respawn_window);
   const bool allowed = budget->second.take(monotonic_ns());
   if (allowed)

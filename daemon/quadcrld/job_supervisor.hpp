@@ -31,9 +31,9 @@
 namespace quadcrl::daemon {
 
 struct SupervisorLimits {
-  int max_jobs = 1;          // running at once
-  int max_workers = 1;       // worker processes × rollout threads over all running jobs
-  double checkpoint_seconds = 300.0;  // ask running jobs for a checkpoint this often (0: never)
+  int max_jobs = 1;                                                // running at once
+  int max_workers = 1;                                             // worker processes × rollout threads over all running jobs
+  double checkpoint_seconds = 300.0;                               // ask running jobs for a checkpoint this often (0: never)
   std::string mpirun = "mpirun", mpirun_options, quadcrl_program;  // jobs that name hosts
 };
 

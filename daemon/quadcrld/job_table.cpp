@@ -42,7 +42,6 @@ JobRecord record_from_json(const nlohmann::json& j) {
   return r;
 }
 
-
 }  // namespace
 
 const char* to_string(JobState state) { return kStateNames[static_cast<std::size_t>(state)]; }
@@ -69,9 +68,15 @@ nlohmann::json to_json(const JobRecord& r) {
 }
 
 nlohmann::json progress_of(const JobRecord& j) {
-  return {{"job", j.id},          {"state", to_string(j.state)},   {"env_steps", j.env_steps},
-          {"max_steps", j.spec.max_steps}, {"max_seconds", j.spec.max_seconds}, {"updates", j.updates},
-          {"wall_s", j.wall_s},   {"mean_return", j.mean_return},  {"steps_per_s", j.steps_per_s}};
+  return {{"job", j.id},
+          {"state", to_string(j.state)},
+          {"env_steps", j.env_steps},
+          {"max_steps", j.spec.max_steps},
+          {"max_seconds", j.spec.max_seconds},
+          {"updates", j.updates},
+          {"wall_s", j.wall_s},
+          {"mean_return", j.mean_return},
+          {"steps_per_s", j.steps_per_s}};
 }
 
 JobTable::JobTable(std::filesystem::path path) : path_(std::move(path)) {

@@ -19,7 +19,9 @@ constexpr std::array<CommandEntry<Command>, 8> kCommands{{{"submit", Command::kS
                                                           {"checkpoint", Command::kCheckpoint, {"job"}},
                                                           {"shutdown", Command::kShutdown, {}}}};
 
-bool needs_job(Command c) { return c == Command::kCancel || c == Command::kWatch || c == Command::kMetrics || c == Command::kCheckpoint; }
+bool needs_job(Command c) {
+  return c == Command::kCancel || c == Command::kWatch || c == Command::kMetrics || c == Command::kCheckpoint;
+}
 
 void read_job(const nlohmann::json& request, Request& r) {
   const auto job = request.find("job");
@@ -55,8 +57,10 @@ Request parse_request(std::string_view line) {
   Request r;
   r.command = parse_command(request, kCommands).command;
   try {
-    if (r.command == Command::kSubmit) read_spec(request, r);
-    else read_job(request, r);
+    if (r.command == Command::kSubmit)
+      read_spec(request, r);
+    else
+      read_job(request, r);
     if (r.command == Command::kMetrics) {
       workers::JsonReader fields(request);
       fields.integer("rows", r.rows, 1, 10'000, "");

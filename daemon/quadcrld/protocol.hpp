@@ -18,9 +18,9 @@ enum class Command { kSubmit, kStatus, kList, kCancel, kWatch, kMetrics, kCheckp
 
 struct Request {
   Command command = Command::kList;
-  std::string job;        // status (optional), cancel, watch, metrics, checkpoint
-  workers::JobSpec spec;  // submit
-  int rows = 20;          // metrics: the last N rows
+  std::string job;               // status (optional), cancel, watch, metrics, checkpoint
+  workers::JobSpec spec;         // submit
+  int rows = 20;                 // metrics: the last N rows
   std::string file = "metrics";  // metrics: of metrics.csv, or of eval.csv ("eval")
 };
 

@@ -20,15 +20,19 @@ using quadcrl::daemon::DaemonConfig;
 void add_options(CLI::App& app, DaemonConfig& c) {
   app.set_version_flag("--version", quadcrl::daemon::version_line("quadcrld"));
   app.set_config("--config", "", "Read these options from a file (INI or TOML: key = value, e.g. max-jobs = 2)");
-  app.add_option("--socket", c.socket_path, "Control socket (created 0660; ignored when systemd passes one)")->capture_default_str();
+  app.add_option("--socket", c.socket_path, "Control socket (created 0660; ignored when systemd passes one)")
+      ->capture_default_str();
   app.add_option("--state-dir", c.state_dir, "Job table and job folders")->capture_default_str();
   app.add_option("--max-jobs", c.max_jobs, "Jobs running at once")->capture_default_str()->check(CLI::Range(1, 1024));
   app.add_option("--max-workers", c.max_workers, "Worker processes over all running jobs (0: the core count)")
-      ->capture_default_str()->check(CLI::Range(0, 4096));
+      ->capture_default_str()
+      ->check(CLI::Range(0, 4096));
   app.add_option("--checkpoint-seconds", c.checkpoint_seconds,
                  "Ask every running job for a checkpoint this often, besides its own checkpoint_every (0: never)")
-      ->capture_default_str()->check(CLI::Range(0.0, 1e6));
-  app.add_option("--log-level", c.log_level, "debug | info | warning | error")->capture_default_str()
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 1e6));
+  app.add_option("--log-level", c.log_level, "debug | info | warning | error")
+      ->capture_default_str()
       ->check(CLI::IsMember({"debug", "info", "warning", "error"}));
   app.add_option("--log-file", c.log_file, "Log here instead of stderr (SIGHUP reopens it)");
   app.add_option("--group", c.group, "Members of this group (as their primary group) may connect too");
@@ -50,8 +54,9 @@ DaemonConfig parse(int argc, char** argv) {
   DaemonConfig c;
   c.socket_path = quadcrl::daemon::default_quadcrld_socket();
   c.state_dir = quadcrl::daemon::default_state_dir("quadcrld");
-  CLI::App app{"quadcrld — the quadcrl parameter daemon. Signals: SIGTERM/SIGINT stop (jobs checkpoint and resume at the "
-               "next start), SIGHUP reopens the log and reloads --config."};
+  CLI::App app{
+      "quadcrld — the quadcrl parameter daemon. Signals: SIGTERM/SIGINT stop (jobs checkpoint and resume at the "
+      "next start), SIGHUP reopens the log and reloads --config."};
   add_options(app, c);
   quadcrl::daemon::parse_daemon_command_line(app, argc, argv);
   return c;

@@ -8,8 +8,8 @@
 #include <memory>
 #include <thread>
 
-#include "daemon/common/service_manager.hpp"
 #include "daemon/common/daemon_runtime.hpp"
+#include "daemon/common/service_manager.hpp"
 #include "daemon/quadcrld/job_files.hpp"
 #include "daemon/quadcrld/submit_checks.hpp"
 #include "workers/training/metrics_rows.hpp"
@@ -23,15 +23,17 @@ constexpr int kTickMs = 200;
 int hardware_workers() { return static_cast<int>(std::max(1u, std::thread::hardware_concurrency())); }
 
 SupervisorLimits limits_of(const DaemonConfig& c) {
-  return {c.max_jobs, c.max_workers == 0 ? hardware_workers() : c.max_workers, c.checkpoint_seconds,
-          c.mpirun,   c.mpirun_options, c.quadcrl_program};
+  return {c.max_jobs,           c.max_workers == 0 ? hardware_workers() : c.max_workers,
+          c.checkpoint_seconds, c.mpirun,
+          c.mpirun_options,     c.quadcrl_program};
 }
 
 std::filesystem::path canonical_plugin_dir(const std::string& dir) {
   if (dir.empty()) return {};
   std::error_code error;
   std::filesystem::path canonical = std::filesystem::canonical(dir, error);
-  if (error || !std::filesystem::is_directory(canonical)) throw std::invalid_argument("--plugin-dir: " + dir + " is not a directory");
+  if (error || !std::filesystem::is_directory(canonical))
+    throw std::invalid_argument("--plugin-dir: " + dir + " is not a directory");
   return canonical;
 }
 
@@ -46,7 +48,8 @@ struct Vetted {
 void DaemonConfig::validate() const {
   if (max_jobs < 1 || max_jobs > 1024) throw std::invalid_argument("max-jobs must be in [1, 1024]");
   if (max_workers < 0 || max_workers > 4096) throw std::invalid_argument("max-workers must be in [0, 4096]");
-  if (!(checkpoint_seconds >= 0 && checkpoint_seconds <= 1e6)) throw std::invalid_argument("checkpoint-seconds must be in [0, 10^6]");
+  if (!(checkpoint_seconds >= 0 && checkpoint_seconds <= 1e6))
+    throw std::invalid_argument("checkpoint-seconds must be in [0, 10^6]");
   clients.validate();
   parse_log_level(log_level);
   if (state_dir.empty()) throw std::invalid_argument("no state directory (--state-dir, or STATE_DIRECTORY from systemd)");
@@ -60,7 +63,8 @@ Server::Server(const DaemonConfig& config, Log& log, int listen_fd, std::functio
       admin_gid_(admin_group_id(config_.admin_group)),
       plugin_dir_(canonical_plugin_dir(config_.plugin_dir)),
       recorder_(state_dir_, log_),
-      supervisor_(state_dir_, recorder_, log_, [this](const JobRecord& job, const std::string& line) { notify_watchers(job, line); }) {
+      supervisor_(state_dir_, recorder_, log_,
+                  [this](const JobRecord& job, const std::string& line) { notify_watchers(job, line); }) {
   supervisor_.set_limits(limits_of(config_));
   // SIGUSR1 is blocked too (and never read): job processes inherit the mask, so a checkpoint
   // request that reaches one before its handler is installed waits instead of killing it.
@@ -70,7 +74,8 @@ Server::Server(const DaemonConfig& config, Log& log, int listen_fd, std::functio
   supervisor_.adopt_previous();
   report_unknown_folders();
   const LineServerConfig lines{"quadcrld", config_.socket_path, config_.group, config_.clients, kMaxLineBytes};
-  lines_ = std::make_unique<LineServer>(lines, log_, listen_fd, [this](Client& c, const std::string& line) { return handle(c, line); });
+  lines_ = std::make_unique<LineServer>(lines, log_, listen_fd,
+                                        [this](Client& c, const std::string& line) { return handle(c, line); });
   log_.info("listening on " + (lines_->owns_socket_file() ? config_.socket_path : std::string("the socket passed by systemd")) +
             "; state in " + state_dir_.string() + "; up to " + std::to_string(config_.max_jobs) + " jobs and " +
             std::to_string(supervisor_.limits().max_workers) + " workers");
@@ -133,14 +138,23 @@ bool Server::run() {
 nlohmann::json Server::handle(Client& c, const std::string& line) {
   const Request r = parse_request(line);
   switch (r.command) {
-    case Command::kSubmit: return submit(c, r.spec);
-    case Command::kStatus: return r.job.empty() ? list() : status(r.job);
-    case Command::kList: return list();
-    case Command::kCancel: return cancel(peer_credentials(c.fd), r.job);
-    case Command::kWatch: watch(c, r.job); return nullptr;
-    case Command::kMetrics: return metrics(r.job, r.rows, r.file);
-    case Command::kCheckpoint: return checkpoint(peer_credentials(c.fd), r.job);
-    case Command::kShutdown: return shutdown(peer_credentials(c.fd));
+    case Command::kSubmit:
+      return submit(c, r.spec);
+    case Command::kStatus:
+      return r.job.empty() ? list() : status(r.job);
+    case Command::kList:
+      return list();
+    case Command::kCancel:
+      return cancel(peer_credentials(c.fd), r.job);
+    case Command::kWatch:
+      watch(c, r.job);
+      return nullptr;
+    case Command::kMetrics:
+      return metrics(r.job, r.rows, r.file);
+    case Command::kCheckpoint:
+      return checkpoint(peer_credentials(c.fd), r.job);
+    case Command::kShutdown:
+      return shutdown(peer_credentials(c.fd));
   }
   throw ProtocolError("unknown_command", "unknown command");
 }
@@ -156,8 +170,10 @@ nlohmann::json Server::shutdown(const Credentials& peer) {
 JobRecord& Server::own_job(const Credentials& peer, const std::string& id, const char* action) {
   JobRecord& j = existing_job(id);
   if (j.owner.uid != peer.uid && !is_admin(peer, admin_gid_))
-    throw ProtocolError("forbidden", std::string("job ") + id + " is another user's; only its owner, the daemon's user, root or the "
-                                     "--admin-group may " + action + " it");
+    throw ProtocolError("forbidden", std::string("job ") + id +
+                                         " is another user's; only its owner, the daemon's user, root or the "
+                                         "--admin-group may " +
+                                         action + " it");
   return j;
 }
 
@@ -170,8 +186,9 @@ JobRecord& Server::existing_job(const std::string& id) {
 void Server::check_fits(const workers::JobSpec& spec) const {
   const int workers = JobSupervisor::workers_of(spec), most = supervisor_.limits().max_workers;
   if (workers > most)
-    throw ProtocolError("bad_field", "spec.workers: " + std::to_string(workers) + " (worker processes × rollout_threads) exceeds this daemon's " +
-                                         std::to_string(most) + " workers");
+    throw ProtocolError("bad_field", "spec.workers: " + std::to_string(workers) +
+                                         " (worker processes × rollout_threads) exceeds this daemon's " + std::to_string(most) +
+                                         " workers");
 }
 
 // Answered once the spec's files are checked (on the vetting thread) and the job is recorded
@@ -216,8 +233,8 @@ void Server::submit_vetted(std::uint64_t ticket, const Credentials& peer, const 
       lines_->answer(ticket, error_line(error->code, error->what()));
       return;
     }
-    log_.info("job " + id + " queued: " + spec.env.task + ", " + spec.mode + ", " + std::to_string(JobSupervisor::workers_of(spec)) +
-              " workers, " + std::to_string(spec.max_steps) + " steps");
+    log_.info("job " + id + " queued: " + spec.env.task + ", " + spec.mode + ", " +
+              std::to_string(JobSupervisor::workers_of(spec)) + " workers, " + std::to_string(spec.max_steps) + " steps");
     start_queued_jobs();
     const JobRecord& job = *recorder_.table().find(id);
     lines_->answer(ticket, ok_line({{"job", id}, {"state", to_string(job.state)}, {"dir", supervisor_.job_dir(job).string()}}));
@@ -266,12 +283,15 @@ nlohmann::json Server::metrics(const std::string& id, int rows, const std::strin
   const JobRecord& j = existing_job(id);
   nlohmann::json out = nlohmann::json::array();
   for (const std::string& line : last_lines(supervisor_.job_dir(j) / (file + ".csv"), rows)) out.push_back(csv_numbers(line));
-  return {{"job", id}, {"columns", workers::columns_of(file == "eval" ? workers::kEvalHeader : workers::kMetricsHeader)}, {"rows", out}};
+  return {{"job", id},
+          {"columns", workers::columns_of(file == "eval" ? workers::kEvalHeader : workers::kMetricsHeader)},
+          {"rows", out}};
 }
 
 nlohmann::json Server::checkpoint(const Credentials& peer, const std::string& id) {
   const JobRecord& j = own_job(peer, id, "checkpoint");
-  if (j.state != JobState::kRunning) throw ProtocolError("invalid_state", "job " + id + " is " + to_string(j.state) + ", not running");
+  if (j.state != JobState::kRunning)
+    throw ProtocolError("invalid_state", "job " + id + " is " + to_string(j.state) + ", not running");
   supervisor_.request_checkpoint(j);
   return {{"job", id}, {"requested", true}, {"checkpoint", (supervisor_.job_dir(j) / "checkpoint.qcrl").string()}};
 }
@@ -302,8 +322,12 @@ void Server::handle_signals() {
   signalfd_siginfo info{};
   while (::read(signal_fd_, &info, sizeof info) == static_cast<ssize_t>(sizeof info)) {
     switch (info.ssi_signo) {
-      case SIGCHLD: supervisor_.reap(); break;
-      case SIGHUP: reload(); break;
+      case SIGCHLD:
+        supervisor_.reap();
+        break;
+      case SIGHUP:
+        reload();
+        break;
       default:
         log_.info(std::string("received ") + strsignal(static_cast<int>(info.ssi_signo)));
         stopping_ = true;

@@ -31,16 +31,16 @@
 namespace quadcrl::daemon {
 
 struct DaemonConfig {
-  std::string socket_path;  // default: $RUNTIME_DIRECTORY/quadcrld.sock
-  std::string state_dir;    // default: $STATE_DIRECTORY
-  int max_jobs = 1;          // running at once
-  int max_workers = 0;       // worker processes over all running jobs (0: the core count)
+  std::string socket_path;            // default: $RUNTIME_DIRECTORY/quadcrld.sock
+  std::string state_dir;              // default: $STATE_DIRECTORY
+  int max_jobs = 1;                   // running at once
+  int max_workers = 0;                // worker processes over all running jobs (0: the core count)
   double checkpoint_seconds = 300.0;  // ask running jobs for a checkpoint this often (0: never)
   std::string log_level = "info";
-  std::string log_file;      // empty: stderr (the journal under systemd)
-  std::string group;         // clients of this group may connect too (besides the daemon's user and root)
-  std::string admin_group;   // its members may also stop the daemon and cancel anyone's jobs
-  std::string plugin_dir;    // a daemon that is not root runs other users' plugins only from here
+  std::string log_file;           // empty: stderr (the journal under systemd)
+  std::string group;              // clients of this group may connect too (besides the daemon's user and root)
+  std::string admin_group;        // its members may also stop the daemon and cancel anyone's jobs
+  std::string plugin_dir;         // a daemon that is not root runs other users' plugins only from here
   std::string mpirun = "mpirun";  // runs the jobs that name hosts (job_process.hpp)
   std::string mpirun_options;     // before the job's own, split on spaces
   std::string quadcrl_program;    // the rank program; default: the quadcrl beside quadcrld

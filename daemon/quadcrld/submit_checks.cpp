@@ -13,8 +13,8 @@
 #include "policy/io/binary_io.hpp"
 #include "sim/plugins/env_plugin.hpp"
 #include "workers/demos/warm_start.hpp"
+#include "workers/jobs/field_error.hpp"
 #include "workers/jobs/hosts.hpp"
-#include "workers/jobs/spec_fields.hpp"
 
 namespace quadcrl::daemon {
 
@@ -75,10 +75,12 @@ void check_hostfile(const Credentials& peer, const std::string& path) {
 // else may change.
 std::string vetted_task(const Credentials& peer, const std::string& task, const std::filesystem::path& plugin_dir) {
   if (!sim::is_plugin_task(task) || switches_to(peer) || peer.uid == ::geteuid() || peer.uid == 0) return task;
-  const std::string refusal = "spec.task: this daemon is not root and runs plugins of other users only from its --plugin-dir" +
-                              (plugin_dir.empty() ? std::string(" (it has none)") : " " + plugin_dir.string());
+  // Appended, not a literal plus a temporary: GCC 12 warns falsely (-Wrestrict) on that.
+  std::string refusal = "spec.task: this daemon is not root and runs plugins of other users only from its --plugin-dir ";
+  refusal += plugin_dir.empty() ? std::string("(it has none)") : plugin_dir.string();
   std::error_code error;
-  const std::filesystem::path library = std::filesystem::canonical(task.substr(std::string(sim::kPluginTaskPrefix).size()), error);
+  const std::filesystem::path library =
+      std::filesystem::canonical(task.substr(std::string(sim::kPluginTaskPrefix).size()), error);
   struct stat st {};
   const bool vetted = !error && !plugin_dir.empty() && library.parent_path() == plugin_dir && ::stat(library.c_str(), &st) == 0 &&
                       S_ISREG(st.st_mode) && (st.st_uid == 0 || st.st_uid == ::geteuid()) && !(st.st_mode & (S_IWGRP | S_IWOTH));
@@ -90,7 +92,8 @@ std::string vetted_task(const Credentials& peer, const std::string& task, const 
 
 }  // namespace
 
-workers::JobSpec vetted_spec(const Credentials& peer, const workers::JobSpec& submitted, const std::filesystem::path& plugin_dir) {
+workers::JobSpec vetted_spec(const Credentials& peer, const workers::JobSpec& submitted,
+                             const std::filesystem::path& plugin_dir) {
   workers::JobSpec spec = submitted;
   spec.env.task = vetted_task(peer, spec.env.task, plugin_dir);
   if (!spec.resume.empty()) check_resume(peer, spec);

@@ -19,7 +19,6 @@ namespace {
 using policy::soiam::Planes;
 using policy::soiam::Sample;
 
-
 void append_number(std::string& out, float x) {
   if (!std::isfinite(x)) throw std::invalid_argument("soiamd: a recall window holds a non-finite value");
   char digits[32];
@@ -63,8 +62,10 @@ CLI::App* add_command(CLI::App& soiam, const std::string& name, const std::strin
   c->callback([o, make_request, print] {
     SoiamClient client(o->socket);
     const nlohmann::json reply = client.request(make_request());
-    if (o->json) std::cout << reply.dump() << std::endl;
-    else print(reply);
+    if (o->json)
+      std::cout << reply.dump() << std::endl;
+    else
+      print(reply);
   });
   return c;
 }
@@ -121,31 +122,53 @@ policy::soiam::DemonstrationLearned SoiamClient::learn(std::span<const Sample> s
 CLI::App& add_soiam_commands(CLI::App& app) {
   CLI::App& soiam = *app.add_subcommand("soiam", "Talk to soiamd, the SOIAM memory service");
   soiam.require_subcommand(1);
-  add_command(soiam, "stats", "The memory's networks, mode and last save", [] { return nlohmann::json{{"cmd", "stats"}}; }, print_stats);
-  add_command(soiam, "save", "Save the memory to soiamd's memory file now", [] { return nlohmann::json{{"cmd", "save"}}; },
-              [](const nlohmann::json& r) { std::printf("saved %s (%lld bytes)\n", r["saved"].get<std::string>().c_str(), r["bytes"].get<long long>()); });
+  add_command(
+      soiam, "stats", "The memory's networks, mode and last save",
+      [] {
+        return nlohmann::json{{"cmd", "stats"}};
+      },
+      print_stats);
+  add_command(
+      soiam, "save", "Save the memory to soiamd's memory file now",
+      [] {
+        return nlohmann::json{{"cmd", "save"}};
+      },
+      [](const nlohmann::json& r) {
+        std::printf("saved %s (%lld bytes)\n", r["saved"].get<std::string>().c_str(), r["bytes"].get<long long>());
+      });
   auto path = std::make_shared<std::string>();
-  add_command(soiam, "load", "Replace the memory with a memory file's (default: soiamd's own)",
-              [path] {
-                nlohmann::json r{{"cmd", "load"}};
-                if (!path->empty()) r["path"] = std::filesystem::absolute(*path).string();  // soiamd's cwd differs
-                return r;
-              },
-              [](const nlohmann::json& r) { std::printf("loaded %s\n", r["loaded"].get<std::string>().c_str()); })
+  add_command(
+      soiam, "load", "Replace the memory with a memory file's (default: soiamd's own)",
+      [path] {
+        nlohmann::json r{{"cmd", "load"}};
+        if (!path->empty()) r["path"] = std::filesystem::absolute(*path).string();  // soiamd's cwd differs
+        return r;
+      },
+      [](const nlohmann::json& r) { std::printf("loaded %s\n", r["loaded"].get<std::string>().c_str()); })
       ->add_option("--path", *path, "A memory file (.soim)");
-  add_command(soiam, "reset", "Forget everything learned (the memory file stays until the next save)",
-              [] { return nlohmann::json{{"cmd", "reset"}}; }, [](const nlohmann::json&) { std::printf("memory reset\n"); });
+  add_command(
+      soiam, "reset", "Forget everything learned (the memory file stays until the next save)",
+      [] {
+        return nlohmann::json{{"cmd", "reset"}};
+      },
+      [](const nlohmann::json&) { std::printf("memory reset\n"); });
   auto mode = std::make_shared<std::string>();
-  add_command(soiam, "mode", "Show or set what soiamd does: learn, recall or both",
-              [mode] {
-                nlohmann::json r{{"cmd", "mode"}};
-                if (!mode->empty()) r["mode"] = *mode;
-                return r;
-              },
-              [](const nlohmann::json& r) { std::printf("mode %s\n", r["mode"].get<std::string>().c_str()); })
-      ->add_option("mode", *mode, "learn | recall | both")->check(CLI::IsMember({"learn", "recall", "both"}));
-  add_command(soiam, "shutdown", "Save the memory and stop soiamd", [] { return nlohmann::json{{"cmd", "shutdown"}}; },
-              [](const nlohmann::json&) { std::printf("soiamd is stopping\n"); });
+  add_command(
+      soiam, "mode", "Show or set what soiamd does: learn, recall or both",
+      [mode] {
+        nlohmann::json r{{"cmd", "mode"}};
+        if (!mode->empty()) r["mode"] = *mode;
+        return r;
+      },
+      [](const nlohmann::json& r) { std::printf("mode %s\n", r["mode"].get<std::string>().c_str()); })
+      ->add_option("mode", *mode, "learn | recall | both")
+      ->check(CLI::IsMember({"learn", "recall", "both"}));
+  add_command(
+      soiam, "shutdown", "Save the memory and stop soiamd",
+      [] {
+        return nlohmann::json{{"cmd", "shutdown"}};
+      },
+      [](const nlohmann::json&) { std::printf("soiamd is stopping\n"); });
   return soiam;
 }
 

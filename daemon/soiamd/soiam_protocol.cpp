@@ -2,9 +2,9 @@
 
 #include <algorithm>
 #include <array>
+#include <cmath>
 #include <initializer_list>
 #include <span>
-#include <cmath>
 #include <stdexcept>
 
 namespace quadcrl::daemon {
@@ -17,14 +17,15 @@ using policy::soiam::Planes;
 using policy::soiam::Sample;
 using policy::soiam::Window;
 
-constexpr std::array<CommandEntry<SoiamCommand>, 8> kCommands{{{"learn", SoiamCommand::kLearn, {"samples", "planes", "teacher_delay_steps"}},
-                                                               {"recall", SoiamCommand::kRecall, {"window", "windows"}},
-                                                               {"stats", SoiamCommand::kStats, {}},
-                                                               {"save", SoiamCommand::kSave, {}},
-                                                               {"load", SoiamCommand::kLoad, {"path"}},
-                                                               {"reset", SoiamCommand::kReset, {}},
-                                                               {"mode", SoiamCommand::kMode, {"mode"}},
-                                                               {"shutdown", SoiamCommand::kShutdown, {}}}};
+constexpr std::array<CommandEntry<SoiamCommand>, 8> kCommands{
+    {{"learn", SoiamCommand::kLearn, {"samples", "planes", "teacher_delay_steps"}},
+     {"recall", SoiamCommand::kRecall, {"window", "windows"}},
+     {"stats", SoiamCommand::kStats, {}},
+     {"save", SoiamCommand::kSave, {}},
+     {"load", SoiamCommand::kLoad, {"path"}},
+     {"reset", SoiamCommand::kReset, {}},
+     {"mode", SoiamCommand::kMode, {"mode"}},
+     {"shutdown", SoiamCommand::kShutdown, {}}}};
 
 [[noreturn]] void bad_field(const std::string& field, const std::string& problem) {
   throw ProtocolError("bad_field", field + ": " + problem);
@@ -38,7 +39,8 @@ void read_row(const json& row, std::span<const double> limit, std::span<float> v
     const json& v = row[k];
     const double x = v.is_number() ? v.get<double>() : NAN;
     if (!(std::abs(x) <= limit[k]))
-      bad_field(field + "[" + std::to_string(k) + "]", "must be a finite number within ±" + std::to_string(static_cast<int>(limit[k])));
+      bad_field(field + "[" + std::to_string(k) + "]",
+                "must be a finite number within ±" + std::to_string(static_cast<int>(limit[k])));
     values[k] = static_cast<float>(x);
   }
 }
@@ -80,14 +82,16 @@ void read_samples(const json& request, SoiamRequest& out) {
   }
   out.teacher_delay_steps = -1;
   if (const auto delay = request.find("teacher_delay_steps"); delay != request.end()) {
-    if (!delay->is_number_integer() || delay->get<std::int64_t>() < 0 || delay->get<std::int64_t>() > policy::soiam::kMaxTeacherDelaySteps)
+    if (!delay->is_number_integer() || delay->get<std::int64_t>() < 0 ||
+        delay->get<std::int64_t>() > policy::soiam::kMaxTeacherDelaySteps)
       bad_field("teacher_delay_steps", "must be an integer in [0, " + std::to_string(policy::soiam::kMaxTeacherDelaySteps) + "]");
     out.teacher_delay_steps = delay->get<int>();
   }
   if (!request.contains("samples")) bad_field("samples", "required");
   const json& rows = array_field(request, "samples", kWindow, kMaxLearnSamples);
-  const std::size_t size = row_size(rows, {6, 9}, "samples[0]",
-                                    "must be [ex, ey, ez, roll, pitch, vertical] or that and [mean_roll, mean_pitch, mean_vertical]");
+  const std::size_t size =
+      row_size(rows, {6, 9}, "samples[0]",
+               "must be [ex, ey, ez, roll, pitch, vertical] or that and [mean_roll, mean_pitch, mean_vertical]");
   out.samples.resize(rows.size());
   for (std::size_t i = 0; i < rows.size(); ++i) out.samples[i] = read_sample(rows[i], size, "samples[" + std::to_string(i) + "]");
 }
@@ -96,7 +100,8 @@ void read_samples(const json& request, SoiamRequest& out) {
 // those and their running means (what a pool with a command key needs).
 void read_window(const json& rows, Window& w, const std::string& field) {
   constexpr const char* kForm =
-      "must be 3 rows [ex, ey, ez], [ex, ey, ez, roll, pitch, vertical] or that and [mean_roll, mean_pitch, mean_vertical], oldest first";
+      "must be 3 rows [ex, ey, ez], [ex, ey, ez, roll, pitch, vertical] or that and [mean_roll, mean_pitch, mean_vertical], "
+      "oldest first";
   if (!rows.is_array() || rows.size() != kWindow) bad_field(field, kForm);
   const std::size_t size = row_size(rows, {3, 6, 9}, field, kForm);
   for (int t = 0; t < kWindow; ++t) w[t] = read_sample(rows[t], size, field + "[" + std::to_string(t) + "]");
@@ -152,11 +157,20 @@ void parse_soiam_request(std::string_view line, SoiamRequest& out) {
   const json request = parse_request_object(line, kMaxSoiamLineBytes);
   out.command = parse_command(request, kCommands).command;
   switch (out.command) {
-    case SoiamCommand::kLearn: read_samples(request, out); break;
-    case SoiamCommand::kRecall: read_windows(request, out); break;
-    case SoiamCommand::kLoad: read_path(request, out); break;
-    case SoiamCommand::kMode: read_mode(request, out); break;
-    default: break;
+    case SoiamCommand::kLearn:
+      read_samples(request, out);
+      break;
+    case SoiamCommand::kRecall:
+      read_windows(request, out);
+      break;
+    case SoiamCommand::kLoad:
+      read_path(request, out);
+      break;
+    case SoiamCommand::kMode:
+      read_mode(request, out);
+      break;
+    default:
+      break;
   }
 }
 

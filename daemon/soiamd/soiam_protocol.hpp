@@ -19,17 +19,17 @@ enum class SoiamMode { kLearn, kRecall, kBoth };
 inline constexpr std::size_t kMaxLearnSamples = 20'000;     // per learn request
 inline constexpr std::size_t kMaxRecallWindows = 1'000;     // per recall request
 inline constexpr std::size_t kMaxSoiamLineBytes = 4 << 20;  // a request line: 20,000 samples fit
-inline constexpr double kMaxPositionM = 100.0;  // |ex|, |ey|, |ez| of a sample or window
+inline constexpr double kMaxPositionM = 100.0;              // |ex|, |ey|, |ez| of a sample or window
 
 struct SoiamRequest {
   SoiamCommand command = SoiamCommand::kStats;
-  std::vector<policy::soiam::Sample> samples;                          // learn
-  policy::soiam::Planes planes = policy::soiam::Planes::kBoth;         // learn
-  int teacher_delay_steps = -1;  // learn: the teacher's delay as the client estimated it (-1: not given)
-  std::vector<policy::soiam::Window> windows;                          // recall (positions, and the commands flown if given)
-  bool batch = false;    // recall: "windows" (reply "commands") rather than "window"
-  std::string path;      // load: empty for the memory file
-  bool has_mode = false;  // mode: set it (to `mode`) rather than ask
+  std::vector<policy::soiam::Sample> samples;                   // learn
+  policy::soiam::Planes planes = policy::soiam::Planes::kBoth;  // learn
+  int teacher_delay_steps = -1;                // learn: the teacher's delay as the client estimated it (-1: not given)
+  std::vector<policy::soiam::Window> windows;  // recall (positions, and the commands flown if given)
+  bool batch = false;                          // recall: "windows" (reply "commands") rather than "window"
+  std::string path;                            // load: empty for the memory file
+  bool has_mode = false;                       // mode: set it (to `mode`) rather than ask
   SoiamMode mode = SoiamMode::kBoth;
 };
 

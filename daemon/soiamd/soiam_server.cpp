@@ -12,11 +12,11 @@
 #include <system_error>
 
 #include "core/clock.hpp"
-#include "daemon/common/service_manager.hpp"
 #include "daemon/common/credentials.hpp"
 #include "daemon/common/daemon_runtime.hpp"
-#include "policy/io/binary_io.hpp"
+#include "daemon/common/service_manager.hpp"
 #include "policy/io/atomic_file.hpp"
+#include "policy/io/binary_io.hpp"
 #include "policy/soiam/memory_file.hpp"
 
 namespace quadcrl::daemon {
@@ -29,7 +29,6 @@ using policy::soiam::Recalled;
 using policy::soiam::Window;
 
 constexpr int kTickMs = 200;
-
 
 // The memory file's pool; throws std::runtime_error naming the file if it is damaged or of
 // another shape.
@@ -74,7 +73,8 @@ void load_file(const Credentials& who, const std::filesystem::path& path, const 
     const std::uintmax_t size = file_size(file);
     if (size > policy::kMaxBinaryFileBytes) throw std::runtime_error("larger than 1 GiB");
     policy::soiam::check_memory_file_head(read_at(file, 0, policy::kFrameHeaderBytes));  // a foreign file is read no further
-    out.pool = std::make_unique<DataPool>(config, policy::soiam::parse_memories(read_at(file, 0, static_cast<std::size_t>(size))));
+    out.pool =
+        std::make_unique<DataPool>(config, policy::soiam::parse_memories(read_at(file, 0, static_cast<std::size_t>(size))));
   } catch (const UnreadableFile& e) {
     out.error = e.what();
   } catch (const std::exception& e) {  // damaged, or a sound file of another shape
@@ -99,17 +99,19 @@ SoiamServer::SoiamServer(const SoiamConfig& config, Log& log, int listen_fd)
   pool_config_.soinn = config_.soinn;
   pool_config_.options = pool_options(config_.pool);
   if (const int torn = policy::remove_abandoned_temporaries(config_.memory_path))
-    log_.warning("removed " + std::to_string(torn) + " temporary file(s) beside " + config_.memory_path + ": saves killed half-way");
+    log_.warning("removed " + std::to_string(torn) + " temporary file(s) beside " + config_.memory_path +
+                 ": saves killed half-way");
   const bool exists = std::filesystem::exists(config_.memory_path);
   pool_ = exists ? load_pool(pool_config_, config_.memory_path) : std::make_unique<DataPool>(pool_config_);
   admin_gid_ = admin_group_id(config_.admin_group);
   signal_fd_ = create_signal_fd({SIGTERM, SIGINT});
   last_save_attempt_ = monotonic_s();
   const LineServerConfig lines{"soiamd", config_.socket_path, config_.group, config_.clients, kMaxSoiamLineBytes};
-  lines_ = std::make_unique<LineServer>(lines, log_, listen_fd, [this](Client& c, const std::string& line) { return handle(c, line); });
+  lines_ = std::make_unique<LineServer>(lines, log_, listen_fd,
+                                        [this](Client& c, const std::string& line) { return handle(c, line); });
   log_.info("listening on " + (lines_->owns_socket_file() ? config_.socket_path : std::string("the socket passed by systemd")) +
-            "; memory " + config_.memory_path + (exists ? " (loaded, " : " (new, ") +
-            std::to_string(nodes(*pool_)) + " nodes); mode " + to_string(mode_));
+            "; memory " + config_.memory_path + (exists ? " (loaded, " : " (new, ") + std::to_string(nodes(*pool_)) +
+            " nodes); mode " + to_string(mode_));
 }
 
 SoiamServer::~SoiamServer() {
@@ -149,17 +151,23 @@ void SoiamServer::handle_signals() {
 json SoiamServer::handle(Client& c, const std::string& line) {
   parse_soiam_request(line, request_);
   switch (request_.command) {
-    case SoiamCommand::kLearn: return learn();
-    case SoiamCommand::kRecall: return recall();
-    case SoiamCommand::kStats: return stats();
-    case SoiamCommand::kSave: return save();
-    case SoiamCommand::kLoad: return load(c);
+    case SoiamCommand::kLearn:
+      return learn();
+    case SoiamCommand::kRecall:
+      return recall();
+    case SoiamCommand::kStats:
+      return stats();
+    case SoiamCommand::kSave:
+      return save();
+    case SoiamCommand::kLoad:
+      return load(c);
     case SoiamCommand::kReset:
       pool_ = std::make_unique<DataPool>(pool_config_);
       unsaved_ = true;
       log_.info("memory reset by a client (uid " + std::to_string(c.uid) + ")");
       return {{"reset", true}};
-    case SoiamCommand::kMode: return set_mode();
+    case SoiamCommand::kMode:
+      return set_mode();
     case SoiamCommand::kShutdown:
       if (!is_admin(peer_credentials(c.fd), admin_gid_))
         throw ProtocolError("forbidden", "only the daemon's user, root or the --admin-group may shut soiamd down");
@@ -200,18 +208,18 @@ json SoiamServer::stats() const {
   json networks = json::object();
   for (const auto& [name, memory] : pool_->memories()) {
     const policy::soiam::Soinn& net = memory.network();
-    networks[name] = {{"nodes", net.size()}, {"edges", net.edge_count()}, {"clusters", net.cluster_count()},
-                      {"inputs", net.inputs_seen()}};
+    networks[name] = {
+        {"nodes", net.size()}, {"edges", net.edge_count()}, {"clusters", net.cluster_count()}, {"inputs", net.inputs_seen()}};
   }
   const policy::soiam::PoolOptions& o = pool_->options();
-  const json pool = {{"undo_teacher_delay", o.undo_teacher_delay}, {"teacher_delay_steps", o.teacher_delay_steps},
-                     {"recall", recall_method_name(o.recall)}, {"neighbours", o.neighbours}, {"command_key", command_key_name(o.command_key)}};
-  return {{"mode", to_string(mode_)},
-          {"pool", pool},
-          {"networks", std::move(networks)},
-          {"memory_file", config_.memory_path},
-          {"unsaved_changes", unsaved_},
-          {"last_save_unix", last_save_unix_ > 0 ? json(last_save_unix_) : json(nullptr)}};
+  const json pool = {{"undo_teacher_delay", o.undo_teacher_delay},
+                     {"teacher_delay_steps", o.teacher_delay_steps},
+                     {"recall", recall_method_name(o.recall)},
+                     {"neighbours", o.neighbours},
+                     {"command_key", command_key_name(o.command_key)}};
+  return {{"mode", to_string(mode_)},        {"pool", pool},
+          {"networks", std::move(networks)}, {"memory_file", config_.memory_path},
+          {"unsaved_changes", unsaved_},     {"last_save_unix", last_save_unix_ > 0 ? json(last_save_unix_) : json(nullptr)}};
 }
 
 void SoiamServer::save_memory() {

@@ -16,8 +16,8 @@
 
 #include "daemon/common/credentials.hpp"
 #include "daemon/common/line_server.hpp"
-#include "daemon/common/work_queue.hpp"
 #include "daemon/common/log.hpp"
+#include "daemon/common/work_queue.hpp"
 #include "daemon/soiamd/pool_options_cli.hpp"
 #include "daemon/soiamd/soiam_protocol.hpp"
 #include "policy/soiam/data_pool.hpp"
@@ -25,14 +25,14 @@
 namespace quadcrl::daemon {
 
 struct SoiamConfig {
-  std::string socket_path;    // default: default_soiamd_socket()
-  std::string memory_path;    // default: $STATE_DIRECTORY/memory.soim
-  double save_every_s = 60;   // save this often when something changed (0: on request and at exit only)
-  std::string mode = "both";  // learn | recall | both
-  PoolChoice pool;            // of a new memory (a loaded one keeps its own)
+  std::string socket_path;           // default: default_soiamd_socket()
+  std::string memory_path;           // default: $STATE_DIRECTORY/memory.soim
+  double save_every_s = 60;          // save this often when something changed (0: on request and at exit only)
+  std::string mode = "both";         // learn | recall | both
+  PoolChoice pool;                   // of a new memory (a loaded one keeps its own)
   policy::soiam::SoinnConfig soinn;  // of a new memory (a loaded one keeps its own)
-  std::string group;          // clients of this group may connect too (besides the daemon's user and root)
-  std::string admin_group;    // its members may also shut soiamd down
+  std::string group;                 // clients of this group may connect too (besides the daemon's user and root)
+  std::string admin_group;           // its members may also shut soiamd down
   ClientLimits clients;
   std::string log_level = "info";
 
@@ -70,15 +70,15 @@ class SoiamServer {
   policy::soiam::PoolConfig pool_config_;
   std::unique_ptr<policy::soiam::DataPool> pool_;
   SoiamMode mode_;
-  SoiamRequest request_;  // the request being served; reused (recall is the hot path)
-  bool unsaved_ = false;  // the pool changed since it was loaded or saved
-  double last_save_unix_ = 0;      // 0: not saved by this process
-  double last_save_attempt_ = 0;   // monotonic s
+  SoiamRequest request_;          // the request being served; reused (recall is the hot path)
+  bool unsaved_ = false;          // the pool changed since it was loaded or saved
+  double last_save_unix_ = 0;     // 0: not saved by this process
+  double last_save_attempt_ = 0;  // monotonic s
   int signal_fd_ = -1;
   gid_t admin_gid_ = kNoGroup;
   std::unique_ptr<LineServer> lines_;
   bool stopping_ = false;
-  bool loading_ = false;  // a load is in flight on loader_
+  bool loading_ = false;             // a load is in flight on loader_
   WorkQueue loader_{"soiamd-load"};  // last: its thread stops before what its work reaches
 };
 

@@ -132,8 +132,8 @@ double GaussianPolicy<S>::mean_error_gradient(const S* theta, PolicyCache<S>& c,
 }
 
 template <class S>
-double GaussianPolicy<S>::kl_gradient(const S* theta, PolicyCache<S>& c, const Matrix<S>& old_mean,
-                                      const Matrix<S>& old_sigma, std::span<const S> weights, S* gradient) const {
+double GaussianPolicy<S>::kl_gradient(const S* theta, PolicyCache<S>& c, const Matrix<S>& old_mean, const Matrix<S>& old_sigma,
+                                      std::span<const S> weights, S* gradient) const {
   const S total = weight_sum(weights);
   c.sample_values.resize(old_mean.cols());
   gaussian_kl<S>(old_mean, old_sigma, c.mean, c.sigma, c.sample_values);
@@ -141,17 +141,17 @@ double GaussianPolicy<S>::kl_gradient(const S* theta, PolicyCache<S>& c, const M
   w = row(weights) / total;
   const auto var = c.sigma.array().square();
   c.d_mean = ((c.mean - old_mean).array() / var).rowwise() * w;
-  c.d_sigma = (c.sigma.array().inverse() -
-               (old_sigma.array().square() + (old_mean - c.mean).array().square()) / (var * c.sigma.array()))
-                  .rowwise() *
-              w;
+  c.d_sigma =
+      (c.sigma.array().inverse() - (old_sigma.array().square() + (old_mean - c.mean).array().square()) / (var * c.sigma.array()))
+          .rowwise() *
+      w;
   backward_through_heads(theta, c, c.d_mean, c.d_sigma, gradient);
   return (row<S>(c.sample_values) * w).sum();
 }
 
 template <class S>
-void GaussianPolicy<S>::fisher_vector_product(const S* theta, PolicyCache<S>& c, std::span<const S> weights,
-                                              const S* v, S* out) const {
+void GaussianPolicy<S>::fisher_vector_product(const S* theta, PolicyCache<S>& c, std::span<const S> weights, const S* v,
+                                              S* out) const {
   const int a = spec_.action_size;
   net_.jvp(theta, c.net, v, c.jv);
   if (spec_.sigma_head == SigmaHead::kSoftplus) {
@@ -196,12 +196,11 @@ double gaussian_mean_entropy(const Matrix<S>& sigma, std::span<const S> weights)
 template class GaussianPolicy<float>;
 template class GaussianPolicy<double>;
 template void gaussian_log_prob<float>(const Matrix<float>&, const Matrix<float>&, const Matrix<float>&, std::span<float>);
-template void gaussian_log_prob<double>(const Matrix<double>&, const Matrix<double>&, const Matrix<double>&,
-                                        std::span<double>);
+template void gaussian_log_prob<double>(const Matrix<double>&, const Matrix<double>&, const Matrix<double>&, std::span<double>);
 template void gaussian_kl<float>(const Matrix<float>&, const Matrix<float>&, const Matrix<float>&, const Matrix<float>&,
                                  std::span<float>);
-template void gaussian_kl<double>(const Matrix<double>&, const Matrix<double>&, const Matrix<double>&,
-                                  const Matrix<double>&, std::span<double>);
+template void gaussian_kl<double>(const Matrix<double>&, const Matrix<double>&, const Matrix<double>&, const Matrix<double>&,
+                                  std::span<double>);
 template double gaussian_mean_entropy<float>(const Matrix<float>&, std::span<const float>);
 template double gaussian_mean_entropy<double>(const Matrix<double>&, std::span<const double>);
 

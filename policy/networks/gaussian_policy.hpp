@@ -70,9 +70,9 @@ class GaussianPolicy {
   // Surrogate L(θ) = Σ w·A·exp(log π(a) − log π_old(a)) / Σ w at the cached point, and its
   // gradient added to `gradient` (back through time, truncated every `truncation_steps`
   // steps when > 0).
-  double surrogate_gradient(const S* theta, PolicyCache<S>& cache, const Matrix<S>& actions,
-                            std::span<const S> advantages, std::span<const S> weights, std::span<const S> old_log_prob,
-                            S* gradient, int truncation_steps = 0) const;
+  double surrogate_gradient(const S* theta, PolicyCache<S>& cache, const Matrix<S>& actions, std::span<const S> advantages,
+                            std::span<const S> weights, std::span<const S> old_log_prob, S* gradient,
+                            int truncation_steps = 0) const;
 
   // Mean KL(old ‖ π_θ) = Σ w·KL / Σ w against a fixed old distribution, with its gradient.
   double kl_gradient(const S* theta, PolicyCache<S>& cache, const Matrix<S>& old_mean, const Matrix<S>& old_sigma,
@@ -87,8 +87,7 @@ class GaussianPolicy {
   // F v, F = Σ w Jᵀ M J / Σ w the Fisher matrix of the Gaussian in (μ, σ) (M = diag(1/σ², 2/σ²))
   // pulled back through the network's Jacobian J at the cached point: a forward-mode pass
   // then a reverse-mode pass, no finite differences. Overwrites `out`.
-  void fisher_vector_product(const S* theta, PolicyCache<S>& cache, std::span<const S> weights, const S* v,
-                             S* out) const;
+  void fisher_vector_product(const S* theta, PolicyCache<S>& cache, std::span<const S> weights, const S* v, S* out) const;
 
  private:
   void backward_through_heads(const S* theta, PolicyCache<S>& cache, const Matrix<S>& d_mean, const Matrix<S>& d_sigma,

@@ -8,8 +8,8 @@
 #include <limits>
 #include <span>
 
-#include <Eigen/Core>
 #include <LBFGS.h>
+#include <Eigen/Core>
 
 namespace quadcrl::policy {
 

@@ -41,8 +41,7 @@ void affine(const DenseView<S>& layer, const Matrix<S>& x, Matrix<S>& z) {
 
 // For dz = ∂L/∂z: accumulate ∂L/∂W, ∂L/∂b; optionally ∂L/∂x.
 template <class S>
-void affine_backward(const DenseView<S>& layer, DenseGrad<S> grad, const Matrix<S>& x, const Matrix<S>& dz,
-                     Matrix<S>* dx) {
+void affine_backward(const DenseView<S>& layer, DenseGrad<S> grad, const Matrix<S>& x, const Matrix<S>& dz, Matrix<S>* dx) {
   grad.w.noalias() += dz * x.transpose();
   grad.b += dz.rowwise().sum();
   if (dx) dx->noalias() = layer.w.transpose() * dz;
@@ -103,9 +102,8 @@ Network<S>::Network(const NetworkSpec& spec) : spec_(spec) {
   const int h = spec.trunk_size;
   dense_offset_ = 0;
   trunk_offset_ = dense_count(spec.hidden_size, spec.input_size);
-  const std::int64_t trunk = spec.trunk == Trunk::kLstm
-                                 ? static_cast<std::int64_t>(4 * h) * (spec.hidden_size + h + 1)
-                                 : dense_count(h, spec.hidden_size);
+  const std::int64_t trunk = spec.trunk == Trunk::kLstm ? static_cast<std::int64_t>(4 * h) * (spec.hidden_size + h + 1)
+                                                        : dense_count(h, spec.hidden_size);
   head_offset_ = trunk_offset_ + trunk;
   parameter_count_ = head_offset_ + dense_count(spec.output_size, h);
 }
@@ -289,8 +287,7 @@ void Network<S>::jvp(const S* params, NetworkCache<S>& c, const S* tangent, Matr
       const auto df = dz.middleRows(h, h).array() * f * (S(1) - f);
       const auto dgg = dz.middleRows(2 * h, h).array() * (S(1) - gg.square());
       const auto d_o = dz.bottomRows(h).array() * o * (S(1) - o);
-      c.d_step_c =
-          (df * c.previous_c.middleCols(t * batch, batch).array() + f * c.d_step_c.array() + di * gg + i * dgg).matrix();
+      c.d_step_c = (df * c.previous_c.middleCols(t * batch, batch).array() + f * c.d_step_c.array() + di * gg + i * dgg).matrix();
       const auto ct = c.cell_tanh.middleCols(t * batch, batch).array();
       c.d_step_h = (d_o * ct + o * (S(1) - ct.square()) * c.d_step_c.array()).matrix();
       c.d_trunk.middleCols(t * batch, batch) = c.d_step_h;

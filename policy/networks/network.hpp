@@ -58,22 +58,22 @@ struct RecurrentState {
 template <class S>
 struct NetworkCache {
   int steps = 0, batch = 0;
-  Matrix<S> input;                  // input_size × N (a copy: the caller's buffer may change)
+  Matrix<S> input;                               // input_size × N (a copy: the caller's buffer may change)
   Eigen::Array<S, 1, Eigen::Dynamic> continues;  // 1 × N
-  Matrix<S> hidden;                 // dense layer output, hidden_size × N
-  Matrix<S> gates;                  // LSTM i, f, g, o after their nonlinearities, 4H × N
-  Matrix<S> cell, cell_tanh;        // LSTM, H × N
-  Matrix<S> trunk_out;              // H × N (LSTM h or second dense output)
+  Matrix<S> hidden;                              // dense layer output, hidden_size × N
+  Matrix<S> gates;                               // LSTM i, f, g, o after their nonlinearities, 4H × N
+  Matrix<S> cell, cell_tanh;                     // LSTM, H × N
+  Matrix<S> trunk_out;                           // H × N (LSTM h or second dense output)
   // The LSTM state each step starts from (the previous step's, or the initial state, zeroed
   // where an episode starts), H × N: kept so that the products with it run as one wide GEMM
   // after (backward) or before (jvp) the time loop instead of one narrow GEMM per step.
   Matrix<S> previous_h, previous_c;
-  RecurrentState<S> initial;        // H × B
-  Matrix<S> output;                 // output_size × N
+  RecurrentState<S> initial;  // H × B
+  Matrix<S> output;           // output_size × N
   // Scratch reused by backward() and jvp().
   Matrix<S> d_trunk, d_hidden, d_gates, d_step_h, d_step_c;
   Matrix<S> recurrent_transposed;  // the LSTM's Whᵀ, for backward()'s step products
-  Matrix<S> d_output;  // scratch of a caller's loss: its ∂L/∂output (the value loss)
+  Matrix<S> d_output;              // scratch of a caller's loss: its ∂L/∂output (the value loss)
 };
 
 template <class S>
@@ -95,8 +95,7 @@ class Network {
 
   // Adds (∂L/∂θ)ᵀ to `gradient` for d_output = ∂L/∂output (output_size × N), back through
   // time; with truncation_steps > 0 no gradient crosses a multiple of that many steps.
-  void backward(const S* params, NetworkCache<S>& cache, const Matrix<S>& d_output, S* gradient,
-                int truncation_steps = 0) const;
+  void backward(const S* params, NetworkCache<S>& cache, const Matrix<S>& d_output, S* gradient, int truncation_steps = 0) const;
 
   // Forward-mode derivative: the change of cache.output along the parameter direction
   // `tangent` (parameter_count() values), at the point of the last forward().

@@ -76,8 +76,7 @@ void ObservationNormalizer::normalize(std::span<const double> o, std::span<float
   }
 }
 
-void ObservationNormalizer::restore(double count, Eigen::Ref<const Eigen::VectorXd> mean,
-                                    Eigen::Ref<const Eigen::VectorXd> m2) {
+void ObservationNormalizer::restore(double count, Eigen::Ref<const Eigen::VectorXd> mean, Eigen::Ref<const Eigen::VectorXd> m2) {
   if (!(count >= 0) || !std::isfinite(count) || mean.size() != m2.size() || !mean.allFinite() || !m2.allFinite() ||
       (m2.array() < 0).any())
     throw std::invalid_argument("ObservationNormalizer::restore: inconsistent statistics");

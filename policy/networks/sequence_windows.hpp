@@ -32,8 +32,8 @@ class SequenceWindows {
   // 0 ≤ offset < every.
   SequenceWindows(int steps, int batch, int window, int every = 1, int offset = 0);
 
-  int steps() const { return window_steps_; }                           // W
-  int batch() const { return kept_; }                                   // B·K, or the kept ones
+  int steps() const { return window_steps_; }  // W
+  int batch() const { return kept_; }          // B·K, or the kept ones
   // Nothing to do: the packing as it was (whole sequences, all of them).
   bool identity() const { return window_steps_ == steps_ && batch() == batch_; }
 

@@ -10,10 +10,12 @@
 namespace quadcrl::policy {
 
 void ValueFitConfig::validate() const {
-  if (max_iterations < 1 || max_iterations > 10000) throw std::invalid_argument("value fit: max_iterations must be in [1, 10000]");
+  if (max_iterations < 1 || max_iterations > 10000)
+    throw std::invalid_argument("value fit: max_iterations must be in [1, 10000]");
   if (!(l2 >= 0 && std::isfinite(l2))) throw std::invalid_argument("value fit: l2 must be >= 0");
   if (bptt_truncation < 0) throw std::invalid_argument("value fit: bptt_truncation must be >= 0");
-  if (!(relative_decrease >= 0 && relative_decrease < 1)) throw std::invalid_argument("value fit: relative_decrease must be in [0, 1)");
+  if (!(relative_decrease >= 0 && relative_decrease < 1))
+    throw std::invalid_argument("value fit: relative_decrease must be in [0, 1)");
   if (window < 0) throw std::invalid_argument("value fit: window must be >= 0");
   if (subsample < 0) throw std::invalid_argument("value fit: subsample must be >= 0");
 }
@@ -43,8 +45,7 @@ int value_subsample_for(Trunk value_network, int subsample) {
 
 void fit_batch(const ValueBatch& full, const NetworkCache<float>& pass_at_phi, const ValueFitConfig& config, int offset,
                ValueBatch& out) {
-  const SequenceWindows windows(full.steps, full.batch, config.window > 0 ? config.window : full.steps, config.subsample,
-                                offset);
+  const SequenceWindows windows(full.steps, full.batch, config.window > 0 ? config.window : full.steps, config.subsample, offset);
   out.steps = windows.steps();
   out.batch = windows.batch();
   windows.gather(full.observations, out.observations);
@@ -104,7 +105,8 @@ double ValueFitObjective::operator()(const Eigen::VectorXd& x, Eigen::VectorXd& 
 ValueFitStats ValueFunction::fit(std::span<float> phi, const ValueBatch& batch, const ValueFitConfig& config,
                                  Reducer* reducer) const {
   config.validate();
-  if (static_cast<Eigen::Index>(phi.size()) != net_.parameter_count()) throw std::invalid_argument("value fit: φ has the wrong size");
+  if (static_cast<Eigen::Index>(phi.size()) != net_.parameter_count())
+    throw std::invalid_argument("value fit: φ has the wrong size");
   ValueFitObjective objective(*this, batch, config, reducer);
   LBFGSpp::LBFGSParam<double> param;
   param.max_iterations = config.max_iterations;

@@ -21,7 +21,7 @@ struct ValueBatch {
 
 struct ValueFitConfig {
   int max_iterations = 20;
-  double l2 = 0.0;  // weight decay on φ
+  double l2 = 0.0;          // weight decay on φ
   int bptt_truncation = 0;  // truncated backpropagation through time (0: whole episodes)
   // Stop once an L-BFGS iteration lowers the loss by less than this fraction of it (0: run
   // all max_iterations).

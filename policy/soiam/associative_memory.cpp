@@ -24,7 +24,8 @@ AssociativeMemory::AssociativeMemory(const MemoryShape& shape, const SoinnConfig
 
 void AssociativeMemory::scale_into(std::span<const float> key, std::span<const float> value) const {
   if (static_cast<int>(key.size()) != shape_.key_size)
-    throw std::invalid_argument("soiam: a key has " + std::to_string(key.size()) + " values, not " + std::to_string(shape_.key_size));
+    throw std::invalid_argument("soiam: a key has " + std::to_string(key.size()) + " values, not " +
+                                std::to_string(shape_.key_size));
   for (int i = 0; i < shape_.key_size; ++i) {
     if (!std::isfinite(key[i])) throw std::invalid_argument("soiam: key value " + std::to_string(i) + " is not finite");
     item_[i] = static_cast<float>(key[i] / shape_.key_scale);
@@ -44,7 +45,8 @@ void AssociativeMemory::learn(std::span<const float> key, std::span<const float>
 }
 
 bool AssociativeMemory::recall(std::span<const float> key, std::span<float> value, int k) const {
-  if (static_cast<int>(value.size()) != shape_.value_size) throw std::invalid_argument("soiam: the value buffer has the wrong size");
+  if (static_cast<int>(value.size()) != shape_.value_size)
+    throw std::invalid_argument("soiam: the value buffer has the wrong size");
   if (k < 1 || k > 64) throw std::invalid_argument("soiam: k must be in [1, 64]");
   scale_into(key, {});
   if (net_.size() == 0) return false;
@@ -67,7 +69,8 @@ bool AssociativeMemory::recall(std::span<const float> key, std::span<float> valu
 }
 
 bool AssociativeMemory::recall_cluster(std::span<const float> key, std::span<float> value) const {
-  if (static_cast<int>(value.size()) != shape_.value_size) throw std::invalid_argument("soiam: the value buffer has the wrong size");
+  if (static_cast<int>(value.size()) != shape_.value_size)
+    throw std::invalid_argument("soiam: the value buffer has the wrong size");
   scale_into(key, {});
   if (net_.size() == 0) return false;
   nearest_.assign(1, net_.nearest(item_, 0, shape_.key_size).first);
@@ -80,7 +83,8 @@ bool AssociativeMemory::recall_cluster(std::span<const float> key, std::span<flo
   for (float& v : value) v = 0;
   for (const int node : nearest_) {
     total += net_.wins(node);
-    for (int i = 0; i < shape_.value_size; ++i) value[i] += static_cast<float>(net_.wins(node) * net_.weight(node, shape_.key_size + i));
+    for (int i = 0; i < shape_.value_size; ++i)
+      value[i] += static_cast<float>(net_.wins(node) * net_.weight(node, shape_.key_size + i));
   }
   for (float& v : value) v = static_cast<float>(v / total * shape_.value_scale);
   return true;

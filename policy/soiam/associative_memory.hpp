@@ -15,8 +15,8 @@
 namespace quadcrl::policy::soiam {
 
 struct MemoryShape {
-  int key_size = 0;    // ω × state dimensions
-  int value_size = 0;  // ω × command dimensions
+  int key_size = 0;                           // ω × state dimensions
+  int value_size = 0;                         // ω × command dimensions
   double key_scale = 1.0, value_scale = 1.0;  // each group is divided by its scale
   void validate() const;
   bool operator==(const MemoryShape&) const = default;

@@ -148,7 +148,8 @@ DemonstrationLearned DataPool::learn_windows(std::span<const Sample> samples, Pl
   DemonstrationLearned learned;
   for (std::size_t end = kWindow; end <= samples.size(); ++end) {
     Window w;
-    std::copy(samples.begin() + static_cast<std::ptrdiff_t>(end - kWindow), samples.begin() + static_cast<std::ptrdiff_t>(end), w.begin());
+    std::copy(samples.begin() + static_cast<std::ptrdiff_t>(end - kWindow), samples.begin() + static_cast<std::ptrdiff_t>(end),
+              w.begin());
     learn(w, Set::kCoarse, planes);
     ++learned.windows;
     // The fine set of each plane takes the windows near the target in that plane.
@@ -174,7 +175,8 @@ bool DataPool::recall(const Window& w, Recalled& out) const {
     const bool fine = axis == 2 ? out.fine_z : out.fine_xy;
     axis_pair(w, axis, weights_of(config_), key, unused);
     const AssociativeMemory& m = memory(axis + (fine ? kFine : 0));
-    const bool known = o.recall == RecallMethod::kCluster ? m.recall_cluster(whole_key, value) : m.recall(whole_key, value, o.neighbours);
+    const bool known =
+        o.recall == RecallMethod::kCluster ? m.recall_cluster(whole_key, value) : m.recall(whole_key, value, o.neighbours);
     command(out, axis) = known ? value[kWindow - 1] : 0.0f;  // the newest command of the window
   }
   return true;

@@ -16,7 +16,7 @@
 // the matching windows of AR.Drone commands in [−1, 1]; recall returns the newest command of
 // the window.
 //
-// Beyond the thesis (PoolOptions, memory_file.hpp; issue 19): the teacher's reaction delay
+// Beyond the thesis (PoolOptions, memory_file.hpp): the teacher's reaction delay
 // undone (each command paired with the positions d steps before it, so recall acts without
 // the teacher's delay; d estimated by teacher_delay.hpp), recall from a SOINN cluster's mean,
 // and a key group of the commands flown before (the last one, or their running mean) — what
@@ -35,11 +35,11 @@ inline constexpr int kWindow = 3;  // ω
 
 struct PoolConfig {
   SoinnConfig soinn;
-  double fine_radius_m = 0.3;   // the manager's switch
-  double fine_command = 0.34;   // the fine sets' command range
-  double position_scale_m = 0.5;  // key group scale: positions
-  double step_scale_m = 0.025;    // … and the steps between successive positions (0.5 m/s at 20 Hz)
-  double command_scale = 0.2;     // value group scale
+  double fine_radius_m = 0.3;                     // the manager's switch
+  double fine_command = 0.34;                     // the fine sets' command range
+  double position_scale_m = 0.5;                  // key group scale: positions
+  double step_scale_m = 0.025;                    // … and the steps between successive positions (0.5 m/s at 20 Hz)
+  double command_scale = 0.2;                     // value group scale
   PoolOptions options = PoolOptions::improved();  // of a new memory; a loaded one keeps its own
   void validate() const;
 };
@@ -68,8 +68,8 @@ struct Recalled {
 enum class Set { kCoarse, kFine };
 // XY and Z demonstrations are collected and learned separately (thesis §3.4.1 step 3).
 enum class Planes { kXy, kZ, kBoth };
-const char* planes_name(Planes planes);                 // "xy" | "z" | "both"
-Planes parse_planes(const std::string& name);           // throws std::invalid_argument
+const char* planes_name(Planes planes);        // "xy" | "z" | "both"
+Planes parse_planes(const std::string& name);  // throws std::invalid_argument
 
 struct DemonstrationLearned {
   int windows = 0;  // learned into the coarse set
@@ -88,8 +88,8 @@ class DataPool {
   bool learn(const Window& window, Set set = Set::kCoarse, Planes planes = Planes::kBoth);
   // Learns every window of a demonstration (successive samples of one flight) into the
   // coarse set — with the teacher's delay undone, each command paired with the positions
-  // teacher_delay_steps before it (the last d samples' positions answer nothing yet) — and into each plane's fine set those whose newest position error in that
-  // plane is within the fine radius and whose commands are all within the fine range.
+  // teacher_delay_steps before it (the last d samples' positions answer nothing yet) — and into each plane's fine set those whose
+  // newest position error in that plane is within the fine radius and whose commands are all within the fine range.
   DemonstrationLearned learn_demonstration(std::span<const Sample> samples, Planes planes);
   // The command for the current window; false while no coarse memory holds anything.
   bool recall(const Window& window, Recalled& out) const;

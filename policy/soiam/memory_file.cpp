@@ -2,8 +2,8 @@
 
 #include <algorithm>
 #include <cstring>
-#include <unordered_set>
 #include <stdexcept>
+#include <unordered_set>
 
 #include "policy/io/atomic_file.hpp"
 #include "policy/io/binary_io.hpp"
@@ -89,7 +89,8 @@ PoolOptions get_options(Reader& r) {
   o.teacher_delay_steps = r.get<std::int32_t>();
   o.undo_teacher_delay = r.get<std::uint8_t>() != 0;
   const auto recall = r.get<std::uint8_t>();
-  if (recall > static_cast<std::uint8_t>(RecallMethod::kCluster)) throw std::runtime_error("inconsistent (unknown recall method)");
+  if (recall > static_cast<std::uint8_t>(RecallMethod::kCluster))
+    throw std::runtime_error("inconsistent (unknown recall method)");
   o.recall = static_cast<RecallMethod>(recall);
   o.neighbours = r.get<std::int32_t>();
   const auto key = r.get<std::uint8_t>();
@@ -123,7 +124,9 @@ RecallMethod parse_recall_method(const std::string& name) {
   throw std::invalid_argument("unknown recall method '" + name.substr(0, 64) + "' (expected nodes or cluster)");
 }
 
-const char* command_key_name(CommandKey key) { return key == CommandKey::kLast ? "last" : key == CommandKey::kMean ? "mean" : "none"; }
+const char* command_key_name(CommandKey key) {
+  return key == CommandKey::kLast ? "last" : key == CommandKey::kMean ? "mean" : "none";
+}
 
 CommandKey parse_command_key(const std::string& name) {
   for (CommandKey k : {CommandKey::kNone, CommandKey::kLast, CommandKey::kMean})
@@ -141,9 +144,11 @@ PoolOptions PoolOptions::improved() {
 
 void PoolOptions::validate() const {
   if (teacher_delay_steps < 0 || teacher_delay_steps > kMaxTeacherDelaySteps)
-    throw std::invalid_argument("pool options: teacher delay must be in [0, " + std::to_string(kMaxTeacherDelaySteps) + "] steps");
+    throw std::invalid_argument("pool options: teacher delay must be in [0, " + std::to_string(kMaxTeacherDelaySteps) +
+                                "] steps");
   if (neighbours < 1 || neighbours > 64) throw std::invalid_argument("pool options: neighbours must be in [1, 64]");
-  if (!(command_key_scale > 0 && command_key_scale <= 10)) throw std::invalid_argument("pool options: command key scale must be in (0, 10]");
+  if (!(command_key_scale > 0 && command_key_scale <= 10))
+    throw std::invalid_argument("pool options: command key scale must be in (0, 10]");
 }
 
 std::string serialize_memories(const NamedMemories& memories, const PoolOptions& options) {
@@ -184,8 +189,6 @@ void save_memory_file(const std::filesystem::path& path, const NamedMemories& me
   policy::write_file_atomically(path, serialize_memories(memories, options), faults::CrashPoint::kMemorySave);
 }
 
-SavedPool load_memory_file(const std::filesystem::path& path) {
-  return load_binary_file(path, "memory file", parse_memories);
-}
+SavedPool load_memory_file(const std::filesystem::path& path) { return load_binary_file(path, "memory file", parse_memories); }
 
 }  // namespace quadcrl::policy::soiam

@@ -38,16 +38,16 @@ enum class CommandKey : std::uint8_t { kNone = 0, kLast = 1, kMean = 2 };
 const char* command_key_name(CommandKey key);           // "none" | "last" | "mean"
 CommandKey parse_command_key(const std::string& name);  // throws std::invalid_argument
 
-// What a data pool learns and recalls with beyond the thesis's pool (issue 19); saved with
+// What a data pool learns and recalls with beyond the thesis's pool; saved with
 // its memories, since they shape what the networks hold. The defaults are the thesis's
 // pool (what a version-1 file loads as); improved() is the default of a new memory.
 struct PoolOptions {
   int teacher_delay_steps = 0;      // the teacher's reaction delay as estimated (control steps)
   bool undo_teacher_delay = false;  // pair each command with the positions that many steps before
   RecallMethod recall = RecallMethod::kNodes;
-  int neighbours = 1;               // k of RecallMethod::kNodes
+  int neighbours = 1;                          // k of RecallMethod::kNodes
   CommandKey command_key = CommandKey::kNone;  // a key group of the commands flown before
-  double command_key_scale = 0.1;   // … divided by this (commands in [−1, 1])
+  double command_key_scale = 0.1;              // … divided by this (commands in [−1, 1])
   static PoolOptions thesis() { return {}; }
   static PoolOptions improved();
   void validate() const;  // throws std::invalid_argument naming the field

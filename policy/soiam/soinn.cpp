@@ -202,8 +202,7 @@ void Soinn::delete_sparse_nodes() {
 void Soinn::grow() {
   const std::size_t capacity = std::max<std::size_t>(64, 2 * capacity_);
   std::vector<float> weights(capacity * static_cast<std::size_t>(dimension_));
-  for (int k = 0; k < dimension_; ++k)
-    std::copy_n(weights_.data() + k * capacity_, wins_.size(), weights.data() + k * capacity);
+  for (int k = 0; k < dimension_; ++k) std::copy_n(weights_.data() + k * capacity_, wins_.size(), weights.data() + k * capacity);
   weights_ = std::move(weights);
   capacity_ = capacity;
   distances_.reserve(capacity);

@@ -33,9 +33,9 @@ struct SoinnConfig {
     explicit ByNameOnly() = default;
   };
   [[no_unique_address]] ByNameOnly by_name_only{};
-  int lambda = 4000;  // λ
-  int age_max = 750;  // Λ_edge (thesis §3.3)
-  int eta = 1;        // nodes with fewer neighbours than this are deleted every λ inputs
+  int lambda = 4000;      // λ
+  int age_max = 750;      // Λ_edge (thesis §3.3)
+  int eta = 1;            // nodes with fewer neighbours than this are deleted every λ inputs
   void validate() const;  // throws std::invalid_argument
 };
 

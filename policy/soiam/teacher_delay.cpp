@@ -69,7 +69,8 @@ DelayEstimate TeacherDelayEstimator::estimate() const {
       out.pairs = pairs;
     }
   }
-  if (!std::isfinite(best)) throw std::invalid_argument("teacher delay: the demonstration has too few unsaturated commands to fit");
+  if (!std::isfinite(best))
+    throw std::invalid_argument("teacher delay: the demonstration has too few unsaturated commands to fit");
   return out;
 }
 

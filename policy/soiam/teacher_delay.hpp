@@ -1,4 +1,4 @@
-// The teacher's reaction delay, estimated from its demonstration (issue 19): a pilot's
+// The teacher's reaction delay, estimated from its demonstration: a pilot's
 // command at step t answers what it saw at t − d. For every lag d in [0, max_steps] each
 // axis's command (x → pitch, y → roll, z → vertical speed) is fitted by least squares from
 // the position error and its last step d samples earlier, c_t ≈ a e_{t−d} + b (e_{t−d} −
@@ -16,9 +16,9 @@
 namespace quadcrl::policy::soiam {
 
 struct DelayEstimate {
-  int steps = 0;                // the lag that explains the commands best
-  std::vector<double> residual; // per lag: the fits' mean squared residual (commands²)
-  std::int64_t pairs = 0;       // command–error pairs at the best lag
+  int steps = 0;                 // the lag that explains the commands best
+  std::vector<double> residual;  // per lag: the fits' mean squared residual (commands²)
+  std::int64_t pairs = 0;        // command–error pairs at the best lag
 };
 
 class TeacherDelayEstimator {

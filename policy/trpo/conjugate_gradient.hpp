@@ -18,8 +18,7 @@ struct CgResult {
 
 // Runs at most `iterations` steps from x = 0, stopping early once ‖r‖² < tolerance; into `out`.
 template <class Product>
-void conjugate_gradient(Product&& product, const Eigen::VectorXd& b, int iterations, CgResult& out,
-                        double tolerance = 1e-10) {
+void conjugate_gradient(Product&& product, const Eigen::VectorXd& b, int iterations, CgResult& out, double tolerance = 1e-10) {
   out.iterations = 0;
   out.x.setZero(b.size());
   // The scratch is worked on as locals, moved in and back out (no copies): on references into

@@ -5,9 +5,9 @@
 
 namespace quadcrl::policy {
 
-void generalized_advantages(std::span<const double> rewards, std::span<const double> values,
-                            std::span<const double> bootstrap, std::span<const StepEnd> ends, const GaeConfig& config,
-                            std::span<double> advantages, std::span<double> returns) {
+void generalized_advantages(std::span<const double> rewards, std::span<const double> values, std::span<const double> bootstrap,
+                            std::span<const StepEnd> ends, const GaeConfig& config, std::span<double> advantages,
+                            std::span<double> returns) {
   const std::size_t n = rewards.size();
   if (values.size() != n || bootstrap.size() != n || ends.size() != n || advantages.size() != n || returns.size() != n)
     throw std::invalid_argument("generalized_advantages: all arrays must have the same length");

@@ -23,9 +23,9 @@ struct GaeConfig {
 // Also the discounted Monte-Carlo return R_t (bootstrapped at truncation) — the value target
 // of thesis §4.5.2. The last step must end an episode. Throws std::invalid_argument on
 // mismatched sizes or an unfinished last episode.
-void generalized_advantages(std::span<const double> rewards, std::span<const double> values,
-                            std::span<const double> bootstrap, std::span<const StepEnd> ends, const GaeConfig& config,
-                            std::span<double> advantages, std::span<double> returns);
+void generalized_advantages(std::span<const double> rewards, std::span<const double> values, std::span<const double> bootstrap,
+                            std::span<const StepEnd> ends, const GaeConfig& config, std::span<double> advantages,
+                            std::span<double> returns);
 
 // Shifts and scales `values` (weighted by `weights`) to mean 0 and standard deviation 1 — over
 // every worker's values when a reducer is given.

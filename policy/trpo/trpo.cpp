@@ -10,15 +10,13 @@ namespace quadcrl::policy {
 
 namespace {
 
-
-
 struct SurrogateAndKl {
   double surrogate = 0.0, kl = 0.0;
 };
 
 // Forward pass at `theta` (into ws.trial) against the old distribution.
-SurrogateAndKl evaluate_step(const GaussianPolicy<float>& policy, const float* theta, const PolicyBatch& b,
-                             TrpoWorkspace& ws, Reducer* reducer) {
+SurrogateAndKl evaluate_step(const GaussianPolicy<float>& policy, const float* theta, const PolicyBatch& b, TrpoWorkspace& ws,
+                             Reducer* reducer) {
   PolicyCache<float>& c = ws.trial;
   policy.evaluate(theta, b.observations, b.steps, b.batch, b.continues, nullptr, c);
   const auto n = static_cast<std::size_t>(b.observations.cols());
@@ -58,7 +56,8 @@ void TrpoConfig::validate() const {
   if (!(max_kl > 0 && max_kl < 1)) throw std::invalid_argument("trpo: max_kl must be in (0, 1)");
   if (cg_iterations < 1 || cg_iterations > 1000) throw std::invalid_argument("trpo: cg_iterations must be in [1, 1000]");
   if (!(cg_damping >= 0 && std::isfinite(cg_damping))) throw std::invalid_argument("trpo: cg_damping must be >= 0");
-  if (line_search_steps < 1 || line_search_steps > 100) throw std::invalid_argument("trpo: line_search_steps must be in [1, 100]");
+  if (line_search_steps < 1 || line_search_steps > 100)
+    throw std::invalid_argument("trpo: line_search_steps must be in [1, 100]");
   if (!(backtrack_ratio > 0 && backtrack_ratio < 1)) throw std::invalid_argument("trpo: backtrack_ratio must be in (0, 1)");
   if (fisher_subsample < 1) throw std::invalid_argument("trpo: fisher_subsample must be >= 1");
   if (bptt_truncation < 0) throw std::invalid_argument("trpo: bptt_truncation must be >= 0");
@@ -95,14 +94,14 @@ PolicyBatch every_kth_sequence(const PolicyBatch& b, int k) {
   return out;
 }
 
-TrpoStats trpo_update(const GaussianPolicy<float>& policy, std::span<float> theta, const PolicyBatch& b,
-                      const TrpoConfig& config, Reducer* reducer) {
+TrpoStats trpo_update(const GaussianPolicy<float>& policy, std::span<float> theta, const PolicyBatch& b, const TrpoConfig& config,
+                      Reducer* reducer) {
   TrpoWorkspace workspace;
   return trpo_update(policy, theta, b, config, reducer, workspace);
 }
 
-TrpoStats trpo_update(const GaussianPolicy<float>& policy, std::span<float> theta, const PolicyBatch& b,
-                      const TrpoConfig& config, Reducer* reducer, TrpoWorkspace& ws) {
+TrpoStats trpo_update(const GaussianPolicy<float>& policy, std::span<float> theta, const PolicyBatch& b, const TrpoConfig& config,
+                      Reducer* reducer, TrpoWorkspace& ws) {
   config.validate();
   TrpoStats stats;
   const std::int64_t n_params = policy.parameter_count();

@@ -25,7 +25,8 @@ EnvSpec cartpole_spec(const CartPoleConfig& c) {
 
 void CartPoleConfig::validate() const {
   auto positive = [](double v, const char* field) {
-    if (!std::isfinite(v) || v <= 0.0) throw std::invalid_argument(std::string("CartPoleConfig.") + field + " must be finite and > 0");
+    if (!std::isfinite(v) || v <= 0.0)
+      throw std::invalid_argument(std::string("CartPoleConfig.") + field + " must be finite and > 0");
   };
   positive(gravity_mps2, "gravity_mps2");
   positive(cart_mass_kg, "cart_mass_kg");

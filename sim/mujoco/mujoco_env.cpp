@@ -5,8 +5,8 @@
 #include <cstdlib>
 #include <map>
 #include <numbers>
-#include <system_error>
 #include <stdexcept>
+#include <system_error>
 #include <vector>
 
 namespace quadcrl::sim {
@@ -69,9 +69,12 @@ void check_fits(const mjModel* m, MujocoTask t, const std::filesystem::path& fil
 
 int observation_size(const mjModel* m, MujocoTask t) {
   switch (t) {
-    case MujocoTask::kInvertedPendulum: return 4;
-    case MujocoTask::kReacher: return 11;
-    case MujocoTask::kHumanoid: return (m->nq - 2) + m->nv + 10 * m->nbody + 6 * m->nbody + m->nv + 6 * m->nbody;
+    case MujocoTask::kInvertedPendulum:
+      return 4;
+    case MujocoTask::kReacher:
+      return 11;
+    case MujocoTask::kHumanoid:
+      return (m->nq - 2) + m->nv + 10 * m->nbody + 6 * m->nbody + m->nv + 6 * m->nbody;
   }
   return 0;
 }
@@ -244,8 +247,10 @@ StepResult MujocoEnv::step(std::span<const double> action, std::span<double> obs
 
 bool MujocoEnv::is_terminal() const {
   switch (config_.task) {
-    case MujocoTask::kInvertedPendulum: return std::abs(data_->qpos[1]) > kPendulumMaxAngle_rad;
-    case MujocoTask::kReacher: return false;
+    case MujocoTask::kInvertedPendulum:
+      return std::abs(data_->qpos[1]) > kPendulumMaxAngle_rad;
+    case MujocoTask::kReacher:
+      return false;
     case MujocoTask::kHumanoid: {
       const double z = data_->qpos[2];
       return !(z > kHumanoidMinHeight_m && z < kHumanoidMaxHeight_m);
@@ -257,7 +262,8 @@ bool MujocoEnv::is_terminal() const {
 double MujocoEnv::reward(double com_x_before) const {
   const mjModel* m = model_->get();
   switch (config_.task) {
-    case MujocoTask::kInvertedPendulum: return 1.0;
+    case MujocoTask::kInvertedPendulum:
+      return 1.0;
     case MujocoTask::kReacher: {
       const double* tip = data_->xpos + 3 * fingertip_body_;
       const double* target = data_->xpos + 3 * target_body_;

@@ -35,7 +35,8 @@
 namespace quadcrl::sim {
 
 // The task's own model file: ours (QUADCRL_MODEL_DIR, the share/quadcrl/mujoco folder
-// nearest above the running program, or the configured installation's) or Debian's humanoid. Throws std::runtime_error saying what to install.
+// nearest above the running program, or the configured installation's) or Debian's humanoid. Throws std::runtime_error saying
+// what to install.
 std::filesystem::path default_mujoco_model(MujocoTask task);
 
 // A loaded model, shared within the process (mjModel is read-only after loading).

@@ -10,7 +10,8 @@ MujocoTask parse_mujoco_task(const std::string& name) {
   if (name == "mujoco:inverted-pendulum") return MujocoTask::kInvertedPendulum;
   if (name == "mujoco:reacher") return MujocoTask::kReacher;
   if (name == "mujoco:humanoid") return MujocoTask::kHumanoid;
-  throw std::invalid_argument("unknown task '" + name + "' (expected mujoco:inverted-pendulum, mujoco:reacher or mujoco:humanoid)");
+  throw std::invalid_argument("unknown task '" + name +
+                              "' (expected mujoco:inverted-pendulum, mujoco:reacher or mujoco:humanoid)");
 }
 
 }  // namespace quadcrl::sim

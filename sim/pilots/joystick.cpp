@@ -69,7 +69,8 @@ Joystick::Joystick(int fd, JoystickMapping m) : fd_(fd), mapping_(m), device_("f
     mapping_.validate();
     // A replay pipe handed in blocking would stall poll(); a device from open() already is.
     const int flags = ::fcntl(fd_, F_GETFL);
-    if (flags < 0 || ::fcntl(fd_, F_SETFL, flags | O_NONBLOCK) < 0) throw_errno(errno, "make joystick " + device_ + " non-blocking");
+    if (flags < 0 || ::fcntl(fd_, F_SETFL, flags | O_NONBLOCK) < 0)
+      throw_errno(errno, "make joystick " + device_ + " non-blocking");
   } catch (...) {
     ::close(fd_);
     throw;
@@ -123,8 +124,8 @@ bool Joystick::poll() {
     }
     if (n == 0) {
       if (buffered_ != 0)
-        throw std::runtime_error("joystick " + device_ + ": stream ended inside an event (" + std::to_string(buffered_) +
-                                 " of " + std::to_string(kEventBytes) + " bytes)");
+        throw std::runtime_error("joystick " + device_ + ": stream ended inside an event (" + std::to_string(buffered_) + " of " +
+                                 std::to_string(kEventBytes) + " bytes)");
       return false;
     }
     if (errno == EINTR) continue;

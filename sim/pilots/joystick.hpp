@@ -88,11 +88,11 @@ class Joystick {
 
   int fd_;
   JoystickMapping mapping_;
-  std::string device_;                              // for error messages
-  std::array<double, kJoystickMaxAxes> axes_{};     // raw axis values scaled to [-1, 1]
+  std::string device_;                           // for error messages
+  std::array<double, kJoystickMaxAxes> axes_{};  // raw axis values scaled to [-1, 1]
   std::array<bool, kJoystickMaxButtons> buttons_{};
   std::array<unsigned char, 64 * kEventBytes> buffer_{};  // read buffer
-  std::size_t buffered_ = 0;                        // bytes in buffer_ not yet applied (< 8 between polls)
+  std::size_t buffered_ = 0;                              // bytes in buffer_ not yet applied (< 8 between polls)
   std::int64_t events_read_ = 0;
 };
 

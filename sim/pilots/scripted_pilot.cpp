@@ -81,8 +81,8 @@ void ScriptedPilot::act(std::span<const double> o, std::span<double> action) {
   };
   // The sticks of the plane not flown rest untouched.
   const bool xy = plane_ != PilotPlane::kZ, z = plane_ != PilotPlane::kXy;
-  action[0] = xy ? stick(tilt_for(1)) : 0.0;    // roll > 0 flies towards +y
-  action[1] = xy ? stick(-tilt_for(0)) : 0.0;   // pitch < 0 flies towards +x
+  action[0] = xy ? stick(tilt_for(1)) : 0.0;                                    // roll > 0 flies towards +y
+  action[1] = xy ? stick(-tilt_for(0)) : 0.0;                                   // pitch < 0 flies towards +x
   action[2] = std::clamp(-config_.heading_gain * s[kDroneHeading], -1.0, 1.0);  // the pilot's thumb holds the nose
   action[3] = z ? stick(gain * -config_.altitude_gain_per_s * s[kDroneAltitude] / config_.drone_max_vertical_speed_mps) : 0.0;
 }

@@ -35,12 +35,12 @@ struct ScriptedPilotConfig {
   double altitude_gain_per_s = 1.2;   // climb-rate command per m of altitude error
   double heading_gain = 1.0;          // yaw-rate command per rad of heading error
   double reaction_delay_s = 0.2;
-  double dead_zone = 0.05;            // |stick| below this sends 0
-  double resolution = 1.0 / 128;      // the stick's step
-  double noise = 0.03;                // σ of the hands' noise, per stick
-  double overshoot_rate_per_s = 0.1;  // how often an overshoot starts
-  double overshoot_s = 0.6;           // how long it lasts
-  double overshoot_gain = 1.8;        // how much too strong it is
+  double dead_zone = 0.05;                                            // |stick| below this sends 0
+  double resolution = 1.0 / 128;                                      // the stick's step
+  double noise = 0.03;                                                // σ of the hands' noise, per stick
+  double overshoot_rate_per_s = 0.1;                                  // how often an overshoot starts
+  double overshoot_s = 0.6;                                           // how long it lasts
+  double overshoot_gain = 1.8;                                        // how much too strong it is
   double drone_max_tilt_rad = 12.0 * 3.14159265358979323846 / 180.0;  // of the command interface
   double drone_max_vertical_speed_mps = 0.7;
   void validate() const;  // throws std::invalid_argument naming the field

@@ -31,10 +31,14 @@ Function symbol(void* handle, const char* name, const std::filesystem::path& lib
 
 std::string string_abi_name(int code) {
   switch (code) {
-    case 1: return "the new std::string ABI (_GLIBCXX_USE_CXX11_ABI=1)";
-    case 2: return "the old std::string ABI (_GLIBCXX_USE_CXX11_ABI=0)";
-    case 3: return "libc++'s std::string";
-    default: return "an unknown std::string";
+    case 1:
+      return "the new std::string ABI (_GLIBCXX_USE_CXX11_ABI=1)";
+    case 2:
+      return "the old std::string ABI (_GLIBCXX_USE_CXX11_ABI=0)";
+    case 3:
+      return "libc++'s std::string";
+    default:
+      return "an unknown std::string";
   }
 }
 

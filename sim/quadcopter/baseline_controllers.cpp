@@ -17,8 +17,7 @@ constexpr int kX = 0, kVx = 4;  // observation layout of the hover task
 
 void NoController::act(std::span<const double>, std::span<double> action) { std::fill(action.begin(), action.end(), 0.0); }
 
-PositionPid::PositionPid(double control_period_s, const PositionPidGains& gains)
-    : dt_s_(control_period_s), gains_(gains) {}
+PositionPid::PositionPid(double control_period_s, const PositionPidGains& gains) : dt_s_(control_period_s), gains_(gains) {}
 
 void PositionPid::reset(std::uint64_t) { integral_[0] = integral_[1] = 0.0; }
 
@@ -47,7 +46,8 @@ void OnboardHover::act(std::span<const double> o, std::span<double> action) {
   for (int axis = 0; axis < 2; ++axis) {
     bias_mps_[axis] += walk * normal_(rng_);
     const double velocity_estimate = o[kVx + axis] + bias_mps_[axis];
-    integral_[axis] = std::clamp(integral_[axis] + velocity_estimate * dt_s_, -config_.integral_limit_m, config_.integral_limit_m);
+    integral_[axis] =
+        std::clamp(integral_[axis] + velocity_estimate * dt_s_, -config_.integral_limit_m, config_.integral_limit_m);
     action[axis] = -config_.velocity_gain_per_s * velocity_estimate - config_.velocity_integral_gain_per_s2 * integral_[axis];
   }
 }
@@ -56,7 +56,8 @@ PositionPidGains parse_pid_gains(const std::string& text) {
   std::vector<double> v;
   for (const std::string& field : split_fields(text)) {
     v.push_back(parse_finite(field, "pid gain"));
-    if (v.back() < 0 || v.back() > 1000) throw std::invalid_argument("pid gains '" + text + "': each of KP,KI,KD must be in [0, 1000]");
+    if (v.back() < 0 || v.back() > 1000)
+      throw std::invalid_argument("pid gains '" + text + "': each of KP,KI,KD must be in [0, 1000]");
   }
   if (v.size() != 3) throw std::invalid_argument("pid gains '" + text + "': expected KP,KI,KD");
   PositionPidGains g;

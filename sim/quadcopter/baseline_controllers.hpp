@@ -30,7 +30,7 @@ struct OnboardHoverConfig {
   double velocity_gain_per_s = 2.0;
   double velocity_integral_gain_per_s2 = 1.5;
   double integral_limit_m = 1.5;
-  double initial_bias_sigma_mps = 0.02;          // velocity-estimate bias at take-off
+  double initial_bias_sigma_mps = 0.02;            // velocity-estimate bias at take-off
   double bias_random_walk_mps_per_sqrt_s = 0.004;  // its drift
 };
 

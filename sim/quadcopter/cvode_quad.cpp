@@ -18,7 +18,8 @@ constexpr int kFixedPointAcceleration = 2;  // Anderson acceleration vectors
 constexpr long kMaxStepsPerCall = 100000;
 
 void check(int flag, const char* call) {
-  if (flag < 0) throw std::runtime_error(std::string("CVODE reference model: ") + call + " failed with flag " + std::to_string(flag));
+  if (flag < 0)
+    throw std::runtime_error(std::string("CVODE reference model: ") + call + " failed with flag " + std::to_string(flag));
 }
 
 }  // namespace
@@ -47,11 +48,8 @@ CvodeQuad::CvodeQuad(const QuadParams& params, const CvodeTolerances& tolerances
   N_VConst(0.0, s.y);
   s.cvode = CVodeCreate(CV_ADAMS, s.context);
   if (!s.cvode) throw std::runtime_error("CVODE reference model: CVodeCreate failed");
-  check(CVodeInit(s.cvode,
-                  [](double t, N_Vector y, N_Vector ydot, void* self) {
-                    return right_hand_side(t, y, ydot, self);
-                  },
-                  0.0, s.y),
+  check(CVodeInit(
+            s.cvode, [](double t, N_Vector y, N_Vector ydot, void* self) { return right_hand_side(t, y, ydot, self); }, 0.0, s.y),
         "CVodeInit");
   check(CVodeSetUserData(s.cvode, this), "CVodeSetUserData");
   check(CVodeSStolerances(s.cvode, tolerances.relative, tolerances.absolute), "CVodeSStolerances");

@@ -17,10 +17,10 @@ namespace quadcrl::sim {
 
 struct DisturbanceConfig {
   Eigen::Vector3d wind_force_n = Eigen::Vector3d::Zero();  // constant, world axes
-  double gust_sigma_n = 0.0;          // stationary standard deviation of each gust axis
-  double gust_time_constant_s = 1.0;  // correlation time of the gusts
-  bool gust_vertical = false;         // gusts act on z too (horizontal only by default)
-  double actuator_noise = 0.0;        // relative σ of each motor command, redrawn each substep
+  double gust_sigma_n = 0.0;                               // stationary standard deviation of each gust axis
+  double gust_time_constant_s = 1.0;                       // correlation time of the gusts
+  bool gust_vertical = false;                              // gusts act on z too (horizontal only by default)
+  double actuator_noise = 0.0;                             // relative σ of each motor command, redrawn each substep
 
   void validate() const;  // throws std::invalid_argument naming the bad field
 };

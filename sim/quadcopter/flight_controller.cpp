@@ -47,7 +47,11 @@ double max_task_acceleration_mps2(const QuadParams& params) {
 }
 
 FlightController::FlightController(const QuadParams& params, const FlightControllerConfig& config)
-    : params_(params), config_(config), rotors_(params), heading_rad_(config.heading_rad), target_altitude_m_(config.target_altitude_m) {
+    : params_(params),
+      config_(config),
+      rotors_(params),
+      heading_rad_(config.heading_rad),
+      target_altitude_m_(config.target_altitude_m) {
   params.validate();
   config.validate();
 }

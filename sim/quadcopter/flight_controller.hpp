@@ -41,9 +41,9 @@ struct PidGains {
 };
 
 struct FlightControllerConfig {
-  double target_altitude_m = 5.1;  // above ground (z = -altitude in NED)
-  double payload_kg = 0.0;         // carried mass the thrust feedforward adds (a pole)
-  double heading_rad = 0.0;        // nose along world x
+  double target_altitude_m = 5.1;                         // above ground (z = -altitude in NED)
+  double payload_kg = 0.0;                                // carried mass the thrust feedforward adds (a pole)
+  double heading_rad = 0.0;                               // nose along world x
   double max_tilt_rad = 20.0 * std::numbers::pi / 180.0;  // hard limit on commanded roll/pitch
 
   PidGains altitude{16.0, 4.0, 7.0, 1.0};  // z error (m) → vertical acceleration (m/s²)
@@ -83,8 +83,8 @@ class FlightController {
 
  private:
   // Attitude (roll, pitch desired; yaw rate desired) and vertical acceleration → motors.
-  RotorSpeeds attitude_to_motors(const QuadState& state, const EulerAngles& euler, double roll_des,
-                                 double pitch_des, double yaw_rate_des, double az_des_mps2) const;
+  RotorSpeeds attitude_to_motors(const QuadState& state, const EulerAngles& euler, double roll_des, double pitch_des,
+                                 double yaw_rate_des, double az_des_mps2) const;
 
   const QuadParams params_;
   const FlightControllerConfig config_;

@@ -16,7 +16,7 @@ struct TrajectorySample {
   double x_m = 0.0, y_m = 0.0, altitude_m = 0.0;
   double roll_rad = 0.0, pitch_rad = 0.0, yaw_rad = 0.0;
   double target_x_m = 0.0, target_y_m = 0.0, target_altitude_m = 0.0;  // world frame
-  std::array<double, 4> action{};  // the controller's action (the task's first action_size)
+  std::array<double, 4> action{};                                      // the controller's action (the task's first action_size)
   double reward = 0.0;
   // Pole tasks: the pole's top, x and y relative to the target like x_m, y_m; altitude above ground.
   struct PoleTop {
@@ -26,12 +26,12 @@ struct TrajectorySample {
 };
 
 struct FlightMetrics {
-  double survived_s = 0.0;  // time of the first terminal state, or the whole flight
-  std::optional<double> left_area_at_s;  // when it first left the square, if it did
+  double survived_s = 0.0;                      // time of the first terminal state, or the whole flight
+  std::optional<double> left_area_at_s;         // when it first left the square, if it did
   double absement_x = 0.0, absement_y = 0.0;    // m·s
   double stability_x = 0.0, stability_y = 0.0;  // m·s
   double sigma_x = 0.0, sigma_y = 0.0;          // m
-  double episode_return = 0.0;  // Σ reward up to and including the first terminal step
+  double episode_return = 0.0;                  // Σ reward up to and including the first terminal step
 };
 
 inline constexpr double kStabilityWindow_s = 3.0;

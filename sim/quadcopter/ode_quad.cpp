@@ -43,9 +43,7 @@ void require_positive(double v, const char* field) {
 
 }  // namespace
 
-double PoleParams::tip_mass_kg() const {
-  return mass_kg * (com_from_base_m - 0.5 * length_m) / (0.5 * length_m);
-}
+double PoleParams::tip_mass_kg() const { return mass_kg * (com_from_base_m - 0.5 * length_m) / (0.5 * length_m); }
 
 double PoleParams::rod_mass_kg() const { return mass_kg - tip_mass_kg(); }
 
@@ -62,7 +60,8 @@ void PoleParams::validate() const {
   require_positive(friction, "friction");
   if (!std::isfinite(mount_height_m) || mount_height_m < 0.0)
     throw std::invalid_argument("PoleParams.mount_height_m must be finite and >= 0");
-  if (!(radius_m < 0.5 * length_m)) throw std::invalid_argument("PoleParams.radius_m must be < length_m / 2 (its ends are rounded)");
+  if (!(radius_m < 0.5 * length_m))
+    throw std::invalid_argument("PoleParams.radius_m must be < length_m / 2 (its ends are rounded)");
   if (!(com_from_base_m >= 0.5 * length_m && com_from_base_m < length_m))
     throw std::invalid_argument("PoleParams.com_from_base_m must be in [length/2, length) (rod plus tip mass)");
 }
@@ -103,8 +102,8 @@ OdeQuad::OdeQuad(const QuadParams& params, PoleMount mount, const PoleParams& po
 
   ode_->body = dBodyCreate(ode_->world);
   dMass mass;
-  dMassSetParameters(&mass, params.mass_kg, 0, 0, 0, params.inertia_kgm2[0], params.inertia_kgm2[1],
-                     params.inertia_kgm2[2], 0, 0, 0);
+  dMassSetParameters(&mass, params.mass_kg, 0, 0, 0, params.inertia_kgm2[0], params.inertia_kgm2[1], params.inertia_kgm2[2], 0, 0,
+                     0);
   dBodySetMass(ode_->body, &mass);
   dBodySetGyroscopicMode(ode_->body, 1);
 

@@ -23,7 +23,7 @@ enum class PoleMount {
 // A pole modelled as a uniform rod plus a small tip marker (the tracked landmark of thesis
 // Fig. 5.1) whose masses are chosen so the centre of mass sits `com_from_base_m` up the pole.
 struct PoleParams {
-  double length_m = 1.15;        // thesis §5.3.1
+  double length_m = 1.15;         // thesis §5.3.1
   double com_from_base_m = 0.62;  // thesis §5.3.1
   double mass_kg = 0.05;
   double radius_m = 0.01;        // also of its rounded ends
@@ -38,7 +38,7 @@ struct PoleParams {
 };
 
 struct PoleState {
-  Eigen::Vector3d com_m = Eigen::Vector3d::Zero();        // world
+  Eigen::Vector3d com_m = Eigen::Vector3d::Zero();  // world
   Eigen::Vector3d com_velocity_mps = Eigen::Vector3d::Zero();
   Eigen::Vector3d base_m = Eigen::Vector3d::Zero();
   Eigen::Vector3d top_m = Eigen::Vector3d::Zero();

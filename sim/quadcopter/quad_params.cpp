@@ -6,13 +6,9 @@
 
 namespace quadcrl::sim {
 
-double QuadParams::max_rotor_thrust_n() const {
-  return thrust_to_weight * mass_kg * gravity_mps2 / kRotorCount;
-}
+double QuadParams::max_rotor_thrust_n() const { return thrust_to_weight * mass_kg * gravity_mps2 / kRotorCount; }
 
-double QuadParams::thrust_coefficient() const {
-  return max_rotor_thrust_n() / (max_rotor_speed_radps * max_rotor_speed_radps);
-}
+double QuadParams::thrust_coefficient() const { return max_rotor_thrust_n() / (max_rotor_speed_radps * max_rotor_speed_radps); }
 
 double QuadParams::hover_rotor_speed_radps() const {
   return std::sqrt(mass_kg * gravity_mps2 / (kRotorCount * thrust_coefficient()));
@@ -40,8 +36,7 @@ void QuadParams::validate() const {
             "entries must be finite and off the centre of mass");
   for (int s : rotor_spin) require(s == 1 || s == -1, "rotor_spin", "entries must be +1 or -1");
   require(positive(max_rotor_speed_radps), "max_rotor_speed_radps", "must be finite and > 0");
-  require(std::isfinite(min_rotor_speed_radps) && min_rotor_speed_radps >= 0.0 &&
-              min_rotor_speed_radps < max_rotor_speed_radps,
+  require(std::isfinite(min_rotor_speed_radps) && min_rotor_speed_radps >= 0.0 && min_rotor_speed_radps < max_rotor_speed_radps,
           "min_rotor_speed_radps", "must be in [0, max_rotor_speed_radps)");
   require(std::isfinite(thrust_to_weight) && thrust_to_weight > 1.0, "thrust_to_weight",
           "must be > 1 (the quadcopter must be able to lift itself)");

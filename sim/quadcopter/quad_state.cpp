@@ -11,8 +11,7 @@ EulerAngles euler_from_rotation(const Eigen::Matrix3d& r) {
 }
 
 Eigen::Quaterniond quaternion_from_euler(const EulerAngles& e) {
-  return Eigen::AngleAxisd(e.yaw_rad, Eigen::Vector3d::UnitZ()) *
-         Eigen::AngleAxisd(e.pitch_rad, Eigen::Vector3d::UnitY()) *
+  return Eigen::AngleAxisd(e.yaw_rad, Eigen::Vector3d::UnitZ()) * Eigen::AngleAxisd(e.pitch_rad, Eigen::Vector3d::UnitY()) *
          Eigen::AngleAxisd(e.roll_rad, Eigen::Vector3d::UnitX());
 }
 

@@ -11,11 +11,11 @@
 namespace quadcrl::sim {
 
 struct QuadState {
-  Eigen::Vector3d position_m = Eigen::Vector3d::Zero();       // centre of mass, NED world
-  Eigen::Vector3d velocity_mps = Eigen::Vector3d::Zero();     // NED world
+  Eigen::Vector3d position_m = Eigen::Vector3d::Zero();          // centre of mass, NED world
+  Eigen::Vector3d velocity_mps = Eigen::Vector3d::Zero();        // NED world
   Eigen::Quaterniond attitude = Eigen::Quaterniond::Identity();  // rotates body → world
-  Eigen::Vector3d body_rate_radps = Eigen::Vector3d::Zero();  // angular velocity, body axes
-  std::array<double, kRotorCount> rotor_speed_radps{};        // actual (lagged) motor speeds
+  Eigen::Vector3d body_rate_radps = Eigen::Vector3d::Zero();     // angular velocity, body axes
+  std::array<double, kRotorCount> rotor_speed_radps{};           // actual (lagged) motor speeds
 };
 
 // ZYX Euler angles (roll φ about x, pitch θ about y, yaw ψ about z) of a body → world

@@ -72,9 +72,12 @@ PhysicsBackend parse_physics_backend(const std::string& name) {
 
 std::string task_name(TaskKind kind) {
   switch (kind) {
-    case TaskKind::kHover: return "hover";
-    case TaskKind::kPole: return "pole";
-    case TaskKind::kPoleFree: return "pole-free";
+    case TaskKind::kHover:
+      return "hover";
+    case TaskKind::kPole:
+      return "pole";
+    case TaskKind::kPoleFree:
+      return "pole-free";
   }
   return "unknown";
 }
@@ -87,7 +90,8 @@ void TaskConfig::validate() const {
           "control_rate_hz must be finite, > 0 and <= physics_rate_hz");
   require(std::abs(physics_rate_hz / control_rate_hz - substeps_per_step()) < 1e-9,
           "physics_rate_hz must be a whole multiple of control_rate_hz");
-  require(std::isfinite(episode_s) && episode_s * control_rate_hz >= 1.0, "episode_s must be finite and last at least one control step");
+  require(std::isfinite(episode_s) && episode_s * control_rate_hz >= 1.0,
+          "episode_s must be finite and last at least one control step");
   require(std::isfinite(target_x_m) && std::isfinite(target_y_m), "target must be finite");
   require(std::isfinite(start_x_m) && std::isfinite(start_y_m), "start must be finite");
   require(std::isfinite(area_half_width_m) && area_half_width_m > 0.0, "area_half_width_m must be finite and > 0");
@@ -95,8 +99,9 @@ void TaskConfig::validate() const {
   require(max_tilt_rad > 0.0 && max_tilt_rad <= std::numbers::pi, "max_tilt_rad must be in (0, π]");
   require(std::isfinite(pole_min_top_height_m), "pole_min_top_height_m must be finite");
   const SensingConfig& e = sensing;
-  require(finite_nonnegative(e.position_sigma_m) && finite_nonnegative(e.velocity_sigma_mps) && finite_nonnegative(e.position_smoothing_s) &&
-              std::isfinite(e.position_time_constant_s) && e.position_time_constant_s > 0.0,
+  require(finite_nonnegative(e.position_sigma_m) && finite_nonnegative(e.velocity_sigma_mps) &&
+              finite_nonnegative(e.position_smoothing_s) && std::isfinite(e.position_time_constant_s) &&
+              e.position_time_constant_s > 0.0,
           "sensing: sigmas must be finite and >= 0, the time constant > 0");
   require(finite_nonnegative(e.latency_s) && e.latency_s <= 2.0, "sensing.latency_s must be in [0, 2]");
   const InitialNoise& n = initial_noise;
@@ -148,8 +153,10 @@ void QuadTask::reset(std::uint64_t seed, std::span<double> observation) {
   s.body_rate_radps = {noise(n.body_rate_radps), noise(n.body_rate_radps), noise(n.body_rate_radps)};
   s.rotor_speed_radps.fill(config_.quad.hover_rotor_speed_radps());
   const double tilt_x = noise(n.pole_tilt_rad), tilt_y = noise(n.pole_tilt_rad);
-  if (ode_) ode_->reset(s, tilt_x, tilt_y);
-  else physics_->reset(s);
+  if (ode_)
+    ode_->reset(s, tilt_x, tilt_y);
+  else
+    physics_->reset(s);
 
   controller_.reset();
   target_ = {config_.target_x_m, config_.target_y_m, config_.controller.target_altitude_m};
@@ -168,8 +175,7 @@ StepResult QuadTask::step(std::span<const double> action, std::span<double> obse
   auto clipped = [&](int i) { return std::clamp(action[i], spec_.action_low[i], spec_.action_high[i]); };
   const bool drone = config_.command == CommandInterface::kDrone;
   const AccelCommand accel{clipped(0), clipped(1)};
-  const DroneCommand drone_command =
-      drone ? DroneCommand{clipped(0), clipped(1), clipped(2), clipped(3)} : DroneCommand{};
+  const DroneCommand drone_command = drone ? DroneCommand{clipped(0), clipped(1), clipped(2), clipped(3)} : DroneCommand{};
   for (int k = 0; k < config_.substeps_per_step() && !episode_diverged_; ++k) {
     RotorSpeeds motors = drone ? controller_.motor_commands(physics_->state(), drone_command, physics_dt_s_)
                                : controller_.motor_commands(physics_->state(), accel, physics_dt_s_);

@@ -25,8 +25,8 @@
 #include <string>
 #include <vector>
 
-#include "sim/quadcopter/disturbance.hpp"
 #include "sim/env.hpp"
+#include "sim/quadcopter/disturbance.hpp"
 #include "sim/quadcopter/flight_controller.hpp"
 #include "sim/quadcopter/ode_quad.hpp"
 #include "sim/quadcopter/quad_params.hpp"
@@ -53,7 +53,7 @@ std::string task_name(TaskKind kind);
 struct InitialNoise {
   double position_m = 0.02;
   double velocity_mps = 0.02;
-  double attitude_rad = 0.01;   // roll and pitch
+  double attitude_rad = 0.01;  // roll and pitch
   double body_rate_radps = 0.01;
   double pole_tilt_rad = 0.05;  // about each body axis
 };
@@ -84,10 +84,10 @@ struct TaskConfig {
   double target_y_m = 0.0;
   double start_x_m = 0.0;  // initial position, before noise
   double start_y_m = 0.0;
-  double area_half_width_m = 2.5;  // the 5 × 5 m square around the target
-  double crash_altitude_m = 0.1;   // below this the quadcopter has hit the ground
+  double area_half_width_m = 2.5;              // the 5 × 5 m square around the target
+  double crash_altitude_m = 0.1;               // below this the quadcopter has hit the ground
   double max_tilt_rad = std::numbers::pi / 2;  // beyond this it has tipped over
-  double pole_min_top_height_m = 0.8;  // pole tasks: top relative to the body
+  double pole_min_top_height_m = 0.8;          // pole tasks: top relative to the body
 
   InitialNoise initial_noise;
   SensingConfig sensing;

@@ -18,8 +18,8 @@ RotorModel::RotorModel(const QuadParams& params) : params_(params), k_f_(params.
 }
 
 RotorSpeeds RotorModel::mix(double thrust_n, const Eigen::Vector3d& torque_nm) const {
-  const Eigen::Vector4d thrust = rotor_thrust_from_wrench_ * Eigen::Vector4d(thrust_n, torque_nm.x(),
-                                                                             torque_nm.y(), torque_nm.z());
+  const Eigen::Vector4d thrust =
+      rotor_thrust_from_wrench_ * Eigen::Vector4d(thrust_n, torque_nm.x(), torque_nm.y(), torque_nm.z());
   const double t_min = k_f_ * params_.min_rotor_speed_radps * params_.min_rotor_speed_radps;
   const double t_max = params_.max_rotor_thrust_n();
   RotorSpeeds speed;

@@ -16,7 +16,8 @@ constexpr std::size_t kMaxWaypoints = 10000;
 Waypoint parse_waypoint(const std::string& line) {
   const std::vector<std::string> f = split_fields(line);
   if (f.size() != 4) throw std::invalid_argument("expected 4 fields (" + std::string(kHeader) + ")");
-  const Waypoint w{parse_finite(f[0], "x_m"), parse_finite(f[1], "y_m"), parse_finite(f[2], "altitude_m"), parse_finite(f[3], "hold_s")};
+  const Waypoint w{parse_finite(f[0], "x_m"), parse_finite(f[1], "y_m"), parse_finite(f[2], "altitude_m"),
+                   parse_finite(f[3], "hold_s")};
   if (w.altitude_m <= 0) throw std::invalid_argument("altitude must be above the ground");
   if (w.hold_s < 0) throw std::invalid_argument("hold time must be >= 0");
   return w;

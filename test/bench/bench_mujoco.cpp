@@ -7,7 +7,8 @@
 //   - rollout: RolloutCollector with 8 environments and the policy in the loop (MLP and the
 //     thesis's LSTM), what a worker's rollout runs at.
 // Every counter is control steps/s, so the three layers compare directly.
-//   build/release/test/bench/bench_mujoco --benchmark_min_time=1 --benchmark_repetitions=3 --benchmark_report_aggregates_only=true
+//   build/release/test/bench/bench_mujoco --benchmark_min_time=1 --benchmark_repetitions=3
+//   --benchmark_report_aggregates_only=true
 #include <algorithm>
 #include <cmath>
 #include <cstdint>

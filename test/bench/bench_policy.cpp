@@ -19,24 +19,22 @@
 #include <benchmark/benchmark.h>
 
 #include "policy/networks/narrow_product.hpp"
-#include "policy/trpo/trpo.hpp"
 #include "policy/networks/value_function.hpp"
-#include "sim/env_factory.hpp"
-#include "workers/training/rollout.hpp"
+#include "policy/trpo/trpo.hpp"
 #include "shm/parameter_store.hpp"
 #include "shm/sync_group.hpp"
-#include "workers/training/serial_trainer.hpp"
+#include "sim/env_factory.hpp"
 #include "workers/concurrent/sync_reducer.hpp"
 #include "workers/concurrent/sync_worker.hpp"
 #include "workers/concurrent/worker_process.hpp"
+#include "workers/training/rollout.hpp"
+#include "workers/training/serial_trainer.hpp"
 
 namespace {
 
 using namespace quadcrl;
 
-policy::PolicySpec spec_for(int trunk) {
-  return trunk == 0 ? policy::thesis_policy(8, 2) : policy::mlp_policy(8, 2);
-}
+policy::PolicySpec spec_for(int trunk) { return trunk == 0 ? policy::thesis_policy(8, 2) : policy::mlp_policy(8, 2); }
 
 void BM_PolicyStep(benchmark::State& state) {
   const policy::PolicySpec spec = spec_for(static_cast<int>(state.range(0)));
@@ -55,8 +53,8 @@ void BM_PolicyStep(benchmark::State& state) {
     benchmark::DoNotOptimize(cache.mean.data());
   }
   state.SetLabel(policy::trunk_name(spec.trunk) + " batch " + std::to_string(batch));
-  state.counters["us_per_env_step"] =
-      benchmark::Counter(static_cast<double>(state.iterations()) * batch, benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+  state.counters["us_per_env_step"] = benchmark::Counter(static_cast<double>(state.iterations()) * batch,
+                                                         benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
 }
 BENCHMARK(BM_PolicyStep)->Args({0, 1})->Args({0, 16})->Args({1, 1})->Args({1, 16})->Unit(benchmark::kMicrosecond);
 
@@ -144,11 +142,16 @@ void BM_HoverRollout(benchmark::State& state) {
   policy::ObservationNormalizer normalizer(8);
   std::int64_t steps = 0;
   for (auto _ : state) steps += collector.collect(p, theta.data(), normalizer, 5000, 0).env_steps;
-  state.SetLabel(policy::trunk_name(spec.trunk) + ", 8 envs on " + std::to_string(threads) + " threads, >= 5000 steps of whole episodes");
+  state.SetLabel(policy::trunk_name(spec.trunk) + ", 8 envs on " + std::to_string(threads) +
+                 " threads, >= 5000 steps of whole episodes");
   state.counters["env_steps_per_s"] = benchmark::Counter(static_cast<double>(steps), benchmark::Counter::kIsRate);
 }
 // Wall time is what threads buy (the CPU time counts the calling thread only).
-BENCHMARK(BM_HoverRollout)->ArgNames({"mlp", "threads"})->ArgsProduct({{0, 1}, {1, 2}})->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_HoverRollout)
+    ->ArgNames({"mlp", "threads"})
+    ->ArgsProduct({{0, 1}, {1, 2}})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 
 // The update a hover training run makes, on its real batch: 8 environments, 40-s episodes
 // (8 sequences of ≥ 800 steps, ≥ 6,400 samples), wind 0.4 N and gusts 0.1 N, real rewards and
@@ -178,11 +181,16 @@ void time_updates(benchmark::State& state, workers::SerialTrainer& trainer) {
   std::map<std::string, double> sums;
   for (auto _ : state) {
     const workers::UpdateReport r = trainer.iterate();
-    for (const auto& [name, value] :
-         {std::pair<const char*, double>{"rollout_s", r.rollout_s}, {"update_s", r.update_s}, {"gradient_s", r.trpo.gradient_s},
-          {"fisher_s", r.trpo.fisher_s}, {"fisher_products", r.trpo.fisher_products}, {"line_search_s", r.trpo.line_search_s},
-          {"value_fit_s", r.value_fit_s}, {"value_evaluations", r.value_evaluations},
-          {"samples", static_cast<double>(r.batch_steps)}, {"episode_s", r.mean_episode_s}})
+    for (const auto& [name, value] : {std::pair<const char*, double>{"rollout_s", r.rollout_s},
+                                      {"update_s", r.update_s},
+                                      {"gradient_s", r.trpo.gradient_s},
+                                      {"fisher_s", r.trpo.fisher_s},
+                                      {"fisher_products", r.trpo.fisher_products},
+                                      {"line_search_s", r.trpo.line_search_s},
+                                      {"value_fit_s", r.value_fit_s},
+                                      {"value_evaluations", r.value_evaluations},
+                                      {"samples", static_cast<double>(r.batch_steps)},
+                                      {"episode_s", r.mean_episode_s}})
       sums[name] += value;
   }
   for (const auto& [name, sum] : sums) state.counters[name] = benchmark::Counter(sum, benchmark::Counter::kAvgIterations);
@@ -239,7 +247,7 @@ void BM_HoverSyncUpdate(benchmark::State& state) {
 }
 BENCHMARK(BM_HoverUpdate)
     ->ArgNames({"mlp", "window", "every", "decrease_1e4", "iterations", "mlp_value"})
-    ->Args({0, 0, 1, 0, 20, 0})   // the thesis's value fit: whole sequences, all of them
+    ->Args({0, 0, 1, 0, 20, 0})  // the thesis's value fit: whole sequences, all of them
     ->Args({0, 50, 1, 0, 20, 0})
     ->Args({0, 50, 4, 0, 20, 0})  // the defaults
     ->Args({0, 50, 4, 0, 10, 0})

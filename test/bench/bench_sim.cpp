@@ -16,10 +16,10 @@ using quadcrl::sim::TaskConfig;
 using quadcrl::sim::TaskKind;
 
 void report(benchmark::State& state, double substeps_per_iteration) {
-  state.counters["substeps_per_s"] = benchmark::Counter(substeps_per_iteration * static_cast<double>(state.iterations()),
-                                                        benchmark::Counter::kIsRate);
-  state.counters["control_steps_per_s"] = benchmark::Counter(
-      substeps_per_iteration / 25.0 * static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
+  state.counters["substeps_per_s"] =
+      benchmark::Counter(substeps_per_iteration * static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
+  state.counters["control_steps_per_s"] =
+      benchmark::Counter(substeps_per_iteration / 25.0 * static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
 }
 
 // One free rigid body with a force and torque re-applied each step: what ODE costs alone.

@@ -22,14 +22,16 @@ inline const std::string kSoiamd = std::string(QUADCRL_BINARY_DIR) + "/bin/soiam
 // quadcrld on `dir`/sock with its state in `dir`/state and its log in `dir`/daemon.log.
 class Quadcrld : public Process {
  public:
-  explicit Quadcrld(const std::filesystem::path& dir, std::vector<std::string> options = {}) : dir_(dir), options_(std::move(options)) {
+  explicit Quadcrld(const std::filesystem::path& dir, std::vector<std::string> options = {})
+      : dir_(dir), options_(std::move(options)) {
     start();
   }
 
   void start() {
     std::filesystem::create_directories(dir_);
     std::vector<std::string> args = {kQuadcrld, "--socket", socket(), "--state-dir", state_dir().string()};
-    if (std::find(options_.begin(), options_.end(), "--max-workers") == options_.end()) args.insert(args.end(), {"--max-workers", "4"});
+    if (std::find(options_.begin(), options_.end(), "--max-workers") == options_.end())
+      args.insert(args.end(), {"--max-workers", "4"});
     args.insert(args.end(), options_.begin(), options_.end());
     Process::start(args, dir_ / "daemon.log");
     wait_for_answer(socket(), 20);
@@ -48,7 +50,8 @@ class Quadcrld : public Process {
 // when asked.
 class Soiamd : public Process {
  public:
-  explicit Soiamd(const std::filesystem::path& dir, std::vector<std::string> options = {}, const std::filesystem::path& memory = {})
+  explicit Soiamd(const std::filesystem::path& dir, std::vector<std::string> options = {},
+                  const std::filesystem::path& memory = {})
       : dir_(dir), memory_(memory.empty() ? dir / "memory.soim" : memory), options_(std::move(options)) {
     std::filesystem::create_directories(dir_);
     start();
@@ -78,9 +81,8 @@ inline nlohmann::json steady_samples(int n, double ex, double command) {
 
 // A short cartpole job of two workers, checkpointed every other update.
 inline nlohmann::json cartpole_job(const std::string& mode, std::int64_t max_steps) {
-  return {{"task", "cartpole"}, {"mode", mode},         {"workers", 2},
-          {"policy", "mlp"},    {"batch_steps", 2000}, {"max_steps", max_steps},
-          {"checkpoint_every", 2}};
+  return {{"task", "cartpole"},  {"mode", mode},           {"workers", 2},         {"policy", "mlp"},
+          {"batch_steps", 2000}, {"max_steps", max_steps}, {"checkpoint_every", 2}};
 }
 
 inline std::string submit(Connection& c, const nlohmann::json& spec) {

@@ -50,7 +50,8 @@ inline std::vector<std::string> leaked_segments(const std::vector<pid_t>& daemon
   for (const auto& entry : std::filesystem::directory_iterator("/dev/shm")) {
     const std::string name = entry.path().filename();
     for (pid_t pid : daemons)
-      if (name.find(".d" + std::to_string(pid) + "-") != std::string::npos) found.push_back("segment " + name + " outlived its daemon");
+      if (name.find(".d" + std::to_string(pid) + "-") != std::string::npos)
+        found.push_back("segment " + name + " outlived its daemon");
   }
   return found;
 }
@@ -81,7 +82,8 @@ inline std::vector<std::string> checkpoint_problems(const std::filesystem::path&
     const policy::Checkpoint c = policy::load_checkpoint(path);
     if (updates) *updates = c.counters.updates;
     if (c.counters.updates < min_updates)
-      return {path.string() + " went back from update " + std::to_string(min_updates) + " to " + std::to_string(c.counters.updates)};
+      return {path.string() + " went back from update " + std::to_string(min_updates) + " to " +
+              std::to_string(c.counters.updates)};
     return {};
   } catch (const std::exception& e) {
     return {path.string() + ": " + e.what()};

@@ -62,8 +62,10 @@ std::vector<DocLine> doc_lines(const fs::path& file) {
     ++number;
     const std::string where = fs::relative(file, kSource).string() + ":" + std::to_string(number);
     if (line.starts_with("```")) {
-      if (in_sh || in_other) in_sh = in_other = false;
-      else (line == "```sh" ? in_sh : in_other) = true;
+      if (in_sh || in_other)
+        in_sh = in_other = false;
+      else
+        (line == "```sh" ? in_sh : in_other) = true;
       continue;
     }
     if (in_other) continue;
@@ -89,8 +91,10 @@ std::vector<std::string> words_of(const std::string& text) {
   char quote = 0;
   for (const char c : text) {
     if (quote) {
-      if (c == quote) quote = 0;
-      else word += c;
+      if (c == quote)
+        quote = 0;
+      else
+        word += c;
     } else if (c == '"' || c == '\'') {
       quote = c;
       any = true;
@@ -205,9 +209,12 @@ std::vector<std::string> section(const std::string& help, const std::string& tit
   std::istringstream in(help);
   bool inside = false;
   for (std::string line; std::getline(in, line);) {
-    if (line == title) inside = true;
-    else if (line.empty()) inside = false;
-    else if (inside) lines.push_back(line);
+    if (line == title)
+      inside = true;
+    else if (line.empty())
+      inside = false;
+    else if (inside)
+      lines.push_back(line);
   }
   return lines;
 }
@@ -241,7 +248,8 @@ bool mentions(const std::string& text, const std::string& option) {
   for (std::size_t at = text.find(option); at != std::string::npos; at = text.find(option, at + 1)) {
     const std::size_t end = at + option.size();
     const bool starts = at == 0 || !(std::isalnum(static_cast<unsigned char>(text[at - 1])) || text[at - 1] == '-');
-    const bool ends = end == text.size() || !(std::isalnum(static_cast<unsigned char>(text[end])) || text[end] == '-' || text[end] == '_');
+    const bool ends =
+        end == text.size() || !(std::isalnum(static_cast<unsigned char>(text[end])) || text[end] == '-' || text[end] == '_');
     if (starts && ends) return true;
   }
   return false;
@@ -272,7 +280,8 @@ std::vector<std::string> problems_of_program(const Invocation& call) {
   for (const std::string& word : call.words) {
     if (help->exit_code != 0) return {name() + " --help exits with " + std::to_string(help->exit_code)};
     if (is_option(word)) {
-      if (!cli11_options(help->text).contains(option_name(word))) problems.push_back(name() + ": unknown option " + option_name(word));
+      if (!cli11_options(help->text).contains(option_name(word)))
+        problems.push_back(name() + ": unknown option " + option_name(word));
       continue;
     }
     const std::set<std::string> subcommands = cli11_subcommands(help->text);
@@ -299,7 +308,8 @@ std::vector<DocInvocation> all_invocations() {
 }
 
 TEST(CommandLines, SplitsAlternativesBracketsAndComments) {
-  const std::vector<Invocation> calls = invocations("$q soiam stats | save | load [--path P] | mode [learn|recall|both]   # x | y");
+  const std::vector<Invocation> calls =
+      invocations("$q soiam stats | save | load [--path P] | mode [learn|recall|both]   # x | y");
   ASSERT_EQ(calls.size(), 4u);
   EXPECT_EQ(calls[2].program, "quadcrl");
   EXPECT_EQ(calls[2].words, (std::vector<std::string>{"soiam", "load", "--path", "P"}));
@@ -313,7 +323,8 @@ TEST(CommandLines, SplitsAlternativesBracketsAndComments) {
 
 TEST(CommandLines, FindsAnUnknownSubcommandAndOption) {
   EXPECT_EQ(problems_of_program({"quadcrl", {"soiam", "stats", "--json"}}), std::vector<std::string>{});
-  EXPECT_EQ(problems_of_program({"quadcrl", {"soiam", "nonsense"}}), std::vector<std::string>{"quadcrl soiam: unknown subcommand nonsense"});
+  EXPECT_EQ(problems_of_program({"quadcrl", {"soiam", "nonsense"}}),
+            std::vector<std::string>{"quadcrl soiam: unknown subcommand nonsense"});
   EXPECT_EQ(problems_of_program({"quadcrl", {"train", "--no-such-option", "1"}}),
             std::vector<std::string>{"quadcrl train: unknown option --no-such-option"});
   EXPECT_EQ(problems_of_script({"scripts/demo", {"--policy", "lstm", "--no-such-option"}}),
@@ -325,7 +336,8 @@ TEST(CommandLines, EveryDocumentedCommandLineExists) {
   ASSERT_GT(found.size(), 50u);  // the docs show that many; fewer means the extraction broke
   RecordProperty("invocations", static_cast<int>(found.size()));
   for (const auto& [where, call] : found) {
-    const std::vector<std::string> problems = call.program.starts_with("scripts/") ? problems_of_script(call) : problems_of_program(call);
+    const std::vector<std::string> problems =
+        call.program.starts_with("scripts/") ? problems_of_script(call) : problems_of_program(call);
     for (const std::string& p : problems) ADD_FAILURE() << where << "\n  " << p;
   }
 }

@@ -30,7 +30,8 @@ std::vector<std::string> expand_braces(const std::string& path) {
 // The source-tree paths a Markdown text names (not those inside another path, such as
 // build/release/test/bench/).
 std::vector<std::string> named_paths(const std::string& text) {
-  static const std::regex path(R"((^|[^A-Za-z0-9_./-])((sim|policy|shm|workers|daemon|scripts|test|docs|examples)/[A-Za-z0-9_./{},-]*))");
+  static const std::regex path(
+      R"((^|[^A-Za-z0-9_./-])((sim|policy|shm|workers|daemon|scripts|test|docs|examples)/[A-Za-z0-9_./{},-]*))");
   std::vector<std::string> out;
   for (auto m = std::sregex_iterator(text.begin(), text.end(), path); m != std::sregex_iterator(); ++m) {
     std::string p = (*m)[2];

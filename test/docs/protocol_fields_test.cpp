@@ -16,7 +16,9 @@ namespace {
 struct FieldNames {
   std::vector<std::string> names;
   template <class T>
-  void integer(const char* name, T&, T, T, const char*) { names.push_back(name); }
+  void integer(const char* name, T&, T, T, const char*) {
+    names.push_back(name);
+  }
   void number(const char* name, double&, double, double, const char*) { names.push_back(name); }
   void numbers(const char* name, std::vector<double>&, int, double, double, const char*) { names.push_back(name); }
   void choice(const char* name, std::string&, const std::vector<std::string>&, const char*) { names.push_back(name); }

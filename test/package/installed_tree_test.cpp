@@ -21,7 +21,8 @@ TEST(InstalledTree, MovedAndWithoutTheSourceAndBuildTreesTrainsAMujocoTask) {
   if (::geteuid() != 0) GTEST_SKIP() << "needs root: it hides the source and build trees in a mount namespace (unshare -m)";
   if (!QUADCRL_WITH_MUJOCO) GTEST_SKIP() << "built without MuJoCo (QUADCRL_MUJOCO=OFF): the tree holds no task model to find";
   const fs::path dir = quadcrl::test::fresh_dir("installed_tree");
-  const auto install = run_command("cmake --install " + std::string(QUADCRL_BINARY_DIR) + " --prefix " + (dir / "installed").string());
+  const auto install =
+      run_command("cmake --install " + std::string(QUADCRL_BINARY_DIR) + " --prefix " + (dir / "installed").string());
   ASSERT_EQ(install.status, 0) << install.output;
   fs::rename(dir / "installed", dir / "moved");
 

@@ -51,13 +51,24 @@ std::string built_package(const std::string& output) {
 }
 
 const std::vector<std::string> kInstalledFiles = {
-    "/usr/bin/quadcrl", "/usr/bin/quadcrld", "/usr/bin/soiamd",
-    "/usr/lib/systemd/system/quadcrld.service", "/usr/lib/systemd/system/quadcrld.socket",
-    "/usr/lib/systemd/system/soiamd.service", "/usr/lib/systemd/system/soiamd.socket",
-    "/usr/lib/sysusers.d/quadcrl.conf", "/usr/lib/tmpfiles.d/quadcrl.conf", "/etc/quadcrl/quadcrld.conf",
-    "/usr/share/quadcrl/mujoco/inverted_pendulum.xml", "/usr/share/quadcrl/mujoco/reacher.xml",
-    "/usr/share/doc/quadcrl/docs/protocol.md", "/usr/share/doc/quadcrl/README.md", "/usr/share/doc/quadcrl/copyright",
-    "/usr/share/man/man1/quadcrl.1.gz", "/usr/share/man/man1/quadcrld.1.gz", "/usr/share/man/man1/soiamd.1.gz",
+    "/usr/bin/quadcrl",
+    "/usr/bin/quadcrld",
+    "/usr/bin/soiamd",
+    "/usr/lib/systemd/system/quadcrld.service",
+    "/usr/lib/systemd/system/quadcrld.socket",
+    "/usr/lib/systemd/system/soiamd.service",
+    "/usr/lib/systemd/system/soiamd.socket",
+    "/usr/lib/sysusers.d/quadcrl.conf",
+    "/usr/lib/tmpfiles.d/quadcrl.conf",
+    "/etc/quadcrl/quadcrld.conf",
+    "/usr/share/quadcrl/mujoco/inverted_pendulum.xml",
+    "/usr/share/quadcrl/mujoco/reacher.xml",
+    "/usr/share/doc/quadcrl/docs/protocol.md",
+    "/usr/share/doc/quadcrl/README.md",
+    "/usr/share/doc/quadcrl/copyright",
+    "/usr/share/man/man1/quadcrl.1.gz",
+    "/usr/share/man/man1/quadcrld.1.gz",
+    "/usr/share/man/man1/soiamd.1.gz",
 };
 const std::vector<std::string> kEnabledSockets = {"/etc/systemd/system/sockets.target.wants/quadcrld.socket",
                                                   "/etc/systemd/system/sockets.target.wants/soiamd.socket"};
@@ -90,7 +101,7 @@ void expect_quadcrl_user() {
 void expect_units_verify() {
   const std::string units = "/usr/lib/systemd/system/";
   const CommandResult verify = run("systemd-analyze verify " + units + "quadcrld.service " + units + "quadcrld.socket " + units +
-                         "soiamd.service " + units + "soiamd.socket");
+                                   "soiamd.service " + units + "soiamd.socket");
   EXPECT_EQ(verify.status, 0) << verify.output;
 }
 
@@ -98,8 +109,8 @@ void expect_units_verify() {
 void expect_installed_job_runs(const fs::path& work) {
   fs::create_directories(work);
   fs::copy_file(fs::path(QUADCRL_SOURCE_DIR) / "test/package/installed_job.sh", work / "installed_job.sh");
-  const CommandResult job =
-      run("timeout 300 " + quadcrl::test::with_source_and_build_trees_hidden("sh " + (work / "installed_job.sh").string() + " " + work.string()));
+  const CommandResult job = run("timeout 300 " + quadcrl::test::with_source_and_build_trees_hidden(
+                                                     "sh " + (work / "installed_job.sh").string() + " " + work.string()));
   EXPECT_EQ(job.status, 0) << job.output;
   EXPECT_NE(job.output.find("job-1 done"), std::string::npos) << job.output;
   EXPECT_NE(job.output.find("job-2 done"), std::string::npos) << job.output;
@@ -120,7 +131,8 @@ TEST(Package, InstallsAServiceThatRunsAJobAndPurgesCleanly) {
   if (::geteuid() != 0) GTEST_SKIP() << "needs root: it installs the package into this machine with dpkg";
   if (!fs::exists("/usr/bin/dpkg")) GTEST_SKIP() << "needs dpkg (a Debian machine)";
   if (package_known_to_dpkg()) GTEST_SKIP() << "quadcrl is installed here (dpkg -l quadcrl): the test would replace it";
-  if (::getpwnam("quadcrl")) GTEST_SKIP() << "a quadcrl user exists here (scripts/install-service?): the test creates and deletes its own";
+  if (::getpwnam("quadcrl"))
+    GTEST_SKIP() << "a quadcrl user exists here (scripts/install-service?): the test creates and deletes its own";
   SystemRestorer restorer;
   const fs::path work = fresh_dir("package_test");
 

@@ -31,8 +31,8 @@ DemonstrationBatch teacher_batch(int steps, int batch, std::uint64_t seed) {
 class BehaviourCloning : public ::testing::TestWithParam<Trunk> {};
 
 TEST_P(BehaviourCloning, LowersTheHeldOutActionErrorAndKeepsSigma) {
-  const PolicySpec spec{GetParam(), 3, 2, 16, 16,
-                        GetParam() == Trunk::kLstm ? SigmaHead::kSoftplus : SigmaHead::kStateIndependent, 0.5, 1e-3};
+  const PolicySpec spec{
+      GetParam(), 3, 2, 16, 16, GetParam() == Trunk::kLstm ? SigmaHead::kSoftplus : SigmaHead::kStateIndependent, 0.5, 1e-3};
   const GaussianPolicy<float> policy(spec);
   std::vector<float> theta(policy.parameter_count());
   policy.initialize(theta, 3);

@@ -151,8 +151,10 @@ TEST(ParameterStore, LosslessAddsSumExactlyAndHogwildStaysClose) {
     const float exact = 0.25f * workers * rounds;
     for (float v : theta) {
       ASSERT_TRUE(std::isfinite(v));
-      if (mode == Accumulate::kLossless) ASSERT_EQ(v, exact);
-      else ASSERT_LE(v, exact);
+      if (mode == Accumulate::kLossless)
+        ASSERT_EQ(v, exact);
+      else
+        ASSERT_LE(v, exact);
     }
     if (mode == Accumulate::kHogwild) {
       double mean = 0;
@@ -265,7 +267,8 @@ std::string a_dead_statistics_holder_blocks_no_one() {
     });
   });
   failures.expect(exited_cleanly(other), "another worker could not take the statistics lock its dead holder left (" +
-                                             std::string(killed_by(other, SIGALRM) ? "still waiting after 5 s" : "it failed") + ")");
+                                             std::string(killed_by(other, SIGALRM) ? "still waiting after 5 s" : "it failed") +
+                                             ")");
   if (!exited_cleanly(other)) return failures.text();
   store.with_statistics([&](double& count, std::span<double> mean, std::span<double>) {
     failures.expect(count == 1.0, "count " + std::to_string(count) + ", expected 1 (the survivor's merge only)");
@@ -296,8 +299,8 @@ std::string a_torn_metrics_record_is_skipped() {
   std::int64_t dropped = 0;
   std::vector<std::int64_t> drained;
   while (store.drain_one(r, dropped)) drained.push_back(r.updates);
-  failures.expect(drained == std::vector<std::int64_t>{2, 3}, "drained " + std::to_string(drained.size()) +
-                                                                   " records, expected updates 2 and 3 after the torn one");
+  failures.expect(drained == std::vector<std::int64_t>{2, 3},
+                  "drained " + std::to_string(drained.size()) + " records, expected updates 2 and 3 after the torn one");
   failures.expect(dropped == 1, "dropped " + std::to_string(dropped) + ", expected the torn record");
   return failures.text();
 }

@@ -1,7 +1,7 @@
 // The sync group's barrier and allreduce with real threads on a real segment: identical sums
 // in every worker, aborted rounds, stale arrivals, bounds, and a group with a proxy.
-#include "core/clock.hpp"
 #include "shm/sync_group.hpp"
+#include "core/clock.hpp"
 
 #include <atomic>
 #include <chrono>
@@ -106,7 +106,10 @@ TEST(SyncGroup, AProxyHandsEveryWorkerWhatItMadeOfTheHostsSum) {
     SyncGroup group(store, 2, &workers_done);
     group.rejoin();
     try {
-      for (;;) group.serve_as_proxy([](std::span<double> sum) { for (double& x : sum) x = 10 * x + 1; });
+      for (;;)
+        group.serve_as_proxy([](std::span<double> sum) {
+          for (double& x : sum) x = 10 * x + 1;
+        });
     } catch (const SyncCancelled&) {
     }
   });

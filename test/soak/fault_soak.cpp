@@ -75,7 +75,8 @@ class Soak {
       add(checkpoint_problems(daemon_->job_dir(id), seen_updates_[id]));
       const json status = job_status(daemon_->socket(), id);
       starts_ += status.value("starts", 0);
-      if (status.value("env_steps", 0) < kJobBudget) problems_.push_back("job " + id + " stopped short of its budget: " + status.dump());
+      if (status.value("env_steps", 0) < kJobBudget)
+        problems_.push_back("job " + id + " stopped short of its budget: " + status.dump());
     }
     add(table_disagreements(daemon_->state_dir()));
     const int status = daemon_->stop();

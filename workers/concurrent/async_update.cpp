@@ -1,6 +1,5 @@
 #include "workers/concurrent/async_update.hpp"
 
-
 #include "faults/crash_point.hpp"
 #include "workers/concurrent/worker_process.hpp"
 

@@ -13,9 +13,12 @@ AsyncUpdate parse_async_update(const std::string& name) {
 
 std::string async_update_name(AsyncUpdate update) {
   switch (update) {
-    case AsyncUpdate::kScaled: return "scaled";
-    case AsyncUpdate::kSplitKl: return "split_kl";
-    case AsyncUpdate::kUnscaled: return "unscaled";
+    case AsyncUpdate::kScaled:
+      return "scaled";
+    case AsyncUpdate::kSplitKl:
+      return "split_kl";
+    case AsyncUpdate::kUnscaled:
+      return "unscaled";
   }
   return "?";
 }

@@ -24,8 +24,8 @@ int run_async_worker(const std::string& job_id, const shm::StoreLayout& layout, 
       std::copy(trainer.phi().begin(), trainer.phi().end(), phi_start.begin());
       const UpdateReport r = trainer.iterate();
       if (job.normalize_observations) batch_moments.compute(trainer.last_batch_observations());  // before the lock
-      const LocalUpdate local{start_version, theta_start, trainer.theta(), phi_start, trainer.phi(),
-                              job.normalize_observations ? &batch_moments : nullptr};
+      const LocalUpdate local{start_version, theta_start,   trainer.theta(),
+                              phi_start,     trainer.phi(), job.normalize_observations ? &batch_moments : nullptr};
       const bool applied = apply_async_update(store, rule, share.total, local, {theta_delta, phi_delta});
       const std::int64_t steps = store.env_steps().fetch_add(r.batch_steps) + r.batch_steps;
       const std::int64_t updates = applied ? store.updates().fetch_add(1) + 1 : store.updates().load();

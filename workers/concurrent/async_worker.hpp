@@ -1,10 +1,10 @@
 // The asynchronous rollout worker (thesis Algorithm 4, ATRPO), run in a forked child:
 // attach to the job's segment, then repeat — copy θ'←θ, φ'←φ and the normaliser, roll out
-// its own smaller batch (its 1/N share of the job's batch and environments), GAE, a TRPO step and an L-BFGS value fit on the local copies, and add
-// the change into shared memory without locks (HOGWILD; scaled by the job's AsyncUpdateRule, see workers/concurrent/async_update.hpp);
-// bump T, and the update count and the version if the change was applied; report in its worker slot and the metrics ring
-// (a refused change's record too: its episodes were flown; the job's update count in it is unchanged).
-// Environments are built here, after the fork.
+// its own smaller batch (its 1/N share of the job's batch and environments), GAE, a TRPO step and an L-BFGS value fit on the
+// local copies, and add the change into shared memory without locks (HOGWILD; scaled by the job's AsyncUpdateRule, see
+// workers/concurrent/async_update.hpp); bump T, and the update count and the version if the change was applied; report in its
+// worker slot and the metrics ring (a refused change's record too: its episodes were flown; the job's update count in it is
+// unchanged). Environments are built here, after the fork.
 #pragma once
 
 #include <cstdint>
@@ -12,8 +12,8 @@
 
 #include "shm/parameter_store.hpp"
 #include "workers/concurrent/async_update.hpp"
-#include "workers/training/serial_trainer.hpp"
 #include "workers/concurrent/worker_process.hpp"
+#include "workers/training/serial_trainer.hpp"
 
 namespace quadcrl::workers {
 

@@ -14,8 +14,8 @@
 #include <string>
 
 #include "shm/parameter_store.hpp"
-#include "workers/training/serial_trainer.hpp"
 #include "workers/concurrent/worker_process.hpp"
+#include "workers/training/serial_trainer.hpp"
 
 namespace quadcrl::workers {
 

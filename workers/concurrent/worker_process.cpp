@@ -61,8 +61,8 @@ void load_shared(shm::ParameterStore& store, SerialTrainer& trainer) {
   trainer.set_update_counter(store.updates().load());
 }
 
-void report_update(shm::ParameterStore& store, shm::WorkerSlot& slot, int worker, const UpdateReport& r,
-                   std::int64_t steps, std::int64_t updates) {
+void report_update(shm::ParameterStore& store, shm::WorkerSlot& slot, int worker, const UpdateReport& r, std::int64_t steps,
+                   std::int64_t updates) {
   slot.env_steps.fetch_add(r.batch_steps);
   slot.episodes.store(r.counters.episodes);
   slot.updates.fetch_add(1);

@@ -42,7 +42,7 @@ void load_shared(shm::ParameterStore& store, SerialTrainer& trainer);
 
 // Updates the worker's slot and publishes the update's metrics record. `steps` and
 // `updates` are the job's totals after this update.
-void report_update(shm::ParameterStore& store, shm::WorkerSlot& slot, int worker, const UpdateReport& r,
-                   std::int64_t steps, std::int64_t updates);
+void report_update(shm::ParameterStore& store, shm::WorkerSlot& slot, int worker, const UpdateReport& r, std::int64_t steps,
+                   std::int64_t updates);
 
 }  // namespace quadcrl::workers

@@ -16,10 +16,14 @@ using policy::soiam::Planes;
 
 Planes episode_plane(DemoPlanes planes, int episode) {
   switch (planes) {
-    case DemoPlanes::kXy: return Planes::kXy;
-    case DemoPlanes::kZ: return Planes::kZ;
-    case DemoPlanes::kBoth: return Planes::kBoth;
-    case DemoPlanes::kSeparate: return episode % 3 == 2 ? Planes::kZ : Planes::kXy;
+    case DemoPlanes::kXy:
+      return Planes::kXy;
+    case DemoPlanes::kZ:
+      return Planes::kZ;
+    case DemoPlanes::kBoth:
+      return Planes::kBoth;
+    case DemoPlanes::kSeparate:
+      return episode % 3 == 2 ? Planes::kZ : Planes::kXy;
   }
   return Planes::kBoth;
 }
@@ -55,13 +59,15 @@ DemoEpisode fly_episode(sim::QuadTask& task, sim::Controller& pilot, Planes plan
   for (std::int64_t k = 0; k < steps; ++k) {
     pilot.act(observation, action);
     e.time_s.push_back(static_cast<double>(k) * spec.control_period_s);
-    e.samples.push_back({static_cast<float>(observation[0]), static_cast<float>(observation[1]), static_cast<float>(observation[sim::kDroneAltitude]),
-                         static_cast<float>(action[0]), static_cast<float>(action[1]), static_cast<float>(action[3])});
+    e.samples.push_back({static_cast<float>(observation[0]), static_cast<float>(observation[1]),
+                         static_cast<float>(observation[sim::kDroneAltitude]), static_cast<float>(action[0]),
+                         static_cast<float>(action[1]), static_cast<float>(action[3])});
     e.yaw_rate.push_back(static_cast<float>(action[2]));
     const sim::StepResult r = task.step(action, observation);
     if (r.terminated) break;  // a crash ends the episode; what led to it stays recorded
     if (o.real_time) {
-      next_tick += std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(spec.control_period_s));
+      next_tick +=
+          std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(spec.control_period_s));
       std::this_thread::sleep_until(next_tick);
     }
   }
@@ -81,8 +87,10 @@ DemoPlanes parse_demo_planes(const std::string& name) {
 void RecordOptions::validate() const {
   if (!(seconds > 0 && seconds <= 1e6)) throw std::invalid_argument("demo: seconds must be in (0, 10^6]");
   if (!(episode_s > 0 && episode_s <= seconds)) throw std::invalid_argument("demo: episode seconds must be in (0, seconds]");
-  if (!(start_radius_m >= 0 && start_radius_m <= 2.0)) throw std::invalid_argument("demo: start radius must be in [0, 2] m (inside the square)");
-  if (!(start_altitude_m >= 0 && start_altitude_m <= 3.0)) throw std::invalid_argument("demo: start altitude offset must be in [0, 3] m");
+  if (!(start_radius_m >= 0 && start_radius_m <= 2.0))
+    throw std::invalid_argument("demo: start radius must be in [0, 2] m (inside the square)");
+  if (!(start_altitude_m >= 0 && start_altitude_m <= 3.0))
+    throw std::invalid_argument("demo: start altitude offset must be in [0, 3] m");
 }
 
 std::vector<DemoEpisode> record_demonstration(const sim::TaskConfig& config, const PilotFor& pilot, const RecordOptions& o,

@@ -21,14 +21,14 @@ enum class DemoPlanes { kSeparate, kXy, kZ, kBoth };
 DemoPlanes parse_demo_planes(const std::string& name);  // "separate" | "xy" | "z" | "both"
 
 struct RecordOptions {
-  double seconds = 600.0;      // in total
-  double episode_s = 10.0;     // per episode
+  double seconds = 600.0;                     // in total
+  double episode_s = 10.0;                    // per episode
   DemoPlanes planes = DemoPlanes::kSeparate;  // separate: two XY episodes, then one Z, …
   double start_radius_m = 1.5;
   double start_altitude_m = 1.0;
-  std::uint64_t seed = 1;      // episode k resets with seed + k
-  bool real_time = false;      // pace the flight to the wall clock (a human pilot)
-  void validate() const;       // throws std::invalid_argument
+  std::uint64_t seed = 1;  // episode k resets with seed + k
+  bool real_time = false;  // pace the flight to the wall clock (a human pilot)
+  void validate() const;   // throws std::invalid_argument
 };
 
 // The pilot for an episode of the given plane (it is reset with the episode's seed).
@@ -38,7 +38,7 @@ using EpisodeDone = std::function<void(const DemoEpisode&, double)>;
 
 // `config` must use CommandInterface::kDrone on the hover task. The last episode is
 // shorter when `seconds` is not a whole number of episodes.
-std::vector<DemoEpisode> record_demonstration(const sim::TaskConfig& config, const PilotFor& pilot,
-                                              const RecordOptions& options, const EpisodeDone& done = {});
+std::vector<DemoEpisode> record_demonstration(const sim::TaskConfig& config, const PilotFor& pilot, const RecordOptions& options,
+                                              const EpisodeDone& done = {});
 
 }  // namespace quadcrl::workers

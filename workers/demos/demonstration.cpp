@@ -40,7 +40,9 @@ Row parse_row(const std::string& line) {
   r.episode = static_cast<int>(field_number(f[0], 0, 1e9, "episode"));
   r.plane = policy::soiam::parse_planes(f[1]);
   r.time_s = field_number(f[2], 0, 1e9, "time_s");
-  auto position = [&](int k, const char* name) { return static_cast<float>(field_number(f[k], -kMaxPosition_m, kMaxPosition_m, name)); };
+  auto position = [&](int k, const char* name) {
+    return static_cast<float>(field_number(f[k], -kMaxPosition_m, kMaxPosition_m, name));
+  };
   auto command = [&](int k, const char* name) { return static_cast<float>(field_number(f[k], -1, 1, name)); };
   r.sample = {position(3, "ex_m"), position(4, "ey_m"), position(5, "ez_m"),
               command(6, "roll"),  command(7, "pitch"), command(9, "vertical_speed")};
@@ -57,8 +59,8 @@ std::string demonstration_csv_rows(const DemoEpisode& e) {
   csv.precision(7);
   for (std::size_t k = 0; k < e.samples.size(); ++k) {
     const Sample& s = e.samples[k];
-    csv << e.episode << ',' << policy::soiam::planes_name(e.plane) << ',' << e.time_s[k] << ',' << s.ex << ',' << s.ey << ',' << s.ez << ','
-        << s.roll << ',' << s.pitch << ',' << e.yaw_rate[k] << ',' << s.vertical << '\n';
+    csv << e.episode << ',' << policy::soiam::planes_name(e.plane) << ',' << e.time_s[k] << ',' << s.ex << ',' << s.ey << ','
+        << s.ez << ',' << s.roll << ',' << s.pitch << ',' << e.yaw_rate[k] << ',' << s.vertical << '\n';
   }
   return csv.str();
 }

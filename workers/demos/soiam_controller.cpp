@@ -110,8 +110,10 @@ bool SoiamController::teacher_flies(const Sample& now) {
 void SoiamController::flush_lesson() {
   if (static_cast<int>(lesson_.size()) >= kWindow) memory_.learn(lesson_, policy::soiam::Planes::kBoth);
   // Keep the last ω − 1 samples, so the next lesson's windows continue this one's.
-  if (teacher_in_control_) lesson_.erase(lesson_.begin(), lesson_.end() - (kWindow - 1));
-  else lesson_.clear();
+  if (teacher_in_control_)
+    lesson_.erase(lesson_.begin(), lesson_.end() - (kWindow - 1));
+  else
+    lesson_.clear();
 }
 
 }  // namespace quadcrl::workers

@@ -50,7 +50,8 @@ std::vector<DemoEpisode> fly_memory(const std::filesystem::path& path, std::uint
   sim::TaskConfig flight;
   flight.command = sim::CommandInterface::kDrone;
   flight.episode_s = options.episode_s;
-  return record_demonstration(flight, [&](Planes) -> sim::Controller& { return controller; }, options);
+  return record_demonstration(
+      flight, [&](Planes) -> sim::Controller& { return controller; }, options);
 }
 
 // The hover task that replays commands to read the attitude they give: the drone interface,
@@ -123,7 +124,6 @@ void check_hover_task(const std::string& task, const sim::EnvSpec& spec, const s
   throw std::invalid_argument(message.str());
 }
 
-
 }  // namespace
 
 LoadedDemonstrations load_warm_start_episodes(const std::filesystem::path& path, std::uint64_t seed) {
@@ -141,11 +141,13 @@ std::vector<DemoTransitions> hover_transitions(const std::vector<DemoEpisode>& e
   const sim::QuadTask hover(task);
   std::vector<DemoTransitions> out;
   for (const DemoEpisode& e : episodes)
-    if (e.plane != Planes::kZ && e.samples.size() >= kMinEpisodeSamples) out.push_back(transitions_of(e, env, task, hover.spec()));
+    if (e.plane != Planes::kZ && e.samples.size() >= kMinEpisodeSamples)
+      out.push_back(transitions_of(e, env, task, hover.spec()));
   return out;
 }
 
-policy::DemonstrationBatch cloning_batch(std::span<const DemoTransitions> demos, const policy::ObservationNormalizer& normalizer) {
+policy::DemonstrationBatch cloning_batch(std::span<const DemoTransitions> demos,
+                                         const policy::ObservationNormalizer& normalizer) {
   policy::DemonstrationBatch b;
   b.batch = static_cast<int>(demos.size());
   for (const DemoTransitions& d : demos) b.steps = std::max(b.steps, static_cast<int>(d.observations.cols()));
@@ -159,7 +161,8 @@ policy::DemonstrationBatch cloning_batch(std::span<const DemoTransitions> demos,
     b.continues[e] = 0.0f;
     for (Eigen::Index t = 0; t < d.observations.cols(); ++t) {
       const Eigen::Index column = t * b.batch + e;
-      normalizer.normalize({d.observations.col(t).data(), kHoverObservations}, {b.observations.col(column).data(), kHoverObservations});
+      normalizer.normalize({d.observations.col(t).data(), kHoverObservations},
+                           {b.observations.col(column).data(), kHoverObservations});
       b.actions.col(column) = d.actions.col(t).cast<float>();
       b.weights[column] = 1.0f;
     }
@@ -169,8 +172,13 @@ policy::DemonstrationBatch cloning_batch(std::span<const DemoTransitions> demos,
 
 policy::ValueBatch value_batch(const policy::DemonstrationBatch& cloning, std::span<const DemoTransitions> demos, double gamma,
                                double reward_scale) {
-  policy::ValueBatch v{cloning.observations, cloning.steps, cloning.batch, cloning.continues, cloning.weights,
-                       std::vector<float>(cloning.weights.size(), 0.0f), {}};
+  policy::ValueBatch v{cloning.observations,
+                       cloning.steps,
+                       cloning.batch,
+                       cloning.continues,
+                       cloning.weights,
+                       std::vector<float>(cloning.weights.size(), 0.0f),
+                       {}};
   for (int e = 0; e < cloning.batch; ++e) {
     const std::vector<double>& r = demos[e].rewards;
     // The return after the last step: its reward going on (γ = 1: for 10^6 steps).
@@ -223,7 +231,8 @@ void merge_observations(std::span<const DemoTransitions> demos, policy::Observat
 
 }  // namespace
 
-policy::Checkpoint warm_start_checkpoint(const TrainerConfig& config, const std::filesystem::path& path, WarmStartReport* report) {
+policy::Checkpoint warm_start_checkpoint(const TrainerConfig& config, const std::filesystem::path& path,
+                                         WarmStartReport* report) {
   const auto start = std::chrono::steady_clock::now();
   check_hover_task(config.task, sim::make_env(config.task, config.env)->spec(), path);
   WarmStartReport r;

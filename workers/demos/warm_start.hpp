@@ -67,8 +67,8 @@ std::vector<DemoTransitions> hover_transitions(const std::vector<DemoEpisode>& e
 // Packs transitions for the policy and the value network, observations normalised by
 // `normalizer`; the value targets are discounted returns of the rewards × reward_scale.
 policy::DemonstrationBatch cloning_batch(std::span<const DemoTransitions> demos, const policy::ObservationNormalizer& normalizer);
-policy::ValueBatch value_batch(const policy::DemonstrationBatch& cloning, std::span<const DemoTransitions> demos,
-                               double gamma, double reward_scale);
+policy::ValueBatch value_batch(const policy::DemonstrationBatch& cloning, std::span<const DemoTransitions> demos, double gamma,
+                               double reward_scale);
 
 // What a warm start did, for the job's log.
 struct WarmStartReport {

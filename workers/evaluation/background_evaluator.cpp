@@ -132,10 +132,14 @@ bool BackgroundEvaluator::collect() {
   char buffer[4096];
   for (;;) {
     const ssize_t n = ::read(pipe_, buffer, sizeof buffer);
-    if (n > 0) received_.append(buffer, static_cast<std::size_t>(n));
-    else if (n < 0 && errno == EINTR) continue;
-    else if (n < 0 && errno == EAGAIN) return false;
-    else break;  // the end: the child has exited
+    if (n > 0)
+      received_.append(buffer, static_cast<std::size_t>(n));
+    else if (n < 0 && errno == EINTR)
+      continue;
+    else if (n < 0 && errno == EAGAIN)
+      return false;
+    else
+      break;  // the end: the child has exited
   }
   ::close(pipe_);
   pipe_ = -1;

@@ -24,8 +24,8 @@
 
 #include "policy/checkpoint.hpp"
 #include "sim/env_factory.hpp"
-#include "workers/training/training_run.hpp"
 #include "workers/supervision/update_schedule.hpp"
+#include "workers/training/training_run.hpp"
 
 namespace quadcrl::workers {
 
@@ -39,8 +39,8 @@ class BackgroundEvaluator {
   // so there it would starve (0: normal priority from the start). The limit is for a machine
   // that other work keeps busy, where the idle time never comes. Throws std::system_error
   // when eval.csv cannot be opened.
-  BackgroundEvaluator(const std::filesystem::path& out_dir, const RunBudget& budget, std::string task,
-                      sim::EnvOptions env, std::int64_t updates, double idle_cores_for_s = 0.0);
+  BackgroundEvaluator(const std::filesystem::path& out_dir, const RunBudget& budget, std::string task, sim::EnvOptions env,
+                      std::int64_t updates, double idle_cores_for_s = 0.0);
   ~BackgroundEvaluator();  // abandons a running evaluation: kills and reaps its child
   BackgroundEvaluator(const BackgroundEvaluator&) = delete;
   BackgroundEvaluator& operator=(const BackgroundEvaluator&) = delete;
@@ -70,7 +70,7 @@ class BackgroundEvaluator {
   // The running evaluation: its child, the read end of its pipe, what it evaluates and
   // the bytes received so far.
   pid_t child_ = 0;
-  bool idle_ = false;                               // the child runs under SCHED_IDLE
+  bool idle_ = false;                              // the child runs under SCHED_IDLE
   std::chrono::steady_clock::time_point started_;  // the child
   int pipe_ = -1;
   policy::Checkpoint evaluating_;

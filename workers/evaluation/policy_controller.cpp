@@ -9,10 +9,9 @@ namespace quadcrl::workers {
 PolicyController::PolicyController(policy::Checkpoint checkpoint, const sim::EnvSpec& spec)
     : checkpoint_(std::move(checkpoint)), spec_(spec), policy_(checkpoint_.policy) {
   if (checkpoint_.policy.observation_size != spec.observation_size || checkpoint_.policy.action_size != spec.action_size)
-    throw std::invalid_argument("policy trained on '" + checkpoint_.task + "' (" +
-                                std::to_string(checkpoint_.policy.observation_size) + " observations, " +
-                                std::to_string(checkpoint_.policy.action_size) + " actions) does not fit task '" +
-                                spec.name + "'");
+    throw std::invalid_argument(
+        "policy trained on '" + checkpoint_.task + "' (" + std::to_string(checkpoint_.policy.observation_size) +
+        " observations, " + std::to_string(checkpoint_.policy.action_size) + " actions) does not fit task '" + spec.name + "'");
   input_.resize(spec.observation_size, 1);
   mean_.resize(spec.action_size);
   reset(0);

@@ -1,5 +1,6 @@
 #include "workers/jobs/env_options.hpp"
 
+#include "workers/jobs/command_options.hpp"
 #include "workers/jobs/spec_fields.hpp"
 
 namespace quadcrl::workers {

@@ -3,8 +3,8 @@
 #include <unistd.h>
 
 #include <fstream>
-#include <stdexcept>
 #include <sstream>
+#include <stdexcept>
 
 #include "policy/io/atomic_file.hpp"
 #include "workers/jobs/spec_fields.hpp"
@@ -24,10 +24,12 @@ std::vector<std::string> parse_hostfile(const std::string& text, const std::file
     std::istringstream words(line.substr(0, line.find('#')));
     std::string host;
     if (!(words >> host)) continue;
-    if (hosts.size() == kMaxHosts) throw FieldError("hostfile", file.string() + " names more than " + std::to_string(kMaxHosts) + " hosts");
+    if (hosts.size() == kMaxHosts)
+      throw FieldError("hostfile", file.string() + " names more than " + std::to_string(kMaxHosts) + " hosts");
     check_host_entry("hostfile", host);
     if (host.find(':') != std::string::npos)
-      throw FieldError("hostfile", "'" + host.substr(0, 64) + "': a hostfile names hosts only (the job's `workers` runs on each)");
+      throw FieldError("hostfile",
+                       "'" + host.substr(0, 64) + "': a hostfile names hosts only (the job's `workers` runs on each)");
     hosts.push_back(host);
   }
   if (hosts.empty()) throw FieldError("hostfile", file.string() + " names no host");
@@ -38,7 +40,8 @@ std::vector<std::string> read_hostfile(const std::filesystem::path& file) {
   std::error_code error;
   std::ifstream in(file, std::ios::binary);
   if (!in || !std::filesystem::is_regular_file(file, error)) throw FieldError("hostfile", "cannot read " + file.string());
-  if (std::filesystem::file_size(file, error) > kMaxHostfileBytes) throw FieldError("hostfile", file.string() + " is larger than 1 MiB");
+  if (std::filesystem::file_size(file, error) > kMaxHostfileBytes)
+    throw FieldError("hostfile", file.string() + " is larger than 1 MiB");
   std::ostringstream text;
   text << in.rdbuf();
   return parse_hostfile(text.str(), file);

@@ -1,4 +1,4 @@
-// A job on several hosts (issue 17; how its ranks train: workers/mpi/mpi_world.hpp). Its spec names
+// A job on several hosts (how its ranks train: workers/mpi/mpi_world.hpp). Its spec names
 // them (`hosts`, or a `hostfile`); `quadcrl train --hosts …` and quadcrld's job process then run
 // `mpirun … quadcrl train --spec FILE` with one rank on each, every rank reading the spec the
 // job wrote for them (without the hosts) and rank 0 writing the job's folder and its result.

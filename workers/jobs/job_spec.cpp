@@ -2,6 +2,7 @@
 
 #include <set>
 
+#include "workers/jobs/command_options.hpp"
 #include "workers/jobs/spec_fields.hpp"
 
 namespace quadcrl::workers {
@@ -13,7 +14,9 @@ class GivenOptions {
  public:
   explicit GivenOptions(const CLI::App& command) : command_(command) {}
   template <class T>
-  void integer(const char* name, T&, T, T, const char*) { note(name); }
+  void integer(const char* name, T&, T, T, const char*) {
+    note(name);
+  }
   void number(const char* name, double&, double, double, const char*) { note(name); }
   void numbers(const char* name, std::vector<double>&, int, double, double, const char*) { note(name); }
   void choice(const char* name, std::string&, const std::vector<std::string>&, const char*) { note(name); }
@@ -39,7 +42,8 @@ int workers_named(const std::string& entry) {
 void check_hosts_fit(JobSpec& spec) {
   if (spec.hosts.empty() && spec.hostfile.empty()) return;
   if (!spec.hosts.empty() && !spec.hostfile.empty()) throw FieldError("hostfile", "give hosts or hostfile, not both");
-  if (spec.mode == "serial") throw FieldError(spec.hosts.empty() ? "hostfile" : "hosts", "a job on several hosts needs mode sync or async");
+  if (spec.mode == "serial")
+    throw FieldError(spec.hosts.empty() ? "hostfile" : "hosts", "a job on several hosts needs mode sync or async");
   int named = 0;
   for (const std::string& entry : spec.hosts) {
     const int n = workers_named(entry);

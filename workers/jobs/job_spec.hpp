@@ -9,13 +9,12 @@
 #include <string>
 #include <vector>
 
-#include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
 #include "workers/concurrent/async_update_rule.hpp"
-#include "workers/supervision/job_runner.hpp"
 #include "workers/jobs/env_options.hpp"
 #include "workers/jobs/task_defaults.hpp"
+#include "workers/supervision/job_runner.hpp"
 #include "workers/training/serial_trainer.hpp"
 #include "workers/training/training_run.hpp"
 
@@ -62,8 +61,8 @@ struct JobSpec {
   int bptt_truncation = policy::TrpoConfig{}.bptt_truncation;
   std::string async_update = async_update_name(AsyncUpdateRule{}.update);
   int async_max_staleness = AsyncUpdateRule{}.max_staleness;
-  std::string resume;  // warm start: θ, φ, normaliser and counters of this checkpoint
-  std::string warm_start;  // demonstrations (CSV or SOIAM memory) cloned before TRPO (workers/demos/warm_start.hpp)
+  std::string resume;              // warm start: θ, φ, normaliser and counters of this checkpoint
+  std::string warm_start;          // demonstrations (CSV or SOIAM memory) cloned before TRPO (workers/demos/warm_start.hpp)
   std::vector<std::string> hosts;  // one MPI rank each (workers/jobs/hosts.hpp); none: this host alone
   std::string hostfile;            // or the hosts of this file
 };
@@ -128,7 +127,8 @@ void visit_job_fields(Spec& s, Visitor& v) {
   v.integer("bptt_truncation", s.bptt_truncation, 0, 1'000'000,
             "Truncate backpropagation through time every N steps (0: whole episodes)");
   v.choice("async_update", s.async_update, {"scaled", "split_kl", "unscaled"},
-           "How an async worker's change enters θ, φ (scaled: Δ/N, the thesis's Algorithm 4; split_kl: Δ whole, each worker's trust region δ/N; unscaled: Δ whole, δ each)");
+           "How an async worker's change enters θ, φ (scaled: Δ/N, the thesis's Algorithm 4; split_kl: Δ whole, each worker's "
+           "trust region δ/N; unscaled: Δ whole, δ each)");
   v.integer("async_max_staleness", s.async_max_staleness, 0, 1'000'000,
             "Async: refuse a change computed from θ more than this many updates old (0: never)");
   v.path("resume", s.resume, "Continue from this checkpoint (an absolute path in a job spec)");
@@ -146,9 +146,6 @@ void visit_job_fields(Spec& s, Visitor& v) {
 // add_job_options and job_spec_from_json call it.
 void check_hosts_fit(JobSpec& spec);
 
-// Also fills, once the command is parsed, the task's defaults of the options not given
-// (workers/jobs/task_defaults.hpp).
-void add_job_options(CLI::App& command, JobSpec& spec, const TaskDefaults& defaults = task_defaults());
 nlohmann::json to_json(const JobSpec& spec);
 // Strict: throws FieldError naming the first bad or unknown field. The task's defaults fill
 // the fields it does not hold.

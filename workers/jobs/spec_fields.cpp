@@ -107,16 +107,18 @@ void CliFields::path(const char* name, std::string& field, const char* help) {
 }
 
 void CliFields::hosts(const char* name, std::vector<std::string>& field, const char* help) {
-  command_.add_option(option_name(name), field, help)->delimiter(',')->check(CLI::Validator(
-      [name](std::string& v) {
-        try {
-          check_host_entry(name, v);
-          return std::string();
-        } catch (const FieldError& e) {
-          return e.problem;
-        }
-      },
-      "HOST[:WORKERS]", "host"));
+  command_.add_option(option_name(name), field, help)
+      ->delimiter(',')
+      ->check(CLI::Validator(
+          [name](std::string& v) {
+            try {
+              check_host_entry(name, v);
+              return std::string();
+            } catch (const FieldError& e) {
+              return e.problem;
+            }
+          },
+          "HOST[:WORKERS]", "host"));
 }
 
 void JsonWriter::numbers(const char* name, const std::vector<double>& field, int, double, double, const char*) {

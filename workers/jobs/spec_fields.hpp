@@ -20,15 +20,11 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include "workers/jobs/field_error.hpp"
+
 namespace quadcrl::workers {
 
 // A field that fails validation; `field` names it. An std::invalid_argument (exit code 2).
-struct FieldError : std::invalid_argument {
-  FieldError(const std::string& field, const std::string& problem)
-      : std::invalid_argument(field + ": " + problem), field(field), problem(problem) {}
-  std::string field, problem;
-};
-
 std::string option_name(const std::string& field);  // "batch_steps" → "--batch-steps"
 
 inline constexpr std::size_t kMaxHosts = 256;  // entries of a host list (MPI ranks)

@@ -37,7 +37,8 @@ void apply_task_defaults(JobSpec& spec, const std::set<std::string>& given, cons
 }
 
 std::string describe_task_defaults(const TaskDefaults& table) {
-  std::string text = "Defaults are global; a task may override some where the option is not given (docs/usage.md: Hyperparameters).";
+  std::string text =
+      "Defaults are global; a task may override some where the option is not given (docs/usage.md: Hyperparameters).";
   if (table.empty()) return text + " No task overrides any today.";
   for (const auto& [task, row] : table) {
     text += "\n  " + task + ":";

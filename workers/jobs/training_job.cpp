@@ -38,11 +38,10 @@ void adopt_checkpoint(const JobSpec& s, const policy::Checkpoint& saved, Trainer
   c.normalize_observations = normalised;
 }
 
-// A warm start trains on raw observations unless normalize_observations is given. Measured on the
-// hover in wind (MLP, serial@800/1, 3 seeds): a running normaliser started from the demonstrations
-// moved under the clone, which fell apart in its first update; the demonstrations' normaliser kept
-// fixed made the run slower than no warm start (the demonstrations' narrow attitude rates put
-// exploration's many σ out); raw observations reached the threshold in a fraction of the steps.
+// A warm start trains on raw observations unless normalize_observations is given: a running
+// normaliser started from the demonstrations moves under the clone, which falls apart in its
+// first update, and the demonstrations' normaliser kept fixed puts exploration many σ out (their
+// attitude rates are narrow); docs/soiam.md, "Warm start from demonstrations", has the runs.
 bool raw_observations_for_warm_start(const JobSpec& s) { return !s.warm_start.empty() && s.normalize_observations == "auto"; }
 
 // The fresh run's warm start from demonstrations, as a checkpoint with no updates to resume from.
@@ -99,8 +98,8 @@ workers::RunResult run_training_job(const JobSpec& spec, const std::filesystem::
   const workers::TrainerConfig config = trainer_config(spec, resume ? &*resume : nullptr);
   // A resumed run (a daemon's restarted job too) is past its warm start.
   if (!resume && !spec.warm_start.empty()) resume = warm_started(spec, config, callbacks);
-  const workers::RunBudget budget{spec.max_steps,  spec.max_seconds, spec.checkpoint_every, spec.keep_checkpoints,
-                                  spec.eval_every, spec.eval_episodes};
+  const workers::RunBudget budget{spec.max_steps,        spec.max_seconds, spec.checkpoint_every,
+                                  spec.keep_checkpoints, spec.eval_every,  spec.eval_episodes};
   if (spec.mode == "serial") {
     if (world.distributed()) throw FieldError("mode", "serial runs in one process; under mpirun use sync or async");
     workers::SerialTrainer trainer(config, std::move(resume));

@@ -28,7 +28,6 @@ TrainerConfig trainer_config(const JobSpec& spec, const policy::Checkpoint* resu
 // budget is spent or `signals.stop` is raised; as one rank of `world` under mpirun (sync or
 // async mode only), rank 0 writing the folder.
 workers::RunResult run_training_job(const JobSpec& spec, const std::filesystem::path& out_dir, workers::RunSignals& signals,
-                                    const JobCallbacks& callbacks, const std::string& job_id = "",
-                                    const MpiWorld& world = {});
+                                    const JobCallbacks& callbacks, const std::string& job_id = "", const MpiWorld& world = {});
 
 }  // namespace quadcrl::workers

@@ -84,7 +84,7 @@ class AsyncClient {
   shm::ParameterStore& store_;
   const ProxyContext& context_;
   HostState base_, now_, delta_;  // base_: the job's state after the last exchange
-  std::vector<double> scratch_;  // add_to_store's, under the statistics' lock
+  std::vector<double> scratch_;   // add_to_store's, under the statistics' lock
   std::vector<shm::MetricsRecord> records_;
   Message message_;
 };
@@ -113,7 +113,8 @@ class AsyncServer {
     records_.clear();
     message_.pack(stop ? 1 : 0, state_, records_);
     MPI_Request request;
-    MPI_Isend(message_.bytes().data(), static_cast<int>(message_.bytes().size()), MPI_BYTE, source, kTag, MPI_COMM_WORLD, &request);
+    MPI_Isend(message_.bytes().data(), static_cast<int>(message_.bytes().size()), MPI_BYTE, source, kTag, MPI_COMM_WORLD,
+              &request);
     context_.wait("a rank to take its answer", request);
     context_.traffic.bytes += static_cast<std::int64_t>(message_.bytes().size());
     context_.traffic.seconds += seconds_since(start);

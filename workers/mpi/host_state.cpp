@@ -33,15 +33,20 @@ void subtract(const std::vector<T>& a, const std::vector<T>& b, std::vector<T>& 
 }  // namespace
 
 HostState empty_state(const shm::StoreLayout& l) {
-  return {std::vector<float>(l.theta_count), std::vector<float>(l.phi_count),
-          std::vector<double>(1 + 2 * static_cast<std::size_t>(l.statistics_size)), 0, 0, 0};
+  return {std::vector<float>(l.theta_count),
+          std::vector<float>(l.phi_count),
+          std::vector<double>(1 + 2 * static_cast<std::size_t>(l.statistics_size)),
+          0,
+          0,
+          0};
 }
 
 void read_host_state(shm::ParameterStore& store, HostState& s) {
   s.version = store.version().load();  // first: a change counted is in θ (staleness errs high)
   store.read_theta(s.theta);
   store.read_phi(s.phi);
-  store.with_statistics([&](double& count, std::span<double> mean, std::span<double> m2) { moments_to_sums(count, mean, m2, s.sums); });
+  store.with_statistics(
+      [&](double& count, std::span<double> mean, std::span<double> m2) { moments_to_sums(count, mean, m2, s.sums); });
   s.steps = store.env_steps().load();
   s.updates = store.updates().load();
 }

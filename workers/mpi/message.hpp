@@ -54,5 +54,4 @@ class Message {
   std::vector<char> bytes_;
 };
 
-
 }  // namespace quadcrl::workers

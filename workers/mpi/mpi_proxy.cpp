@@ -41,8 +41,7 @@ std::unique_ptr<HostState> starting_state(const std::string& job_id, const shm::
 
 }  // namespace
 
-MpiProxy::MpiProxy(const std::string& job_id, const shm::StoreLayout& layout, const MpiWorld& world,
-                   const MpiProxyConfig& config)
+MpiProxy::MpiProxy(const std::string& job_id, const shm::StoreLayout& layout, const MpiWorld& world, const MpiProxyConfig& config)
     : world_(world),
       config_(config),
       start_(starting_state(job_id, layout, world, config)),

@@ -1,4 +1,4 @@
-// One training job on several hosts (issue 17): `mpirun -np H quadcrl train --mode sync|async
+// One training job on several hosts: `mpirun -np H quadcrl train --mode sync|async
 // --workers N …` runs the job on H ranks of N forked workers each.
 //
 // Shape. Open MPI does not allow MPI calls in a child forked after MPI_Init, and within a host
@@ -19,12 +19,8 @@
 // keeps its forked workers, their respawns and heartbeats, its shared-memory sums (one MPI
 // exchange per host, not per worker) and its HOGWILD adds. Its cost per sum is one more
 // member at the host's two barriers and one copy of the host's sum (the in-process variant
-// was not built, so not measured against it). Measured with scripts/bench-scale on this
-// 2-core machine shared with other jobs (load ≈ 6, 2026-12-15; hover, sync, 1 worker per rank,
-// the job's batch 4,000 steps): 2 ranks take 41 sums per update (MLP), rank 0 gathering
-// 2.6 MB, 0.12 s of its 0.29 s in MPI (waiting for the other rank's share included); LSTM
-// 39 sums, 67 MB, 0.59 s of 2.19 s. Async every 20 ms: MLP 78 KB and 0.2 ms per exchange,
-// LSTM 2.1 MB and 3.4 ms.
+// was not built, so not measured against it). What the exchanges cost, measured with
+// scripts/bench-scale: docs/scaling.md.
 // Worker k of rank r is the job's worker r·N + k of H·N: its seed, its share of the batch
 // and of the environments follow from that (workers/concurrent/worker_process.hpp), so ranks never
 // replay one another's episodes and a checkpoint resumes on any H·N.

@@ -76,8 +76,9 @@ void serve_sync_group(shm::ParameterStore& store, const ProxyContext& context, c
   } catch (const shm::SyncCancelled&) {
     // The host's workers have exited.
   } catch (const shm::SyncAborted&) {
-    throw std::runtime_error("a worker of this host died, and a sync round cannot restart on one host alone; "
-                             "resume the job from its checkpoint");
+    throw std::runtime_error(
+        "a worker of this host died, and a sync round cannot restart on one host alone; "
+        "resume the job from its checkpoint");
   }
 }
 

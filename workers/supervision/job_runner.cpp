@@ -8,8 +8,8 @@
 #include <charconv>
 #include <chrono>
 #include <filesystem>
-#include <string_view>
 #include <stdexcept>
+#include <string_view>
 #include <thread>
 
 #include "core/clock.hpp"
@@ -17,13 +17,13 @@
 #include "shm/parameter_store.hpp"
 #include "shm/sync_group.hpp"
 #include "workers/concurrent/async_worker.hpp"
-#include "workers/evaluation/background_evaluator.hpp"
-#include "workers/training/checkpointer.hpp"
-#include "workers/supervision/metrics_drain.hpp"
-#include "workers/mpi/mpi_proxy.hpp"
 #include "workers/concurrent/shared_state.hpp"
 #include "workers/concurrent/sync_worker.hpp"
+#include "workers/evaluation/background_evaluator.hpp"
+#include "workers/mpi/mpi_proxy.hpp"
+#include "workers/supervision/metrics_drain.hpp"
 #include "workers/supervision/worker_pool.hpp"
+#include "workers/training/checkpointer.hpp"
 
 namespace quadcrl::workers {
 
@@ -38,7 +38,8 @@ constexpr double kSyncEvaluationOnIdleCoresS = 30.0;
 // The initial parameters, sizes and statistics of the job, fresh or from a checkpoint.
 policy::Checkpoint initial_state(const TrainerConfig& c, std::optional<policy::Checkpoint> resume) {
   if (resume) {
-    if (resume->task != c.task) throw std::invalid_argument("checkpoint was trained on '" + resume->task + "', not '" + c.task + "'");
+    if (resume->task != c.task)
+      throw std::invalid_argument("checkpoint was trained on '" + resume->task + "', not '" + c.task + "'");
     return std::move(*resume);
   }
   const sim::EnvSpec spec = sim::make_env(c.task, c.env)->spec();  // built and dropped before any fork
@@ -90,20 +91,22 @@ class Supervisor {
         store_(shm::ParameterStore::create(job_id_, layout_)),
         out_dir_(out_dir),
         log_(log),
-        pool_(pool_config(config), store_, [this](int k) { return run_worker(k); }, log),
+        pool_(
+            pool_config(config), store_, [this](int k) { return run_worker(k); }, log),
         start_(Clock::now()) {
     write_state(store_, state_);
     if (!config.world.distributed()) return;
     if (config.mode == WorkerMode::kSync) shm::add_sync_proxy(store_);
-    proxy_.emplace(job_id_, layout_, config.world,
-                   MpiProxyConfig{config.mode == WorkerMode::kSync, config.workers, config.budget.max_steps, config.heartbeat_timeout_s});
+    proxy_.emplace(
+        job_id_, layout_, config.world,
+        MpiProxyConfig{config.mode == WorkerMode::kSync, config.workers, config.budget.max_steps, config.heartbeat_timeout_s});
   }
 
   RunResult run(RunSignals& signals, const std::function<void(const UpdateReport&)>& on_update) {
     if (config_.world.rank != 0) return run_without_output(signals);
     MetricsDrain metrics(store_, out_dir_ / "metrics.csv", state_.counters, start_, log_);
-    Checkpointer checkpoints(out_dir_ / "checkpoint.qcrl", config_.budget.checkpoint_every,
-                             config_.budget.keep_checkpoints, state_.counters.updates);
+    Checkpointer checkpoints(out_dir_ / "checkpoint.qcrl", config_.budget.checkpoint_every, config_.budget.keep_checkpoints,
+                             state_.counters.updates);
     std::optional<BackgroundEvaluator> evals;
     if (config_.budget.eval_every > 0)
       evals.emplace(out_dir_, config_.budget, config_.trainer.task, config_.trainer.env, state_.counters.updates,
@@ -240,8 +243,8 @@ class Supervisor {
 }  // namespace
 
 RunResult run_worker_training(const WorkerJobConfig& config, std::optional<policy::Checkpoint> resume,
-                             const std::filesystem::path& out_dir, RunSignals& signals,
-                             const std::function<void(const UpdateReport&)>& on_update, const LogLine& log) {
+                              const std::filesystem::path& out_dir, RunSignals& signals,
+                              const std::function<void(const UpdateReport&)>& on_update, const LogLine& log) {
   if (config.workers < 1 || config.workers > shm::kMaxWorkers)
     throw std::invalid_argument("workers must be in [1, " + std::to_string(shm::kMaxWorkers) + "]");
   config.trainer.validate();

@@ -22,8 +22,8 @@
 
 #include "policy/checkpoint.hpp"
 #include "workers/concurrent/async_update.hpp"
-#include "workers/supervision/log_line.hpp"
 #include "workers/mpi/mpi_world.hpp"
+#include "workers/supervision/log_line.hpp"
 #include "workers/training/training_run.hpp"
 
 namespace quadcrl::workers {
@@ -40,10 +40,10 @@ struct WorkerJobConfig {
   WorkerMode mode = WorkerMode::kAsync;
   int workers = 2;
   RunBudget budget;
-  AsyncUpdateRule async_update;  // async mode: how a worker's change enters θ, φ
-  std::string job_id;  // the segment is quadcrl.<job_id>; empty: "train-<pid>"
-  int max_respawns = 3;            // respawns of dead workers within any
-  double respawn_window_s = 60.0;  // seconds; one more ends the job
+  AsyncUpdateRule async_update;        // async mode: how a worker's change enters θ, φ
+  std::string job_id;                  // the segment is quadcrl.<job_id>; empty: "train-<pid>"
+  int max_respawns = 3;                // respawns of dead workers within any
+  double respawn_window_s = 60.0;      // seconds; one more ends the job
   double heartbeat_timeout_s = 600.0;  // no finished update for this long: the worker is killed
   // The job's ranks under mpirun (workers/mpi/mpi_world.hpp); only rank 0 writes into `out_dir`.
   MpiWorld world;
@@ -55,7 +55,7 @@ struct WorkerJobConfig {
 // segment is removed either way. The caller of a rank must then end the other ranks
 // (MpiSession::abort).
 RunResult run_worker_training(const WorkerJobConfig& config, std::optional<policy::Checkpoint> resume,
-                             const std::filesystem::path& out_dir, RunSignals& signals,
-                             const std::function<void(const UpdateReport&)>& on_update, const LogLine& log);
+                              const std::filesystem::path& out_dir, RunSignals& signals,
+                              const std::function<void(const UpdateReport&)>& on_update, const LogLine& log);
 
 }  // namespace quadcrl::workers

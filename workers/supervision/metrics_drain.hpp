@@ -26,8 +26,8 @@ class MetricsDrain {
   // `at_start`: the job's counters when this run began (a resumed job continues them) at
   // `start`. `store` and `log` must outlive the drain. Throws std::system_error when
   // metrics.csv cannot be opened.
-  MetricsDrain(shm::ParameterStore& store, const std::filesystem::path& metrics_csv,
-               const policy::TrainingCounters& at_start, Clock::time_point start, const LogLine& log);
+  MetricsDrain(shm::ParameterStore& store, const std::filesystem::path& metrics_csv, const policy::TrainingCounters& at_start,
+               Clock::time_point start, const LogLine& log);
 
   // Drains a bounded batch of records (so fast workers never keep the runner from its other
   // duties) and returns the highest update count among them, or −1 when there was none.

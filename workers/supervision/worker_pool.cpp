@@ -35,11 +35,13 @@ bool RespawnBudget::take(std::int64_t now_ns) {
 
 std::string RespawnBudget::taken_text() const {
   // Not "(" + std::to_string(…): GCC 12 warns falsely (-Wrestrict) on a literal plus a temporary.
-  return std::string("(").append(std::to_string(in_window())) + " of " + std::to_string(max_respawns_) + " in the last " + seconds_text(window_s_) + " s)";
+  return std::string("(").append(std::to_string(in_window())) + " of " + std::to_string(max_respawns_) + " in the last " +
+         seconds_text(window_s_) + " s)";
 }
 
 std::string RespawnBudget::exhausted_text(const std::string& what) const {
-  return std::to_string(max_respawns_) + " " + what + " in the last " + seconds_text(window_s_) + " s already (max_respawns per respawn_window)";
+  return std::to_string(max_respawns_) + " " + what + " in the last " + seconds_text(window_s_) +
+         " s already (max_respawns per respawn_window)";
 }
 
 WorkerPool::WorkerPool(const WorkerPoolConfig& config, shm::ParameterStore& store, std::function<int(int)> run_worker,

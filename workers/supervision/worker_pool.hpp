@@ -14,8 +14,8 @@
 
 #include <cstdint>
 #include <deque>
-#include <string>
 #include <functional>
+#include <string>
 #include <vector>
 
 #include "core/clock.hpp"
@@ -26,9 +26,9 @@ namespace quadcrl::workers {
 
 struct WorkerPoolConfig {
   int workers = 2;
-  bool sync_group = false;  // the workers are one sync group (workers/concurrent/sync_worker.hpp)
-  int max_respawns = 3;            // respawns allowed within any
-  double respawn_window_s = 60.0;  // seconds (RespawnBudget)
+  bool sync_group = false;             // the workers are one sync group (workers/concurrent/sync_worker.hpp)
+  int max_respawns = 3;                // respawns allowed within any
+  double respawn_window_s = 60.0;      // seconds (RespawnBudget)
   double heartbeat_timeout_s = 600.0;  // no finished update for this long: the worker is killed
   std::int64_t max_steps = 0;          // a clean exit once the store reaches it is the end, not a death
   std::function<std::int64_t()> respawn_clock = monotonic_ns;  // nanoseconds; tests step their own
@@ -58,8 +58,7 @@ class WorkerPool {
  public:
   // `run_worker(k)` is worker k's whole life in the child; it returns the exit code. `store`
   // and `log` must outlive the pool.
-  WorkerPool(const WorkerPoolConfig& config, shm::ParameterStore& store, std::function<int(int)> run_worker,
-             const LogLine& log);
+  WorkerPool(const WorkerPoolConfig& config, shm::ParameterStore& store, std::function<int(int)> run_worker, const LogLine& log);
   ~WorkerPool();
   WorkerPool(const WorkerPool&) = delete;
   WorkerPool& operator=(const WorkerPool&) = delete;

@@ -37,8 +37,9 @@ std::vector<std::string> columns_of(std::string_view header) {
 
 std::string format_row(const MetricsRow& r) {
   char line[512];
-  std::snprintf(line, sizeof line, "%.3f,%lld,%lld,%.6g,%.4f,%.6g,%.6g,%.6g,%.1f\n", r.wall_s, static_cast<long long>(r.env_steps),
-                static_cast<long long>(r.updates), r.mean_return, r.mean_episode_s, r.kl, r.entropy, r.value_loss, r.steps_per_s);
+  std::snprintf(line, sizeof line, "%.3f,%lld,%lld,%.6g,%.4f,%.6g,%.6g,%.6g,%.1f\n", r.wall_s,
+                static_cast<long long>(r.env_steps), static_cast<long long>(r.updates), r.mean_return, r.mean_episode_s, r.kl,
+                r.entropy, r.value_loss, r.steps_per_s);
   return line;
 }
 

@@ -12,11 +12,11 @@
 namespace quadcrl::workers {
 
 struct MetricsRow {
-  double wall_s = 0.0;  // the run's training time when the update was counted
-  std::int64_t env_steps = 0, updates = 0;  // the job's, after the update
-  double mean_return = 0.0, mean_episode_s = 0.0;  // of the batch's episodes
+  double wall_s = 0.0;                               // the run's training time when the update was counted
+  std::int64_t env_steps = 0, updates = 0;           // the job's, after the update
+  double mean_return = 0.0, mean_episode_s = 0.0;    // of the batch's episodes
   double kl = 0.0, entropy = 0.0, value_loss = 0.0;  // the update's
-  double steps_per_s = 0.0;  // the job's environment steps per second of wall clock
+  double steps_per_s = 0.0;                          // the job's environment steps per second of wall clock
 };
 
 // eval_best_half_mean averages the better half of the episodes' returns: the thesis's

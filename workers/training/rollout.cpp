@@ -46,8 +46,7 @@ RolloutCollector::RolloutCollector(const EnvFactory& make_env, int env_count, st
 }
 
 Rollout& RolloutCollector::collect(const policy::GaussianPolicy<float>& policy, const float* theta,
-                                         const policy::ObservationNormalizer& normalizer, std::int64_t min_steps,
-                                         std::uint64_t batch) {
+                                   const policy::ObservationNormalizer& normalizer, std::int64_t min_steps, std::uint64_t batch) {
   const sim::EnvSpec& spec = this->spec();
   const int obs_size = spec.observation_size, act_size = spec.action_size, n_envs = env_count();
   if (policy.spec().observation_size != obs_size || policy.spec().action_size != act_size)
@@ -84,8 +83,9 @@ Rollout& RolloutCollector::collect(const policy::GaussianPolicy<float>& policy, 
     const int slices = threads_.size();
     for (int e = slice * n_envs / slices; e < (slice + 1) * n_envs / slices; ++e) {
       if (!active[e]) continue;
-      results[e] = envs_[e]->step({env_action.data() + static_cast<std::size_t>(e) * act_size, static_cast<std::size_t>(act_size)},
-                                  {obs.col(e).data(), static_cast<std::size_t>(obs_size)});
+      results[e] =
+          envs_[e]->step({env_action.data() + static_cast<std::size_t>(e) * act_size, static_cast<std::size_t>(act_size)},
+                         {obs.col(e).data(), static_cast<std::size_t>(obs_size)});
     }
   };
 
@@ -94,7 +94,8 @@ Rollout& RolloutCollector::collect(const policy::GaussianPolicy<float>& policy, 
   int active_count = n_envs;
   while (active_count > 0) {
     for (int e = 0; e < n_envs; ++e)
-      normalizer.normalize({obs.col(e).data(), static_cast<std::size_t>(obs_size)}, {input.col(e).data(), static_cast<std::size_t>(obs_size)});
+      normalizer.normalize({obs.col(e).data(), static_cast<std::size_t>(obs_size)},
+                           {input.col(e).data(), static_cast<std::size_t>(obs_size)});
     policy.evaluate(theta, input, 1, n_envs, continues, &state, cache);
     policy.network().copy_final_state(cache.net, state);
     for (int e = 0; e < n_envs; ++e) {
@@ -105,7 +106,8 @@ Rollout& RolloutCollector::collect(const policy::GaussianPolicy<float>& policy, 
       s.starts.push_back(continues[e] == 0.0f);
       for (int j = 0; j < act_size; ++j) noise[j] = cache.mean(j, e) + cache.sigma(j, e) * normal_(rng_);
       s.actions.insert(s.actions.end(), noise.begin(), noise.end());
-      to_env_action(spec, noise.data(), {env_action.data() + static_cast<std::size_t>(e) * act_size, static_cast<std::size_t>(act_size)});
+      to_env_action(spec, noise.data(),
+                    {env_action.data() + static_cast<std::size_t>(e) * act_size, static_cast<std::size_t>(act_size)});
     }
     threads_.run(step_slice);
     for (int e = 0; e < n_envs; ++e) {
@@ -115,8 +117,9 @@ Rollout& RolloutCollector::collect(const policy::GaussianPolicy<float>& policy, 
       continues[e] = 1.0f;
       s.rewards.push_back(static_cast<float>(r.reward));
       s.pads.push_back(0);
-      s.ends.push_back(r.terminated ? policy::StepEnd::kTerminated
-                                    : r.truncated ? policy::StepEnd::kTruncated : policy::StepEnd::kNone);
+      s.ends.push_back(r.terminated  ? policy::StepEnd::kTerminated
+                       : r.truncated ? policy::StepEnd::kTruncated
+                                     : policy::StepEnd::kNone);
       ++rollout_.env_steps;
       episode_return[e] += r.reward;
       ++episode_length[e];
@@ -126,7 +129,8 @@ Rollout& RolloutCollector::collect(const policy::GaussianPolicy<float>& policy, 
       if (r.truncated) {  // the bootstrap sample: the observation the episode was cut at
         const std::size_t at = s.observations.size();
         s.observations.resize(at + obs_size);
-        normalizer.normalize({obs.col(e).data(), static_cast<std::size_t>(obs_size)}, {s.observations.data() + at, static_cast<std::size_t>(obs_size)});
+        normalizer.normalize({obs.col(e).data(), static_cast<std::size_t>(obs_size)},
+                             {s.observations.data() + at, static_cast<std::size_t>(obs_size)});
         s.actions.insert(s.actions.end(), act_size, 0.0f);
         s.rewards.push_back(0.0f);
         s.pads.push_back(1);

@@ -26,9 +26,9 @@
 #include <random>
 #include <vector>
 
-#include "policy/trpo/gae.hpp"
 #include "policy/networks/gaussian_policy.hpp"
 #include "policy/networks/observation_normalizer.hpp"
+#include "policy/trpo/gae.hpp"
 #include "policy/trpo/trpo.hpp"
 #include "sim/env.hpp"
 #include "workers/training/step_threads.hpp"

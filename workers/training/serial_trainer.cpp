@@ -14,8 +14,6 @@ namespace quadcrl::workers {
 
 namespace {
 
-
-
 EnvFactory factory_for(const TrainerConfig& c) {
   return [task = c.task, env = c.env] { return sim::make_env(task, env); };
 }
@@ -30,10 +28,9 @@ int size_or(int size, int fallback) { return size > 0 ? size : fallback; }
 
 // An update allocates and frees large buffers every batch (Eigen's GEMM packing blocks, the
 // L-BFGS history, the passes' caches). By default glibc maps blocks over 128 KiB anew and
-// trims the heap's freed top, so each update faulted its memory in again page by page:
-// ≈ 10,000 faults an LSTM update, which made serial LSTM jobs 1.13× and sync ones 1.24×
-// slower here (docs/benchmarks.md; a stalled sync worker keeps its peers waiting at the
-// barriers). Keeping freed memory in the heap costs no more than the update's own peak.
+// trims the heap's freed top, so each update faulted its memory in again page by page,
+// which slowed LSTM jobs down (docs/benchmarks.md; a stalled sync worker keeps its peers
+// waiting at the barriers). Keeping freed memory in the heap costs no more than the update's own peak.
 // Process-wide and idempotent; forked workers inherit it.
 void keep_freed_memory_for_the_next_update() {
   ::mallopt(M_MMAP_THRESHOLD, 32 << 20);  // glibc's maximum; a fixed value also ends its dynamic threshold
@@ -86,8 +83,7 @@ policy::NetworkSpec value_spec_for(const TrainerConfig& c, const policy::PolicyS
   return v;
 }
 
-SerialTrainer::SerialTrainer(const TrainerConfig& config, std::optional<policy::Checkpoint> resume,
-                             policy::Reducer* reducer)
+SerialTrainer::SerialTrainer(const TrainerConfig& config, std::optional<policy::Checkpoint> resume, policy::Reducer* reducer)
     : config_((config.validate(), config)),
       collector_(factory_for(config), config.envs, config.seed, config.rollout_threads),
       policy_(resume ? resume->policy : policy_spec_for(config, collector_.spec())),
@@ -119,8 +115,8 @@ UpdateReport SerialTrainer::iterate() {
   // 1. Roll out.
   const SteadyClock::time_point start = SteadyClock::now();
   // The batch's random streams follow the update counter, which the checkpoint holds.
-  Rollout& rollout = collector_.collect(policy_, theta_.data(), normalizer_, config_.batch_steps,
-                                        static_cast<std::uint64_t>(counters_.updates));
+  Rollout& rollout =
+      collector_.collect(policy_, theta_.data(), normalizer_, config_.batch_steps, static_cast<std::uint64_t>(counters_.updates));
   report.rollout_s = seconds_since(start);
 
   // 2. Advantages (GAE) and value targets.

@@ -12,9 +12,9 @@
 #include <vector>
 
 #include "policy/checkpoint.hpp"
+#include "policy/networks/value_function.hpp"
 #include "policy/trpo/gae.hpp"
 #include "policy/trpo/trpo.hpp"
-#include "policy/networks/value_function.hpp"
 #include "sim/env_factory.hpp"
 #include "workers/training/rollout.hpp"
 
@@ -35,7 +35,7 @@ struct TrainerConfig {
   NetworkSizes value_sizes;
   std::uint64_t seed = 1;
   std::int64_t batch_steps = 5000;
-  int envs = 8;  // environments stepped together per worker
+  int envs = 8;             // environments stepped together per worker
   int rollout_threads = 1;  // threads stepping them
   double initial_sigma = 0.5;
   policy::GaeConfig gae;

@@ -68,13 +68,12 @@ MetricsLog::MetricsLog(const std::filesystem::path& path) : path_(path), file_(o
 
 void MetricsLog::append(const UpdateReport& r) {
   const MetricsRow row{r.counters.wall_s, r.counters.env_steps, r.counters.updates, r.mean_return, r.mean_episode_s,
-                       r.trpo.kl, r.trpo.entropy, r.value_loss, r.steps_per_s};
+                       r.trpo.kl,         r.trpo.entropy,       r.value_loss,       r.steps_per_s};
   check_written(std::fputs(format_row(row).c_str(), file_.get()), file_.get(), path_);
 }
 
 EvalLog::EvalLog(const std::filesystem::path& out_dir, int episodes)
-    : dir_(out_dir), episodes_(episodes), file_(open_csv(out_dir / "eval.csv", kEvalHeader)),
-      best_(restored_best(out_dir)) {}
+    : dir_(out_dir), episodes_(episodes), file_(open_csv(out_dir / "eval.csv", kEvalHeader)), best_(restored_best(out_dir)) {}
 
 double EvalLog::evaluate(const policy::Checkpoint& checkpoint, const std::string& task, const sim::EnvOptions& env) {
   return record(checkpoint, measure(checkpoint, task, env));
@@ -105,8 +104,8 @@ double EvalLog::record(const policy::Checkpoint& checkpoint, const EvalSummary& 
   return s.mean_return;
 }
 
-RunResult run_training(SerialTrainer& trainer, const RunBudget& budget, const std::filesystem::path& out_dir,
-                       RunSignals& signals, const std::function<void(const UpdateReport&)>& on_update) {
+RunResult run_training(SerialTrainer& trainer, const RunBudget& budget, const std::filesystem::path& out_dir, RunSignals& signals,
+                       const std::function<void(const UpdateReport&)>& on_update) {
   std::filesystem::create_directories(out_dir);
   MetricsLog metrics(out_dir / "metrics.csv");
   std::optional<EvalLog> evals;
@@ -114,10 +113,7 @@ RunResult run_training(SerialTrainer& trainer, const RunBudget& budget, const st
   RunResult result;
   result.checkpoint = out_dir / "checkpoint.qcrl";
   const auto start = std::chrono::steady_clock::now();
-  auto out_of_time = [&] {
-    return budget.max_seconds > 0 &&
-           seconds_since(start) >= budget.max_seconds;
-  };
+  auto out_of_time = [&] { return budget.max_seconds > 0 && seconds_since(start) >= budget.max_seconds; };
   while (trainer.counters().env_steps < budget.max_steps && !out_of_time() && !signals.stop.load()) {
     const UpdateReport report = trainer.iterate();
     metrics.append(report);

@@ -5,8 +5,8 @@
 
 #include <atomic>
 #include <cstdint>
-#include <filesystem>
 #include <cstdio>
+#include <filesystem>
 #include <functional>
 #include <memory>
 
@@ -37,7 +37,7 @@ struct RunResult {
   policy::TrainingCounters counters;
   double last_mean_return = 0.0;
   double best_eval_return = 0.0;  // when evaluating
-  bool stopped = false;  // by `stop`, not by the budget
+  bool stopped = false;           // by `stop`, not by the budget
   std::filesystem::path checkpoint;
 };
 
@@ -88,7 +88,7 @@ class EvalLog {
 // Writes DIR/metrics.csv (appending when resuming), DIR/checkpoint.qcrl and, when
 // evaluating, DIR/eval.csv and DIR/best.qcrl. Throws
 // std::system_error when DIR or its files cannot be written.
-RunResult run_training(SerialTrainer& trainer, const RunBudget& budget, const std::filesystem::path& out_dir,
-                       RunSignals& signals, const std::function<void(const UpdateReport&)>& on_update);
+RunResult run_training(SerialTrainer& trainer, const RunBudget& budget, const std::filesystem::path& out_dir, RunSignals& signals,
+                       const std::function<void(const UpdateReport&)>& on_update);
 
 }  // namespace quadcrl::workers

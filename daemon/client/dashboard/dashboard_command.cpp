@@ -43,8 +43,11 @@ void serve_until_signalled(DashboardServer& server) {
 void add_dashboard_command(CLI::App& app) {
   auto config = std::make_shared<DashboardConfig>();
   config->socket = default_quadcrld_socket();
-  CLI::App* c = app.add_subcommand("dashboard", "Serve a live view of quadcrld's jobs on http://127.0.0.1:PORT (the URL with its token is printed)");
-  c->add_option("--port", config->port, "TCP port on 127.0.0.1 (0: any free one)")->capture_default_str()->check(CLI::Range(0, 65535));
+  CLI::App* c = app.add_subcommand(
+      "dashboard", "Serve a live view of quadcrld's jobs on http://127.0.0.1:PORT (the URL with its token is printed)");
+  c->add_option("--port", config->port, "TCP port on 127.0.0.1 (0: any free one)")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 65535));
   c->add_option("--socket", config->socket, "quadcrld's control socket")->capture_default_str();
   c->callback([config] {
     DashboardServer server(*config);

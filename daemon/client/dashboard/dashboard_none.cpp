@@ -9,8 +9,9 @@ void add_dashboard_command(CLI::App& app) {
   CLI::App* command = app.add_subcommand("dashboard", "The live dashboard (not in this build: QUADCRL_DASHBOARD=OFF)");
   command->allow_extras();
   command->callback([] {
-    throw std::runtime_error("this quadcrl was built without the dashboard (QUADCRL_DASHBOARD=OFF): install libcpp-httplib-dev "
-                             "and the dashboard's npm packages (scripts/setup-deps) and build it again");
+    throw std::runtime_error(
+        "this quadcrl was built without the dashboard (QUADCRL_DASHBOARD=OFF): install libcpp-httplib-dev "
+        "and the dashboard's npm packages (scripts/setup-deps) and build it again");
   });
 }
 

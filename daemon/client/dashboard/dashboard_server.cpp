@@ -28,7 +28,8 @@ void reuse_address_only(socket_t socket) {
 int bind_loopback(httplib::Server& http, int port) {
   http.set_socket_options(reuse_address_only);
   const int bound = port == 0 ? http.bind_to_any_port("127.0.0.1") : (http.bind_to_port("127.0.0.1", port) ? port : -1);
-  if (bound <= 0) throw std::runtime_error("cannot listen on 127.0.0.1:" + std::to_string(port) + " (in use? --port names another)");
+  if (bound <= 0)
+    throw std::runtime_error("cannot listen on 127.0.0.1:" + std::to_string(port) + " (in use? --port names another)");
   return bound;
 }
 
@@ -84,7 +85,8 @@ DashboardServer::DashboardServer(DashboardConfig config, std::string token)
   http_->new_task_queue = [threads] { return new httplib::ThreadPool(static_cast<std::size_t>(threads)); };
   http_->set_payload_max_length(config_.max_body_bytes);
   http_->set_default_headers(safety_headers());
-  http_->set_exception_handler([](const httplib::Request&, httplib::Response& res, std::exception_ptr e) { reply_error(res, e); });
+  http_->set_exception_handler(
+      [](const httplib::Request&, httplib::Response& res, std::exception_ptr e) { reply_error(res, e); });
   http_->set_pre_routing_handler([this](const httplib::Request& req, httplib::Response& res) {
     const Verdict verdict = guard_.check(facts_of(req));
     if (verdict.allowed()) return httplib::Server::HandlerResponse::Unhandled;
@@ -109,15 +111,18 @@ void DashboardServer::stop() {
 
 void DashboardServer::add_routes() {
   http_->Get("/", [this](const httplib::Request&, httplib::Response& res) { serve_asset("index.html", res); });
-  http_->Get("/assets/([A-Za-z0-9.]+)", [this](const httplib::Request& req, httplib::Response& res) { serve_asset(req.matches[1], res); });
+  http_->Get("/assets/([A-Za-z0-9.]+)",
+             [this](const httplib::Request& req, httplib::Response& res) { serve_asset(req.matches[1], res); });
   http_->Get("/api/jobs", [this](const httplib::Request&, httplib::Response& res) {
     reply_json(res, DaemonConnection(config_.socket).request({{"cmd", "list"}}));
   });
-  http_->Get(std::string(kJobPattern) + "/events", [this](const httplib::Request& req, httplib::Response& res) { stream_events(req.matches[1], res); });
+  http_->Get(std::string(kJobPattern) + "/events",
+             [this](const httplib::Request& req, httplib::Response& res) { stream_events(req.matches[1], res); });
   http_->Post(std::string(kJobPattern) + "/(cancel|checkpoint)", [this](const httplib::Request& req, httplib::Response& res) {
     reply_json(res, DaemonConnection(config_.socket).request({{"cmd", req.matches[2].str()}, {"job", req.matches[1].str()}}));
   });
-  http_->Post(std::string(kJobPattern) + "/fly", [this](const httplib::Request& req, httplib::Response& res) { fly(req.matches[1], res); });
+  http_->Post(std::string(kJobPattern) + "/fly",
+              [this](const httplib::Request& req, httplib::Response& res) { fly(req.matches[1], res); });
 }
 
 // index.html names its assets with kTokenPlaceholder in their query: the page it becomes
@@ -127,7 +132,8 @@ void DashboardServer::serve_asset(const std::string& name, httplib::Response& re
     if (a.name != name) continue;
     std::string body(a.body);
     if (name == "index.html")
-      for (std::size_t at; (at = body.find(kTokenPlaceholder)) != std::string::npos;) body.replace(at, kTokenPlaceholder.size(), guard_.token());
+      for (std::size_t at; (at = body.find(kTokenPlaceholder)) != std::string::npos;)
+        body.replace(at, kTokenPlaceholder.size(), guard_.token());
     res.set_content(body, std::string(a.content_type));
     return;
   }
@@ -136,7 +142,8 @@ void DashboardServer::serve_asset(const std::string& name, httplib::Response& re
 
 void DashboardServer::stream_events(const std::string& job, httplib::Response& res) {
   std::shared_ptr<void> slot = streams_.try_take();
-  if (!slot) return reply_json(res, {{"error", "too many event streams open (at most " + std::to_string(config_.max_streams) + ")"}}, 503);
+  if (!slot)
+    return reply_json(res, {{"error", "too many event streams open (at most " + std::to_string(config_.max_streams) + ")"}}, 503);
   auto events = std::make_shared<JobEvents>(config_.socket, job);  // a refusal (not_found) is the answer
   res.set_chunked_content_provider("text/event-stream", [this, events, slot](std::size_t, httplib::DataSink& sink) {
     if (stopping_) return false;

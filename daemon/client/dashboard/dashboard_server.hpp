@@ -38,9 +38,9 @@ struct Response;
 namespace quadcrl::daemon {
 
 struct DashboardConfig {
-  std::string socket;               // quadcrld's control socket
-  int port = 8080;                  // 0: any free port
-  int max_streams = 8;              // event streams open at once
+  std::string socket;   // quadcrld's control socket
+  int port = 8080;      // 0: any free port
+  int max_streams = 8;  // event streams open at once
   std::size_t max_body_bytes = 1024;
 };
 

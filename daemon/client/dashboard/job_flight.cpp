@@ -22,8 +22,11 @@ std::filesystem::path best_checkpoint(const nlohmann::json& job) {
 }
 
 nlohmann::json trajectory_json(const sim::Flight& flight) {
-  nlohmann::json t{{"time_s", nlohmann::json::array()}, {"x_m", nlohmann::json::array()}, {"y_m", nlohmann::json::array()},
-                   {"target_x_m", nlohmann::json::array()}, {"target_y_m", nlohmann::json::array()}};
+  nlohmann::json t{{"time_s", nlohmann::json::array()},
+                   {"x_m", nlohmann::json::array()},
+                   {"y_m", nlohmann::json::array()},
+                   {"target_x_m", nlohmann::json::array()},
+                   {"target_y_m", nlohmann::json::array()}};
   const std::size_t stride = flight.samples.size() / kMaxFlightPoints + 1;
   for (std::size_t i = 0; i < flight.samples.size(); i += stride) {
     const sim::TrajectorySample& s = flight.samples[i];
@@ -40,9 +43,11 @@ nlohmann::json trajectory_json(const sim::Flight& flight) {
 
 nlohmann::json fly_best_policy(const nlohmann::json& job, std::uint64_t seed) {
   const workers::JobSpec spec = workers::job_spec_from_json(job.at("spec"));
-  if (!sim::is_quad_task(spec.env.task)) throw std::invalid_argument("task " + spec.env.task + " is not a quadcopter's: nothing to fly");
+  if (!sim::is_quad_task(spec.env.task))
+    throw std::invalid_argument("task " + spec.env.task + " is not a quadcopter's: nothing to fly");
   const std::filesystem::path checkpoint = best_checkpoint(job);
-  const auto flights = workers::evaluate_flights(policy::load_checkpoint(checkpoint), spec.env.task, spec.env.to_env_options(), 1, seed);
+  const auto flights =
+      workers::evaluate_flights(policy::load_checkpoint(checkpoint), spec.env.task, spec.env.to_env_options(), 1, seed);
   nlohmann::json out = trajectory_json(flights.front());
   out["checkpoint"] = checkpoint.string();
   out["task"] = spec.env.task;

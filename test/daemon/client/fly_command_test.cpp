@@ -13,7 +13,6 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
-
 namespace {
 
 struct CommandRun {
@@ -41,8 +40,8 @@ double absement_sum(const nlohmann::json& j) { return j["absement_x"].get<double
 
 TEST(FlyCommand, JsonHasExactlyTheDocumentedFields) {
   const nlohmann::json j = fly_json("pid");
-  for (const char* field : {"survived_s", "left_area_at_s", "absement_x", "absement_y", "stability_x", "stability_y",
-                            "sigma_x", "sigma_y", "episode_return"})
+  for (const char* field : {"survived_s", "left_area_at_s", "absement_x", "absement_y", "stability_x", "stability_y", "sigma_x",
+                            "sigma_y", "episode_return"})
     EXPECT_TRUE(j.contains(field)) << field;
   EXPECT_EQ(j.size(), 9u) << j.dump();
   EXPECT_TRUE(j["left_area_at_s"].is_null());

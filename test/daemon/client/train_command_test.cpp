@@ -8,8 +8,8 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
-#include <string>
 #include <sstream>
+#include <string>
 #include <thread>
 #include <vector>
 
@@ -52,7 +52,8 @@ TEST(TrainCommand, WritesMetricsAndACheckpointThatEvalAndFlyUse) {
   const auto checkpoint = (dir / "checkpoint.qcrl").string();
   EXPECT_EQ(quadcrl::policy::load_checkpoint(checkpoint).task, "hover");
 
-  const auto eval = nlohmann::json::parse(output_of("eval --checkpoint " + checkpoint + " --task hover --episodes 2 --seconds 5 --json"));
+  const auto eval =
+      nlohmann::json::parse(output_of("eval --checkpoint " + checkpoint + " --task hover --episodes 2 --seconds 5 --json"));
   EXPECT_EQ(eval["episodes"], 2);
   EXPECT_TRUE(eval["mean"].contains("absement_x"));
   EXPECT_TRUE(eval["worst"].contains("survived_s"));
@@ -90,9 +91,9 @@ TEST(TrainCommand, PeriodicEvaluationKeepsTheBestPolicy) {
   const auto best_policy = quadcrl::policy::load_checkpoint(dir / "best.qcrl");
   EXPECT_EQ(best_policy.task, "cartpole");
   EXPECT_EQ(best_policy.counters.updates, best_updates);
-  const nlohmann::json again = nlohmann::json::parse(output_of(
-      "eval --checkpoint " + (dir / "best.qcrl").string() + " --task cartpole --episodes 3 --json --seed " +
-      std::to_string(quadcrl::workers::EvalLog::kFirstSeed)));
+  const nlohmann::json again = nlohmann::json::parse(output_of("eval --checkpoint " + (dir / "best.qcrl").string() +
+                                                               " --task cartpole --episodes 3 --json --seed " +
+                                                               std::to_string(quadcrl::workers::EvalLog::kFirstSeed)));
   EXPECT_NEAR(again["mean_return"].get<double>(), best, 1e-5 * best);
   std::filesystem::remove_all(dir);
 }
@@ -104,8 +105,8 @@ TEST(TrainCommand, InterruptStopsCleanlyWithAFinalCheckpoint) {
   if (pid == 0) {
     ::freopen("/dev/null", "w", stdout);
     ::freopen("/dev/null", "w", stderr);
-    ::execl(kQuadcrl.c_str(), "quadcrl", "train", "--task", "cartpole", "--policy", "mlp", "--max-steps", "100000000",
-            "--out", dir.c_str(), static_cast<char*>(nullptr));
+    ::execl(kQuadcrl.c_str(), "quadcrl", "train", "--task", "cartpole", "--policy", "mlp", "--max-steps", "100000000", "--out",
+            dir.c_str(), static_cast<char*>(nullptr));
     ::_exit(127);
   }
   // Wait for the first metrics row, then interrupt.
@@ -148,8 +149,10 @@ int metrics_rows(const std::filesystem::path& dir) { return quadcrl::testing::cs
 bool wait_for_rows(const std::filesystem::path& dir, int rows) {
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
   while (metrics_rows(dir) < rows)
-    if (std::chrono::steady_clock::now() > deadline) return false;
-    else std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    if (std::chrono::steady_clock::now() > deadline)
+      return false;
+    else
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
   return true;
 }
 
@@ -207,8 +210,8 @@ INSTANTIATE_TEST_SUITE_P(Modes, TrainCommandWorkers, testing::Values("async", "s
                          [](const testing::TestParamInfo<std::string>& mode) { return mode.param; });
 
 TEST(TrainCommand, BadOptionsAreRefused) {
-  for (const char* args : {"train --task hoover", "train --mode hogwild", "train --mode async --workers 0", "train --policy gru", "train --batch-steps 0",
-                           "eval --checkpoint /nonexistent.qcrl --task hover"}) {
+  for (const char* args : {"train --task hoover", "train --mode hogwild", "train --mode async --workers 0", "train --policy gru",
+                           "train --batch-steps 0", "eval --checkpoint /nonexistent.qcrl --task hover"}) {
     const int status = std::system((kQuadcrl + " " + args + " > /dev/null 2>&1").c_str());
     EXPECT_NE(WEXITSTATUS(status), 0) << args;
   }
@@ -226,7 +229,8 @@ std::string stderr_of(const std::string& args, int& code) {
 TEST(TrainCommand, SpecFileRunsTheJobItHoldsAndWritesTheResult) {
   const auto dir = fresh_dir("quadcrl_spec");
   std::filesystem::create_directories(dir);
-  std::ofstream(dir / "spec.json") << R"({"task": "cartpole", "policy": "mlp", "batch_steps": 1000, "max_steps": 3000, "seed": 7})";
+  std::ofstream(dir / "spec.json")
+      << R"({"task": "cartpole", "policy": "mlp", "batch_steps": 1000, "max_steps": 3000, "seed": 7})";
   output_of("train --spec " + (dir / "spec.json").string() + " --out " + (dir / "out").string() + " --result " +
             (dir / "result.json").string());
   const nlohmann::json result = nlohmann::json::parse(file_text(dir / "result.json"));
@@ -235,7 +239,8 @@ TEST(TrainCommand, SpecFileRunsTheJobItHoldsAndWritesTheResult) {
   EXPECT_EQ(quadcrl::policy::load_checkpoint(dir / "out" / "checkpoint.qcrl").task, "cartpole");
 
   int code = 0;
-  EXPECT_NE(stderr_of("train --spec " + (dir / "spec.json").string() + " --max-steps 10", code).find("--max-steps"), std::string::npos);
+  EXPECT_NE(stderr_of("train --spec " + (dir / "spec.json").string() + " --max-steps 10", code).find("--max-steps"),
+            std::string::npos);
   EXPECT_EQ(code, 2);
   std::ofstream(dir / "bad.json") << R"({"task": "cartpole", "max_stepz": 10})";
   EXPECT_NE(stderr_of("train --spec " + (dir / "bad.json").string(), code).find("max_stepz: unknown field"), std::string::npos);
@@ -260,11 +265,14 @@ TEST(TrainCommand, RemovesTheSegmentsOfTrainsThatAreGone) {
   std::ofstream(live) << "a running train's";
   const auto dir = fresh_dir("quadcrl_sweep");
   int code = 0;
-  const std::string log = stderr_of("train --task cartpole --policy mlp --mode sync --workers 1 --batch-steps 1000 --max-steps 1000 --out " +
-                                        dir.string(), code);
+  const std::string log = stderr_of(
+      "train --task cartpole --policy mlp --mode sync --workers 1 --batch-steps 1000 --max-steps 1000 --out " + dir.string(),
+      code);
   EXPECT_EQ(code, 0) << log;
   EXPECT_FALSE(std::filesystem::exists(left)) << log;
-  EXPECT_NE(log.find("removed " + left.string() + ", left by process " + std::to_string(dead) + ", which is gone"), std::string::npos) << log;
+  EXPECT_NE(log.find("removed " + left.string() + ", left by process " + std::to_string(dead) + ", which is gone"),
+            std::string::npos)
+      << log;
   EXPECT_TRUE(std::filesystem::exists(live));
   std::filesystem::remove(live);
   std::filesystem::remove(left);

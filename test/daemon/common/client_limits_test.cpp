@@ -41,7 +41,10 @@ struct DaemonKind {
   std::size_t max_line_bytes;
 };
 
-const DaemonKind kQuadcrld{"quadcrld", [](const fs::path& dir) { return std::vector<std::string>{"--state-dir", (dir / "state").string()}; },
+const DaemonKind kQuadcrld{"quadcrld",
+                           [](const fs::path& dir) {
+                             return std::vector<std::string>{"--state-dir", (dir / "state").string()};
+                           },
                            "list", 65536};
 const DaemonKind kSoiamd{"soiamd",
                          [](const fs::path& dir) {
@@ -57,7 +60,8 @@ class LimitedDaemon : public quadcrl::test::Process {
       : dir_(dir) {
     fs::create_directories(dir_);
     std::vector<std::string> args = std::move(prefix);
-    for (const std::string& a : {std::string(QUADCRL_BINARY_DIR) + "/bin/" + kind.name, std::string("--socket"), socket()}) args.push_back(a);
+    for (const std::string& a : {std::string(QUADCRL_BINARY_DIR) + "/bin/" + kind.name, std::string("--socket"), socket()})
+      args.push_back(a);
     for (const std::string& a : kind.state_options(dir_)) args.push_back(a);
     args.insert(args.end(), options.begin(), options.end());
     start(args, dir_ / "daemon.log");
@@ -170,8 +174,9 @@ TEST_P(ClientLimits, TricklersLockOutNeitherAnotherUserNorTheirOwn) {
   const group* nobody_group = ::getgrgid(65534);  // nogroup on Debian, nobody elsewhere
   if (::geteuid() != 0 || !nobody_group) GTEST_SKIP() << "switching uid needs root and a group 65534";
   const fs::path dir = fresh_dir("trickle");
-  LimitedDaemon daemon(GetParam(), dir,
-                       {"--max-clients", "6", "--max-clients-per-uid", "4", "--line-deadline", "1", "--group", nobody_group->gr_name});
+  LimitedDaemon daemon(
+      GetParam(), dir,
+      {"--max-clients", "6", "--max-clients-per-uid", "4", "--line-deadline", "1", "--group", nobody_group->gr_name});
   ::chmod(daemon.socket().c_str(), 0666);  // let nobody reach the credentials check
   ::chmod(dir.c_str(), 0755);
   std::vector<std::unique_ptr<Trickler>> tricklers;

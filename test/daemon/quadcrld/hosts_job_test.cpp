@@ -6,8 +6,8 @@
 #include <signal.h>
 #include <unistd.h>
 
-#include <chrono>
 #include <algorithm>
+#include <chrono>
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -41,8 +41,8 @@ quadcrl::test::Quadcrld daemon_with_mpirun(const fs::path& dir) {
 
 // A cartpole job on two ranks of one worker each, both on this machine.
 json two_rank_job(const std::string& mode, std::int64_t max_steps) {
-  return {{"task", "cartpole"},        {"mode", mode},         {"hosts", {"localhost:1", "localhost:1"}},
-          {"policy", "mlp"},           {"batch_steps", 2000}, {"max_steps", max_steps},
+  return {{"task", "cartpole"},      {"mode", mode},        {"hosts", {"localhost:1", "localhost:1"}},
+          {"policy", "mlp"},         {"batch_steps", 2000}, {"max_steps", max_steps},
           {"checkpoint_every", 1000}};
 }
 
@@ -91,7 +91,8 @@ TEST(DaemonOnHosts, RunsATwoRankJobThatCheckpointsStopsResumesAndCancels) {
     EXPECT_TRUE(c.request({{"cmd", "checkpoint"}, {"job", job}}).value("ok", false));
   }
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
-  while (!fs::exists(checkpoint) && std::chrono::steady_clock::now() < deadline) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  while (!fs::exists(checkpoint) && std::chrono::steady_clock::now() < deadline)
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
   const std::int64_t requested = checkpoint_updates(checkpoint);
   ASSERT_GT(requested, 0) << file_text(folder / "log");
 

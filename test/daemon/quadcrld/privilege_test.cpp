@@ -44,8 +44,8 @@ class RootDaemon : public quadcrl::test::Process {
   RootDaemon(const fs::path& dir, std::vector<std::string> options = {}) : dir_(dir) {
     fs::create_directories(dir_);
     fs::permissions(dir_, fs::perms(0755));
-    std::vector<std::string> args = {kQuadcrld, "--socket", socket(), "--state-dir", (dir_ / "state").string(),
-                                     "--max-workers", "2", "--group", "nogroup"};
+    std::vector<std::string> args = {kQuadcrld,       "--socket", socket(),  "--state-dir", (dir_ / "state").string(),
+                                     "--max-workers", "2",        "--group", "nogroup"};
     args.insert(args.end(), options.begin(), options.end());
     start(args, dir_ / "daemon.log");
     quadcrl::test::wait_for_socket(socket(), 20);
@@ -138,8 +138,9 @@ TEST_F(QuadcrldPrivilege, AFileTheClientMayNotReadLooksMissing) {
 }
 
 json warm_start_from(const fs::path& demonstrations, const std::string& task = "hover") {
-  json spec = {{"task", task}, {"mode", "serial"}, {"policy", "mlp"}, {"policy_hidden", 16}, {"policy_trunk", 16},
-               {"batch_steps", 800}, {"envs", 1}, {"max_steps", 800}, {"warm_start", demonstrations.string()}};
+  json spec = {{"task", task},        {"mode", "serial"},   {"policy", "mlp"},
+               {"policy_hidden", 16}, {"policy_trunk", 16}, {"batch_steps", 800},
+               {"envs", 1},           {"max_steps", 800},   {"warm_start", demonstrations.string()}};
   return {{"cmd", "submit"}, {"spec", spec}};
 }
 
@@ -176,8 +177,10 @@ TEST_F(QuadcrldPrivilege, AWarmStartOfAnotherFormatOrTaskIsRefusedAtSubmit) {
   fs::permissions(demo, fs::perms(0644));
   const json other_format = request_as_nobody(daemon.socket(), warm_start_from(notes));
   EXPECT_EQ(reply_error_code(other_format), "bad_field") << other_format.dump();
-  EXPECT_NE(reply_error_message(other_format).find("spec.warm_start: demonstrations " + notes.string() + ": neither a SOIAM memory"),
-            std::string::npos) << other_format.dump();
+  EXPECT_NE(
+      reply_error_message(other_format).find("spec.warm_start: demonstrations " + notes.string() + ": neither a SOIAM memory"),
+      std::string::npos)
+      << other_format.dump();
   const json other_task = request_as_nobody(daemon.socket(), warm_start_from(demo, "cartpole"));
   EXPECT_EQ(reply_error_message(other_task),
             "spec.warm_start: demonstrations " + demo.string() + ": demonstrations are of the hover task, not 'cartpole'")
@@ -246,13 +249,15 @@ TEST_F(QuadcrldPrivilege, ADaemonThatIsNotRootRunsOtherUsersPluginsOnlyFromItsPl
   fs::create_directories(dir_ / "plugins");
   fs::copy_file(kRecordsEuid, dir_ / "plugins" / "librecords_euid.so");
   fs::copy_file(kRecordsEuid, dir_ / "librecords_euid.so");
-  for (const fs::path& p : {dir_ / "plugins" / "librecords_euid.so", dir_ / "librecords_euid.so"}) fs::permissions(p, fs::perms(0644));
+  for (const fs::path& p : {dir_ / "plugins" / "librecords_euid.so", dir_ / "librecords_euid.so"})
+    fs::permissions(p, fs::perms(0644));
   ASSERT_EQ(::chown(dir_.c_str(), 65534, 65534), 0);  // the daemon's socket and state go there
   const std::string socket = (dir_ / "sock").string();
   const pid_t daemon = ::fork();
   if (daemon == 0) {
     std::freopen((dir_ / "daemon.log").c_str(), "a", stderr);
-    if (::setgroups(0, nullptr) != 0 || ::setresgid(65534, 65534, 65534) != 0 || ::setresuid(65534, 65534, 65534) != 0) ::_exit(126);
+    if (::setgroups(0, nullptr) != 0 || ::setresgid(65534, 65534, 65534) != 0 || ::setresuid(65534, 65534, 65534) != 0)
+      ::_exit(126);
     ::execl(kQuadcrld.c_str(), kQuadcrld.c_str(), "--socket", socket.c_str(), "--state-dir", (dir_ / "state").c_str(), "--group",
             "nogroup", "--plugin-dir", (dir_ / "plugins").c_str(), nullptr);
     ::_exit(127);
@@ -262,9 +267,11 @@ TEST_F(QuadcrldPrivilege, ADaemonThatIsNotRootRunsOtherUsersPluginsOnlyFromItsPl
     json spec = serial_cartpole(1000);
     spec["task"] = "plugin:" + library.string();
     // Another user than the daemon's, of its --group.
-    return json::parse(quadcrl::test::as_user(65533, {}, [&] {
-      return Connection(socket).request({{"cmd", "submit"}, {"spec", spec}}).dump();
-    }), nullptr, false);
+    return json::parse(quadcrl::test::as_user(65533, {},
+                                              [&] {
+                                                return Connection(socket).request({{"cmd", "submit"}, {"spec", spec}}).dump();
+                                              }),
+                       nullptr, false);
   };
   const json elsewhere = submit_plugin(dir_ / "librecords_euid.so");
   EXPECT_EQ(reply_error_code(elsewhere), "forbidden") << elsewhere.dump();

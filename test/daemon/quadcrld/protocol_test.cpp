@@ -121,7 +121,8 @@ TEST(Protocol, DuplicateKeysAreRefusedByName) {
   EXPECT_EQ(message_of(R"({"v":1,"v":1,"cmd":"list"})"), "bad_field: v: given twice");
   EXPECT_EQ(message_of(R"({"v":1,"cmd":"submit","spec":{"seed":1,"seed":2}})"), "bad_field: spec.seed: given twice");
   // The same key in different objects is no duplicate.
-  EXPECT_EQ(message_of(R"({"v":1,"cmd":"submit","spec":{"task":"hover"},"x":{"task":1}})"), "bad_field: x: unknown field for this command");
+  EXPECT_EQ(message_of(R"({"v":1,"cmd":"submit","spec":{"task":"hover"},"x":{"task":1}})"),
+            "bad_field: x: unknown field for this command");
 }
 
 // Every error names its field, also when the field's name is not printable or the field is

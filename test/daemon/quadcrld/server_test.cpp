@@ -42,13 +42,13 @@ using nlohmann::json;
 using Clock = std::chrono::steady_clock;
 
 using Daemon = quadcrl::test::Quadcrld;
-using quadcrl::test::kQuadcrld;
 using quadcrl::test::cartpole_job;
 using quadcrl::test::job_status;
+using quadcrl::test::kQuadcrld;
+using quadcrl::test::state_of;
 using quadcrl::test::submit;
 using quadcrl::test::wait_for_updates;
 using quadcrl::test::watch_to_end;
-using quadcrl::test::state_of;
 
 fs::path fresh_dir(const std::string& name) { return quadcrl::test::fresh_dir("qd_" + name); }
 
@@ -95,7 +95,8 @@ TEST(Daemon, ProgressEventsCarryTheUpdatesFiguresAndMetricsReadsTheEvaluations) 
   json event = watcher.request({{"cmd", "watch"}, {"job", job}});
   while (!event.is_null() && event.value("event", "") == "watching") event = watcher.reply(120);
   ASSERT_EQ(event.value("event", ""), "progress") << event.dump() << daemon.log();
-  for (const char* field : {"kl", "entropy", "value_loss"}) EXPECT_TRUE(event[field].is_number()) << field << ": " << event.dump();
+  for (const char* field : {"kl", "entropy", "value_loss"})
+    EXPECT_TRUE(event[field].is_number()) << field << ": " << event.dump();
   EXPECT_EQ(watch_to_end(daemon.socket(), job).value("state", ""), "done") << daemon.log();
   const json evaluations = c.request({{"cmd", "metrics"}, {"job", job}, {"rows", 2}, {"file", "eval"}});
   ASSERT_TRUE(evaluations.value("ok", false)) << evaluations.dump();
@@ -149,7 +150,11 @@ TEST(Daemon, ClientCommandsDriveIt) {
   };
   std::string out;
   ASSERT_EQ(run("submit --task cartpole --policy mlp --mode async --workers 2 --batch-steps 2000 --max-steps 20000 --watch"
-                " --json" + socket, &out), 0) << out;
+                " --json" +
+                    socket,
+                &out),
+            0)
+      << out;
   EXPECT_NE(out.find("\"event\":\"end\""), std::string::npos) << out;
   EXPECT_NE(out.find("\"state\":\"done\""), std::string::npos) << out;
   ASSERT_EQ(run("status job-1 --json" + socket, &out), 0) << out;
@@ -178,7 +183,7 @@ TEST(Daemon, ClientCommandsDriveIt) {
   EXPECT_NE(out.find("invalid_state"), std::string::npos) << out;
   EXPECT_EQ(run("watch job-77" + socket, &out), 2) << out;
   EXPECT_NE(out.find("not_found"), std::string::npos) << out;
-  EXPECT_EQ(run("submit --workers 0" + socket), 2);                               // refused by the client
+  EXPECT_EQ(run("submit --workers 0" + socket), 2);  // refused by the client
   // A serial job's rollout threads are cores too: 5 of them exceed the daemon's 4.
   EXPECT_EQ(run("submit --task cartpole --mode serial --rollout-threads 5" + socket, &out), 2) << out;
   EXPECT_NE(out.find("rollout_threads) exceeds this daemon's 4 workers"), std::string::npos) << out;
@@ -193,9 +198,23 @@ TEST(Daemon, ClientCommandsDriveIt) {
 std::vector<std::string> hostile_requests(int n) {
   std::mt19937_64 rng(42);
   auto pick = [&](int k) { return static_cast<int>(rng() % static_cast<std::uint64_t>(k)); };
-  const std::vector<std::string> fields = {"workers", "batch_steps", "max_steps", "seed", "max_kl", "task", "mode", "wind", "resume"};
-  const std::vector<std::string> bad_values = {"-1", "0", "2.5", "1e400", "-1e400", "\"7\"", "null", "[]", "{}", "true",
-                                               "99999999999999999999999", "\"../../etc\"", "\"/a/../b\"", "[1,2]", "\"\""};
+  const std::vector<std::string> fields = {"workers", "batch_steps", "max_steps", "seed",  "max_kl",
+                                           "task",    "mode",        "wind",      "resume"};
+  const std::vector<std::string> bad_values = {"-1",
+                                               "0",
+                                               "2.5",
+                                               "1e400",
+                                               "-1e400",
+                                               "\"7\"",
+                                               "null",
+                                               "[]",
+                                               "{}",
+                                               "true",
+                                               "99999999999999999999999",
+                                               "\"../../etc\"",
+                                               "\"/a/../b\"",
+                                               "[1,2]",
+                                               "\"\""};
   std::vector<std::string> out;
   for (int i = 0; i < n; ++i) {
     switch (i % 8) {
@@ -205,20 +224,35 @@ std::vector<std::string> hostile_requests(int n) {
         out.push_back(s);
         break;
       }
-      case 1: out.push_back(std::to_string(rng()) + "," + std::to_string(pick(100))); break;  // not an object
-      case 2: out.push_back(R"({"v":)" + std::to_string(2 + pick(1000)) + R"(,"cmd":"list"})"); break;
-      case 3: out.push_back(R"({"v":1,"cmd":"x)" + std::to_string(rng()) + "\"}"); break;
+      case 1:
+        out.push_back(std::to_string(rng()) + "," + std::to_string(pick(100)));
+        break;  // not an object
+      case 2:
+        out.push_back(R"({"v":)" + std::to_string(2 + pick(1000)) + R"(,"cmd":"list"})");
+        break;
+      case 3:
+        out.push_back(R"({"v":1,"cmd":"x)" + std::to_string(rng()) + "\"}");
+        break;
       case 4: {
         const std::string value = bad_values[pick(static_cast<int>(bad_values.size()))];
         const std::string field = fields[pick(static_cast<int>(fields.size()))];
         // Skip the few (field, value) pairs that are valid ("0" for a seed, "\"\"" for resume).
-        if ((field == "seed" && value == "0") || (field == "resume" && value == "\"\"")) { --i; continue; }
+        if ((field == "seed" && value == "0") || (field == "resume" && value == "\"\"")) {
+          --i;
+          continue;
+        }
         out.push_back(R"({"v":1,"cmd":"submit","spec":{")" + field + "\":" + value + "}}");
         break;
       }
-      case 5: out.push_back(R"({"v":1,"cmd":"status","job":"job-1/../../)" + std::to_string(pick(1000)) + "\"}"); break;
-      case 6: out.push_back(R"({"v":1,"cmd":"submit","spec":{"f)" + std::to_string(rng()) + "\":1}}"); break;
-      case 7: out.push_back(R"({"v":1,"cmd":"watch","job":"job-)" + std::to_string(1000 + pick(1000)) + "\"}"); break;
+      case 5:
+        out.push_back(R"({"v":1,"cmd":"status","job":"job-1/../../)" + std::to_string(pick(1000)) + "\"}");
+        break;
+      case 6:
+        out.push_back(R"({"v":1,"cmd":"submit","spec":{"f)" + std::to_string(rng()) + "\":1}}");
+        break;
+      case 7:
+        out.push_back(R"({"v":1,"cmd":"watch","job":"job-)" + std::to_string(1000 + pick(1000)) + "\"}");
+        break;
     }
   }
   return out;
@@ -311,7 +345,9 @@ TEST(Daemon, KilledJobProcessRestartsFromItsCheckpointWithinItsBudget) {
   ASSERT_EQ(::kill(first, SIGKILL), 0);
   const pid_t second = runner_other_than(daemon.socket(), job, first);
   ASSERT_GT(second, 0) << daemon.log();
-  EXPECT_NE(daemon.log().find("killed by signal 9; restarting it from its checkpoint (1 of 1 in the last 60 s)"), std::string::npos) << daemon.log();
+  EXPECT_NE(daemon.log().find("killed by signal 9; restarting it from its checkpoint (1 of 1 in the last 60 s)"),
+            std::string::npos)
+      << daemon.log();
   EXPECT_EQ(job_status(daemon.socket(), job)["starts"], 2);
   ASSERT_EQ(::kill(second, SIGKILL), 0);  // the second within the window: one more than the budget
   const json end = watch_to_end(daemon.socket(), job);
@@ -436,7 +472,7 @@ TEST(Daemon, AFailureTextThatIsNotUtf8IsRecordedAndTheTableStillSaves) {
   std::ofstream(demo) << "episode,plane,time_s,ex_m,ey_m,ez_m,roll,pitch,yaw_rate,vertical_speed\n\xff,xy,0,0,0,0,0,0,0,0\n";
   Daemon daemon(dir);
   Connection c(daemon.socket());
-  const json spec = {{"task", "hover"}, {"mode", "serial"}, {"policy", "mlp"}, {"batch_steps", 800}, {"envs", 1},
+  const json spec = {{"task", "hover"},  {"mode", "serial"},           {"policy", "mlp"}, {"batch_steps", 800}, {"envs", 1},
                      {"max_steps", 800}, {"warm_start", demo.string()}};
   const std::string job = submit(c, spec);
   const json end = watch_to_end(daemon.socket(), job);
@@ -508,8 +544,10 @@ void kill_daemon_and_wait_for_its_job(Daemon& daemon, const std::string& job) {
 bool eventually_contains(const fs::path& file, const std::string& text) {
   const auto deadline = Clock::now() + std::chrono::seconds(60);
   while (file_text(file).find(text) == std::string::npos)
-    if (Clock::now() > deadline) return false;
-    else std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    if (Clock::now() > deadline)
+      return false;
+    else
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
   return true;
 }
 
@@ -594,8 +632,9 @@ TEST(Daemon, AJobTableUnsavedAtShutdownIsAnErrorExitAndTheJobResumesAfter) {
   const auto saved = quadcrl::policy::load_checkpoint(daemon.job_dir(job) / "checkpoint.qcrl");
   disk.free();
   daemon.start();
-  EXPECT_TRUE(eventually_contains(daemon.job_dir(job) / "log", "resuming from " + (daemon.job_dir(job) / "checkpoint.qcrl").string() +
-                                                                   ": " + std::to_string(saved.counters.updates) + " updates"))
+  EXPECT_TRUE(eventually_contains(daemon.job_dir(job) / "log", "resuming from " +
+                                                                   (daemon.job_dir(job) / "checkpoint.qcrl").string() + ": " +
+                                                                   std::to_string(saved.counters.updates) + " updates"))
       << daemon.log();
   EXPECT_EQ(job_status(daemon.socket(), job)["starts"], 2);
   Connection(daemon.socket()).request({{"cmd", "cancel"}, {"job", job}});
@@ -648,7 +687,8 @@ TEST(Daemon, KilledMidTableSaveRestartsFromTheIntactTable) {
   const int status = daemon->wait();
   ASSERT_TRUE(WIFSIGNALED(status) && WTERMSIG(status) == SIGKILL) << daemon->log();
   bool torn = false;
-  for (const auto& entry : fs::directory_iterator(state)) torn = torn || entry.path().filename().string().starts_with("jobs.json.tmp.");
+  for (const auto& entry : fs::directory_iterator(state))
+    torn = torn || entry.path().filename().string().starts_with("jobs.json.tmp.");
   EXPECT_TRUE(torn) << "no temporary table left: not killed mid-save";
   ASSERT_TRUE(quadcrl::test::exits_within(runner, 60)) << "the job process outlived its daemon";
 
@@ -709,7 +749,8 @@ TEST(Daemon, AKilledJobProcessLeavesNoSegmentAndNoWorkerBehind) {
   EXPECT_EQ(end.value("state", ""), "failed") << end.dump();
   EXPECT_NE(end.value("error", "").find("killed by signal 9"), std::string::npos) << end.dump();
   EXPECT_EQ(segments_of(daemon.pid()), std::vector<std::string>{}) << daemon.log();
-  for (const pid_t worker : workers) EXPECT_TRUE(quadcrl::test::exits_within(worker, 10)) << "worker " << worker << " outlived its job process";
+  for (const pid_t worker : workers)
+    EXPECT_TRUE(quadcrl::test::exits_within(worker, 10)) << "worker " << worker << " outlived its job process";
   EXPECT_EQ(daemon.stop(), 0);
   fs::remove_all(dir);
 }
@@ -769,7 +810,9 @@ TEST(Daemon, CutsOffExcessIdleAndSlowClients) {
   {  // a client that sends requests but never reads its replies
     Connection slow(daemon.socket());
     std::string burst;
-    for (int k = 0; k < 2000; ++k) burst += R"({"v":1,"cmd":"status","job":"job-999999999999999999999"})" "\n";
+    for (int k = 0; k < 2000; ++k)
+      burst += R"({"v":1,"cmd":"status","job":"job-999999999999999999999"})"
+               "\n";
     for (int k = 0; k < 40 && slow.send_raw(burst); ++k) {
     }
     const auto deadline = Clock::now() + std::chrono::seconds(20);
@@ -840,16 +883,18 @@ TEST(Daemon, SubmittedJobTrainsExactlyAsTrainDoes) {
   Connection c(daemon.socket());
   const std::string job = submit(c, spec);
   ASSERT_EQ(watch_to_end(daemon.socket(), job)["state"], "done");
-  const std::string train = std::string(QUADCRL_BINARY_DIR) + "/bin/quadcrl train --task cartpole --mode serial --policy mlp "
-                            "--batch-steps 2000 --max-steps 12000 --checkpoint-every 2 --seed 3 --out " + (dir / "train").string() +
-                            " > /dev/null 2>&1";
+  const std::string train = std::string(QUADCRL_BINARY_DIR) +
+                            "/bin/quadcrl train --task cartpole --mode serial --policy mlp "
+                            "--batch-steps 2000 --max-steps 12000 --checkpoint-every 2 --seed 3 --out " +
+                            (dir / "train").string() + " > /dev/null 2>&1";
   ASSERT_EQ(std::system(train.c_str()), 0);
   // Identical but for the wall-clock columns (wall_s, steps_per_s): serial training is
   // deterministic for a seed.
   auto learning_columns = [](const fs::path& csv) {
     std::vector<std::string> rows;
     std::istringstream in(file_text(csv));
-    for (std::string line; std::getline(in, line);) rows.push_back(line.substr(line.find(',') + 1, line.rfind(',') - line.find(',')));
+    for (std::string line; std::getline(in, line);)
+      rows.push_back(line.substr(line.find(',') + 1, line.rfind(',') - line.find(',')));
     return rows;
   };
   const auto daemon_rows = learning_columns(daemon.job_dir(job) / "metrics.csv");

@@ -50,7 +50,9 @@ class SoiamdPrivilege : public testing::Test {
   }
   std::string socket() const { return (dir_ / "sock").string(); }
   json load_as_nobody(const fs::path& path) {
-    const std::string reply = as_nobody({}, [&] { return Connection(socket()).request({{"cmd", "load"}, {"path", path.string()}}).dump(); });
+    const std::string reply = as_nobody({}, [&] {
+      return Connection(socket()).request({{"cmd", "load"}, {"path", path.string()}}).dump();
+    });
     return json::parse(reply, nullptr, false);
   }
 
@@ -86,11 +88,16 @@ TEST_F(SoiamdPrivilege, AHugeFileIsRefusedFromItsHeader) {
 
 TEST_F(SoiamdPrivilege, ShutdownNeedsAnAdmin) {
   const auto shutdown_as_nobody = [&](const std::vector<gid_t>& groups) {
-    return json::parse(as_nobody(groups, [&] { return Connection(socket()).request({{"cmd", "shutdown"}}).dump(); }), nullptr, false);
+    return json::parse(as_nobody(groups,
+                                 [&] {
+                                   return Connection(socket()).request({{"cmd", "shutdown"}}).dump();
+                                 }),
+                       nullptr, false);
   };
   const json refused = shutdown_as_nobody({});
   EXPECT_EQ(reply_error_code(refused), "forbidden") << refused.dump();
-  EXPECT_TRUE(Connection(socket()).request({{"cmd", "stats"}}).value("ok", false)) << "soiamd stopped for a client that is no admin";
+  EXPECT_TRUE(Connection(socket()).request({{"cmd", "stats"}}).value("ok", false))
+      << "soiamd stopped for a client that is no admin";
   const json stopped = shutdown_as_nobody({100});  // "users", the --admin-group
   EXPECT_TRUE(stopped.value("stopping", false)) << stopped.dump();
   const int status = daemon_.wait();

@@ -42,7 +42,9 @@ fs::path fresh_dir(const std::string& name) { return quadcrl::test::fresh_dir("q
 
 json window_at(double ex) { return json::array({{ex, 0.5 * ex, -ex}, {ex, 0.5 * ex, -ex}, {ex, 0.5 * ex, -ex}}); }
 
-std::string code_of(const json& reply) { return reply.is_object() && reply.contains("error") ? reply["error"].value("code", "") : ""; }
+std::string code_of(const json& reply) {
+  return reply.is_object() && reply.contains("error") ? reply["error"].value("code", "") : "";
+}
 
 // Two demonstrations far apart: the pilot pushes one way at +2 m and the other way at −2 m.
 void learn_two_demonstrations(Connection& c) {
@@ -105,7 +107,8 @@ TEST(Soiamd, ServesTheImprovedPoolByDefaultAndTheThesissOnRequest) {
     Soiamd d(dir / pool, {"--pool", pool});
     Connection c(d.socket());
     const json learned = c.request({{"cmd", "learn"}, {"samples", steady_samples(10, 2.0, 0.5)}, {"teacher_delay_steps", 2}});
-    EXPECT_EQ(learned.value("windows", 0), pool == "improved" ? 6 : 8) << learned.dump();  // the last 2 positions answer nothing yet
+    EXPECT_EQ(learned.value("windows", 0), pool == "improved" ? 6 : 8)
+        << learned.dump();  // the last 2 positions answer nothing yet
     const json options = c.request({{"cmd", "stats"}})["pool"];
     EXPECT_EQ(options.value("teacher_delay_steps", -1), 2) << options.dump();
     EXPECT_EQ(options.value("undo_teacher_delay", pool != "improved"), pool == "improved");
@@ -113,7 +116,8 @@ TEST(Soiamd, ServesTheImprovedPoolByDefaultAndTheThesissOnRequest) {
     EXPECT_EQ(options.value("command_key", ""), pool == "improved" ? "mean" : "none");
     const json flown = json::array({{1.9, 0.95, -1.9, 0, 0.5, 0}, {1.9, 0.95, -1.9, 0, 0.5, 0}, {1.9, 0.95, -1.9, 0, 0, 0}});
     EXPECT_TRUE(c.request({{"cmd", "recall"}, {"window", flown}}).value("ok", false));  // rows with the commands flown
-    const json with_means = json::array({{1.9, 0.95, -1.9, 0, 0.5, 0, 0, 0.4, 0}, {1.9, 0.95, -1.9, 0, 0.5, 0, 0, 0.4, 0},
+    const json with_means = json::array({{1.9, 0.95, -1.9, 0, 0.5, 0, 0, 0.4, 0},
+                                         {1.9, 0.95, -1.9, 0, 0.5, 0, 0, 0.4, 0},
                                          {1.9, 0.95, -1.9, 0, 0, 0, 0, 0.4, 0}});
     EXPECT_TRUE(c.request({{"cmd", "recall"}, {"window", with_means}}).value("ok", false));  // … and their running means
     EXPECT_TRUE(c.request({{"cmd", "learn"}, {"samples", with_means}}).value("ok", false));
@@ -212,7 +216,8 @@ TEST(Soiamd, RefusesMalformedRequestsAndKeepsServing) {
   EXPECT_EQ(code_of(r), "line_too_long") << r.dump();
   EXPECT_TRUE(flood.reply(5).is_null());  // and closed
   const json after = networks(d.socket());
-  for (const auto& [name, network] : after.items()) EXPECT_EQ(network["inputs"], is_fine(name) ? 0 : 16) << name;  // nothing refused was learned
+  for (const auto& [name, network] : after.items())
+    EXPECT_EQ(network["inputs"], is_fine(name) ? 0 : 16) << name;  // nothing refused was learned
   EXPECT_EQ(d.stop(), 0);
   fs::remove_all(dir);
 }
@@ -299,7 +304,8 @@ TEST(Soiamd, KeepsThePreviousSaveThroughACrashMidSave) {
   d->start();
   EXPECT_EQ(networks(d->socket()), before) << d->log();
   for (const auto& entry : fs::directory_iterator(dir))
-    EXPECT_EQ(entry.path().filename().string().find("memory.soim.tmp."), std::string::npos) << "the torn save stayed: " << entry.path();
+    EXPECT_EQ(entry.path().filename().string().find("memory.soim.tmp."), std::string::npos)
+        << "the torn save stayed: " << entry.path();
   EXPECT_EQ(d->stop(), 0);
   fs::remove_all(dir);
 }
@@ -340,12 +346,13 @@ TEST(Soiamd, RefusesToStartOnADamagedMemoryAndLeavesIt) {
   const fs::path dir = fresh_dir("damaged");
   const std::string bytes = damaged_memory(dir);
   std::ofstream(dir / "memory.soim", std::ios::binary) << bytes;
-  const pid_t pid = quadcrl::test::spawn({kSoiamd, "--socket", (dir / "sock").string(), "--memory", (dir / "memory.soim").string()},
-                                         dir / "soiamd.log");
+  const pid_t pid = quadcrl::test::spawn(
+      {kSoiamd, "--socket", (dir / "sock").string(), "--memory", (dir / "memory.soim").string()}, dir / "soiamd.log");
   int status = 0;
   ::waitpid(pid, &status, 0);
   EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 1);
-  EXPECT_NE(file_text(dir / "soiamd.log").find((dir / "memory.soim").string()), std::string::npos) << file_text(dir / "soiamd.log");
+  EXPECT_NE(file_text(dir / "soiamd.log").find((dir / "memory.soim").string()), std::string::npos)
+      << file_text(dir / "soiamd.log");
   EXPECT_EQ(file_text(dir / "memory.soim"), bytes);
   EXPECT_FALSE(fs::exists(dir / "sock"));
   fs::remove_all(dir);
@@ -479,18 +486,26 @@ TEST(SoiamFlight, LocalMemoryWaypointsAndBadInput) {
   ASSERT_TRUE(fs::exists(memory));
   std::ofstream(waypoints) << "x_m,y_m,altitude_m,hold_s\n0.5,0,5.1,0\n0.5,0.5,5.1,0\n";
   ASSERT_EQ(quadcrl_run("fly --controller soiam:" + memory.string() + " --waypoints " + waypoints.string() +
-                            " --seconds 30 --json --trajectory " + (dir / "t.csv").string(), out), 0) << file_text(out);
+                            " --seconds 30 --json --trajectory " + (dir / "t.csv").string(),
+                        out),
+            0)
+      << file_text(out);
   EXPECT_EQ(json::parse(file_text(out))["waypoints_reached"], 2) << file_text(out);
   EXPECT_NE(file_text(dir / "t.csv").find("roll_cmd,pitch_cmd,yaw_rate_cmd,vertical_speed_cmd"), std::string::npos);
   const fs::path adapted = dir / "adapted.soim";
   ASSERT_EQ(quadcrl_run("fly --controller soiam:" + memory.string() + " --learn-online --save-memory " + adapted.string() +
-                            " --start 1,1 --seconds 10", out), 0) << file_text(out);
+                            " --start 1,1 --seconds 10",
+                        out),
+            0)
+      << file_text(out);
   EXPECT_GT(fs::file_size(adapted), fs::file_size(memory));
 
   // Bad input: a clear message, exit 2 (or 1 for what is wrong at run time), nothing overwritten.
   EXPECT_EQ(quadcrl_run("demo record --seconds 10", out), 2);
   EXPECT_NE(file_text(out).find("--out"), std::string::npos) << file_text(out);
-  EXPECT_EQ(quadcrl_run("demo record --pilot joystick --device " + (dir / "js9").string() + " --out " + (dir / "x.csv").string(), out), 1);
+  EXPECT_EQ(
+      quadcrl_run("demo record --pilot joystick --device " + (dir / "js9").string() + " --out " + (dir / "x.csv").string(), out),
+      1);
   EXPECT_NE(file_text(out).find("js9"), std::string::npos) << file_text(out);
   const fs::path bad = dir / "bad.csv";
   std::ofstream(bad) << "episode,plane,time_s,ex_m,ey_m,ez_m,roll,pitch,yaw_rate,vertical_speed\n0,xy,0,0,0,0,7,0,0,0\n";

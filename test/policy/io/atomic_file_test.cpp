@@ -98,7 +98,7 @@ TEST(AtomicFile, OnlyTheTemporariesOfDeadWritersAreRemoved) {
   const auto dir = fresh_dir();
   const auto target = dir / "memory.soim";
   const auto dead = dir / ("memory.soim.tmp." + std::to_string(dead_pid()));
-  const auto live = temporary_sibling(target);  // this process's: a write in progress
+  const auto live = temporary_sibling(target);                                     // this process's: a write in progress
   const auto other = dir / ("checkpoint.qcrl.tmp." + std::to_string(dead_pid()));  // another file's
   for (const auto& p : {target, dead, live, other}) std::ofstream(p) << "x";
   EXPECT_EQ(remove_abandoned_temporaries(target), 1);

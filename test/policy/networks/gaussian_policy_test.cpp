@@ -156,8 +156,8 @@ INSTANTIATE_TEST_SUITE_P(Heads, PolicyDerivatives,
                                            Variant{SigmaHead::kStateIndependent, Trunk::kMlp},
                                            Variant{SigmaHead::kStateIndependent, Trunk::kLstm}),
                          [](const auto& info) {
-                           return std::string(std::get<0>(info.param) == SigmaHead::kSoftplus ? "softplus" : "logstd") +
-                                  "_" + trunk_name(std::get<1>(info.param));
+                           return std::string(std::get<0>(info.param) == SigmaHead::kSoftplus ? "softplus" : "logstd") + "_" +
+                                  trunk_name(std::get<1>(info.param));
                          });
 
 TEST(Gaussian, LogProbAndKlMatchClosedForms) {

@@ -37,8 +37,7 @@ Sequences make_sequences() {
 }
 
 // The windowed pass: inputs gathered, initial states from the full pass `full`.
-void windowed_forward(const Sequences& s, const SequenceWindows& w, const NetworkCache<double>& full,
-                      NetworkCache<double>& out) {
+void windowed_forward(const Sequences& s, const SequenceWindows& w, const NetworkCache<double>& full, NetworkCache<double>& out) {
   Matrix<double> input;
   std::vector<double> continues;
   RecurrentState<double> initial;

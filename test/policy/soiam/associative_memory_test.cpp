@@ -3,8 +3,8 @@
 #include "policy/soiam/associative_memory.hpp"
 
 #include <cmath>
-#include <cstdio>
 #include <cstdint>
+#include <cstdio>
 #include <filesystem>
 #include <functional>
 #include <limits>

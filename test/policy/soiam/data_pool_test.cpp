@@ -47,7 +47,7 @@ TEST(DataPool, RecallsTheNewestCommandOfTheNearestWindow) {
 
 TEST(DataPool, ManagerPicksTheFineSetNearTheTarget) {
   DataPool pool({});
-  pool.learn(window_at(1.0f, 1.0f, 0.8f));                    // coarse
+  pool.learn(window_at(1.0f, 1.0f, 0.8f));                            // coarse
   EXPECT_FALSE(pool.learn(window_at(0.1f, 0.1f, 0.5f), Set::kFine));  // 0.5 > 0.34: refused
   Recalled r;
   ASSERT_TRUE(pool.recall(window_at(0.1f, 0.1f, 0), r));
@@ -78,7 +78,7 @@ TEST(DataPool, TellsMovingTowardsFromMovingAwayAtTheSamePosition) {
   Window towards, away;  // both end 0.5 m north of the target
   for (int t = 0; t < kWindow; ++t) {
     towards[t] = {0.5f + 0.02f * (kWindow - 1 - t), 0, 0, 0, -0.1f, 0};  // closing in: brake gently
-    away[t] = {0.5f - 0.02f * (kWindow - 1 - t), 0, 0, 0, 0.6f, 0};     // drifting off: pitch up hard
+    away[t] = {0.5f - 0.02f * (kWindow - 1 - t), 0, 0, 0, 0.6f, 0};      // drifting off: pitch up hard
   }
   pool.learn(towards);
   pool.learn(away);

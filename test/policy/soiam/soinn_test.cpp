@@ -17,7 +17,9 @@ namespace {
 // SoinnConfig is built by name only: SoinnConfig{4000, 750, 1} (λ, age as the reference
 // orders them) must not compile, nor must any other positional form.
 template <class... Values>
-concept PositionallyBuildable = requires(Values... v) { SoinnConfig{v...}; };
+concept PositionallyBuildable = requires(Values... v) {
+  SoinnConfig{v...};
+};
 static_assert(!PositionallyBuildable<int, int, int> && !PositionallyBuildable<int>);
 static_assert(!std::is_constructible_v<SoinnConfig, int, int, int>);  // C++20 SoinnConfig(4000, 750, 1)
 static_assert(SoinnConfig{.lambda = 4000, .age_max = 750}.eta == 1);
@@ -154,7 +156,8 @@ TEST(Soinn, LoadingRefusesNodesAndEdgesNoLearningMakes) {
     const float w[2] = {0.0f, bad};
     EXPECT_THROW(s.add_node(w, 1.0), std::invalid_argument) << bad;
   }
-  for (const double wins : {0.5, std::numeric_limits<double>::infinity()}) EXPECT_THROW(s.add_node(ok, wins), std::invalid_argument);
+  for (const double wins : {0.5, std::numeric_limits<double>::infinity()})
+    EXPECT_THROW(s.add_node(ok, wins), std::invalid_argument);
   EXPECT_EQ(s.size(), 1);
   while (s.size() <= static_cast<int>(Soinn::kMaxLoadedEdgesPerNode) + 1) s.add_node(ok, 1.0);
   EXPECT_THROW(s.add_edge(0, 1, -1), std::invalid_argument);

@@ -19,7 +19,7 @@ constexpr double kDt = 0.05;  // 20 Hz
 float pad(double intended, std::mt19937_64& rng) {
   std::normal_distribution<double> hands(0.0, 0.03);
   double stick = std::clamp(intended + hands(rng), -1.0, 1.0);
-  if (std::abs(stick) < 0.05) stick = 0;  // dead zone
+  if (std::abs(stick) < 0.05) stick = 0;                     // dead zone
   return static_cast<float>(std::round(stick * 128) / 128);  // resolution
 }
 

@@ -108,8 +108,7 @@ TEST(Trpo, UpdateWithAWorkspaceAllocatesNothing) {
     TrpoWorkspace workspace;
     trpo_update(policy, theta, b, config, nullptr, workspace);
     TrpoStats stats;
-    EXPECT_EQ(quadcrl::testing::allocations_during([&] { stats = trpo_update(policy, theta, b, config, nullptr, workspace); }),
-              0)
+    EXPECT_EQ(quadcrl::testing::allocations_during([&] { stats = trpo_update(policy, theta, b, config, nullptr, workspace); }), 0)
         << "Fisher subsample " << subsample;
     EXPECT_EQ(stats.fisher_products, config.cg_iterations);
     EXPECT_TRUE(stats.accepted);

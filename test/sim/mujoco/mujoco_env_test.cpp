@@ -93,7 +93,7 @@ TEST(MujocoReacher, ObservationRewardAndNoTermination) {
   env.observe(obs);
   EXPECT_NEAR(obs[0], 1.0, 1e-12);  // cos of both joints
   EXPECT_NEAR(obs[2], 0.0, 1e-12);
-  EXPECT_NEAR(obs[8], 0.0, 1e-9);   // fingertip − target
+  EXPECT_NEAR(obs[8], 0.0, 1e-9);  // fingertip − target
   EXPECT_NEAR(obs[9], -0.1, 1e-9);
   const double push[2] = {0.5, -0.5};
   const StepResult r = env.step(push, obs);
@@ -147,7 +147,7 @@ TEST(MujocoHumanoid, DebiansModelWithItsObservationAndTermination) {
   EXPECT_NEAR(obs[0], 1.5 - 0.0, 0.02);  // qpos[2]: the torso starts 1.5 m up
   const StepResult r = env.step(action, obs);
   EXPECT_NEAR(r.reward, 5.0, 0.5);  // alive, barely moving, no effort
-  env.data()->qpos[2] = 0.9;  // fallen
+  env.data()->qpos[2] = 0.9;        // fallen
   EXPECT_TRUE(env.is_terminal());
 }
 

@@ -235,7 +235,8 @@ TEST(Joystick, OpenReplaysARecordedFileAndTheStateMoves) {
   Bytes stream = init_burst();
   add_axis(stream, 0, 32767);
   add_button(stream, 2, true);
-  std::ofstream(path, std::ios::binary).write(reinterpret_cast<const char*>(stream.data()), static_cast<std::streamsize>(stream.size()));
+  std::ofstream(path, std::ios::binary)
+      .write(reinterpret_cast<const char*>(stream.data()), static_cast<std::streamsize>(stream.size()));
 
   Joystick replay = Joystick::open(path.string(), {.invert_vertical = false});
   EXPECT_FALSE(replay.poll());  // a regular file ends after the recording

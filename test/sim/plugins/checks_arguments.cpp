@@ -16,8 +16,13 @@ class Counter final : public quadcrl::sim::Env {
   }
 
  private:
-  const quadcrl::sim::EnvSpec spec_{.name = "counter", .observation_size = 1, .action_size = 1, .action_low = {-1.0},
-                                    .action_high = {1.0}, .control_period_s = 1.0, .max_episode_steps = 10};
+  const quadcrl::sim::EnvSpec spec_{.name = "counter",
+                                    .observation_size = 1,
+                                    .action_size = 1,
+                                    .action_low = {-1.0},
+                                    .action_high = {1.0},
+                                    .control_period_s = 1.0,
+                                    .max_episode_steps = 10};
   double total_ = 0;
 };
 

@@ -43,7 +43,7 @@ TEST(EnvPlugin, TheExampleLoadsAndStepsThroughTheFactory) {
   EXPECT_LT(r.reward, 0.0);
   const double nan[1] = {std::nan("")};
   EXPECT_THROW(env->step(nan, obs), std::invalid_argument);  // checked before the plugin sees it
-  const auto second = make_env("plugin:" + kExample, {});  // loaded once, two environments
+  const auto second = make_env("plugin:" + kExample, {});    // loaded once, two environments
   EXPECT_EQ(second->spec().name, "point-mass");
 }
 
@@ -54,8 +54,7 @@ TEST(EnvPlugin, BrokenLibrariesAreRefusedNamingTheProblem) {
   EXPECT_NE(wrong_abi.find("ABI version 1000"), std::string::npos) << wrong_abi;
   EXPECT_NE(wrong_abi.find("speaks version 2"), std::string::npos) << wrong_abi;
   const std::string old_string = refusal(kPlugins + "libquadcrl_test_plugin_old_string_abi.so");
-  EXPECT_NE(old_string.find("built with the old std::string ABI (_GLIBCXX_USE_CXX11_ABI=0)"), std::string::npos)
-      << old_string;
+  EXPECT_NE(old_string.find("built with the old std::string ABI (_GLIBCXX_USE_CXX11_ABI=0)"), std::string::npos) << old_string;
   const std::string missing = refusal(kPlugins + "libnothing.so");
   EXPECT_NE(missing.find("cannot be loaded"), std::string::npos) << missing;
   EXPECT_FALSE(is_task("plugin:"));

@@ -38,9 +38,9 @@ TEST(OdeVsCvode, ScriptedFlightAgreesAfterFiveSeconds) {
   EXPECT_GT(b.velocity_mps.x(), 0.8);
   EXPECT_NEAR(euler_from_rotation(b.attitude.toRotationMatrix()).yaw_rad, 30.0 * std::numbers::pi / 180.0, 0.05);
 
-  // docs/simulator.md's claim: they agree to 0.6 mm and 0.001° (measured 0.56 mm and 0.00094°).
-  EXPECT_LT((a.position_m - b.position_m).norm(), 0.6e-3) << "ODE " << a.position_m.transpose() << " vs CVODE "
-                                                        << b.position_m.transpose();
+  // docs/simulator.md's claim: they agree to 0.6 mm and 0.001°.
+  EXPECT_LT((a.position_m - b.position_m).norm(), 0.6e-3)
+      << "ODE " << a.position_m.transpose() << " vs CVODE " << b.position_m.transpose();
   const double attitude_error_deg = a.attitude.angularDistance(b.attitude) * 180.0 / std::numbers::pi;
   EXPECT_LT(attitude_error_deg, 0.001);
   RecordProperty("position_error_m", std::to_string((a.position_m - b.position_m).norm()));

@@ -19,7 +19,7 @@ TEST(Absement, OfAConstantOffsetIsOffsetTimesDuration) {
 TEST(Absement, OfASineIsTwoOverPiPerUnitAmplitudeAndTime) {
   std::vector<double> p;
   for (int k = 0; k <= 4000; ++k) p.push_back(0.1 * std::sin(2.0 * std::numbers::pi * k * 0.005));  // 20 s, 1 Hz
-  EXPECT_NEAR(absement(p, 0.005), 0.1 * 20.0 * 2.0 / std::numbers::pi, 5e-4);  // trapezoid error
+  EXPECT_NEAR(absement(p, 0.005), 0.1 * 20.0 * 2.0 / std::numbers::pi, 5e-4);                       // trapezoid error
 }
 
 TEST(Stability, IsZeroForASteadyOffsetAndTheSpreadOfWindowAbsements) {

@@ -34,8 +34,8 @@ std::array<double, 2> balance(std::span<const double> o) {
 }
 
 struct BalancedFlight {
-  int steps = 0;               // control steps survived
-  double foot_drift_m = 0.0;   // farthest the pole's foot got from where it stood, platform frame
+  int steps = 0;              // control steps survived
+  double foot_drift_m = 0.0;  // farthest the pole's foot got from where it stood, platform frame
 };
 
 BalancedFlight fly_balanced(TaskKind kind, std::uint64_t seed) {
@@ -67,7 +67,8 @@ TEST(PoleTasks, ABalancerThatHoldsThePoleOnItsJointHoldsTheFreePoleToo) {
 // it must not walk across it: the observation shows the centre of mass relative to the body,
 // which tells a controller the pole's tilt only while the foot stays where it stood.
 TEST(PoleFree, FootStaysWhereItStoodWhileBalanced) {
-  for (std::uint64_t seed = 1; seed <= 3; ++seed) EXPECT_LT(fly_balanced(TaskKind::kPoleFree, seed).foot_drift_m, 0.002) << "seed " << seed;
+  for (std::uint64_t seed = 1; seed <= 3; ++seed)
+    EXPECT_LT(fly_balanced(TaskKind::kPoleFree, seed).foot_drift_m, 0.002) << "seed " << seed;
 }
 
 // An inverted pendulum: upright and undisturbed it stays up until rounding errors have grown
@@ -104,7 +105,8 @@ TEST(PoleTasks, ObservedPoleVelocityIsTheDerivativeOfItsObservedPosition) {
       ASSERT_FALSE(task.step(action, obs).terminated) << task_name(kind);
       for (int i = 0; i < 2; ++i) {
         const double finite_difference = (obs[kPoleX + i] - previous[kPoleX + i]) / dt;
-        EXPECT_NEAR(finite_difference, 0.5 * (obs[kPoleVx + i] + previous[kPoleVx + i]), 0.01) << task_name(kind) << " step " << k;
+        EXPECT_NEAR(finite_difference, 0.5 * (obs[kPoleVx + i] + previous[kPoleVx + i]), 0.01)
+            << task_name(kind) << " step " << k;
         largest_speed = std::max(largest_speed, std::abs(obs[kPoleVx + i]));
       }
     }

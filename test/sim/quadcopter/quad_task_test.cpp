@@ -62,8 +62,8 @@ class TaskKinds : public ::testing::TestWithParam<TaskKind> {};
 TEST_P(TaskKinds, SameSeedIsBitIdenticalOtherSeedDiffers) {
   QuadTask a(disturbed(GetParam())), b(disturbed(GetParam()));
   const auto first = roll_out(a, 7, 60);
-  EXPECT_EQ(first, roll_out(b, 7, 60));   // another instance
-  EXPECT_EQ(first, roll_out(a, 7, 60));   // the same instance after more episodes
+  EXPECT_EQ(first, roll_out(b, 7, 60));  // another instance
+  EXPECT_EQ(first, roll_out(a, 7, 60));  // the same instance after more episodes
   EXPECT_NE(first, roll_out(a, 8, 60));
 }
 
@@ -124,10 +124,10 @@ TEST_P(TaskKinds, NonFiniteActionIsRefusedWithItsIndex) {
   EXPECT_THROW(task.step(short_action, obs), std::invalid_argument);
 }
 
-INSTANTIATE_TEST_SUITE_P(Tasks, TaskKinds, ::testing::Values(TaskKind::kHover, TaskKind::kPole, TaskKind::kPoleFree),
-                         [](const auto& info) { return std::string(info.param == TaskKind::kHover  ? "Hover"
-                                                                   : info.param == TaskKind::kPole ? "Pole"
-                                                                                                   : "PoleFree"); });
+INSTANTIATE_TEST_SUITE_P(
+    Tasks, TaskKinds, ::testing::Values(TaskKind::kHover, TaskKind::kPole, TaskKind::kPoleFree), [](const auto& info) {
+      return std::string(info.param == TaskKind::kHover ? "Hover" : info.param == TaskKind::kPole ? "Pole" : "PoleFree");
+    });
 
 TEST(HoverTask, OutOfRangeActionsAreClipped) {
   TaskConfig c;
@@ -348,7 +348,7 @@ TEST(Sensing, PositionErrorHasTheConfiguredSpreadAndMovesSmoothly) {
       s_gain * s_gain * (sigma_ou * sigma_ou + expected_var - 2 * sigma_ou * sigma_ou * s_gain * a_ou / (1 - a_ou * b_lp));
   // 20,000 samples with a correlation time of ≈ 30 steps: ≈ 800 independent ones, so the
   // estimates scatter by ≈ 2.5 % (1 s.e.); 8 % is three of them.
-  EXPECT_NEAR(std::sqrt(sum2 / steps) / std::sqrt(expected_var), 1.0, 0.08);  // ≈ 0.0327 m
+  EXPECT_NEAR(std::sqrt(sum2 / steps) / std::sqrt(expected_var), 1.0, 0.08);     // ≈ 0.0327 m
   EXPECT_NEAR(std::sqrt(step2 / steps) / std::sqrt(expected_step2), 1.0, 0.08);  // ≈ 2.3 mm
   RecordProperty("sigma_m", std::to_string(std::sqrt(sum2 / steps)));
   RecordProperty("step_rms_m", std::to_string(std::sqrt(step2 / steps)));

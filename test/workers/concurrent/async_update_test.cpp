@@ -20,8 +20,7 @@ constexpr int kObservations = 3;
 
 // A store of two workers with θ = 1, 1, 1, 1 and φ = 2, 2 and empty statistics.
 shm::ParameterStore two_worker_store(const std::string& name) {
-  shm::ParameterStore store =
-      shm::ParameterStore::create(name + "-" + std::to_string(::getpid()), {4, 2, 2, 16, kObservations});
+  shm::ParameterStore store = shm::ParameterStore::create(name + "-" + std::to_string(::getpid()), {4, 2, 2, 16, kObservations});
   store.write_theta(std::vector<float>(4, 1.0f));
   store.write_phi(std::vector<float>(2, 2.0f));
   return store;
@@ -56,8 +55,8 @@ struct FinishedWorker {
   FinishedWorker() { moments.compute(Eigen::MatrixXd::Ones(kObservations, 10)); }
 
   bool apply(shm::ParameterStore& store, const AsyncUpdateRule& rule, std::int64_t start_version) {
-    return apply_async_update(store, rule, store.layout().worker_count, {start_version, theta_start, theta_end, phi_start, phi_end, &moments},
-                              {theta_delta, phi_delta});
+    return apply_async_update(store, rule, store.layout().worker_count,
+                              {start_version, theta_start, theta_end, phi_start, phi_end, &moments}, {theta_delta, phi_delta});
   }
 };
 
@@ -133,10 +132,13 @@ TEST(AsyncUpdate, SplitKlWorkersStepWithinDeltaOverN) {
   RunSignals signals;
   double max_kl = 0.0;
   int updates = 0;
-  run_worker_training(job, std::nullopt, dir, signals, [&](const UpdateReport& r) {
-    max_kl = std::max(max_kl, r.trpo.kl);
-    ++updates;
-  }, [](const std::string&) {});
+  run_worker_training(
+      job, std::nullopt, dir, signals,
+      [&](const UpdateReport& r) {
+        max_kl = std::max(max_kl, r.trpo.kl);
+        ++updates;
+      },
+      [](const std::string&) {});
   std::filesystem::remove_all(dir);
   const double bound = job.trainer.trpo.max_kl / 2;
   EXPECT_GE(updates, 10);

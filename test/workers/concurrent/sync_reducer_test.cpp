@@ -5,10 +5,10 @@
 
 #include <gtest/gtest.h>
 
-#include "policy/trpo/gae.hpp"
 #include "policy/networks/observation_normalizer.hpp"
-#include "policy/trpo/trpo.hpp"
 #include "policy/networks/value_function.hpp"
+#include "policy/trpo/gae.hpp"
+#include "policy/trpo/trpo.hpp"
 #include "test/shm/sync_threads.hpp"
 #include "test/workers/concurrent/ragged_batch.hpp"
 #include "workers/concurrent/sync_reducer.hpp"

@@ -54,7 +54,7 @@ TEST(SoiamController, TheTeacherTakesOverFarFromTheTargetAndIsLearned) {
   EXPECT_GE(controller.stats().takeovers, 1);
   EXPECT_GT(controller.stats().teacher_steps, 20);
   EXPECT_LT(controller.stats().teacher_steps, controller.stats().steps);  // it handed back
-  EXPECT_GE(inputs() - before, controller.stats().teacher_steps - 2);      // and what it flew was learned
+  EXPECT_GE(inputs() - before, controller.stats().teacher_steps - 2);     // and what it flew was learned
   EXPECT_FALSE(f.metrics.left_area_at_s);
 }
 

@@ -17,9 +17,9 @@
 #include "policy/soiam/memory_file.hpp"
 #include "test/workers/demos/demo_rig.hpp"
 #include "workers/evaluation/evaluation.hpp"
-#include "workers/training/training_run.hpp"
-#include "workers/jobs/spec_fields.hpp"
+#include "workers/jobs/field_error.hpp"
 #include "workers/jobs/training_job.hpp"
+#include "workers/training/training_run.hpp"
 
 namespace quadcrl::workers {
 namespace {
@@ -136,8 +136,9 @@ TEST(WarmStart, RefusesBadInputNamingThePath) {
   const std::filesystem::path demo = demo_csv(record(20), "pole_demo.csv");
   TrainerConfig pole = hover;
   pole.task = "pole";
-  EXPECT_EQ(refusal(pole, demo), demo.string() + " holds demonstrations of the hover task (8 observations, 2 actions); "
-                                                 "task 'pole' has 12 observations and 2 actions");
+  EXPECT_EQ(refusal(pole, demo), demo.string() +
+                                     " holds demonstrations of the hover task (8 observations, 2 actions); "
+                                     "task 'pole' has 12 observations and 2 actions");
   const std::filesystem::path z_only = scratch("z_only.csv");
   std::vector<DemoEpisode> z = record(30);
   z.erase(z.begin(), z.begin() + 2);
@@ -196,8 +197,14 @@ namespace quadcrl::workers {
 namespace {
 
 JobSpec warm_job(const std::string& warm_start) {
-  return job_spec_from_json({{"task", "hover"}, {"policy", "mlp"}, {"policy_hidden", 16}, {"policy_trunk", 16},
-                             {"batch_steps", 400}, {"envs", 2}, {"max_steps", 400}, {"warm_start", warm_start}});
+  return job_spec_from_json({{"task", "hover"},
+                             {"policy", "mlp"},
+                             {"policy_hidden", 16},
+                             {"policy_trunk", 16},
+                             {"batch_steps", 400},
+                             {"envs", 2},
+                             {"max_steps", 400},
+                             {"warm_start", warm_start}});
 }
 
 TEST(WarmStartJob, TrainsFromTheCloneAndLogsWhatItDid) {

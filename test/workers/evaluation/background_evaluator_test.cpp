@@ -67,9 +67,7 @@ int evaluation_scheduler(double idle_cores_for_s, const std::string& name) {
 
 TEST(BackgroundEvaluator, ASyncJobEvaluatesOnlyOnIdleCores) { EXPECT_EQ(evaluation_scheduler(30.0, "idle"), SCHED_IDLE); }
 
-TEST(BackgroundEvaluator, AnAsyncJobEvaluatesAtNormalPriority) {
-  EXPECT_EQ(evaluation_scheduler(0.0, "normal"), SCHED_OTHER);
-}
+TEST(BackgroundEvaluator, AnAsyncJobEvaluatesAtNormalPriority) { EXPECT_EQ(evaluation_scheduler(0.0, "normal"), SCHED_OTHER); }
 
 // One core for this thread and the children it forks, kept busy by a thread at normal
 // priority once hog() is called: under SCHED_IDLE an evaluation gets next to none of it

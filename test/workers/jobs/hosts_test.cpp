@@ -12,6 +12,7 @@
 #include <gtest/gtest.h>
 
 #include "test/daemon/process_helpers.hpp"
+#include "workers/jobs/command_options.hpp"
 #include "workers/jobs/spec_fields.hpp"
 
 namespace quadcrl::workers {
@@ -42,7 +43,8 @@ TEST(Hosts, AListOfNamesWithOrWithoutWorkersIsTakenAndItsWorkersBecomeTheJobs) {
 
 TEST(Hosts, BadHostListsAreRefusedNamingTheField) {
   const std::vector<nlohmann::json> bad = {
-      {"-mca"}, {"--host=x"}, {"a b"}, {""}, {"a;rm"}, {"a:0"}, {"a:257"}, {"a:x"}, {"a:"}, {"a:2:3"}, {std::string(254, 'h')}, {1},
+      {"-mca"}, {"--host=x"}, {"a b"}, {""}, {"a;rm"}, {"a:0"}, {"a:257"}, {"a:x"}, {"a:"}, {"a:2:3"}, {std::string(254, 'h')},
+      {1},
   };
   for (const nlohmann::json& hosts : bad)
     EXPECT_EQ(refusal({{"mode", "sync"}, {"hosts", hosts}}).substr(0, 6), "hosts:") << hosts.dump();
@@ -50,7 +52,8 @@ TEST(Hosts, BadHostListsAreRefusedNamingTheField) {
   EXPECT_EQ(refusal({{"mode", "sync"}, {"hosts", std::vector<std::string>(257, "a")}}), "hosts: must name at most 256 hosts");
   EXPECT_EQ(refusal({{"mode", "sync"}, {"hosts", {"a:2", "b:3"}}}).substr(0, 40), "hosts: every host runs the same number o");
   EXPECT_EQ(refusal({{"hosts", {"a", "b"}}}), "hosts: a job on several hosts needs mode sync or async");
-  EXPECT_EQ(refusal({{"mode", "sync"}, {"hosts", {"a"}}, {"hostfile", "/etc/hosts"}}), "hostfile: give hosts or hostfile, not both");
+  EXPECT_EQ(refusal({{"mode", "sync"}, {"hosts", {"a"}}, {"hostfile", "/etc/hosts"}}),
+            "hostfile: give hosts or hostfile, not both");
   EXPECT_EQ(refusal({{"mode", "sync"}, {"hostfile", "relative"}}), "hostfile: must be an absolute path");
 }
 
@@ -79,7 +82,8 @@ TEST(Hosts, AHostfileNamesOneRankPerLine) {
   EXPECT_THROW(parse_hostfile("node1\n-oops\n", "f"), FieldError);
   EXPECT_THROW(parse_hostfile("node1:4\n", "f"), FieldError);  // the workers are the job's, as in `hosts` without them
   std::string many;
-  for (int i = 0; i < 257; ++i) many.append("n").append(std::to_string(i)).append("\n");  // GCC 12 warns (-Wrestrict) on "n" + string
+  for (int i = 0; i < 257; ++i)
+    many.append("n").append(std::to_string(i)).append("\n");  // GCC 12 warns (-Wrestrict) on "n" + string
   EXPECT_THROW(parse_hostfile(many, "f"), FieldError);
 
   const fs::path dir = test::fresh_dir("hostfile");
@@ -100,9 +104,9 @@ TEST(Hosts, MpirunRunsOneRankPerHostOfTheSpecFile) {
   launcher.options = split_options("  --mca btl self,tcp   --oversubscribe ");
   launcher.program = "/usr/bin/quadcrl";
   EXPECT_EQ(mpirun_command(launcher, {"a", "b", "a"}, "/j/mpi-spec.json", "/j", "/j/result.json"),
-            (std::vector<std::string>{"/usr/bin/mpirun", "--mca", "btl", "self,tcp", "--oversubscribe", "-np", "3", "--host", "a,b,a",
-                                      "/usr/bin/quadcrl", "train", "--spec", "/j/mpi-spec.json", "--out", "/j", "--result",
-                                      "/j/result.json"}));
+            (std::vector<std::string>{"/usr/bin/mpirun", "--mca", "btl", "self,tcp", "--oversubscribe", "-np", "3", "--host",
+                                      "a,b,a", "/usr/bin/quadcrl", "train", "--spec", "/j/mpi-spec.json", "--out", "/j",
+                                      "--result", "/j/result.json"}));
   EXPECT_EQ(mpirun_command(launcher, {"a"}, "/s", "/o", "").back(), "/o");
 }
 

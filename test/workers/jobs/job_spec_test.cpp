@@ -3,6 +3,7 @@
 // name, a task's defaults fill only what was not given, and a resumed run keeps the
 // checkpoint's architecture.
 #include "workers/jobs/job_spec.hpp"
+#include "workers/jobs/command_options.hpp"
 
 #include <string>
 #include <utility>
@@ -28,10 +29,21 @@ JobSpec parse_cli(std::vector<std::string> args, const TaskDefaults& defaults = 
 
 // Every new field, with a value that is not its default.
 const std::vector<std::pair<std::string, nlohmann::json>> kNewFields = {
-    {"policy_hidden", 32},      {"policy_trunk", 16},        {"initial_sigma", 0.25},  {"value_network", "mlp"},
-    {"value_hidden", 24},       {"value_trunk", 8},          {"gamma", 0.9},           {"lambda", 0.5},
-    {"reward_scale", 0.1},      {"normalize_observations", "off"}, {"cg_iterations", 7}, {"cg_damping", 0.05},
-    {"line_search_steps", 4},   {"backtrack_ratio", 0.8},    {"value_targets", "lambda"},
+    {"policy_hidden", 32},
+    {"policy_trunk", 16},
+    {"initial_sigma", 0.25},
+    {"value_network", "mlp"},
+    {"value_hidden", 24},
+    {"value_trunk", 8},
+    {"gamma", 0.9},
+    {"lambda", 0.5},
+    {"reward_scale", 0.1},
+    {"normalize_observations", "off"},
+    {"cg_iterations", 7},
+    {"cg_damping", 0.05},
+    {"line_search_steps", 4},
+    {"backtrack_ratio", 0.8},
+    {"value_targets", "lambda"},
     {"warm_start", "/var/tmp/demo.csv"},
 };
 
@@ -98,10 +110,10 @@ std::string field_refused(const nlohmann::json& json) {
 
 TEST(JobSpec, OutOfRangeAndWrongTypesAreRefusedNamingTheField) {
   const std::vector<std::pair<std::string, nlohmann::json>> out_of_range = {
-      {"policy_hidden", -1}, {"policy_trunk", 4097},  {"initial_sigma", 0.0},   {"value_network", "gru"},
-      {"value_hidden", -1},  {"value_trunk", 5000},   {"gamma", 0.0},           {"gamma", 1.5},
-      {"lambda", -0.1},      {"lambda", 1.01},        {"reward_scale", 0.0},    {"normalize_observations", "yes"},
-      {"cg_iterations", 0},  {"cg_damping", -1.0},    {"line_search_steps", 0}, {"backtrack_ratio", 1.0},
+      {"policy_hidden", -1},  {"policy_trunk", 4097}, {"initial_sigma", 0.0},   {"value_network", "gru"},
+      {"value_hidden", -1},   {"value_trunk", 5000},  {"gamma", 0.0},           {"gamma", 1.5},
+      {"lambda", -0.1},       {"lambda", 1.01},       {"reward_scale", 0.0},    {"normalize_observations", "yes"},
+      {"cg_iterations", 0},   {"cg_damping", -1.0},   {"line_search_steps", 0}, {"backtrack_ratio", 1.0},
       {"value_targets", "td"}};
   for (const auto& [field, value] : out_of_range) EXPECT_EQ(field_refused({{field, value}}), field) << value;
   for (const auto& [field, value] : kNewFields) {

@@ -89,9 +89,9 @@ TEST(MpiAsyncExchangeInAChild, EveryRankCountsEveryHostsUpdates) {
 TEST(MpiAsyncExchange, TwoRanksHoldEveryHostsUpdatesAndCountThemForStaleness) {
   const fs::path dir = test::made_dir("mpi_async_exchange");
   const test::ScopedEnvironment where("QUADCRL_MPI_TEST_DIR", dir.string());
-  const test::MpirunOutcome run = test::run_mpirun(
-      {"-np", std::to_string(kRanks), fs::read_symlink("/proc/self/exe").string(), "--gtest_filter=MpiAsyncExchangeInAChild.*", "--gtest_color=no"},
-      dir / "mpirun.log", 60.0);
+  const test::MpirunOutcome run = test::run_mpirun({"-np", std::to_string(kRanks), fs::read_symlink("/proc/self/exe").string(),
+                                                    "--gtest_filter=MpiAsyncExchangeInAChild.*", "--gtest_color=no"},
+                                                   dir / "mpirun.log", 60.0);
   ASSERT_TRUE(run.ended) << run.log;
   EXPECT_EQ(run.exit_code, 0) << run.log;
   std::size_t passed = 0;

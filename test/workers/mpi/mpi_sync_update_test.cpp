@@ -20,10 +20,10 @@
 #include "policy/networks/value_function.hpp"
 #include "policy/trpo/gae.hpp"
 #include "shm/sync_group.hpp"
-#include "test/workers/mpi/mpirun.hpp"
 #include "test/workers/concurrent/ragged_batch.hpp"
-#include "workers/mpi/mpi_proxy.hpp"
+#include "test/workers/mpi/mpirun.hpp"
 #include "workers/concurrent/sync_reducer.hpp"
+#include "workers/mpi/mpi_proxy.hpp"
 
 namespace quadcrl::policy {
 namespace {
@@ -44,8 +44,10 @@ ValueFunction test_value() { return ValueFunction({Trunk::kLstm, kObservations, 
 
 std::vector<float> initial(std::int64_t count, std::uint64_t seed, bool policy) {
   std::vector<float> v(count);
-  if (policy) test_policy().initialize(v, seed);
-  else test_value().initialize(v, seed);
+  if (policy)
+    test_policy().initialize(v, seed);
+  else
+    test_value().initialize(v, seed);
   return v;
 }
 
@@ -137,7 +139,8 @@ TEST(MpiSyncUpdate, TwoRanksOfTwoWorkersTakeTheSerialUpdateBitIdentically) {
   const fs::path dir = test::made_dir("mpi_sync_update");
   const test::ScopedEnvironment where("QUADCRL_MPI_TEST_DIR", dir.string());
   const test::MpirunOutcome run = test::run_mpirun(
-      {"-np", std::to_string(kRanks), fs::read_symlink("/proc/self/exe").string(), "--gtest_filter=MpiSyncUpdateInAChild.*"}, dir / "mpirun.log", 60.0);
+      {"-np", std::to_string(kRanks), fs::read_symlink("/proc/self/exe").string(), "--gtest_filter=MpiSyncUpdateInAChild.*"},
+      dir / "mpirun.log", 60.0);
   ASSERT_TRUE(run.ended) << run.log;
   ASSERT_EQ(run.exit_code, 0) << run.log;
   const WorkerResult serial = update(ragged_batch(kBatchSequences), nullptr);

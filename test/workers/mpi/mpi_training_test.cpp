@@ -33,8 +33,9 @@ const std::string kQuadcrl = std::string(QUADCRL_BINARY_DIR) + "/bin/quadcrl";
 
 // `quadcrl train` of a small cart-pole job into `out`, then `extra`.
 std::vector<std::string> train(const std::string& mode, int workers, const fs::path& out, const std::vector<std::string>& extra) {
-  std::vector<std::string> args = {kQuadcrl, "train", "--task", "cartpole", "--policy", "mlp", "--mode", mode,
-                                   "--workers", std::to_string(workers), "--out", out.string()};
+  std::vector<std::string> args = {kQuadcrl, "train",     "--task", "cartpole",  "--policy",
+                                   "mlp",    "--mode",    mode,     "--workers", std::to_string(workers),
+                                   "--out",  out.string()};
   args.insert(args.end(), extra.begin(), extra.end());
   return args;
 }
@@ -94,8 +95,8 @@ TEST(MpiTraining, TwoRanksOfTwoSyncWorkersTrainAsFourWorkersOnOneHost) {
 // mpirun then ends rank 0 and reports the dead rank; the segments the SIGKILLs left are removed here.
 TEST(MpiTraining, AKilledRankEndsTheJobAndItResumesFromItsCheckpoint) {
   const fs::path dir = made_dir("mpi_killed_rank");
-  const std::vector<std::string> job = train("sync", 1, dir / "job", {"--batch-steps", "1000", "--max-steps", "100000000",
-                                                                      "--checkpoint-every", "1"});
+  const std::vector<std::string> job =
+      train("sync", 1, dir / "job", {"--batch-steps", "1000", "--max-steps", "100000000", "--checkpoint-every", "1"});
   std::vector<std::string> args = on_ranks(1, job);
   args.insert(args.end(), {":", "-np", "1", "/usr/bin/env", "QUADCRL_CRASH_AT=mpi-exchange:300"});
   args.insert(args.end(), job.begin(), job.end());
@@ -109,8 +110,9 @@ TEST(MpiTraining, AKilledRankEndsTheJobAndItResumesFromItsCheckpoint) {
   const policy::Checkpoint saved = policy::load_checkpoint(dir / "job" / "checkpoint.qcrl");
   ASSERT_GE(saved.counters.updates, 1) << killed.log;
 
-  const std::vector<std::string> resume = {"--batch-steps", "1000", "--max-steps", std::to_string(saved.counters.env_steps + 2000),
-                                           "--resume", (dir / "job" / "checkpoint.qcrl").string()};
+  const std::vector<std::string> resume = {"--batch-steps", "1000",
+                                           "--max-steps",   std::to_string(saved.counters.env_steps + 2000),
+                                           "--resume",      (dir / "job" / "checkpoint.qcrl").string()};
   const MpirunOutcome resumed = run_mpirun(on_ranks(2, train("sync", 1, dir / "resumed", resume)), dir / "resumed.log", 60.0);
   ASSERT_TRUE(resumed.ended && resumed.exit_code == 0) << resumed.log;
   // And on one host with the same 2 workers: the checkpoint does not depend on the rank count.
@@ -128,8 +130,9 @@ TEST(MpiTraining, AKilledRankEndsTheJobAndItResumesFromItsCheckpoint) {
 // The best evaluation of an asynchronous job of one worker on each of 2 ranks.
 double best_async_evaluation(const std::string& name, const std::string& task, std::int64_t budget) {
   const fs::path dir = made_dir(name);
-  std::vector<std::string> job = train("async", 1, dir / "job", {"--batch-steps", "2000", "--max-steps", std::to_string(budget),
-                                                                 "--eval-every", "2", "--eval-episodes", "5"});
+  std::vector<std::string> job =
+      train("async", 1, dir / "job",
+            {"--batch-steps", "2000", "--max-steps", std::to_string(budget), "--eval-every", "2", "--eval-episodes", "5"});
   job[3] = task;
   const MpirunOutcome run = run_mpirun(on_ranks(2, job), dir / "run.log", 300.0);
   EXPECT_TRUE(run.ended && run.exit_code == 0) << run.log;

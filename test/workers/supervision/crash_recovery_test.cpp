@@ -18,8 +18,8 @@
 
 #include "shm/parameter_store.hpp"
 #include "test/shm/fresh_process.hpp"
-#include "workers/supervision/job_runner.hpp"
 #include "workers/concurrent/shared_state.hpp"
+#include "workers/supervision/job_runner.hpp"
 
 namespace quadcrl::workers {
 namespace {
@@ -64,7 +64,8 @@ CrashedRun run_crashing_at(const WorkerJobConfig& job, const std::string& at, co
   };
   RunSignals signals;
   try {
-    run.result = run_worker_training(job, std::nullopt, dir, signals, on_update, [&](const std::string& line) { run.log.push_back(line); });
+    run.result = run_worker_training(job, std::nullopt, dir, signals, on_update,
+                                     [&](const std::string& line) { run.log.push_back(line); });
   } catch (const std::exception& e) {
     run.error = e.what();
   }
@@ -74,7 +75,8 @@ CrashedRun run_crashing_at(const WorkerJobConfig& job, const std::string& at, co
 
 std::vector<std::string> lines_with(const std::vector<std::string>& log, const std::string& text) {
   std::vector<std::string> found;
-  std::copy_if(log.begin(), log.end(), std::back_inserter(found), [&](const std::string& l) { return l.find(text) != std::string::npos; });
+  std::copy_if(log.begin(), log.end(), std::back_inserter(found),
+               [&](const std::string& l) { return l.find(text) != std::string::npos; });
   return found;
 }
 
@@ -84,8 +86,8 @@ void expect_recovered(Failures& failures, const CrashedRun& run, const WorkerJob
   failures.expect(run.error.empty(), "the job failed: " + run.error);
   failures.expect(!lines_with(run.log, "respawning").empty(), "the dead worker was not respawned");
   const std::int64_t steps = run.result ? run.result->counters.env_steps : 0;
-  failures.expect(steps >= job.budget.max_steps, "the job ended at " + std::to_string(steps) + " of its " +
-                                                     std::to_string(job.budget.max_steps) + " env steps");
+  failures.expect(steps >= job.budget.max_steps,
+                  "the job ended at " + std::to_string(steps) + " of its " + std::to_string(job.budget.max_steps) + " env steps");
 }
 
 // The log after the first line containing `text`.
@@ -94,7 +96,7 @@ std::vector<std::string> log_after(const std::vector<std::string>& log, const st
   return {it == log.end() ? it : it + 1, log.end()};
 }
 
-// Reproduction 1 of issue 14: the leader killed between the two sequence stores of its third
+// The leader killed between the two sequence stores of its third
 // publish (the one that starts update 3) left the sequence odd, and every later checkpoint
 // was skipped. The respawned group's next publish must repair it. (A checkpoint due before
 // the respawn may be skipped: the state is half published then, and is republished.)
@@ -109,8 +111,8 @@ std::string a_sync_leader_killed_mid_publish() {
   failures.expect(skipped.empty(), std::to_string(skipped.size()) + " checkpoints were skipped after the respawn, the first: " +
                                        (skipped.empty() ? "" : skipped.front()));
   const std::int64_t last = run.checkpointed.empty() ? 0 : run.checkpointed.back();
-  failures.expect(last > 3, "no checkpoint after the crash round (the last during the run holds update " +
-                                std::to_string(last) + ")");
+  failures.expect(last > 3,
+                  "no checkpoint after the crash round (the last during the run holds update " + std::to_string(last) + ")");
   return failures.text();
 }
 
@@ -132,14 +134,15 @@ std::string an_async_worker_killed_between_add_and_count() {
   std::set<std::int64_t> numbers;
   std::int64_t steps = 0;
   for (const UpdateReport& r : run.reports) {
-    failures.expect(numbers.insert(r.counters.updates).second, "update " + std::to_string(r.counters.updates) + " was counted twice");
+    failures.expect(numbers.insert(r.counters.updates).second,
+                    "update " + std::to_string(r.counters.updates) + " was counted twice");
     steps += r.batch_steps;
   }
   failures.expect(numbers.empty() || *numbers.rbegin() <= counted.updates, "an update numbered beyond the job's count");
   // The dead worker's batch is in no count: the steps of the updates reported add up to at
   // most the job's.
-  failures.expect(steps <= counted.env_steps, std::to_string(steps) + " steps reported, " +
-                                                  std::to_string(counted.env_steps) + " counted");
+  failures.expect(steps <= counted.env_steps,
+                  std::to_string(steps) + " steps reported, " + std::to_string(counted.env_steps) + " counted");
   return failures.text();
 }
 

@@ -109,8 +109,8 @@ TEST(WorkerJobOutputs, AResumedJobKeepsABetterBest) {
   const RunResult first = run_worker_training(job, std::nullopt, dir, signals, nullptr, quiet);
   const policy::Checkpoint resume = policy::load_checkpoint(first.checkpoint);
   std::filesystem::copy_file(first.checkpoint, dir / "best.qcrl");
-  std::ofstream(dir / "eval.csv") << kEvalHeader << "\n0.1," << resume.counters.env_steps << ","
-                                  << resume.counters.updates << ",1e+06,1e+06,40,1e+06\n";
+  std::ofstream(dir / "eval.csv") << kEvalHeader << "\n0.1," << resume.counters.env_steps << "," << resume.counters.updates
+                                  << ",1e+06,1e+06,40,1e+06\n";
   const std::string best_before = file_bytes(dir / "best.qcrl");
 
   job.budget.max_steps = resume.counters.env_steps + 500;

@@ -21,9 +21,9 @@
 
 #include <gtest/gtest.h>
 
-#include "test/policy/same_training_state.hpp"
 #include "test/csv_rows.hpp"
 #include "test/daemon/process_helpers.hpp"
+#include "test/policy/same_training_state.hpp"
 
 namespace quadcrl::workers {
 namespace {
@@ -154,7 +154,8 @@ TEST(AsyncTrainingLearning, TwoWorkersBalanceTheCartPole) {
   const auto dir = std::filesystem::temp_directory_path() / job.job_id;
   RunSignals signals;
   std::vector<std::string> log;
-  const RunResult r = run_worker_training(job, std::nullopt, dir, signals, nullptr, [&](const std::string& line) { log.push_back(line); });
+  const RunResult r =
+      run_worker_training(job, std::nullopt, dir, signals, nullptr, [&](const std::string& line) { log.push_back(line); });
   EXPECT_GE(r.counters.env_steps, 80'000);
   EXPECT_GT(r.best_eval_return, 500.0);
   EXPECT_TRUE(log.empty()) << log.front();

@@ -15,8 +15,8 @@
 
 #include <gtest/gtest.h>
 
+#include "workers/jobs/field_error.hpp"
 #include "workers/jobs/job_spec.hpp"
-#include "workers/jobs/spec_fields.hpp"
 
 namespace quadcrl::workers {
 namespace {
@@ -33,7 +33,8 @@ class RespawnRate : public ::testing::Test {
   WorkerPool failing_pool() {
     WorkerPoolConfig config{.workers = 1, .max_respawns = 3, .respawn_window_s = 60.0, .max_steps = 1};
     config.respawn_clock = [this] { return now_ns_; };
-    return WorkerPool(config, store_, [](int) { return 1; }, log_);
+    return WorkerPool(
+        config, store_, [](int) { return 1; }, log_);
   }
 
   // Reaps until the worker's next death has been dealt with: respawned (a new log line) or
@@ -93,7 +94,7 @@ TEST_F(RespawnRate, OldDeathsLeaveTheWindow) {
   WorkerPool pool = failing_pool();
   pool.spawn_all();
   for (int death = 1; death <= 3; ++death) reap_next_death(pool);  // all at time 0
-  now_ns_ = 60 * kSecond;  // the three are a window ago
+  now_ns_ = 60 * kSecond;                                          // the three are a window ago
   ASSERT_NO_THROW(reap_next_death(pool));
   EXPECT_NE(lines_.back().find("respawning (1 of 3 in the last 60 s)"), std::string::npos) << lines_.back();
 }

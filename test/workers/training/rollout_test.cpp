@@ -83,9 +83,7 @@ TEST(Rollout, TheBatchIsTheSameOnAnyNumberOfThreads) {
   for (const char* task : {"hover", "pole-free"}) {
     sim::EnvOptions short_episodes;
     short_episodes.episode_s = 4.0;
-    auto make = [&](int threads) {
-      return RolloutCollector([&] { return sim::make_env(task, short_episodes); }, 5, 3, threads);
-    };
+    auto make = [&](int threads) { return RolloutCollector([&] { return sim::make_env(task, short_episodes); }, 5, 3, threads); };
     RolloutCollector one = make(1), two = make(2), five = make(5), more = make(9);
     const sim::EnvSpec& spec = one.spec();
     policy::GaussianPolicy<float> policy(policy::mlp_policy(spec.observation_size, spec.action_size));
@@ -152,20 +150,20 @@ TEST(Rollout, AnEnvironmentsErrorOnAHelperThreadReachesTheCaller) {
 // packing — on one thread or several.
 TEST(Rollout, CollectAllocatesNothingOnceSized) {
   for (int threads : {1, 3}) {
-  sim::EnvOptions short_hover;
-  short_hover.episode_s = 5.0;  // 100-step episodes
-  RolloutCollector collector([&] { return sim::make_env("hover", short_hover); }, 8, 5, threads);
-  const sim::EnvSpec& spec = collector.spec();
-  const policy::GaussianPolicy<float> policy(policy::thesis_policy(spec.observation_size, spec.action_size));
-  std::vector<float> theta(policy.parameter_count());
-  policy.initialize(theta, 1);
-  const policy::ObservationNormalizer normalizer(spec.observation_size);
-  const Rollout& first = collector.collect(policy, theta.data(), normalizer, 1600, 0);
-  const int steps = first.batch.steps;
-  const std::int64_t env_steps = first.env_steps;
-  EXPECT_EQ(quadcrl::testing::allocations_during([&] { collector.collect(policy, theta.data(), normalizer, 1600, 0); }), 0);
-  EXPECT_EQ(collector.last().batch.steps, steps);
-  EXPECT_EQ(collector.last().env_steps, env_steps);
+    sim::EnvOptions short_hover;
+    short_hover.episode_s = 5.0;  // 100-step episodes
+    RolloutCollector collector([&] { return sim::make_env("hover", short_hover); }, 8, 5, threads);
+    const sim::EnvSpec& spec = collector.spec();
+    const policy::GaussianPolicy<float> policy(policy::thesis_policy(spec.observation_size, spec.action_size));
+    std::vector<float> theta(policy.parameter_count());
+    policy.initialize(theta, 1);
+    const policy::ObservationNormalizer normalizer(spec.observation_size);
+    const Rollout& first = collector.collect(policy, theta.data(), normalizer, 1600, 0);
+    const int steps = first.batch.steps;
+    const std::int64_t env_steps = first.env_steps;
+    EXPECT_EQ(quadcrl::testing::allocations_during([&] { collector.collect(policy, theta.data(), normalizer, 1600, 0); }), 0);
+    EXPECT_EQ(collector.last().batch.steps, steps);
+    EXPECT_EQ(collector.last().env_steps, env_steps);
   }
 }
 

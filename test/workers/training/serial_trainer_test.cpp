@@ -17,7 +17,7 @@
 
 #include "test/policy/same_training_state.hpp"
 #include "workers/evaluation/evaluation.hpp"
-#include "workers/jobs/spec_fields.hpp"
+#include "workers/jobs/field_error.hpp"
 #include "workers/jobs/training_job.hpp"
 
 namespace quadcrl::workers {
@@ -45,9 +45,7 @@ TEST(SerialTrainerLearning, MlpBalancesTheMujocoPendulum) {
 }
 
 // Five times a random policy's ≈ 20 steps (seed 3 reaches ≈ 149 at 30,000 steps).
-TEST(SerialTrainerLearning, LstmBeatsARandomPolicyByFar) {
-  EXPECT_GT(train_and_evaluate(policy::Trunk::kLstm, 30'000), 100.0);
-}
+TEST(SerialTrainerLearning, LstmBeatsARandomPolicyByFar) { EXPECT_GT(train_and_evaluate(policy::Trunk::kLstm, 30'000), 100.0); }
 
 TEST(SerialTrainer, TrainsAnEnvironmentPlugin) {
   TrainerConfig config;
@@ -99,8 +97,8 @@ long minor_page_faults() {
 }
 
 // An update frees and allocates its large buffers (Eigen's GEMM packing, the L-BFGS history,
-// the passes' caches) again every batch; faulting them in page by page each time made a sync
-// LSTM job 1.24× slower. An update must find the memory of one before it in the heap. The
+// the passes' caches) again every batch; faulting them in page by page each time slowed sync
+// LSTM jobs down (docs/benchmarks.md). An update must find the memory of one before it in the heap. The
 // same update runs twice (resumed from one checkpoint: the same batch), so that no buffer
 // grows between the two.
 TEST(SerialTrainer, AnUpdateReusesTheMemoryOfTheOneBefore) {
@@ -262,8 +260,7 @@ TEST(SerialTrainer, NetworkSizesSetTheParameterCounts) {
   // The value network mirrors the policy unless told otherwise.
   EXPECT_EQ(policy::Network<float>(value_spec_for(mlp, mlp_policy)).parameter_count(), mlp_count - 1);
   mlp.value_sizes = {8, 0};
-  EXPECT_EQ(policy::Network<float>(value_spec_for(mlp, mlp_policy)).parameter_count(),
-            (4 * 8 + 8) + (8 * 16 + 16) + (16 + 1));
+  EXPECT_EQ(policy::Network<float>(value_spec_for(mlp, mlp_policy)).parameter_count(), (4 * 8 + 8) + (8 * 16 + 16) + (16 + 1));
 
   TrainerConfig lstm = small_cartpole(policy::Trunk::kLstm, 100);
   lstm.policy_sizes = {0, 32};

@@ -64,7 +64,8 @@ TEST_F(DashboardServerTest, ServesThePageWithItsTokenInEveryAssetUrl) {
 }
 
 TEST_F(DashboardServerTest, RefusesEveryPathWithoutTheToken) {
-  for (const std::string path : {"/", "/assets/dashboard.js", "/api/jobs", "/api/jobs/job-1/events", "/nothing", "/api/jobs?token=x"}) {
+  for (const std::string path :
+       {"/", "/assets/dashboard.js", "/api/jobs", "/api/jobs/job-1/events", "/nothing", "/api/jobs?token=x"}) {
     const auto r = client_.Get(path.c_str());
     ASSERT_TRUE(r) << path;
     EXPECT_EQ(r->status, 403) << path;
@@ -85,10 +86,12 @@ TEST_F(DashboardServerTest, RefusesAnotherHostAndAnotherOrigin) {
 }
 
 TEST_F(DashboardServerTest, AnAllowedRequestReachesForTheDaemon) {
-  const auto r = client_.Get(("/api/jobs?token=" + kToken).c_str(), {{"Origin", own_origin()}, {"Sec-Fetch-Site", "same-origin"}});
+  const auto r =
+      client_.Get(("/api/jobs?token=" + kToken).c_str(), {{"Origin", own_origin()}, {"Sec-Fetch-Site", "same-origin"}});
   ASSERT_TRUE(r);
   EXPECT_EQ(r->status, 502);
-  EXPECT_NE(nlohmann::json::parse(r->body)["error"].get<std::string>().find("/nonexistent/quadcrld.sock"), std::string::npos) << r->body;
+  EXPECT_NE(nlohmann::json::parse(r->body)["error"].get<std::string>().find("/nonexistent/quadcrld.sock"), std::string::npos)
+      << r->body;
   EXPECT_EQ(post("/api/jobs/job-1/checkpoint?token=" + kToken, {{"Origin", own_origin()}}), 502);
 }
 

@@ -52,7 +52,8 @@ TEST(RequestGuard, RefusesAWrongOrMissingToken) {
 }
 
 TEST(RequestGuard, RefusesAnotherHostAsDnsRebindingSends) {
-  for (const char* host : {"evil.example:8080", "127.0.0.1:8081", "127.0.0.1", "127.0.0.1:80800", "localhost", "", "[::1]:8080"}) {
+  for (const char* host :
+       {"evil.example:8080", "127.0.0.1:8081", "127.0.0.1", "127.0.0.1:80800", "localhost", "", "[::1]:8080"}) {
     RequestFacts r = own_page();
     r.host = host;
     EXPECT_EQ(kGuard.check(r).status, 403) << host;
@@ -60,7 +61,8 @@ TEST(RequestGuard, RefusesAnotherHostAsDnsRebindingSends) {
 }
 
 TEST(RequestGuard, RefusesOtherOriginsAndCrossSiteRequests) {
-  for (const char* origin : {"http://evil.example", "null", "http://127.0.0.1:8081", "https://127.0.0.1:8080", "http://localhost:8080"}) {
+  for (const char* origin :
+       {"http://evil.example", "null", "http://127.0.0.1:8081", "https://127.0.0.1:8080", "http://localhost:8080"}) {
     RequestFacts r = own_page("POST");
     r.origin = origin;
     EXPECT_EQ(kGuard.check(r).status, 403) << origin;
