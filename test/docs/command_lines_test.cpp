@@ -1,4 +1,4 @@
-// Every command line README.md and docs/*.md show — in ```sh blocks and in inline code —
+// Every command line README.md, CONTRIBUTING.md and docs/*.md show — in ```sh blocks and in inline code —
 // that runs quadcrl, quadcrld, soiamd (bare, as $q or as build/release/bin/NAME) or a
 // scripts/ command is checked against the program itself: each subcommand must be one the
 // program lists in its --help, each option one its --help lists (CLI11 stops at --help
@@ -34,7 +34,7 @@ struct DocLine {
 };
 
 std::vector<fs::path> doc_files() {
-  std::vector<fs::path> files{kSource / "README.md"};
+  std::vector<fs::path> files{kSource / "README.md", kSource / "CONTRIBUTING.md"};
   for (const auto& entry : fs::directory_iterator(kSource / "docs"))
     if (entry.path().extension() == ".md") files.push_back(entry.path());
   return files;

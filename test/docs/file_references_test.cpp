@@ -1,4 +1,4 @@
-// Every path of the source tree README.md and docs/*.md name (sim/…, policy/…, shm/…,
+// Every path of the source tree README.md, CONTRIBUTING.md and docs/*.md name (sim/…, policy/…, shm/…,
 // workers/…, daemon/…, scripts/…, test/…, docs/…, examples/…; `a.{b,c}` is a.b and a.c)
 // exists, so that the docs follow the layout when it moves.
 #include <filesystem>
@@ -48,7 +48,7 @@ TEST(FileReferences, ExpandBracesAndSkipBuildPaths) {
 }
 
 TEST(FileReferences, EveryNamedPathExists) {
-  std::vector<fs::path> files{kSource / "README.md"};
+  std::vector<fs::path> files{kSource / "README.md", kSource / "CONTRIBUTING.md"};
   for (const auto& entry : fs::directory_iterator(kSource / "docs"))
     if (entry.path().extension() == ".md") files.push_back(entry.path());
   int checked = 0;
