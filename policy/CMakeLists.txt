@@ -31,3 +31,4 @@ add_library(quadcrl_policy
 target_include_directories(quadcrl_policy PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(quadcrl_policy PUBLIC Eigen3::Eigen quadcrl_io)
 target_compile_options(quadcrl_policy PRIVATE ${QUADCRL_EIGEN_WARNING_FLAGS})
+target_compile_options(quadcrl_soiam PRIVATE ${QUADCRL_EIGEN_WARNING_FLAGS})

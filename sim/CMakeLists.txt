@@ -22,6 +22,7 @@ add_library(quadcrl_sim
   mujoco/mujoco_task.cpp
 )
 target_include_directories(quadcrl_sim PUBLIC ${PROJECT_SOURCE_DIR})
+target_compile_options(quadcrl_sim PRIVATE ${QUADCRL_EIGEN_WARNING_FLAGS})
 target_link_libraries(quadcrl_sim
   PUBLIC Eigen3::Eigen
   PRIVATE PkgConfig::ODE SUNDIALS::cvode_shared SUNDIALS::nvecserial_shared
