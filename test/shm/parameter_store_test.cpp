@@ -190,22 +190,30 @@ TEST(ParameterStore, MetricsRingDeliversInOrderAndCountsOverflow) {
   EXPECT_EQ(r.env_steps, 199);
 }
 
+// Four processes merge into the statistics at once: they start together (a counter in the
+// segment is their barrier) and each merge is a read, a yield of the core, then a write — a
+// window in which, unlocked, another process's merge lands and is lost.
 TEST(ParameterStore, SharedStatisticsMergeUnderTheLock) {
   const std::string id = unique_id("stats");
   ParameterStore store = ParameterStore::create(id, kLayout);
-  EXPECT_EQ(in_children(4,
+  constexpr int kChildren = 4, kMerges = 500;
+  EXPECT_EQ(in_children(kChildren,
                         [&](int) {
                           ParameterStore child = ParameterStore::attach(id, kLayout);
-                          for (int k = 0; k < 500; ++k)
+                          child.env_steps().fetch_add(1);
+                          while (child.env_steps().load() < kChildren) std::this_thread::yield();
+                          for (int k = 0; k < kMerges; ++k)
                             child.with_statistics([](double& count, std::span<double> mean, std::span<double>) {
-                              count += 1.0;  // a read-modify-write that would lose updates unlocked
-                              mean[2] += 2.0;
+                              const double seen = count, seen_mean = mean[2];
+                              std::this_thread::yield();
+                              count = seen + 1.0;
+                              mean[2] = seen_mean + 2.0;
                             });
                         }),
-            4);
+            kChildren);
   store.with_statistics([](double& count, std::span<double> mean, std::span<double> m2) {
-    EXPECT_EQ(count, 2000.0);
-    EXPECT_EQ(mean[2], 4000.0);
+    EXPECT_EQ(count, kChildren * kMerges);
+    EXPECT_EQ(mean[2], 2.0 * kChildren * kMerges);
     EXPECT_EQ(m2.size(), 3u);
   });
 }

@@ -1,17 +1,18 @@
 // The sync group's barrier and allreduce with real threads on a real segment: identical sums
 // in every worker, aborted rounds, stale arrivals, bounds, and a group with a proxy.
 #include "shm/sync_group.hpp"
-#include "core/clock.hpp"
 
 #include <atomic>
 #include <chrono>
 #include <cmath>
 #include <span>
+#include <string>
 #include <thread>
 #include <vector>
 
 #include <gtest/gtest.h>
 
+#include "core/clock.hpp"
 #include "test/shm/sync_threads.hpp"
 
 namespace quadcrl::shm {
@@ -133,13 +134,25 @@ TEST(SyncGroup, AProxyHandsEveryWorkerWhatItMadeOfTheHostsSum) {
   EXPECT_EQ(wrong.load(), 0);
 }
 
+// What `f` throws as std::invalid_argument; empty if it throws nothing.
+template <class F>
+std::string refusal_of(F&& f) {
+  try {
+    f();
+  } catch (const std::invalid_argument& e) {
+    return e.what();
+  }
+  return "";
+}
+
 TEST(SyncGroup, RefusesAStoreWithoutBuffersAndOversizedSums) {
   const std::string job = "bounds-" + std::to_string(::getpid());
   ParameterStore plain = ParameterStore::create(job, {1, 0, 1, 16, 0, 0});
-  EXPECT_THROW(SyncGroup(plain, 0), std::invalid_argument);
+  EXPECT_EQ(refusal_of([&] { SyncGroup group(plain, 0); }), "sync group: the store has no sync buffers");
   run_sync_threads("big", 1, 4, [](int, SyncGroup& group) {
-    std::vector<double> v(5);
-    EXPECT_THROW(group.sum(v), std::invalid_argument);
+    std::vector<double> fits(4), over(5);
+    EXPECT_EQ(refusal_of([&] { group.sum(fits); }), "");
+    EXPECT_EQ(refusal_of([&] { group.sum(over); }), "sync group: 5 values exceed the sync buffer");
   });
 }
 

@@ -2,6 +2,11 @@
 // the documented error code and names what is wrong.
 #include "daemon/quadcrld/protocol.hpp"
 
+#include <algorithm>
+#include <map>
+#include <string>
+#include <vector>
+
 #include <gtest/gtest.h>
 
 namespace quadcrl::daemon {
@@ -134,16 +139,74 @@ TEST(Protocol, EveryErrorNamesItsField) {
   EXPECT_EQ(message_of(R"({"v":1,"cmd":"submit","spec":{"wind":{}}})").substr(0, 21), "bad_field: spec.wind:");
 }
 
-TEST(Protocol, JobSpecRoundTripsThroughJson) {
-  workers::JobSpec spec;
-  spec.env.task = "pole";
-  spec.env.wind_n = {0.1, -0.2, 0};
-  spec.mode = "sync";
-  spec.workers = 4;
-  spec.seed = 99;
-  spec.max_seconds = 12.5;
-  spec.resume = "/var/lib/quadcrld/jobs/job-1/checkpoint.qcrl";
-  EXPECT_EQ(to_json(workers::job_spec_from_json(to_json(spec))), to_json(spec));
+// Gives every field of a spec a value other than the one it holds, within its range.
+struct EveryFieldChanged {
+  template <class T>
+  void integer(const char*, T& field, T lo, T hi, const char*) {
+    field = field < hi ? field + 1 : lo;
+  }
+  void number(const char*, double& field, double lo, double hi, const char*) {
+    field = field < hi ? field + 0.5 * std::min(1.0, hi - field) : lo;
+  }
+  void numbers(const char*, std::vector<double>& field, int count, double lo, double hi, const char*) {
+    field.assign(static_cast<std::size_t>(count), lo + 0.25 * std::min(1.0, hi - lo));
+  }
+  void choice(const char* name, std::string& field, const std::vector<std::string>& choices, const char*) {
+    if (std::string(name) == "task") {
+      field = "pole";  // not a plugin's pattern, nor the default
+      return;
+    }
+    field = choices.at((std::find(choices.begin(), choices.end(), field) - choices.begin() + 1) % choices.size());
+  }
+  void path(const char* name, std::string& field, const char*) { field = std::string("/var/lib/quadcrl/") + name; }
+  void hosts(const char*, std::vector<std::string>& field, const char*) { field = {"node-a", "node-b"}; }
+};
+
+// Each field's value, by name, as text: what two specs are compared by.
+struct FieldValues {
+  std::map<std::string, std::string> values;
+  template <class T>
+  void integer(const char* name, const T& field, T, T, const char*) {
+    values[name] = std::to_string(field);
+  }
+  void number(const char* name, const double& field, double, double, const char*) { values[name] = nlohmann::json(field).dump(); }
+  void numbers(const char* name, const std::vector<double>& field, int, double, double, const char*) {
+    values[name] = nlohmann::json(field).dump();
+  }
+  void choice(const char* name, const std::string& field, const std::vector<std::string>&, const char*) { values[name] = field; }
+  void path(const char* name, const std::string& field, const char*) { values[name] = field; }
+  void hosts(const char* name, const std::vector<std::string>& field, const char*) {
+    values[name] = nlohmann::json(field).dump();
+  }
+};
+
+std::map<std::string, std::string> values_of(workers::JobSpec spec) {
+  FieldValues values;
+  workers::visit_job_fields(spec, values);
+  return values.values;
+}
+
+// Every field, set to a value that is not its default, comes back from JSON as it was: a
+// field that to_json drops or job_spec_from_json ignores is named here. Twice, because hosts
+// and hostfile exclude each other.
+TEST(Protocol, EveryJobSpecFieldRoundTripsThroughJson) {
+  for (const bool hostfile : {false, true}) {
+    workers::JobSpec spec;
+    EveryFieldChanged change;
+    workers::visit_job_fields(spec, change);
+    spec.mode = "sync";  // a job on hosts is sync or async
+    if (hostfile)
+      spec.hosts.clear();
+    else
+      spec.hostfile.clear();
+    const auto defaults = values_of(workers::JobSpec{}), sent = values_of(spec);
+    for (const auto& [name, value] : sent)
+      if (name != (hostfile ? "hosts" : "hostfile")) {
+        EXPECT_NE(value, defaults.at(name)) << name << " kept its default";
+      }
+    const auto received = values_of(workers::job_spec_from_json(to_json(spec)));
+    for (const auto& [name, value] : sent) EXPECT_EQ(received.at(name), value) << name << (hostfile ? ", with hostfile" : "");
+  }
 }
 
 TEST(Protocol, RepliesAreSingleJsonLines) {

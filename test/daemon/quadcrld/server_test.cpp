@@ -127,8 +127,14 @@ TEST(Daemon, TwoDaemonsRunTheirJobsSideBySide) {
   const fs::path a_dir = fresh_dir("side_a"), b_dir = fresh_dir("side_b");
   Daemon a(a_dir), b(b_dir);
   Connection ca(a.socket()), cb(b.socket());
-  const std::string ja = submit(ca, cartpole_job("async", 30'000)), jb = submit(cb, cartpole_job("sync", 30'000));
+  const std::string ja = submit(ca, cartpole_job("async", 120'000)), jb = submit(cb, cartpole_job("sync", 120'000));
   EXPECT_EQ(ja, jb);
+  // They overlap: both have counted an update while both run, each in a segment of its own.
+  ASSERT_TRUE(wait_for_updates(a.socket(), ja, 1));
+  ASSERT_TRUE(wait_for_updates(b.socket(), jb, 1));
+  EXPECT_EQ(job_status(a.socket(), ja)["state"], "running") << "a's job ended before b's counted an update";
+  EXPECT_EQ(segments_of(a.pid()).size(), 1u);
+  EXPECT_EQ(segments_of(b.pid()).size(), 1u);
   EXPECT_EQ(watch_to_end(a.socket(), ja)["state"], "done") << file_text(a.job_dir(ja) / "log");
   EXPECT_EQ(watch_to_end(b.socket(), jb)["state"], "done") << file_text(b.job_dir(jb) / "log");
   EXPECT_EQ(a.stop(), 0);

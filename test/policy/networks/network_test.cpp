@@ -125,20 +125,31 @@ TEST(Lstm, EpisodeStartResetsTheState) {
   for (int t = 4; t < 10; ++t) EXPECT_EQ(cache.output.col(t * 2), cache.output.col(t * 2 + 1)) << t;
 }
 
-TEST(Lstm, TruncatedBackpropagationDropsLongRangeGradient) {
-  Problem p = make_problem(Trunk::kLstm, 12, 1, 15);
+// Truncation every 4 steps cuts the gradient at steps 4 and 8: what reaches the parameters
+// from a loss on steps 8..11 is exactly the gradient of those four steps run alone from the
+// state the full run entered step 8 with (a constant there). And it is not the whole gradient.
+TEST(Lstm, TruncatedBackpropagationIsTheGradientOfTheLastWindowAlone) {
+  constexpr int kSteps = 12, kTruncation = 4, kFrom = 8;
+  Problem p = make_problem(Trunk::kLstm, kSteps, 1, 15);
   std::fill(p.continues.begin(), p.continues.end(), 1.0);
-  p.weights.setZero();
-  p.weights.col(11).setOnes();  // loss on the last step only
+  p.weights.leftCols(kFrom).setZero();  // a loss on the last window only
   Network<double> net(p.spec);
   NetworkCache<double> cache;
   net.forward(p.params.data(), p.input, p.steps, p.batch, p.continues, nullptr, cache);
-  // Gradient of the input layer's weights: with truncation 4 only steps 8..11 contribute.
   Vector<double> full = Vector<double>::Zero(net.parameter_count()), truncated = full;
   net.backward(p.params.data(), cache, p.weights, full.data());
-  net.backward(p.params.data(), cache, p.weights, truncated.data(), 4);
-  EXPECT_GT((full - truncated).norm(), 1e-6);
-  EXPECT_GT(truncated.norm(), 1e-6);
+  net.backward(p.params.data(), cache, p.weights, truncated.data(), kTruncation);
+
+  const RecurrentState<double> entering{cache.previous_h.col(kFrom), cache.previous_c.col(kFrom)};
+  const Matrix<double> window_input = p.input.rightCols(kSteps - kFrom), window_weights = p.weights.rightCols(kSteps - kFrom);
+  const std::vector<double> window_continues(kSteps - kFrom, 1.0);
+  NetworkCache<double> window;
+  net.forward(p.params.data(), window_input, kSteps - kFrom, 1, window_continues, &entering, window);
+  Vector<double> alone = Vector<double>::Zero(net.parameter_count());
+  net.backward(p.params.data(), window, window_weights, alone.data());
+
+  EXPECT_LT((truncated - alone).cwiseAbs().maxCoeff(), 1e-12 * std::max(1.0, alone.cwiseAbs().maxCoeff()));
+  EXPECT_GT((full - truncated).norm(), 1e-6 * full.norm());
 }
 
 TEST(NetworkSpec, RejectsAbsurdSizes) {
