@@ -179,13 +179,6 @@ void OdeQuad::reset(const QuadState& state, double pole_tilt_x_rad, double pole_
   read_state();
 }
 
-void OdeQuad::hold_body_fixed() {
-  dBodySetLinearVel(ode_->body, 0, 0, 0);
-  dBodySetAngularVel(ode_->body, 0, 0, 0);
-  dBodySetKinematic(ode_->body);
-  read_state();
-}
-
 void OdeQuad::step(const RotorSpeeds& motor_command, const Eigen::Vector3d& external_force_n, double dt_s) {
   // Thrust from the rotor speeds at mid-step: second-order in the motor lag, where the
   // start-of-step speeds would lag the CVODE reference by dt/2.

@@ -58,9 +58,6 @@ class OdeQuad final : public QuadPhysics {
   void step(const RotorSpeeds& motor_command, const Eigen::Vector3d& external_force_n, double dt_s) override;
   const QuadState& state() const override { return state_; }
 
-  // Holds the body where reset() put it (ODE kinematic body): for tests of the pole alone.
-  void hold_body_fixed();
-
   bool has_pole() const;
   PoleState pole_state() const;
 

@@ -16,23 +16,29 @@ namespace {
 using testing::fly_for;
 using testing::hover_state;
 
-// A pendulum: with the body upside down and held, the pole hangs below it.
+// A pendulum: with the body upside down the pole hangs below it. The body is held still by
+// the model's own physics: 10^5 times heavier (and its inertia with it), its weight and the
+// pole's carried by an external force, so that the pole's pull moves it by nothing that counts.
 double measured_pole_period(const PoleParams& pole) {
-  const QuadParams params;
+  QuadParams params;
+  params.mass_kg *= 1e5;
+  for (double& inertia : params.inertia_kgm2) inertia *= 1e5;
   OdeQuad physics(params, PoleMount::kJoint, pole);
   QuadState s = hover_state(params, 50.0);
   s.attitude = Eigen::AngleAxisd(std::numbers::pi, Eigen::Vector3d::UnitX());
+  s.rotor_speed_radps = {};
   physics.reset(s, 0.04, 0.0);
-  physics.hold_body_fixed();
+  const Eigen::Vector3d carried(0.0, 0.0, -(params.mass_kg + pole.mass_kg) * params.gravity_mps2);  // NED: up is −z
   double previous = physics.pole_state().com_m.y() - s.position_m.y();
   std::vector<double> crossings;
   for (int k = 0; k < 10000 && crossings.size() < 7; ++k) {
-    physics.step(RotorSpeeds{}, Eigen::Vector3d::Zero(), 0.001);
+    physics.step(RotorSpeeds{}, carried, 0.001);
     const double offset = physics.pole_state().com_m.y() - s.position_m.y();
     if ((previous < 0) != (offset < 0)) crossings.push_back((k + previous / (previous - offset)) * 0.001);
     previous = offset;
   }
   EXPECT_EQ(crossings.size(), 7u);
+  EXPECT_LT((physics.state().position_m - s.position_m).norm(), 1e-4) << "the body moved";
   return (crossings.back() - crossings.front()) / 3.0;  // 6 half periods
 }
 
