@@ -109,6 +109,8 @@ void job_table_survives(const CrashPointName& point) {
       const json reply = c.request({{"cmd", "submit"}, {"spec", cartpole_job("async", kBudget)}});
       if (reply.is_object() && reply.value("ok", false)) watch_to_end(daemon.socket(), reply["job"]);
     }
+    // The end's save follows the end event (the disk thread saves after the watchers are told).
+    EXPECT_TRUE(exits_within(daemon.pid(), 30)) << "quadcrld outlived its crash point";
     ASSERT_TRUE(crash.fired()) << "quadcrld saved its table fewer than " << pass << " times\n" << daemon.log();
     EXPECT_TRUE(killed_by_sigkill(daemon.wait()));
     daemon.start();

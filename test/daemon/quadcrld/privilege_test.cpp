@@ -252,13 +252,16 @@ TEST_F(QuadcrldPrivilege, ADaemonThatIsNotRootRunsOtherUsersPluginsOnlyFromItsPl
   for (const fs::path& p : {dir_ / "plugins" / "librecords_euid.so", dir_ / "librecords_euid.so"})
     fs::permissions(p, fs::perms(0644));
   ASSERT_EQ(::chown(dir_.c_str(), 65534, 65534), 0);  // the daemon's socket and state go there
+  // nobody runs a copy: the build tree may lie under a folder only its owner can enter.
+  const fs::path program = dir_ / "quadcrld";
+  fs::copy_file(kQuadcrld, program);
   const std::string socket = (dir_ / "sock").string();
   const pid_t daemon = ::fork();
   if (daemon == 0) {
     std::freopen((dir_ / "daemon.log").c_str(), "a", stderr);
     if (::setgroups(0, nullptr) != 0 || ::setresgid(65534, 65534, 65534) != 0 || ::setresuid(65534, 65534, 65534) != 0)
       ::_exit(126);
-    ::execl(kQuadcrld.c_str(), kQuadcrld.c_str(), "--socket", socket.c_str(), "--state-dir", (dir_ / "state").c_str(), "--group",
+    ::execl(program.c_str(), program.c_str(), "--socket", socket.c_str(), "--state-dir", (dir_ / "state").c_str(), "--group",
             "nogroup", "--plugin-dir", (dir_ / "plugins").c_str(), nullptr);
     ::_exit(127);
   }
