@@ -703,7 +703,9 @@ TEST(Daemon, KilledMidTableSaveRestartsFromTheIntactTable) {
   const json listed = after.request({{"cmd", "list"}});
   ASSERT_EQ(listed["jobs"].size(), 1u) << listed.dump() << daemon->log();
   EXPECT_EQ(listed["jobs"][0]["job"], job);
-  EXPECT_EQ(folder_names(state), (std::vector<std::string>{"jobs", "jobs.json"}));
+  std::vector<std::string> kept = folder_names(state);
+  std::erase(kept, "jobs.json.tmp." + std::to_string(daemon->pid()));  // a save of its own, in flight
+  EXPECT_EQ(kept, (std::vector<std::string>{"jobs", "jobs.json"}));
   EXPECT_EQ(folder_names(state / "jobs"), std::vector<std::string>{job});
   EXPECT_EQ(segments_of(crashed), std::vector<std::string>{});
   EXPECT_EQ(submit(after, cartpole_job("serial", 4'000)), "job-2");
