@@ -68,7 +68,7 @@ void WorkQueue::run() {
   }
 }
 
-int WorkQueue::finish() {
+void WorkQueue::finish() {
   std::uint64_t count = 0;
   [[maybe_unused]] const ssize_t n = ::read(event_fd_, &count, sizeof count);
   std::deque<Piece> finished;
@@ -80,7 +80,6 @@ int WorkQueue::finish() {
     --pending_;
     run_half(piece.done);
   }
-  return static_cast<int>(finished.size());
 }
 
 void WorkQueue::drain() {

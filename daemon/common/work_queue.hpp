@@ -35,10 +35,8 @@ class WorkQueue {
   void post(std::function<void()> work, std::function<void()> done);
   // Readable (an eventfd) while finished pieces wait for finish().
   int fd() const { return event_fd_; }
-  // Runs the `done` halves of the finished pieces, in order. Returns how many ran.
-  int finish();
-  // Pieces posted whose `done` has not run yet.
-  int pending() const { return pending_; }
+  // Runs the `done` halves of the finished pieces, in order.
+  void finish();
   // Waits until every piece posted has finished its work, then runs their `done` halves
   // (for a daemon on its way out, whose loop has stopped).
   void drain();

@@ -336,10 +336,16 @@ void JobSupervisor::follow_metrics(JobRecord& job, RunningJob& running) {
   }
 }
 
-void JobSupervisor::cancel(const JobRecord& job) {
+void JobSupervisor::cancel(JobRecord& job) {
+  if (job.state == JobState::kQueued) {
+    job.state = JobState::kCancelled;
+    record_change(job);
+    return;
+  }
   RunningJob& r = *running_.at(job.id);
   r.cancel = true;
   r.signal(SIGTERM);
+  log_.info("job " + job.id + " cancelled; its process checkpoints and stops");
 }
 
 void JobSupervisor::request_checkpoint(const JobRecord& job) { running_.at(job.id)->signal(SIGUSR1); }

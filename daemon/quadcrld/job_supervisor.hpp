@@ -70,8 +70,9 @@ class JobSupervisor {
 
   bool is_running(const std::string& id) const { return running_.count(id) != 0; }
   int running() const { return static_cast<int>(running_.size()); }
-  // A running job: its process checkpoints and stops, and the job ends cancelled.
-  void cancel(const JobRecord& job);
+  // Cancels a queued job at once; a running one's process checkpoints and stops, and the
+  // job ends cancelled.
+  void cancel(JobRecord& job);
   void request_checkpoint(const JobRecord& job);
   // For a daemon on its way out: stops every running job (checkpointed, queued to resume
   // at the next start) and waits for them, killing what is past kStopTimeoutS.

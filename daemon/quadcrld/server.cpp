@@ -266,16 +266,7 @@ nlohmann::json Server::list() {
 nlohmann::json Server::cancel(const Credentials& peer, const std::string& id) {
   JobRecord& j = own_job(peer, id, "cancel");
   if (is_final(j.state)) throw ProtocolError("invalid_state", "job " + id + " is already " + to_string(j.state));
-  if (j.state == JobState::kQueued) {
-    j.state = JobState::kCancelled;
-    j.finished_unix = wall_clock_s();
-    recorder_.changed();
-    notify_watchers(j, ok_line({{"event", "end"}, {"job", j.id}, {"state", to_string(j.state)}}));
-    log_.info("job " + id + " cancelled before it started");
-  } else {
-    supervisor_.cancel(j);
-    log_.info("job " + id + " cancelled; its process checkpoints and stops");
-  }
+  supervisor_.cancel(j);
   return {{"job", id}, {"state", to_string(j.state)}};
 }
 

@@ -51,14 +51,16 @@ std::string format_row(const EvalRow& r) {
 }
 
 std::optional<MetricsRow> parse_metrics_row(std::string_view line) {
-  const auto v = numbers_of(line, columns_of(kMetricsHeader).size());
+  static const std::size_t kColumns = columns_of(kMetricsHeader).size();
+  const auto v = numbers_of(line, kColumns);
   if (!v) return std::nullopt;
   const std::vector<double>& n = *v;
   return MetricsRow{n[0], static_cast<std::int64_t>(n[1]), static_cast<std::int64_t>(n[2]), n[3], n[4], n[5], n[6], n[7], n[8]};
 }
 
 std::optional<EvalRow> parse_eval_row(std::string_view line) {
-  const auto v = numbers_of(line, columns_of(kEvalHeader).size());
+  static const std::size_t kColumns = columns_of(kEvalHeader).size();
+  const auto v = numbers_of(line, kColumns);
   if (!v) return std::nullopt;
   const std::vector<double>& n = *v;
   return EvalRow{n[0], static_cast<std::int64_t>(n[1]), static_cast<std::int64_t>(n[2]), n[3], n[4], n[5], n[6]};

@@ -108,6 +108,31 @@ TEST(Daemon, ProgressEventsCarryTheUpdatesFiguresAndMetricsReadsTheEvaluations) 
 
 // Its state — the job table, each job's spec, checkpoints, metrics and log — is the daemon's
 // and its group's: nothing there is open to other users.
+// A queued job cancelled never starts: the reply, its watchers and the saved table say so, and
+// the running job goes on.
+TEST(Daemon, AQueuedJobCancelledEndsAtOnceAndIsRecorded) {
+  const fs::path dir = fresh_dir("cancel_queued");
+  Daemon daemon(dir);  // --max-jobs 1: the second job waits
+  Connection c(daemon.socket());
+  const std::string running = submit(c, cartpole_job("serial", 100'000'000));
+  const std::string queued = submit(c, cartpole_job("serial", 4'000));
+  ASSERT_EQ(job_status(daemon.socket(), queued)["state"], "queued");
+  Connection watcher(daemon.socket());
+  ASSERT_EQ(watcher.request({{"cmd", "watch"}, {"job", queued}})["event"], "watching");
+  EXPECT_EQ(c.request({{"cmd", "cancel"}, {"job", queued}})["state"], "cancelled");
+  const json end = watcher.reply(10);
+  EXPECT_EQ(end.value("event", ""), "end") << end.dump();
+  EXPECT_EQ(state_of(end), "cancelled") << end.dump();
+  EXPECT_EQ(job_status(daemon.socket(), running)["state"], "running");
+  c.request({{"cmd", "cancel"}, {"job", running}});
+  EXPECT_EQ(watch_to_end(daemon.socket(), running)["state"], "cancelled");
+  EXPECT_EQ(daemon.stop(), 0);
+  const json table = json::parse(file_text(dir / "state" / "jobs.json"));
+  EXPECT_EQ(table["jobs"][1]["state"], "cancelled") << table.dump();
+  EXPECT_EQ(table["jobs"][1]["starts"], 0) << "the cancelled job started";
+  fs::remove_all(dir);
+}
+
 TEST(Daemon, StateIsPrivateToItsUserAndGroup) {
   const fs::path dir = fresh_dir("private");
   Daemon daemon(dir);
