@@ -39,6 +39,10 @@ TEST(HostState, TheDifferenceOfTwoStatesAddsBackToTheLaterOne) {
   const shm::StoreLayout layout{4, 2, 1, 16, 1};
   shm::ParameterStore store = store_for("test-host-diff", layout);
   HostState before = empty_state(layout), after = empty_state(layout), delta = empty_state(layout);
+  store.add_theta(std::vector<float>{10, 10, 10, 10});  // where the later state is counted from
+  store.env_steps().fetch_add(50);
+  store.updates().fetch_add(1);
+  store.version().fetch_add(1);
   read_host_state(store, before);
   store.add_theta(std::vector<float>{1, 2, 3, 4});
   store.add_phi(std::vector<float>{5, 6});
@@ -53,8 +57,8 @@ TEST(HostState, TheDifferenceOfTwoStatesAddsBackToTheLaterOne) {
   EXPECT_EQ(delta.version, 2);
   std::vector<double> scratch(delta.sums.size());
   add_to_store(store, delta, scratch);
-  EXPECT_EQ(store.env_steps().load(), 200);
-  EXPECT_EQ(store.version().load(), 4);
+  EXPECT_EQ(store.env_steps().load(), 250);
+  EXPECT_EQ(store.version().load(), 5);
   std::vector<float> phi(2);
   store.read_phi(phi);
   EXPECT_EQ(phi, (std::vector<float>{10, 12}));
