@@ -172,7 +172,7 @@ class ClientLimits : public testing::TestWithParam<DaemonKind> {
 // trickling on, is told busy or timeout and closed.
 TEST_P(ClientLimits, TricklersLockOutNeitherAnotherUserNorTheirOwn) {
   const group* nobody_group = ::getgrgid(65534);  // nogroup on Debian, nobody elsewhere
-  if (::geteuid() != 0 || !nobody_group) GTEST_SKIP() << "switching uid needs root and a group 65534";
+  if (::geteuid() != 0 || !nobody_group) GTEST_SKIP() << "needs root and a group 65534: the daemon switches to another uid";
   const fs::path dir = fresh_dir("trickle");
   LimitedDaemon daemon(
       GetParam(), dir,

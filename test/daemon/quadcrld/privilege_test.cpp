@@ -84,7 +84,7 @@ json watch_to_end(const std::string& socket, const std::string& job) {
 class QuadcrldPrivilege : public testing::Test {
  protected:
   void SetUp() override {
-    if (::geteuid() != 0) GTEST_SKIP() << "being another user needs root";
+    if (::geteuid() != 0) GTEST_SKIP() << "needs root: the daemon it starts runs as another user";
     dir_ = quadcrl::test::fresh_dir("qd_privilege");
   }
   void TearDown() override { fs::remove_all(dir_); }

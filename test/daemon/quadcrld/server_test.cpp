@@ -435,6 +435,7 @@ TEST(Daemon, KilledDaemonRestartsAndTheJobResumesFromItsCheckpoint) {
 // the tests that use it skip where mount is not permitted).
 class SmallDisk {
  public:
+  static constexpr const char* kWhyNotMounted = "needs root: it mounts a 4-MiB tmpfs to fill, and mount failed";
   explicit SmallDisk(const fs::path& dir) : dir_(dir) {
     fs::create_directories(dir_);
     mounted_ = std::system(("mount -t tmpfs -o size=4m tmpfs " + dir_.string() + " 2>/dev/null").c_str()) == 0;
@@ -464,7 +465,7 @@ class SmallDisk {
 TEST(Daemon, FullDiskFailsTheJobClearlyAndKeepsTheLastCheckpoint) {
   const fs::path dir = fresh_dir("disk");
   SmallDisk disk(dir / "state");
-  if (!disk.mounted()) GTEST_SKIP() << "cannot mount a small tmpfs here";
+  if (!disk.mounted()) GTEST_SKIP() << SmallDisk::kWhyNotMounted;
   {
     Daemon daemon(dir);
     Connection c(daemon.socket());
@@ -613,7 +614,7 @@ bool exited_with_error(int status) { return WIFEXITED(status) && WEXITSTATUS(sta
 TEST(Daemon, OnAFullDiskStartsServesAndRefusesSubmitsLeavingNothing) {
   const fs::path dir = fresh_dir("full_start");
   SmallDisk disk(dir / "state");
-  if (!disk.mounted()) GTEST_SKIP() << "cannot mount a small tmpfs here";
+  if (!disk.mounted()) GTEST_SKIP() << SmallDisk::kWhyNotMounted;
   Daemon daemon(dir);
   std::string job;
   {
@@ -646,7 +647,7 @@ TEST(Daemon, OnAFullDiskStartsServesAndRefusesSubmitsLeavingNothing) {
 TEST(Daemon, AJobTableUnsavedAtShutdownIsAnErrorExitAndTheJobResumesAfter) {
   const fs::path dir = fresh_dir("full_stop");
   SmallDisk disk(dir / "state");
-  if (!disk.mounted()) GTEST_SKIP() << "cannot mount a small tmpfs here";
+  if (!disk.mounted()) GTEST_SKIP() << SmallDisk::kWhyNotMounted;
   Daemon daemon(dir);
   std::string job;
   {
@@ -986,7 +987,7 @@ TEST(Daemon, TakesASocketFromSystemdAndNotifiesIt) {
 }
 
 TEST(Daemon, RefusesAClientOfAnotherUser) {
-  if (::geteuid() != 0) GTEST_SKIP() << "switching uid needs root";
+  if (::geteuid() != 0) GTEST_SKIP() << "needs root: the daemon switches to another uid";
   const fs::path dir = fresh_dir("uid");
   Daemon daemon(dir);
   ::chmod(daemon.socket().c_str(), 0666);  // let the stranger reach the credentials check

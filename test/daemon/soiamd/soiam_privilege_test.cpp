@@ -32,7 +32,7 @@ const std::string kSoiamd = std::string(QUADCRL_BINARY_DIR) + "/bin/soiamd";
 class SoiamdPrivilege : public testing::Test {
  protected:
   void SetUp() override {
-    if (::geteuid() != 0) GTEST_SKIP() << "being another user needs root";
+    if (::geteuid() != 0) GTEST_SKIP() << "needs root: the daemon it starts runs as another user";
     dir_ = quadcrl::test::fresh_dir("qs_privilege");
     fs::create_directories(dir_);
     fs::permissions(dir_, fs::perms(0755));
