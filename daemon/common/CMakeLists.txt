@@ -20,17 +20,14 @@ else()
   target_sources(quadcrl_daemon_common PRIVATE service_manager_none.cpp)
 endif()
 
-# The commit the build was configured from (git describe: the tag, commits since, -dirty),
-# for --version; "unknown" when the sources are not a git checkout or git is missing.
+# The commit the build was made from (git describe: the tag, commits since, -dirty), for
+# --version: looked up at every build, not only when CMake configures.
 find_package(Git QUIET)
-set(QUADCRL_GIT_COMMIT unknown)
-if(GIT_FOUND)
-  execute_process(COMMAND ${GIT_EXECUTABLE} describe --always --dirty --abbrev=12
-                  WORKING_DIRECTORY ${PROJECT_SOURCE_DIR} OUTPUT_VARIABLE described
-                  OUTPUT_STRIP_TRAILING_WHITESPACE RESULT_VARIABLE described_status ERROR_QUIET)
-  if(described_status EQUAL 0 AND described)
-    set(QUADCRL_GIT_COMMIT ${described})
-  endif()
-endif()
-set_source_files_properties(version.cpp PROPERTIES COMPILE_DEFINITIONS
-  "QUADCRL_VERSION=\"${PROJECT_VERSION}\";QUADCRL_GIT_COMMIT=\"${QUADCRL_GIT_COMMIT}\"")
+add_custom_target(quadcrl_version_commit
+  COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DGIT_EXECUTABLE=${GIT_EXECUTABLE}
+          -DOUTPUT=${PROJECT_BINARY_DIR}/generated/daemon/common/version_commit.hpp
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/write_version_commit.cmake
+  BYPRODUCTS ${PROJECT_BINARY_DIR}/generated/daemon/common/version_commit.hpp)
+add_dependencies(quadcrl_daemon_common quadcrl_version_commit)
+target_include_directories(quadcrl_daemon_common PRIVATE ${PROJECT_BINARY_DIR}/generated)
+set_source_files_properties(version.cpp PROPERTIES COMPILE_DEFINITIONS "QUADCRL_VERSION=\"${PROJECT_VERSION}\"")

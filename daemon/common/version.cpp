@@ -1,8 +1,10 @@
 #include "daemon/common/version.hpp"
 
+#include "daemon/common/version_commit.hpp"  // generated at every build (write_version_commit.cmake)
+
 namespace quadcrl::daemon {
 
-// QUADCRL_VERSION and QUADCRL_GIT_COMMIT come from daemon/common/CMakeLists.txt.
+// QUADCRL_VERSION comes from daemon/common/CMakeLists.txt.
 std::string version_line(const std::string& program) {
   return program + " " + QUADCRL_VERSION + " (commit " + QUADCRL_GIT_COMMIT + ")";
 }

@@ -1,5 +1,5 @@
 // The version of the programs: CMake's project version and the git commit the build was
-// configured from ("unknown" outside a git checkout).
+// made from ("unknown" outside a git checkout).
 #pragma once
 
 #include <string>

@@ -36,11 +36,18 @@ TEST(InstalledTree, MovedAndWithoutTheSourceAndBuildTreesTrainsAMujocoTask) {
   fs::remove_all(dir);
 }
 
+// In a git checkout the commit is the source tree's own: the one the programs were last built
+// from, not the one CMake configured from.
 TEST(Programs, PrintTheirVersionAndCommit) {
+  const auto head = run_command("git -C " + std::string(QUADCRL_SOURCE_DIR) + " describe --always --abbrev=12");
   for (const std::string program : {"quadcrl", "quadcrld", "soiamd"}) {
     const auto version = run_command(std::string(QUADCRL_BINARY_DIR) + "/bin/" + program + " --version");
     EXPECT_EQ(version.status, 0) << version.output;
     EXPECT_TRUE(quadcrl::test::is_version_line(program, version.output)) << version.output;
+    if (head.status == 0) {
+      EXPECT_NE(version.output.find("(commit " + head.output.substr(0, head.output.size() - 1)), std::string::npos)
+          << version.output << "the source tree is at " << head.output;
+    }
   }
 }
 
