@@ -233,6 +233,25 @@ TEST_P(ClientLimits, ALineOverTheLimitClosesTheConnectionEvenWhenItArrivesWhole)
   fs::remove_all(dir);
 }
 
+// The limit is the longest line served: a request padded to exactly the limit is answered,
+// one byte more is refused.
+TEST_P(ClientLimits, ALineOfTheLimitIsServedAndOneByteMoreIsRefused) {
+  const fs::path dir = fresh_dir("limit_line");
+  LimitedDaemon daemon(GetParam(), dir, {});
+  const std::string request = json{{"v", 1}, {"cmd", GetParam().command}}.dump();
+  const auto padded_to = [&](std::size_t bytes) { return std::string(bytes - request.size(), ' ') + request + "\n"; };
+  {
+    Connection c(daemon.socket());
+    ASSERT_TRUE(c.send_raw(padded_to(GetParam().max_line_bytes)));
+    EXPECT_EQ(c.reply(10).value("ok", false), true) << "a line of the limit was not served";
+  }
+  Connection c(daemon.socket());
+  ASSERT_TRUE(c.send_raw(padded_to(GetParam().max_line_bytes + 1)));
+  EXPECT_EQ(quadcrl::test::reply_error_code(c.reply(10)), "line_too_long");
+  EXPECT_EQ(daemon.stop(), 0) << daemon.log();
+  fs::remove_all(dir);
+}
+
 // A client that sends requests and never reads their replies is closed once 4 MiB of them
 // wait, not kept open with its replies thrown away.
 TEST_P(ClientLimits, AClientThatNeverReadsIsClosedAtTheOutputLimit) {

@@ -166,6 +166,7 @@ TEST(DaemonOnHosts, RefusesAHostfileItCannotReadOrThatNamesABadHostAtSubmit) {
     spec.erase("hosts");
     spec["hostfile"] = hostfile;
     const json r = c.request({{"cmd", "submit"}, {"spec", spec}});
+    ASSERT_TRUE(r.contains("error")) << hostfile << " was taken: " << r.dump();
     EXPECT_EQ(r["error"].value("code", ""), "bad_field") << r.dump();
     EXPECT_EQ(r["error"].value("message", "").substr(0, 14), "spec.hostfile:") << r.dump();
   }

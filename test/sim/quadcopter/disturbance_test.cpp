@@ -60,6 +60,24 @@ TEST(Disturbance, ActuatorNoiseHasTheConfiguredSpread) {
   EXPECT_NEAR(std::sqrt(sum2 / n), 0.05, 0.003);
 }
 
+// A reset to a seed gives the same gusts whatever was drawn before it (an odd number of
+// normal draws leaves one cached in the distribution).
+TEST(Disturbance, TheSameSeedGivesTheSameGustsWhateverCameBefore) {
+  DisturbanceConfig c;
+  c.gust_sigma_n = 0.2;
+  c.gust_vertical = true;
+  Disturbance d(c);
+  const auto gusts_from = [&](std::uint64_t seed) {
+    d.reset(seed);
+    std::vector<Eigen::Vector3d> forces;
+    for (int k = 0; k < 5; ++k) forces.push_back(d.next_force(0.002));
+    return forces;
+  };
+  const auto first = gusts_from(9);
+  d.reset(1);  // three normal draws: one left cached
+  EXPECT_EQ(gusts_from(9), first);
+}
+
 TEST(Disturbance, BadConfigurationIsRefused) {
   DisturbanceConfig c;
   c.gust_time_constant_s = 0.0;

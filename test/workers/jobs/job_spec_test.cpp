@@ -5,7 +5,11 @@
 #include "workers/jobs/job_spec.hpp"
 #include "workers/jobs/command_options.hpp"
 
+#include <cmath>
+#include <cstdint>
+#include <limits>
 #include <string>
+#include <tuple>
 #include <utility>
 #include <vector>
 
@@ -129,6 +133,45 @@ TEST(JobSpec, OutOfRangeAndWrongTypesAreRefusedNamingTheField) {
     } catch (const CLI::ParseError& e) {
       EXPECT_NE(std::string(e.what()).find(option), std::string::npos) << e.what();
     }
+  }
+}
+
+// Every integer and number field's bounds, as the field table gives them.
+struct FieldBounds {
+  std::vector<std::tuple<std::string, double, double>> reals;
+  std::vector<std::tuple<std::string, std::int64_t, std::int64_t>> integers;
+  template <class T>
+  void integer(const char* name, T&, T lo, T hi, const char*) {
+    integers.emplace_back(name, lo, hi);
+  }
+  void number(const char* name, double&, double lo, double hi, const char*) { reals.emplace_back(name, lo, hi); }
+  void numbers(const char*, std::vector<double>&, int, double, double, const char*) {}
+  void choice(const char*, std::string&, const std::vector<std::string>&, const char*) {}
+  void path(const char*, std::string&, const char*) {}
+  void hosts(const char*, std::vector<std::string>&, const char*) {}
+};
+
+// Each bound is the field's own: taken at the bound, refused just beyond it.
+TEST(JobSpec, EveryIntegerAndNumberFieldTakesItsBoundsAndRefusesBeyondThem) {
+  JobSpec spec;
+  FieldBounds bounds;
+  visit_job_fields(spec, bounds);
+  ASSERT_GT(bounds.integers.size() + bounds.reals.size(), 30u);
+  for (const auto& [name, lo, hi] : bounds.integers) {
+    EXPECT_EQ(field_refused({{name, lo}}), "(accepted)") << name << " = " << lo;
+    EXPECT_EQ(field_refused({{name, hi}}), "(accepted)") << name << " = " << hi;
+    if (lo > std::numeric_limits<std::int64_t>::min()) {
+      EXPECT_EQ(field_refused({{name, lo - 1}}), name) << lo - 1;
+    }
+    if (hi < std::numeric_limits<std::int64_t>::max()) {
+      EXPECT_EQ(field_refused({{name, hi + 1}}), name) << hi + 1;
+    }
+  }
+  for (const auto& [name, lo, hi] : bounds.reals) {
+    EXPECT_EQ(field_refused({{name, lo}}), "(accepted)") << name << " = " << lo;
+    EXPECT_EQ(field_refused({{name, hi}}), "(accepted)") << name << " = " << hi;
+    EXPECT_EQ(field_refused({{name, std::nextafter(lo, -HUGE_VAL)}}), name) << "below " << lo;
+    EXPECT_EQ(field_refused({{name, std::nextafter(hi, HUGE_VAL)}}), name) << "above " << hi;
   }
 }
 

@@ -3,7 +3,8 @@
 // element of θ and φ; both stores come to hold all 10 (θ = φ = 10, version 10), so the
 // staleness rule (workers/concurrent/async_update.hpp) counts every host's updates: a change computed
 // from θ as it was after the rank's own 5 updates is refused with --async-max-staleness 4 —
-// counting this host's updates alone it would be 0 updates old.
+// counting this host's updates alone it would be 0 updates old. Rank 1's metrics record reaches
+// rank 0's ring renumbered to the job's workers: its worker 0 is the job's worker 1.
 //
 // The test runs its own program under mpirun (MpiAsyncExchangeInAChild, the ranks' side,
 // asserts on each rank) and checks that both ranks passed.
@@ -62,6 +63,7 @@ TEST(MpiAsyncExchangeInAChild, EveryRankCountsEveryHostsUpdates) {
   const std::string job = "test-mpi-async-" + std::to_string(world.rank) + "-" + std::to_string(::getpid());
   shm::ParameterStore store = shm::ParameterStore::create(job, layout);
   MpiProxy proxy(job, layout, world, {.sync = false, .workers = 1, .max_steps = std::int64_t{1} << 40, .peer_timeout_s = 30});
+  if (world.rank == 1) store.publish({.worker = 0, .env_steps = 1, .updates = 1});
   AsyncUpdateRule rule;
   rule.update = AsyncUpdate::kUnscaled;
   for (int k = 0; k < kUpdatesPerRank; ++k) EXPECT_TRUE(add_one(store, rule, store.version().load()));
@@ -75,6 +77,12 @@ TEST(MpiAsyncExchangeInAChild, EveryRankCountsEveryHostsUpdates) {
   rule.max_staleness = kUpdatesPerRank - 1;
   EXPECT_FALSE(add_one(store, rule, kUpdatesPerRank)) << "a change 5 updates old, 0 of this host's, was taken";
   EXPECT_EQ(store.version().load(), kRanks * kUpdatesPerRank);
+  if (world.rank == 0) {
+    shm::MetricsRecord record;
+    std::int64_t dropped = 0;
+    EXPECT_TRUE(within(20, [&] { return store.drain_one(record, dropped); })) << "rank 1's record never came";
+    EXPECT_EQ(record.worker, 1);
+  }
   // Rank 0 ends the exchanges once rank 1 has checked (rank 1's proxy ends when told).
   const fs::path checked = fs::path(dir) / "rank1-checked";
   if (world.rank == 1) std::ofstream(checked) << "ok";

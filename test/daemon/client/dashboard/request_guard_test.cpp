@@ -51,6 +51,14 @@ TEST(RequestGuard, RefusesAWrongOrMissingToken) {
   }
 }
 
+TEST(RequestGuard, RefusesATokenWrongInAnyOneDigit) {
+  for (std::size_t i = 0; i < kToken.size(); ++i) {
+    RequestFacts r = own_page();
+    r.token[i] = 'b';
+    EXPECT_EQ(kGuard.check(r).status, 403) << "digit " << i;
+  }
+}
+
 TEST(RequestGuard, RefusesAnotherHostAsDnsRebindingSends) {
   for (const char* host :
        {"evil.example:8080", "127.0.0.1:8081", "127.0.0.1", "127.0.0.1:80800", "localhost", "", "[::1]:8080"}) {
