@@ -12,7 +12,7 @@ add_library(quadcrl_soiam
   soiam/teacher_delay.cpp
 )
 target_include_directories(quadcrl_soiam PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(quadcrl_soiam PUBLIC quadcrl_io)
+target_link_libraries(quadcrl_soiam PUBLIC quadcrl_io quadcrl_core)
 
 # The networks, TRPO with GAE, and the checkpoint that holds a trained policy.
 add_library(quadcrl_policy

@@ -26,6 +26,9 @@ quadcrl_test(layout_test layout_test.cpp)
 add_library(quadcrl_allocation_counter OBJECT allocation_counter.cpp)
 target_include_directories(quadcrl_allocation_counter PRIVATE ${PROJECT_SOURCE_DIR})
 
+set(QUADCRL_TEST_LIBS quadcrl_core)
+quadcrl_test(core_test core/exclusive_lock_test.cpp)
+
 set(QUADCRL_TEST_LIBS quadcrl_faults quadcrl_allocation_counter)
 quadcrl_test(faults_test faults/crash_point_test.cpp)
 

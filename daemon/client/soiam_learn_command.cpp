@@ -75,6 +75,7 @@ void run_learn(const LearnOptions& o) {
     total.fine += l.fine;
   };
   if (!o.memory.empty()) {
+    const ExclusiveLock writer = policy::soiam::lock_memory_file(o.memory);
     policy::soiam::DataPool pool = load_or_create_pool(o.memory, o.local);
     pool.set_teacher_delay(delay);
     for (const DemoEpisode& e : episodes) {

@@ -11,7 +11,7 @@ add_library(quadcrl_quadcrld
   submit_checks.cpp
 )
 target_include_directories(quadcrl_quadcrld PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(quadcrl_quadcrld PUBLIC quadcrl_workers quadcrl_daemon_common)
+target_link_libraries(quadcrl_quadcrld PUBLIC quadcrl_workers quadcrl_daemon_common quadcrl_core)
 target_compile_options(quadcrl_quadcrld PRIVATE ${QUADCRL_EIGEN_WARNING_FLAGS})
 
 add_executable(quadcrld quadcrld_main.cpp)

@@ -43,6 +43,12 @@ struct Vetted {
   std::string code, message;  // code empty: vetted
 };
 
+// The state directory's lock file; the directory is made if missing.
+std::filesystem::path state_lock_file(const std::filesystem::path& state_dir) {
+  std::filesystem::create_directories(state_dir);
+  return state_dir / "quadcrld.lock";
+}
+
 }  // namespace
 
 void DaemonConfig::validate() const {
@@ -62,6 +68,8 @@ Server::Server(const DaemonConfig& config, Log& log, int listen_fd, std::functio
       state_dir_(config.state_dir),
       admin_gid_(admin_group_id(config_.admin_group)),
       plugin_dir_(canonical_plugin_dir(config_.plugin_dir)),
+      state_lock_(state_lock_file(state_dir_), "the state directory " + state_dir_.string(),
+                  "another quadcrld runs on it: stop that one, or give this one another --state-dir"),
       recorder_(state_dir_, log_),
       supervisor_(state_dir_, recorder_, log_,
                   [this](const JobRecord& job, const std::string& line) { notify_watchers(job, line); }) {

@@ -20,6 +20,7 @@
 #include <string>
 #include <vector>
 
+#include "core/exclusive_lock.hpp"
 #include "daemon/common/credentials.hpp"
 #include "daemon/common/line_server.hpp"
 #include "daemon/common/log.hpp"
@@ -96,6 +97,7 @@ class Server {
   std::filesystem::path state_dir_;
   gid_t admin_gid_ = kNoGroup;
   std::filesystem::path plugin_dir_;  // canonical; empty: none
+  ExclusiveLock state_lock_;          // before anything in the state directory is read or changed
   JobRecorder recorder_;
   JobSupervisor supervisor_;
   int signal_fd_ = -1;

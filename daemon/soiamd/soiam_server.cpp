@@ -95,7 +95,10 @@ void SoiamConfig::validate() const {
 }
 
 SoiamServer::SoiamServer(const SoiamConfig& config, Log& log, int listen_fd)
-    : config_((config.validate(), config)), log_(log), mode_(parse_soiam_mode(config.mode)) {
+    : config_((config.validate(), config)),
+      log_(log),
+      memory_lock_(policy::soiam::lock_memory_file(config_.memory_path)),
+      mode_(parse_soiam_mode(config.mode)) {
   pool_config_.soinn = config_.soinn;
   pool_config_.options = pool_options(config_.pool);
   if (const int torn = policy::remove_abandoned_temporaries(config_.memory_path))

@@ -14,6 +14,7 @@
 #include <memory>
 #include <string>
 
+#include "core/exclusive_lock.hpp"
 #include "daemon/common/credentials.hpp"
 #include "daemon/common/line_server.hpp"
 #include "daemon/common/log.hpp"
@@ -67,6 +68,7 @@ class SoiamServer {
 
   SoiamConfig config_;
   Log& log_;
+  ExclusiveLock memory_lock_;  // before the memory file or its temporaries are touched
   policy::soiam::PoolConfig pool_config_;
   std::unique_ptr<policy::soiam::DataPool> pool_;
   SoiamMode mode_;

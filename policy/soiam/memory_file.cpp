@@ -191,4 +191,10 @@ void save_memory_file(const std::filesystem::path& path, const NamedMemories& me
 
 SavedPool load_memory_file(const std::filesystem::path& path) { return load_binary_file(path, "memory file", parse_memories); }
 
+ExclusiveLock lock_memory_file(const std::filesystem::path& path) {
+  if (path.has_parent_path()) std::filesystem::create_directories(path.parent_path());
+  return ExclusiveLock(path.string() + ".lock", "the memory file " + path.string(),
+                       "another soiamd or `quadcrl soiam learn` writes it: stop that one, or give this one another --memory");
+}
+
 }  // namespace quadcrl::policy::soiam

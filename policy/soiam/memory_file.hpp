@@ -15,6 +15,7 @@
 #include <utility>
 #include <vector>
 
+#include "core/exclusive_lock.hpp"
 #include "policy/soiam/associative_memory.hpp"
 
 namespace quadcrl::policy::soiam {
@@ -73,5 +74,10 @@ void check_memory_file_head(const std::string& head);
 void save_memory_file(const std::filesystem::path& path, const NamedMemories& memories, const PoolOptions& options = {});
 // Throws std::runtime_error naming the path and the problem.
 SavedPool load_memory_file(const std::filesystem::path& path);
+
+// Makes its holder the one writer of the memory file at `path` (soiamd, `quadcrl soiam learn`):
+// the lock of `<path>.lock` (its folder made if missing), held until it is destroyed. Readers
+// need none (saves replace the file whole). Throws ResourceInUse naming the other writer's pid.
+ExclusiveLock lock_memory_file(const std::filesystem::path& path);
 
 }  // namespace quadcrl::policy::soiam

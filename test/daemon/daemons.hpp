@@ -114,6 +114,13 @@ inline testing::AssertionResult wait_for_updates(const std::string& socket, cons
   return testing::AssertionSuccess();
 }
 
+// Submits `spec` and waits for its first update: a job that runs.
+inline std::string running_job(Connection& c, const std::string& socket, const nlohmann::json& spec) {
+  const std::string job = submit(c, spec);
+  EXPECT_TRUE(wait_for_updates(socket, job, 1));
+  return job;
+}
+
 // The state an event or record names; "(no reply)" for a daemon that went away.
 inline std::string state_of(const nlohmann::json& event) { return event.is_object() ? event.value("state", "") : "(no reply)"; }
 

@@ -45,6 +45,7 @@ using Daemon = quadcrl::test::Quadcrld;
 using quadcrl::test::cartpole_job;
 using quadcrl::test::job_status;
 using quadcrl::test::kQuadcrld;
+using quadcrl::test::running_job;
 using quadcrl::test::state_of;
 using quadcrl::test::submit;
 using quadcrl::test::wait_for_updates;
@@ -166,6 +167,29 @@ TEST(Daemon, TwoDaemonsRunTheirJobsSideBySide) {
   EXPECT_EQ(b.stop(), 0);
   fs::remove_all(a_dir);
   fs::remove_all(b_dir);
+}
+
+// A second daemon on the same state directory (another socket) refuses to start, naming the
+// first's pid, and touches nothing: the first's job runs on, in its one segment.
+TEST(Daemon, ASecondDaemonOnTheSameStateDirectoryRefusesToStart) {
+  const fs::path dir = fresh_dir("two_on_one_state");
+  Daemon first(dir);
+  Connection c(first.socket());
+  const std::string job = running_job(c, first.socket(), cartpole_job("async", 10'000'000));
+  quadcrl::test::Process second;
+  second.start({kQuadcrld, "--socket", (dir / "second.sock").string(), "--state-dir", first.state_dir().string()},
+               dir / "second.log");
+  ASSERT_TRUE(quadcrl::test::exits_within(second.pid(), 10)) << "the second daemon runs: " << file_text(dir / "second.log");
+  const int status = second.wait();
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 1) << status;
+  EXPECT_NE(file_text(dir / "second.log").find("is in use by pid " + std::to_string(first.pid())), std::string::npos)
+      << file_text(dir / "second.log");
+  const int updates = job_status(first.socket(), job).value("updates", 0);
+  ASSERT_TRUE(wait_for_updates(first.socket(), job, updates + 1)) << "the first daemon's job stopped";
+  EXPECT_EQ(segments_of(first.pid()).size(), 1u);
+  EXPECT_EQ(c.request({{"cmd", "cancel"}, {"job", job}}).value("ok", false), true);
+  EXPECT_EQ(first.stop(), 0);
+  fs::remove_all(dir);
 }
 
 TEST(Daemon, ClientCommandsDriveIt) {
@@ -320,8 +344,7 @@ TEST(Daemon, ServesFiftyConcurrentClientsDuringAJob) {
   const fs::path dir = fresh_dir("clients");
   Daemon daemon(dir);
   Connection c(daemon.socket());
-  const std::string job = submit(c, cartpole_job("async", 100'000'000));
-  ASSERT_TRUE(wait_for_updates(daemon.socket(), job, 1));
+  const std::string job = running_job(c, daemon.socket(), cartpole_job("async", 100'000'000));
   std::atomic<int> served{0};
   std::vector<std::thread> clients;
   for (int k = 0; k < 50; ++k)
@@ -731,7 +754,7 @@ TEST(Daemon, KilledMidTableSaveRestartsFromTheIntactTable) {
   EXPECT_EQ(listed["jobs"][0]["job"], job);
   std::vector<std::string> kept = folder_names(state);
   std::erase(kept, "jobs.json.tmp." + std::to_string(daemon->pid()));  // a save of its own, in flight
-  EXPECT_EQ(kept, (std::vector<std::string>{"jobs", "jobs.json"}));
+  EXPECT_EQ(kept, (std::vector<std::string>{"jobs", "jobs.json", "quadcrld.lock"}));
   EXPECT_EQ(folder_names(state / "jobs"), std::vector<std::string>{job});
   EXPECT_EQ(segments_of(crashed), std::vector<std::string>{});
   EXPECT_EQ(submit(after, cartpole_job("serial", 4'000)), "job-2");

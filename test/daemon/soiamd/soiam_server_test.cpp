@@ -396,6 +396,7 @@ TEST(Soiamd, ARequestPipelinedBehindALoadIsAnsweredAfterIt) {
 TEST(Soiamd, ReportsAFailedSaveAndKeepsServing) {
   const fs::path dir = fresh_dir("nospace");
   Soiamd d(dir, {}, dir / "gone" / "memory.soim");
+  fs::rename(dir / "gone", dir / "moved");           // its folder (made at start) replaced by a file:
   std::ofstream(dir / "gone") << "not a directory";  // the memory file cannot be written now
   Connection c(d.socket());
   learn_two_demonstrations(c);
@@ -519,6 +520,32 @@ TEST(SoiamFlight, LocalMemoryWaypointsAndBadInput) {
   EXPECT_NE(file_text(out).find("none.soim"), std::string::npos) << file_text(out);
   EXPECT_EQ(quadcrl_run("fly --controller pid:1,2", out), 2);
   EXPECT_NE(file_text(out).find("KP,KI,KD"), std::string::npos) << file_text(out);
+  fs::remove_all(dir);
+}
+
+// One writer per memory file: while soiamd holds it, `quadcrl soiam learn --memory` and a
+// second soiamd on it are refused, naming soiamd's pid, and the file stays as it was.
+TEST(SoiamFlight, ASecondWriterOfAMemoryFileIsRefusedAndChangesNothing) {
+  const fs::path dir = fresh_dir("two_writers");
+  Soiamd daemon(dir);
+  Connection c(daemon.socket());
+  ASSERT_TRUE(c.request({{"cmd", "learn"}, {"samples", steady_samples(50, 0.3, 0.2)}}).value("ok", false));
+  ASSERT_TRUE(c.request({{"cmd", "save"}}).value("ok", false));
+  const std::string saved = file_text(daemon.memory());
+  const std::string in_use = "is in use by pid " + std::to_string(daemon.pid());
+  const fs::path out = dir / "out", demo = dir / "demo.csv";
+  ASSERT_EQ(quadcrl_run("demo record --seconds 20 --out " + demo.string(), out), 0) << file_text(out);
+  EXPECT_EQ(quadcrl_soiam("learn --demo " + demo.string() + " --memory " + daemon.memory().string(), out), 1);
+  EXPECT_NE(file_text(out).find(in_use), std::string::npos) << file_text(out);
+  quadcrl::test::Process second;
+  second.start({kSoiamd, "--socket", (dir / "second.sock").string(), "--memory", daemon.memory().string()}, dir / "second.log");
+  ASSERT_TRUE(quadcrl::test::exits_within(second.pid(), 10)) << "the second soiamd runs: " << file_text(dir / "second.log");
+  const int status = second.wait();
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 1) << status;
+  EXPECT_NE(file_text(dir / "second.log").find(in_use), std::string::npos) << file_text(dir / "second.log");
+  EXPECT_EQ(file_text(daemon.memory()), saved);
+  EXPECT_TRUE(c.request({{"cmd", "stats"}}).value("ok", false));
+  EXPECT_EQ(daemon.stop(), 0);
   fs::remove_all(dir);
 }
 
