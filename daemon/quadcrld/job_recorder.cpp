@@ -17,7 +17,7 @@ constexpr std::string_view kStagedPrefix = ".submit-";
 // (ENOSPC, EDQUOT), io_error otherwise.
 ProtocolError unrecorded_error(const std::filesystem::path& state_dir, int error, const std::string& what) {
   return ProtocolError(error == ENOSPC || error == EDQUOT ? "disk_full" : "io_error",
-                       "cannot record the job in " + state_dir.string() + ": " + what);
+                       "cannot record the change in " + state_dir.string() + ": " + what);
 }
 
 }  // namespace
@@ -53,6 +53,11 @@ void JobRecorder::changed() {
   if (!saving_) start_save();
 }
 
+void JobRecorder::when_saved(Saved done) {
+  waiters_.push_back(std::move(done));
+  changed();
+}
+
 void JobRecorder::retry() {
   if (unsaved_ && !saving_) start_save();
 }
@@ -68,7 +73,9 @@ void JobRecorder::start_save() {
   saving_ = true;
   dirty_ = false;
   auto submits = std::make_shared<std::vector<Submit>>(std::move(waiting_));
+  auto waiters = std::make_shared<std::vector<Saved>>(std::move(waiters_));
   waiting_.clear();
+  waiters_.clear();
   auto outcome = std::make_shared<Outcome>();
   std::vector<std::pair<std::filesystem::path, std::string>> folders;  // staged folder, spec.json
   for (const Submit& s : *submits) folders.emplace_back(staged_folder(state_dir_, s.id), s.spec_text);
@@ -98,10 +105,10 @@ void JobRecorder::start_save() {
                                         "); the job creates it when it starts");
         }
       },
-      [this, outcome, submits] { saved(*outcome, *submits); });
+      [this, outcome, submits, waiters] { saved(*outcome, *submits, *waiters); });
 }
 
-void JobRecorder::saved(const Outcome& outcome, std::vector<Submit>& submits) {
+void JobRecorder::saved(const Outcome& outcome, std::vector<Submit>& submits, std::vector<Saved>& waiters) {
   saving_ = false;
   for (const std::string& warning : outcome.warnings) log_.warning("job " + warning);
   if (outcome.ok) {
@@ -120,7 +127,13 @@ void JobRecorder::saved(const Outcome& outcome, std::vector<Submit>& submits) {
     else
       s.done("", unrecorded_error(state_dir_, outcome.error, outcome.what));
   }
-  if (dirty_ || !waiting_.empty()) start_save();
+  for (Saved& done : waiters) {
+    if (outcome.ok)
+      done(std::nullopt);
+    else
+      done(unrecorded_error(state_dir_, outcome.error, outcome.what));
+  }
+  if (dirty_ || !waiting_.empty() || !waiters_.empty()) start_save();
 }
 
 bool JobRecorder::save_before_exit() {

@@ -31,6 +31,8 @@ class JobRecorder {
  public:
   // The new job's id, or why it could not be recorded (disk_full, io_error).
   using Recorded = std::function<void(const std::string& id, const std::optional<ProtocolError>& error)>;
+  // Why a save failed (disk_full, io_error); none once it is on disk.
+  using Saved = std::function<void(const std::optional<ProtocolError>& error)>;
 
   // Loads STATE_DIR/jobs.json (throws std::runtime_error if it is damaged).
   JobRecorder(const std::filesystem::path& state_dir, Log& log);
@@ -38,6 +40,8 @@ class JobRecorder {
   JobTable& table() { return table_; }
   // The table changed: it is saved soon.
   void changed();
+  // `done` runs once the table as it is now is on disk, or its save failed.
+  void when_saved(Saved done);
   // Adds a queued job and records it; `done` runs once it is on disk or refused.
   void record_submit(const workers::JobSpec& spec, const Credentials& owner, Recorded done);
   // False for a submitted job whose save is in flight.
@@ -63,7 +67,7 @@ class JobRecorder {
   };
   struct Outcome;
   void start_save();
-  void saved(const Outcome& outcome, std::vector<Submit>& submits);
+  void saved(const Outcome& outcome, std::vector<Submit>& submits, std::vector<Saved>& waiters);
 
   std::filesystem::path state_dir_;
   Log& log_;
@@ -71,6 +75,7 @@ class JobRecorder {
   WorkQueue disk_{"quadcrld-disk"};
   std::set<std::string> unrecorded_;
   std::vector<Submit> waiting_;  // submits for the next save
+  std::vector<Saved> waiters_;   // when_saved's, for the next save
   bool saving_ = false;
   bool dirty_ = false;  // changed since the save in flight began
   bool unsaved_ = false;

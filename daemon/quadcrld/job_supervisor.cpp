@@ -44,7 +44,6 @@ struct JobSupervisor::RunningJob {
   int pidfd = -1;        // adopted only
   double kill_at_s = 0;  // adopted only: monotonic_s() past which it is killed
   std::uintmax_t metrics_offset = 0;
-  bool cancel = false;     // stop it and mark it cancelled
   bool interrupt = false;  // stop it and resume it later (daemon shutdown)
 
   ~RunningJob() {
@@ -111,12 +110,10 @@ bool JobSupervisor::adopting() const {
 
 // The save that would have said how the job ended failed, or never came: its log says.
 void JobSupervisor::finish_adopted(JobRecord& j) {
-  const auto running = running_.find(j.id);
-  const bool cancelled = running != running_.end() && running->second->cancel;
-  if (running != running_.end()) running_.erase(running);
+  running_.erase(j.id);
   j.runner_pid = 0;
   j.runner_start_ticks = 0;
-  if (cancelled) {
+  if (j.cancel_requested) {
     j.state = JobState::kCancelled;
   } else if (finished_by_its_log(job_dir(j))) {
     j.state = JobState::kDone;
@@ -248,7 +245,7 @@ void JobSupervisor::finish(JobRecord& job, int status) {
   std::string refused_restart;
   if (exited && code == kRunnerFinished) {
     job.state = JobState::kDone;
-  } else if (running->cancel) {
+  } else if (job.cancel_requested) {
     job.state = JobState::kCancelled;
   } else if (running->interrupt || (exited && code == kRunnerStopped) ||
              crashed_and_restarts(job, status, reason_text, refused_restart)) {
@@ -342,9 +339,9 @@ void JobSupervisor::cancel(JobRecord& job) {
     record_change(job);
     return;
   }
-  RunningJob& r = *running_.at(job.id);
-  r.cancel = true;
-  r.signal(SIGTERM);
+  job.cancel_requested = true;
+  recorder_.changed();
+  running_.at(job.id)->signal(SIGTERM);
   log_.info("job " + job.id + " cancelled; its process checkpoints and stops");
 }
 

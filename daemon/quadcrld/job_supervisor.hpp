@@ -71,7 +71,8 @@ class JobSupervisor {
   bool is_running(const std::string& id) const { return running_.count(id) != 0; }
   int running() const { return static_cast<int>(running_.size()); }
   // Cancels a queued job at once; a running one's process checkpoints and stops, and the
-  // job ends cancelled.
+  // job ends cancelled — also when this daemon dies first: the request is in the table
+  // (cancel_requested), saved soon (JobRecorder::when_saved tells when).
   void cancel(JobRecord& job);
   void request_checkpoint(const JobRecord& job);
   // For a daemon on its way out: stops every running job (checkpointed, queued to resume

@@ -32,6 +32,7 @@ JobRecord record_from_json(const nlohmann::json& j) {
   r.started_unix = j.value("started_unix", 0.0);
   r.finished_unix = j.value("finished_unix", 0.0);
   r.starts = j.value("starts", 0);
+  r.cancel_requested = j.value("cancel_requested", false);
   r.runner_pid = j.value("runner_pid", 0);
   r.runner_start_ticks = j.value("runner_start_ticks", std::uint64_t{0});
   r.env_steps = j.value("env_steps", std::int64_t{0});
@@ -58,6 +59,7 @@ nlohmann::json to_json(const JobRecord& r) {
           {"started_unix", r.started_unix},
           {"finished_unix", r.finished_unix},
           {"starts", r.starts},
+          {"cancel_requested", r.cancel_requested},
           {"runner_pid", r.runner_pid},
           {"runner_start_ticks", r.runner_start_ticks},
           {"env_steps", r.env_steps},

@@ -33,8 +33,9 @@ struct JobRecord {
   JobState state = JobState::kQueued;
   std::string error;  // why it failed
   double submitted_unix = 0, started_unix = 0, finished_unix = 0;
-  int starts = 0;        // runners started: 1 + resumes after daemon restarts
-  pid_t runner_pid = 0;  // while running, with its start time (shm/process_identity.hpp)
+  int starts = 0;                 // runners started: 1 + resumes after daemon restarts
+  bool cancel_requested = false;  // its process was told to stop, for good: it ends cancelled, even after a restart
+  pid_t runner_pid = 0;           // while running, with its start time (core/process_identity.hpp)
   std::uint64_t runner_start_ticks = 0;
   // Progress, from the job's metrics.csv.
   std::int64_t env_steps = 0, updates = 0;

@@ -153,7 +153,7 @@ nlohmann::json Server::handle(Client& c, const std::string& line) {
     case Command::kList:
       return list();
     case Command::kCancel:
-      return cancel(peer_credentials(c.fd), r.job);
+      return cancel(c, r.job);
     case Command::kWatch:
       watch(c, r.job);
       return nullptr;
@@ -271,11 +271,23 @@ nlohmann::json Server::list() {
   return {{"jobs", jobs}};
 }
 
-nlohmann::json Server::cancel(const Credentials& peer, const std::string& id) {
-  JobRecord& j = own_job(peer, id, "cancel");
+// Answered once the cancel is on disk: a daemon that dies before the job has stopped leaves
+// a table in which it is cancelled, not one from which it resumes.
+nlohmann::json Server::cancel(Client& c, const std::string& id) {
+  JobRecord& j = own_job(peer_credentials(c.fd), id, "cancel");
   if (is_final(j.state)) throw ProtocolError("invalid_state", "job " + id + " is already " + to_string(j.state));
   supervisor_.cancel(j);
-  return {{"job", id}, {"state", to_string(j.state)}};
+  const std::uint64_t ticket = lines_->defer(c);
+  recorder_.when_saved([this, ticket, id](const std::optional<ProtocolError>& error) {
+    if (error) {
+      lines_->answer(
+          ticket, error_line(error->code, std::string(error->what()) + " (the job stops now; a daemon restarted before the table "
+                                                                       "is saved resumes it)"));
+      return;
+    }
+    lines_->answer(ticket, ok_line({{"job", id}, {"state", to_string(recorder_.table().find(id)->state)}}));
+  });
+  return nullptr;
 }
 
 nlohmann::json Server::metrics(const std::string& id, int rows, const std::string& file) {

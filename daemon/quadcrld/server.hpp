@@ -73,7 +73,7 @@ class Server {
   void submit_vetted(std::uint64_t ticket, const Credentials& peer, const workers::JobSpec& spec);
   nlohmann::json status(const std::string& id);
   nlohmann::json list();
-  nlohmann::json cancel(const Credentials& peer, const std::string& id);
+  nlohmann::json cancel(Client& c, const std::string& id);
   nlohmann::json metrics(const std::string& id, int rows, const std::string& file);
   nlohmann::json checkpoint(const Credentials& peer, const std::string& id);
   nlohmann::json shutdown(const Credentials& peer);

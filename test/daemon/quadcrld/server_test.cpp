@@ -111,6 +111,31 @@ TEST(Daemon, ProgressEventsCarryTheUpdatesFiguresAndMetricsReadsTheEvaluations) 
 // and its group's: nothing there is open to other users.
 // A queued job cancelled never starts: the reply, its watchers and the saved table say so, and
 // the running job goes on.
+// A cancel acknowledged is on disk: a daemon killed right after it, while the job process is
+// still stopping (its last checkpoint held for 3 s), restarts to find the job cancelled, not
+// resumed. Table saves take a second, so an answer sent before the save would be seen.
+TEST(Daemon, ACancelSurvivesTheDaemonDyingBeforeTheJobStops) {
+  const fs::path dir = fresh_dir("cancel_then_die");
+  std::string job;
+  {
+    const quadcrl::test::ScopedEnvironment slow("QUADCRL_STALL_AT", "checkpoint-write:3000,job-table-save:1000");
+    Daemon daemon(dir);
+    Connection c(daemon.socket());
+    json spec = cartpole_job("async", 10'000'000);
+    spec["checkpoint_every"] = 1'000'000;  // only the stop's checkpoint is held
+    job = submit(c, spec);
+    ASSERT_TRUE(wait_for_updates(daemon.socket(), job, 1));
+    const json cancelled = c.request({{"cmd", "cancel"}, {"job", job}});
+    ASSERT_TRUE(cancelled.value("ok", false)) << cancelled.dump();
+    daemon.kill9();
+  }
+  Daemon restarted(dir);
+  EXPECT_EQ(state_of(watch_to_end(restarted.socket(), job)), "cancelled") << restarted.log();
+  EXPECT_EQ(job_status(restarted.socket(), job).value("starts", 0), 1) << "the cancelled job started again";
+  EXPECT_EQ(restarted.stop(), 0);
+  fs::remove_all(dir);
+}
+
 TEST(Daemon, AQueuedJobCancelledEndsAtOnceAndIsRecorded) {
   const fs::path dir = fresh_dir("cancel_queued");
   Daemon daemon(dir);  // --max-jobs 1: the second job waits
