@@ -1,5 +1,6 @@
 #include "shm/parameter_store.hpp"
 
+#include <fcntl.h>
 #include <unistd.h>
 
 #include <cerrno>
@@ -21,6 +22,16 @@ namespace {
 [[noreturn]] void rethrow_as_system_error(const bip::interprocess_exception& e, const std::string& what) {
   const int native = e.get_native_error();
   throw std::system_error(native != 0 ? native : EIO, std::generic_category(), what + ": " + e.what());
+}
+
+// Gives the segment its pages now: a full /dev/shm is then this one clear error, not a SIGBUS
+// in whichever process first touches a page that cannot be had.
+void reserve(const bip::shared_memory_object& object, std::size_t bytes, const std::string& name) {
+  const int error = ::posix_fallocate(object.get_mapping_handle().handle, 0, static_cast<off_t>(bytes));
+  if (error != 0)
+    throw std::system_error(error, std::generic_category(),
+                            "reserve " + std::to_string(bytes) + " bytes of shared memory for " + name +
+                                (error == ENOSPC ? " (/dev/shm is full: see df /dev/shm)" : ""));
 }
 
 void validate_job_id(const std::string& id) {
@@ -111,10 +122,14 @@ ParameterStore ParameterStore::create(const std::string& job_id, const StoreLayo
   }
   try {
     mapping->object.truncate(static_cast<bip::offset_t>(off.total));
+    reserve(mapping->object, off.total, name);
     mapping->region = bip::mapped_region(mapping->object, bip::read_write);
   } catch (const bip::interprocess_exception& e) {
     bip::shared_memory_object::remove(name.c_str());
     rethrow_as_system_error(e, "size " + name);
+  } catch (const std::system_error&) {
+    bip::shared_memory_object::remove(name.c_str());
+    throw;
   }
   char* base = mapping->base();
   auto* header = new (base) SegmentHeader{};

@@ -294,7 +294,9 @@ bool JobSupervisor::crashed_and_restarts(const JobRecord& job, int status, const
   if (allowed)
     log_.error("job " + job.id + ": " + why + "; restarting it from its checkpoint " + budget->second.taken_text());
   else
-    refusal = why + "; giving up: " + budget->second.exhausted_text("restarts") + "; its last checkpoint is kept";
+    refusal = why + "; giving up: " + budget->second.exhausted_text("restarts") +
+              (std::filesystem::exists(job_dir(job) / "checkpoint.qcrl") ? "; its last checkpoint is kept"
+                                                                         : "; it had made no checkpoint");
   return allowed;
 }
 

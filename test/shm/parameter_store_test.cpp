@@ -3,14 +3,20 @@
 // and processes that die holding the statistics lock or half-way through a metrics record.
 #include "shm/parameter_store.hpp"
 
+#include <sched.h>
 #include <signal.h>
+#include <sys/mount.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <atomic>
+#include <cerrno>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
+#include <string>
+#include <system_error>
 #include <thread>
 #include <vector>
 
@@ -336,6 +342,31 @@ TEST(PublishSequence, TheNextPublishRepairsADeadWritersOddValue) {
 TEST(StoreLayout, RejectsAbsurdSizes) {
   EXPECT_THROW((StoreLayout{0, 0, 1, 1}.validate()), std::invalid_argument);
   EXPECT_THROW((StoreLayout{10, 10, 1000, 1}.validate()), std::invalid_argument);
+}
+
+// In a child: a 1-MiB tmpfs on /dev/shm, in a mount namespace of its own, and a store of
+// 4 MiB made and written. Exits 0 if the creation was refused naming the full /dev/shm.
+[[noreturn]] void create_on_a_full_dev_shm() {
+  if (::unshare(CLONE_NEWNS) != 0 || ::mount(nullptr, "/", nullptr, MS_REC | MS_PRIVATE, nullptr) != 0 ||
+      ::mount("tmpfs", "/dev/shm", "tmpfs", 0, "size=1m") != 0)
+    ::_exit(3);
+  const StoreLayout layout{1 << 20, 0, 1, 64, 0, 0};  // θ alone is 4 MiB
+  try {
+    ParameterStore store = ParameterStore::create("full-dev-shm", layout);
+    store.write_theta(std::vector<float>(1 << 20, 1.0f));  // where the pages are wanted
+  } catch (const std::system_error& e) {
+    std::fputs(e.what(), stderr);
+    const bool clear = e.code().value() == ENOSPC && std::string(e.what()).find("/dev/shm is full") != std::string::npos;
+    ::_exit(clear && !ParameterStore::remove("full-dev-shm") ? 0 : 4);
+  }
+  ::_exit(5);
+}
+
+// A segment larger than what /dev/shm has left is refused when it is made, with ENOSPC named
+// — not a SIGBUS later in whichever process first writes a page that cannot be had.
+TEST(ParameterStore, AFullDevShmIsOneClearErrorAtCreation) {
+  if (::geteuid() != 0) GTEST_SKIP() << "needs root: it mounts a 1-MiB tmpfs on /dev/shm in a mount namespace of its own";
+  EXPECT_EXIT(create_on_a_full_dev_shm(), ::testing::ExitedWithCode(0), "/dev/shm is full");
 }
 
 }  // namespace

@@ -432,6 +432,49 @@ TEST(Daemon, KilledJobProcessRestartsFromItsCheckpointWithinItsBudget) {
   const json end = watch_to_end(daemon.socket(), job);
   EXPECT_EQ(end.value("state", ""), "failed");
   EXPECT_NE(end.value("error", "").find("giving up: 1 restarts in the last 60 s already"), std::string::npos) << end.dump();
+  EXPECT_NE(end.value("error", "").find("its last checkpoint is kept"), std::string::npos) << end.dump();
+  EXPECT_EQ(daemon.stop(), 0);
+  fs::remove_all(dir);
+}
+
+// A full /dev/shm (a 64-KiB tmpfs on it, in the daemon's own mount namespace): the job fails
+// at once, naming it, instead of dying by SIGBUS and restarting over its budget.
+TEST(Daemon, AFullDevShmFailsTheJobOnceAndClearly) {
+  if (::geteuid() != 0) GTEST_SKIP() << "needs root: it runs the daemon in a mount namespace with a 64-KiB /dev/shm";
+  const fs::path dir = fresh_dir("full_dev_shm");
+  fs::create_directories(dir);
+  const std::string socket = (dir / "sock").string();
+  quadcrl::test::Process daemon;
+  daemon.start({"/usr/bin/unshare", "--mount", "--propagation", "private", "sh", "-c",
+                "mount -t tmpfs -o size=64k tmpfs /dev/shm && exec " + kQuadcrld + " --socket " + socket + " --state-dir " +
+                    (dir / "state").string()},
+               dir / "daemon.log");
+  ASSERT_TRUE(quadcrl::test::wait_for_answer(socket, 20)) << file_text(dir / "daemon.log");
+  Connection c(socket);
+  const std::string job = submit(c, cartpole_job("async", 100'000));
+  const json end = watch_to_end(socket, job);
+  EXPECT_EQ(state_of(end), "failed") << end.dump();
+  EXPECT_NE(end.value("error", "").find("/dev/shm is full"), std::string::npos) << end.dump();
+  EXPECT_EQ(job_status(socket, job).value("starts", 0), 1) << file_text(dir / "daemon.log");
+  EXPECT_EQ(daemon.stop(), 0);
+  fs::remove_all(dir);
+}
+
+// A job whose process dies before its first checkpoint, each time (where it writes it), fails
+// saying it has none to keep.
+TEST(Daemon, AJobThatDiesBeforeItsFirstCheckpointFailsSayingItHasNone) {
+  const fs::path dir = fresh_dir("no_checkpoint");
+  const quadcrl::test::ScopedEnvironment crash("QUADCRL_CRASH_AT", "checkpoint-write");
+  Daemon daemon(dir);
+  Connection c(daemon.socket());
+  json spec = cartpole_job("async", 100'000'000);
+  spec["max_respawns"] = 1;
+  const std::string job = submit(c, spec);
+  const json end = watch_to_end(daemon.socket(), job);
+  EXPECT_EQ(state_of(end), "failed") << end.dump();
+  EXPECT_NE(end.value("error", "").find("giving up"), std::string::npos) << end.dump();
+  EXPECT_NE(end.value("error", "").find("it had made no checkpoint"), std::string::npos) << end.dump();
+  EXPECT_FALSE(fs::exists(daemon.job_dir(job) / "checkpoint.qcrl"));
   EXPECT_EQ(daemon.stop(), 0);
   fs::remove_all(dir);
 }
