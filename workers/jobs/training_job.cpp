@@ -3,6 +3,7 @@
 #include "policy/checkpoint.hpp"
 #include "workers/demos/warm_start.hpp"
 #include "workers/jobs/spec_fields.hpp"
+#include "workers/training/training_run.hpp"
 
 namespace quadcrl::workers {
 
@@ -95,6 +96,7 @@ workers::RunResult run_training_job(const JobSpec& spec, const std::filesystem::
                                     const JobCallbacks& callbacks, const std::string& job_id, const MpiWorld& world) {
   std::optional<policy::Checkpoint> resume;
   if (!spec.resume.empty()) resume = policy::load_checkpoint(spec.resume);
+  if (resume && world.rank == 0) trim_logs_to(out_dir, resume->counters.updates);
   const workers::TrainerConfig config = trainer_config(spec, resume ? &*resume : nullptr);
   // A resumed run (a daemon's restarted job too) is past its warm start.
   if (!resume && !spec.warm_start.empty()) resume = warm_started(spec, config, callbacks);

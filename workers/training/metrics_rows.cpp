@@ -66,4 +66,17 @@ std::optional<EvalRow> parse_eval_row(std::string_view line) {
   return EvalRow{n[0], static_cast<std::int64_t>(n[1]), static_cast<std::int64_t>(n[2]), n[3], n[4], n[5], n[6]};
 }
 
+std::string rows_up_to(std::string_view csv, std::int64_t updates) {
+  std::string kept;
+  for (std::size_t start = 0, end; (end = csv.find('\n', start)) != std::string_view::npos; start = end + 1) {
+    const std::string_view line = csv.substr(start, end - start);
+    std::optional<std::int64_t> row_updates;
+    if (const auto metrics = parse_metrics_row(line)) row_updates = metrics->updates;
+    if (const auto eval = parse_eval_row(line)) row_updates = eval->updates;
+    const bool header = start == 0 && !row_updates;
+    if (header || (row_updates && *row_updates <= updates)) kept.append(line).push_back('\n');
+  }
+  return kept;
+}
+
 }  // namespace quadcrl::workers

@@ -45,4 +45,8 @@ std::string format_row(const EvalRow& row);
 std::optional<MetricsRow> parse_metrics_row(std::string_view line);
 std::optional<EvalRow> parse_eval_row(std::string_view line);
 
+// A metrics.csv's or eval.csv's text without the rows past `updates` (what a run resumed from
+// a checkpoint of that update logs again), nor torn or foreign lines; the header stays.
+std::string rows_up_to(std::string_view csv, std::int64_t updates);
+
 }  // namespace quadcrl::workers

@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "core/clock.hpp"
+#include "policy/io/atomic_file.hpp"
 #include "workers/evaluation/evaluation.hpp"
 
 namespace quadcrl::workers {
@@ -41,9 +42,9 @@ double mean_of_best_half(std::vector<double> returns) {
 }
 
 // The score of the policy in best.qcrl, so that a resumed run replaces it only with a better
-// one: eval.csv holds the scores, best.qcrl's counters say whose it is (its row is written
-// before it, so it always has one; rows of the same update from a run resumed further back
-// scored lower, or they would have replaced it). −∞ without a readable best.qcrl or its row.
+// one: best.csv holds its eval.csv row (written after it: a crash between leaves the previous
+// row, and eval.csv, written before it, has the new one), best.qcrl's counters say which
+// update it is. −∞ without a readable best.qcrl or its row.
 double restored_best(const std::filesystem::path& dir) {
   double best = -std::numeric_limits<double>::infinity();
   if (!std::filesystem::exists(dir / "best.qcrl")) return best;
@@ -53,11 +54,13 @@ double restored_best(const std::filesystem::path& dir) {
   } catch (const std::runtime_error&) {
     return best;  // damaged: the next evaluation replaces it
   }
-  std::ifstream csv(dir / "eval.csv");
-  for (std::string line; std::getline(csv, line);) {
-    // The header and a torn row do not parse.
-    if (const std::optional<EvalRow> row = parse_eval_row(line); row && row->updates == best_updates)
-      best = std::max(best, row->mean_return);
+  for (const char* name : {"best.csv", "eval.csv"}) {
+    std::ifstream csv(dir / name);
+    for (std::string line; std::getline(csv, line);) {
+      // The header and a torn row do not parse.
+      if (const std::optional<EvalRow> row = parse_eval_row(line); row && row->updates == best_updates)
+        best = std::max(best, row->mean_return);
+    }
   }
   return best;
 }
@@ -100,8 +103,20 @@ double EvalLog::record(const policy::Checkpoint& checkpoint, const EvalSummary& 
   if (s.mean_return > best_) {
     best_ = s.mean_return;
     policy::save_checkpoint(dir_ / "best.qcrl", checkpoint, 1);
+    // Its score where a resume that drops eval.csv's later rows (trim_logs_to) leaves it.
+    policy::write_file_atomically(dir_ / "best.csv", std::string(kEvalHeader) + "\n" + format_row(row));
   }
   return s.mean_return;
+}
+
+void trim_logs_to(const std::filesystem::path& out_dir, std::int64_t updates) {
+  for (const char* name : {"metrics.csv", "eval.csv"}) {
+    const std::filesystem::path path = out_dir / name;
+    std::ifstream in(path, std::ios::binary);
+    if (!in) continue;
+    const std::string text((std::istreambuf_iterator<char>(in)), {});
+    if (const std::string kept = rows_up_to(text, updates); kept != text) policy::write_file_atomically(path, kept);
+  }
 }
 
 RunResult run_training(SerialTrainer& trainer, const RunBudget& budget, const std::filesystem::path& out_dir, RunSignals& signals,

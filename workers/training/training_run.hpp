@@ -85,6 +85,11 @@ class EvalLog {
   double best_;
 };
 
+// A run resumed from a checkpoint of `updates` into DIR: metrics.csv and eval.csv lose the
+// rows past it, which the run logs again, so each update has one row (best.qcrl's score
+// stays in best.csv). Rewritten atomically; throws std::system_error.
+void trim_logs_to(const std::filesystem::path& out_dir, std::int64_t updates);
+
 // Writes DIR/metrics.csv (appending when resuming), DIR/checkpoint.qcrl and, when
 // evaluating, DIR/eval.csv and DIR/best.qcrl. Throws
 // std::system_error when DIR or its files cannot be written.

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <numeric>
 #include <sstream>
 #include <string>
 #include <thread>
@@ -95,6 +96,51 @@ TEST(TrainCommand, PeriodicEvaluationKeepsTheBestPolicy) {
                                                                " --task cartpole --episodes 3 --json --seed " +
                                                                std::to_string(quadcrl::workers::EvalLog::kFirstSeed)));
   EXPECT_NEAR(again["mean_return"].get<double>(), best, 1e-5 * best);
+  std::filesystem::remove_all(dir);
+}
+
+// The updates column of a CSV the training writes, in file order.
+std::vector<int> updates_logged(const std::filesystem::path& csv) {
+  std::ifstream in(csv);
+  std::vector<int> updates;
+  std::string line;
+  std::getline(in, line);  // the header
+  while (std::getline(in, line)) {
+    std::stringstream cells(line);
+    std::string cell;
+    for (int k = 0; k < 3; ++k) std::getline(cells, cell, ',');
+    updates.push_back(std::stoi(cell));
+  }
+  return updates;
+}
+
+// 1, 2, …, n.
+std::vector<int> one_to(int n) {
+  std::vector<int> updates(static_cast<std::size_t>(std::max(n, 0)));
+  std::iota(updates.begin(), updates.end(), 1);
+  return updates;
+}
+
+// Resumed from an older checkpoint (as a restarted job is, from its last), a run logs each
+// update once: the rows past the checkpoint, which it logs again, are dropped first.
+TEST(TrainCommand, ARunResumedFromAnOlderCheckpointLogsEachUpdateOnce) {
+  const auto dir = fresh_dir("quadcrl_train_resume_logs");
+  const std::string train =
+      "train --task cartpole --policy mlp --batch-steps 500 --checkpoint-every 2 --keep-checkpoints 3 "
+      "--eval-every 1 --eval-episodes 1 --out " +
+      dir.string();
+  output_of(train + " --max-steps 3000");
+  const int first = static_cast<int>(updates_logged(dir / "metrics.csv").size());
+  ASSERT_EQ(updates_logged(dir / "metrics.csv"), one_to(first));
+  // The checkpoints of every other update and the final one: the oldest kept is behind the end.
+  const auto older = dir / "checkpoint.2.qcrl";
+  ASSERT_LT(quadcrl::policy::load_checkpoint(older).counters.updates, first);
+  std::filesystem::copy_file(older, dir / "resume.qcrl");
+  output_of(train + " --max-steps 6000 --resume " + (dir / "resume.qcrl").string());
+  const int last = quadcrl::policy::load_checkpoint(dir / "checkpoint.qcrl").counters.updates;
+  EXPECT_GT(last, first);
+  EXPECT_EQ(updates_logged(dir / "metrics.csv"), one_to(last));
+  EXPECT_EQ(updates_logged(dir / "eval.csv"), one_to(last));
   std::filesystem::remove_all(dir);
 }
 

@@ -22,6 +22,8 @@
 namespace quadcrl::workers {
 namespace {
 
+namespace fs = std::filesystem;
+
 std::vector<pid_t> children() { return quadcrl::test::children_of(::getpid()); }
 
 // Blocks until every child has exited, leaving them to be reaped by their owner (WNOWAIT).
@@ -97,29 +99,61 @@ std::string file_bytes(const std::filesystem::path& path) {
   return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
 }
 
+// A one-worker job run once into a fresh folder, then resumed from its checkpoint for 500
+// more steps with an evaluation every update.
+class ResumedJob {
+ public:
+  explicit ResumedJob(const std::string& id) : job_(tiny_updates_job(id, 2'000)), dir_(fs::temp_directory_path() / id) {
+    job_.workers = 1;
+    fs::remove_all(dir_);
+    checkpoint_ = policy::load_checkpoint(run_worker_training(job_, std::nullopt, dir_, signals_, nullptr, quiet).checkpoint);
+  }
+  ~ResumedJob() { fs::remove_all(dir_); }
+  const fs::path& dir() const { return dir_; }
+  const policy::Checkpoint& checkpoint() const { return checkpoint_; }
+  RunResult resume() {
+    job_.budget.max_steps = checkpoint_.counters.env_steps + 500;
+    job_.budget.eval_every = 1;
+    return run_worker_training(job_, checkpoint_, dir_, signals_, nullptr, quiet);
+  }
+
+ private:
+  static void quiet(const std::string&) {}
+  WorkerJobConfig job_;
+  fs::path dir_;
+  RunSignals signals_;
+  policy::Checkpoint checkpoint_;
+};
+
 // A best.qcrl that scored far above anything cart-pole can return (1,000 at most), with its
 // row in eval.csv: the resumed job's evaluations all score lower and must leave it alone.
 TEST(WorkerJobOutputs, AResumedJobKeepsABetterBest) {
-  WorkerJobConfig job = tiny_updates_job("test-best", 2'000);
-  job.workers = 1;
-  const auto dir = std::filesystem::temp_directory_path() / job.job_id;
-  std::filesystem::remove_all(dir);
-  RunSignals signals;
-  const auto quiet = [](const std::string&) {};
-  const RunResult first = run_worker_training(job, std::nullopt, dir, signals, nullptr, quiet);
-  const policy::Checkpoint resume = policy::load_checkpoint(first.checkpoint);
-  std::filesystem::copy_file(first.checkpoint, dir / "best.qcrl");
-  std::ofstream(dir / "eval.csv") << kEvalHeader << "\n0.1," << resume.counters.env_steps << "," << resume.counters.updates
-                                  << ",1e+06,1e+06,40,1e+06\n";
-  const std::string best_before = file_bytes(dir / "best.qcrl");
-
-  job.budget.max_steps = resume.counters.env_steps + 500;
-  job.budget.eval_every = 1;
-  const RunResult resumed = run_worker_training(job, resume, dir, signals, nullptr, quiet);
-  ASSERT_GE(quadcrl::testing::csv_rows(dir / "eval.csv"), 2) << "the resumed job did not evaluate";
-  EXPECT_TRUE(file_bytes(dir / "best.qcrl") == best_before) << "a worse evaluation replaced best.qcrl";
+  ResumedJob run("test-best");
+  const policy::TrainingCounters& c = run.checkpoint().counters;
+  fs::copy_file(run.dir() / "checkpoint.qcrl", run.dir() / "best.qcrl");
+  std::ofstream(run.dir() / "eval.csv") << kEvalHeader << "\n0.1," << c.env_steps << "," << c.updates
+                                        << ",1e+06,1e+06,40,1e+06\n";
+  const std::string best_before = file_bytes(run.dir() / "best.qcrl");
+  const RunResult resumed = run.resume();
+  ASSERT_GE(quadcrl::testing::csv_rows(run.dir() / "eval.csv"), 2) << "the resumed job did not evaluate";
+  EXPECT_TRUE(file_bytes(run.dir() / "best.qcrl") == best_before) << "a worse evaluation replaced best.qcrl";
   EXPECT_EQ(resumed.best_eval_return, 1e6);
-  std::filesystem::remove_all(dir);
+}
+
+// A job resumed from a checkpoint older than its best.qcrl (eval.csv's later rows dropped)
+// keeps the best and its score.
+TEST(WorkerJobOutputs, AJobResumedBehindItsBestKeepsIt) {
+  ResumedJob run("test-behind-best");
+  policy::Checkpoint later = run.checkpoint();  // a best evaluated after the checkpoint resumed from
+  later.counters.updates += 3;
+  EvalLog(run.dir(), 1).record(later, {1e6, 1e6, 40, 1e6});
+  const std::string best_before = file_bytes(run.dir() / "best.qcrl");
+  trim_logs_to(run.dir(), run.checkpoint().counters.updates);
+  EXPECT_EQ(quadcrl::testing::csv_rows(run.dir() / "eval.csv"), 0) << "the row past the checkpoint stayed";
+  const RunResult resumed = run.resume();
+  ASSERT_GE(quadcrl::testing::csv_rows(run.dir() / "eval.csv"), 1) << "the resumed job did not evaluate";
+  EXPECT_TRUE(file_bytes(run.dir() / "best.qcrl") == best_before) << "a worse evaluation replaced best.qcrl";
+  EXPECT_EQ(resumed.best_eval_return, 1e6);
 }
 
 }  // namespace

@@ -48,6 +48,20 @@ TEST(MetricsRows, TheHeaderATornRowAndAForeignRowAreNoRows) {
   EXPECT_FALSE(parse_metrics_row(""));
 }
 
+TEST(MetricsRows, ARunResumedFromAnUpdateKeepsTheRowsUpToItAndTheHeader) {
+  std::string metrics = std::string(kMetricsHeader) + "\n";
+  for (std::int64_t u = 1; u <= 5; ++u) metrics += format_row(MetricsRow{.env_steps = 100 * u, .updates = u});
+  const std::string kept = std::string(kMetricsHeader) + "\n" + format_row(MetricsRow{.env_steps = 100, .updates = 1}) +
+                           format_row(MetricsRow{.env_steps = 200, .updates = 2}) +
+                           format_row(MetricsRow{.env_steps = 300, .updates = 3});
+  EXPECT_EQ(rows_up_to(metrics + "3.5,1", 3), kept);  // a torn last line goes too
+  EXPECT_EQ(rows_up_to(metrics, 5), metrics);
+  const std::string evals =
+      std::string(kEvalHeader) + "\n" + format_row(EvalRow{.updates = 2}) + format_row(EvalRow{.updates = 4});
+  EXPECT_EQ(rows_up_to(evals, 3), std::string(kEvalHeader) + "\n" + format_row(EvalRow{.updates = 2}));
+  EXPECT_EQ(rows_up_to(evals, 0), std::string(kEvalHeader) + "\n");
+}
+
 TEST(MetricsRows, ColumnsFollowTheHeader) {
   const std::vector<std::string> columns = columns_of(kMetricsHeader);
   ASSERT_EQ(columns.size(), 9u);
