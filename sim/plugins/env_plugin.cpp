@@ -2,6 +2,7 @@
 
 #include <dlfcn.h>
 
+#include <cmath>
 #include <map>
 #include <stdexcept>
 
@@ -76,13 +77,30 @@ class PluginEnv final : public Env {
   PluginEnv& operator=(const PluginEnv&) = delete;
 
   const EnvSpec& spec() const override { return env_->spec(); }
-  void reset(std::uint64_t seed, std::span<double> observation) override { env_->reset(seed, observation); }
+  void reset(std::uint64_t seed, std::span<double> observation) override {
+    env_->reset(seed, observation);
+    check_returned(observation, 0.0, "reset");
+  }
   StepResult step(std::span<const double> action, std::span<double> observation) override {
     check_step_arguments(env_->spec(), action, observation);  // whatever the plugin checks
-    return env_->step(action, observation);
+    const StepResult result = env_->step(action, observation);
+    check_returned(observation, result.reward, "step");
+    return result;
   }
 
  private:
+  // What the plugin returned must be finite: a NaN would otherwise surface later as the NaN
+  // action a policy computed from it, blaming quadcrl.
+  void check_returned(std::span<const double> observation, double reward, const char* call) const {
+    for (std::size_t i = 0; i < observation.size(); ++i)
+      if (!std::isfinite(observation[i]))
+        throw std::runtime_error("plugin task " + env_->spec().name + ": its " + call + "() returned observation[" +
+                                 std::to_string(i) + "] = " + std::to_string(observation[i]) + "; observations must be finite");
+    if (!std::isfinite(reward))
+      throw std::runtime_error("plugin task " + env_->spec().name + ": its step() returned the reward " + std::to_string(reward) +
+                               "; rewards must be finite");
+  }
+
   Env* env_;
   DestroyFunction destroy_;
 };

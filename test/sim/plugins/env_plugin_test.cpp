@@ -70,5 +70,29 @@ TEST(EnvPlugin, APluginMayCheckItsArgumentsWithTheHeadersHelper) {
   EXPECT_EQ(obs[0], 1.0);
 }
 
+// What a plugin returns is checked: a NaN observation or an infinite reward is named as the
+// plugin's, with the call that returned it.
+TEST(EnvPlugin, ANonFiniteObservationOrRewardIsThePluginsAndSaysSo) {
+  const auto env = make_plugin_env(kPlugins + "libquadcrl_test_plugin_nan_observation.so");
+  std::vector<double> obs(2);
+  const double push[1] = {0.5};
+  const auto error_of = [&](auto call) -> std::string {
+    try {
+      call();
+    } catch (const std::runtime_error& e) {
+      return e.what();
+    }
+    return "(no error)";
+  };
+  EXPECT_EQ(error_of([&] { env->reset(7, obs); }),
+            "plugin task diverges: its reset() returned observation[1] = nan; observations must be finite");
+  env->reset(0, obs);
+  env->step(push, obs);
+  EXPECT_EQ(error_of([&] { env->step(push, obs); }),
+            "plugin task diverges: its step() returned observation[0] = nan; observations must be finite");
+  EXPECT_EQ(error_of([&] { env->step(push, obs); }),
+            "plugin task diverges: its step() returned the reward inf; rewards must be finite");
+}
+
 }  // namespace
 }  // namespace quadcrl::sim
