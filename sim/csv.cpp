@@ -8,6 +8,17 @@
 
 namespace quadcrl::sim {
 
+namespace {
+
+// A line without its end: "\n" or, in a file written on Windows, "\r\n".
+bool read_line(std::istream& in, std::string& line) {
+  if (!std::getline(in, line)) return false;
+  if (!line.empty() && line.back() == '\r') line.pop_back();
+  return true;
+}
+
+}  // namespace
+
 std::vector<std::string> split_fields(const std::string& line) {
   std::vector<std::string> fields;
   std::istringstream in(line);
@@ -28,9 +39,9 @@ void read_csv_rows(const std::filesystem::path& path, const std::string& header,
   std::ifstream in(path);
   if (!in) throw std::runtime_error("cannot read " + what + " " + path.string());
   std::string line;
-  if (!std::getline(in, line) || line != header)
+  if (!read_line(in, line) || line != header)
     throw std::runtime_error(path.string() + " is not " + what + " (its first line must be '" + header + "')");
-  for (int number = 2; std::getline(in, line); ++number) {
+  for (int number = 2; read_line(in, line); ++number) {
     if (line.empty()) continue;
     try {
       row(line);

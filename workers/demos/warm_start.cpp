@@ -255,7 +255,8 @@ void check_warm_start_head(const std::string& head, const std::string& task) {
   if (task != "hover") throw std::runtime_error("demonstrations are of the hover task, not '" + task + "'");
   if (is_binary_file(head)) return policy::soiam::check_memory_file_head(head);
   const std::string header = demonstration_csv_header();
-  if (!head.starts_with(header))
+  const std::string windows_header = header.substr(0, header.size() - 1) + "\r\n";
+  if (!head.starts_with(header) && !head.starts_with(windows_header))
     throw std::runtime_error("neither a SOIAM memory file nor a demonstration CSV (its first line must be '" +
                              header.substr(0, header.size() - 1) + "')");
 }

@@ -25,6 +25,15 @@ std::filesystem::path write_file(const std::string& name, const std::string& tex
 TEST(Waypoints, FileErrorsNameTheLine) {
   const auto good = write_file("wp_good.csv", "x_m,y_m,altitude_m,hold_s\n0,0,1.02,1\n0.8,0,1.02,0\n");
   EXPECT_EQ(load_waypoints(good).size(), 2u);
+  // Written on Windows: the same waypoints, and an error without a carriage return in it.
+  const auto crlf = write_file("wp_crlf.csv", "x_m,y_m,altitude_m,hold_s\r\n0,0,1.02,1\r\n0.8,0,1.02,0\r\n");
+  EXPECT_EQ(load_waypoints(crlf).size(), 2u);
+  try {
+    load_waypoints(write_file("wp_crlf_bad.csv", "x_m,y_m,altitude_m,hold_s\r\n0,0,1.02,x\r\n"));
+    ADD_FAILURE() << "a bad row was accepted";
+  } catch (const std::runtime_error& e) {
+    EXPECT_EQ(std::string(e.what()).find('\r'), std::string::npos) << e.what();
+  }
   const auto expect_error = [](const std::filesystem::path& p, const std::string& part) {
     try {
       load_waypoints(p);

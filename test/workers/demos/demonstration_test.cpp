@@ -31,6 +31,12 @@ TEST(Demonstration, CsvRoundTripAndErrorsNamingTheLine) {
   ASSERT_EQ(back[1].samples.size(), episodes[1].samples.size());
   EXPECT_NEAR(back[1].samples[7].ex, episodes[1].samples[7].ex, 1e-6);
   EXPECT_NEAR(back[1].samples[7].pitch, episodes[1].samples[7].pitch, 1e-6);
+  std::string windows;  // the same file saved with "\r\n" line ends
+  for (const char c : csv) c == '\n' ? windows += "\r\n" : windows += c;
+  const auto back_from_windows = load_demonstration(temp_file("demo_crlf.csv", windows));
+  ASSERT_EQ(back_from_windows.size(), episodes.size());
+  EXPECT_EQ(back_from_windows[1].samples.size(), episodes[1].samples.size());
+  EXPECT_EQ(back_from_windows[1].samples[7].vertical, back[1].samples[7].vertical);
 
   const auto expect_error = [](const std::string& name, const std::string& text, const std::string& part) {
     try {

@@ -161,6 +161,8 @@ TEST(WarmStart, FliesASoiamMemoryForItsDemonstration) {
 
 TEST(WarmStart, DaemonHeadCheck) {
   EXPECT_NO_THROW(check_warm_start_head(demonstration_csv_header() + "0,xy,0,1,2,3,0,0,0,0\n", "hover"));
+  const std::string header = demonstration_csv_header();
+  EXPECT_NO_THROW(check_warm_start_head(header.substr(0, header.size() - 1) + "\r\n0,xy,0,1,2,3,0,0,0,0\r\n", "hover"));
   EXPECT_NO_THROW(check_warm_start_head(policy::soiam::serialize_memories({}).substr(0, 64), "hover"));
   EXPECT_THROW(check_warm_start_head("x,y\n", "hover"), std::runtime_error);
   EXPECT_THROW(check_warm_start_head("QCRLCKPT", "hover"), std::runtime_error);
