@@ -17,19 +17,23 @@ std::string without_workers(const std::string& entry) { return entry.substr(0, e
 
 }  // namespace
 
+// A hostfile's errors name its line, never what the line holds: the file may be one its
+// owner can read and the daemon's log another user (/etc/shadow named as a hostfile).
 std::vector<std::string> parse_hostfile(const std::string& text, const std::filesystem::path& file) {
   std::istringstream in(text);
   std::vector<std::string> hosts;
+  int number = 0;
   for (std::string line; std::getline(in, line);) {
+    ++number;
     std::istringstream words(line.substr(0, line.find('#')));
     std::string host;
     if (!(words >> host)) continue;
+    const std::string where = file.string() + " line " + std::to_string(number) + ": ";
     if (hosts.size() == kMaxHosts)
       throw FieldError("hostfile", file.string() + " names more than " + std::to_string(kMaxHosts) + " hosts");
-    check_host_entry("hostfile", host);
     if (host.find(':') != std::string::npos)
-      throw FieldError("hostfile",
-                       "'" + host.substr(0, 64) + "': a hostfile names hosts only (the job's `workers` runs on each)");
+      throw FieldError("hostfile", where + "a hostfile names hosts only, without ':WORKERS' (the job's `workers` runs on each)");
+    if (!is_host_name(host)) throw FieldError("hostfile", where + kNotAHostName);
     hosts.push_back(host);
   }
   if (hosts.empty()) throw FieldError("hostfile", file.string() + " names no host");

@@ -52,13 +52,15 @@ bool host_name_character(char c) { return std::isalnum(static_cast<unsigned char
 
 }  // namespace
 
+bool is_host_name(std::string_view host) {
+  return !host.empty() && host.size() <= 253 && std::isalnum(static_cast<unsigned char>(host[0])) &&
+         std::all_of(host.begin(), host.end(), host_name_character);
+}
+
 void check_host_entry(const char* field, const std::string& entry) {
   const std::string shown = "'" + entry.substr(0, 64) + "'";
   const std::size_t colon = entry.find(':');
-  const std::string host = entry.substr(0, colon);
-  if (host.empty() || host.size() > 253 || !std::isalnum(static_cast<unsigned char>(host[0])) ||
-      !std::all_of(host.begin(), host.end(), host_name_character))
-    throw FieldError(field, shown + " is not a host name (letters, digits, '.', '-', '_'; starting with a letter or a digit)");
+  if (!is_host_name(std::string_view(entry).substr(0, colon))) throw FieldError(field, shown + " is " + kNotAHostName);
   if (colon == std::string::npos) return;
   const std::string workers = entry.substr(colon + 1);
   int n = 0;

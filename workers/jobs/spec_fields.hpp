@@ -32,6 +32,10 @@ inline constexpr std::size_t kMaxHosts = 256;  // entries of a host list (MPI ra
 // most 253 letters, digits, '.', '-' and '_' that starts with a letter or a digit (so that
 // mpirun never takes it for an option), and WORKERS in [1, 256].
 void check_host_entry(const char* field, const std::string& entry);
+// Whether `host` is such a host name (without ":WORKERS"); kNotAHostName says what one is.
+bool is_host_name(std::string_view host);
+inline constexpr const char* kNotAHostName =
+    "not a host name (letters, digits, '.', '-', '_'; starting with a letter or a digit)";
 std::string join_choices(const std::vector<std::string>& choices);  // "a | b | c"
 
 // Registers every field as an option of a CLI11 command.

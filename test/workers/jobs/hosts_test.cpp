@@ -75,6 +75,24 @@ TEST(Hosts, TheCommandLineRefusesABadHostByItsOption) {
   }
 }
 
+// A hostfile's error names its line, not what the line holds (the file may be a secret its
+// owner could read), and a NUL byte does not cut it short.
+TEST(Hosts, AHostfilesErrorNamesTheLineAndQuotesNothingOfIt) {
+  const auto error_of = [](const std::string& text) -> std::string {
+    try {
+      parse_hostfile(text, "/etc/shadow");
+    } catch (const FieldError& e) {
+      return e.what();
+    }
+    return "(accepted)";
+  };
+  EXPECT_EQ(error_of("root:$6$secret:19000:0:99999:7:::\n"),
+            "hostfile: /etc/shadow line 1: a hostfile names hosts only, without ':WORKERS' (the job's `workers` runs on each)");
+  EXPECT_EQ(error_of("node1\n# two\nsecret$value\n"), std::string("hostfile: /etc/shadow line 3: ") + kNotAHostName);
+  const char with_nul[] = "node1\nno\0de2 after the NUL\n";
+  EXPECT_EQ(error_of(std::string(with_nul, sizeof with_nul - 1)), std::string("hostfile: /etc/shadow line 2: ") + kNotAHostName);
+}
+
 TEST(Hosts, AHostfileNamesOneRankPerLine) {
   EXPECT_EQ(parse_hostfile("# the cluster\nnode1 slots=4\n\n  node2   # spare\nnode1\n", "f"),
             (std::vector<std::string>{"node1", "node2", "node1"}));
