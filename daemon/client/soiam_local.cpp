@@ -11,6 +11,13 @@ namespace {
 
 constexpr std::size_t kLearnBatch = 10000;  // samples per request, well inside soiamd's limit
 
+// The delay soiamd's pool undoes when it learns with `teacher_delay_steps` (-1: its own).
+int delay_undone(SoiamClient& client, int teacher_delay_steps) {
+  const nlohmann::json pool = client.request({{"cmd", "stats"}}).at("pool");
+  if (!pool.at("undo_teacher_delay").get<bool>()) return 0;
+  return teacher_delay_steps >= 0 ? teacher_delay_steps : pool.at("teacher_delay_steps").get<int>();
+}
+
 }  // namespace
 
 void add_soiam_memory_options(CLI::App& command, SoiamMemoryOptions& o) {
@@ -51,9 +58,15 @@ void print_pool_sizes(const policy::soiam::DataPool& pool) {
 policy::soiam::DemonstrationLearned learn_in_batches(SoiamClient& client, std::span<const policy::soiam::Sample> samples,
                                                      policy::soiam::Planes planes, int teacher_delay_steps) {
   policy::soiam::DemonstrationLearned total;
+  // Each batch after the first reaches back by a window less one and by the teacher's delay,
+  // so that the windows at its start — which pair commands with positions that many steps
+  // earlier — are learned as from the whole demonstration, once.
+  const std::size_t back =
+      samples.size() <= kLearnBatch ? 0 : static_cast<std::size_t>(delay_undone(client, teacher_delay_steps));
   for (std::size_t begin = 0; begin + policy::soiam::kWindow <= samples.size(); begin += kLearnBatch) {
+    const std::size_t start = begin == 0 ? 0 : begin - std::min(begin, back);
     const std::size_t end = std::min(samples.size(), begin + kLearnBatch + policy::soiam::kWindow - 1);
-    const auto l = client.learn(samples.subspan(begin, end - begin), planes, teacher_delay_steps);
+    const auto l = client.learn(samples.subspan(start, end - start), planes, teacher_delay_steps);
     total.windows += l.windows;
     total.fine += l.fine;
   }

@@ -28,8 +28,8 @@ void add_soiam_memory_options(CLI::App& command, SoiamMemoryOptions& options);
 policy::soiam::DataPool load_or_create_pool(const std::filesystem::path& memory, const SoiamMemoryOptions& options);
 void print_pool_sizes(const policy::soiam::DataPool& pool);
 
-// Learns one flight's samples in requests of at most kMaxLearnSamples (overlapping by ω − 1,
-// so that no window is lost at a boundary).
+// Learns one flight's samples in requests of at most kMaxLearnSamples (overlapping by ω − 1
+// and the teacher's delay, so that every window is learned once, as from the whole flight).
 policy::soiam::DemonstrationLearned learn_in_batches(SoiamClient& client, std::span<const policy::soiam::Sample> samples,
                                                      policy::soiam::Planes planes, int teacher_delay_steps = -1);
 // Saves the pool (its memories and options) atomically; throws std::system_error naming the path.

@@ -523,6 +523,29 @@ TEST(SoiamFlight, LocalMemoryWaypointsAndBadInput) {
   fs::remove_all(dir);
 }
 
+// "N windows (F also fine)" of a `quadcrl soiam learn` report.
+std::string windows_learned(const std::string& report) {
+  const std::size_t from = report.find("→ "), to = report.find(" into");
+  return from == std::string::npos || to == std::string::npos ? "(no report) " + report : report.substr(from, to - from);
+}
+
+// A flight longer than one learn request (12,000 samples, 10,000 a request), learned into
+// soiamd with a teacher's delay, learns the windows that learning it whole into a file does:
+// none lost, none twice, at the request boundary.
+TEST(SoiamFlight, LearningOverTheSocketInRequestsLearnsWhatLearningItWholeDoes) {
+  const fs::path dir = fresh_dir("batches");
+  Soiamd daemon(dir);
+  const fs::path out = dir / "out", demo = dir / "demo.csv";
+  ASSERT_EQ(quadcrl_run("demo record --seconds 1200 --episode-seconds 600 --out " + demo.string(), out), 0) << file_text(out);
+  const std::string learn = "learn --teacher-delay 3 --demo " + demo.string();
+  ASSERT_EQ(quadcrl_soiam(learn + " --socket " + daemon.socket(), out), 0) << file_text(out);
+  const std::string over_the_socket = windows_learned(file_text(out));
+  ASSERT_EQ(quadcrl_soiam(learn + " --memory " + (dir / "whole.soim").string(), out), 0) << file_text(out);
+  EXPECT_EQ(over_the_socket, windows_learned(file_text(out)));
+  EXPECT_EQ(daemon.stop(), 0);
+  fs::remove_all(dir);
+}
+
 // One writer per memory file: while soiamd holds it, `quadcrl soiam learn --memory` and a
 // second soiamd on it are refused, naming soiamd's pid, and the file stays as it was.
 TEST(SoiamFlight, ASecondWriterOfAMemoryFileIsRefusedAndChangesNothing) {
