@@ -19,6 +19,7 @@
 #include <system_error>
 
 #include "core/clock.hpp"
+#include "daemon/common/credentials.hpp"
 #include "daemon/common/json_lines.hpp"
 #include "daemon/common/unix_socket.hpp"
 
@@ -214,12 +215,19 @@ LineServer::Client* LineServer::eviction_candidate(const uid_t* uid) const {
   return oldest;
 }
 
+// The allowed group counts whether it is the peer's primary group or one of its others.
 bool LineServer::peer_allowed(int fd, uid_t& uid) const {
   ucred peer{};
   socklen_t size = sizeof peer;
   if (::getsockopt(fd, SOL_SOCKET, SO_PEERCRED, &peer, &size) != 0) return false;
   uid = peer.uid;
-  return peer.uid == ::geteuid() || peer.uid == 0 || (allowed_gid_ != static_cast<gid_t>(-1) && peer.gid == allowed_gid_);
+  if (peer.uid == ::geteuid() || peer.uid == 0) return true;
+  if (allowed_gid_ == static_cast<gid_t>(-1)) return false;
+  try {
+    return peer_credentials(fd).in_group(allowed_gid_);
+  } catch (const std::system_error&) {
+    return false;  // the peer is gone
+  }
 }
 
 // At most kReadsPerServe reads per client and serve(), so that one client that keeps sending

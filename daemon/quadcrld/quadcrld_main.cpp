@@ -35,7 +35,7 @@ void add_options(CLI::App& app, DaemonConfig& c) {
       ->capture_default_str()
       ->check(CLI::IsMember({"debug", "info", "warning", "error"}));
   app.add_option("--log-file", c.log_file, "Log here instead of stderr (SIGHUP reopens it)");
-  app.add_option("--group", c.group, "Members of this group (as their primary group) may connect too");
+  app.add_option("--group", c.group, "Members of this group (as their primary group or another) may connect too");
   app.add_option("--admin-group", c.admin_group,
                  "Members of this group (primary or supplementary) may also shut the daemon down and cancel anyone's jobs");
   app.add_option("--plugin-dir", c.plugin_dir,

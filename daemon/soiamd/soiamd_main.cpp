@@ -35,7 +35,7 @@ void add_options(CLI::App& app, SoiamConfig& c) {
       ->capture_default_str();
   app.add_option("--lambda", c.soinn.lambda, "SOINN: sparse nodes are deleted every this many inputs")->capture_default_str();
   app.add_option("--eta", c.soinn.eta, "SOINN: nodes with fewer neighbours than this are the sparse ones")->capture_default_str();
-  app.add_option("--group", c.group, "Members of this group (as their primary group) may connect too");
+  app.add_option("--group", c.group, "Members of this group (as their primary group or another) may connect too");
   app.add_option("--admin-group", c.admin_group, "Members of this group (primary or supplementary) may also shut soiamd down");
   quadcrl::daemon::add_client_limit_options(app, c.clients);
   app.add_option("--log-level", c.log_level, "debug | info | warning | error")

@@ -121,6 +121,25 @@ TEST_F(QuadcrldPrivilege, AClientInManyGroupsIsServed) {
   EXPECT_EQ(daemon.stop(), 0);
 }
 
+// --group's members may connect whether it is their primary group or one of their others (a
+// user added with usermod -aG); others may not.
+TEST_F(QuadcrldPrivilege, AMemberOfTheGroupBySupplementaryGroupIsServed) {
+  quadcrl::test::Process daemon;
+  const std::string socket = (dir_ / "sock").string();
+  fs::create_directories(dir_);
+  fs::permissions(dir_, fs::perms(0755));
+  daemon.start({kQuadcrld, "--socket", socket, "--state-dir", (dir_ / "state").string(), "--group", "users"},
+               dir_ / "daemon.log");
+  ASSERT_TRUE(quadcrl::test::wait_for_socket(socket, 20)) << file_text(dir_ / "daemon.log");
+  ::chmod(socket.c_str(), 0666);  // the file lets anyone reach the daemon: its peer check decides
+  const json member = request_as_nobody(socket, {{"cmd", "list"}}, {kUsers});
+  EXPECT_TRUE(member.value("ok", false)) << member.dump();
+  // Refused at once, before any request (which would meet a closed connection).
+  const json other = json::parse(as_nobody({}, [&] { return Connection(socket).reply(10).dump(); }), nullptr, false);
+  EXPECT_EQ(reply_error_code(other), "forbidden") << other.dump();
+  EXPECT_EQ(daemon.stop(), 0);
+}
+
 TEST_F(QuadcrldPrivilege, AFileTheClientMayNotReadLooksMissing) {
   RootDaemon daemon(dir_);
   const fs::path secret = dir_ / "secret.qcrl", missing = dir_ / "missing.qcrl";
