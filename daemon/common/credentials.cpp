@@ -12,6 +12,7 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <cstdlib>
 #include <cstring>
 #include <system_error>
 
@@ -99,6 +100,17 @@ int open_in_child_as(const Credentials& c, const std::filesystem::path& path) {
   return fd;
 }
 
+// A daemon run by systemd (which sets INVOCATION_ID) under the shipped units sees a /tmp of
+// its own and no /home: a client's file there looks missing to it, whoever may read it.
+std::string sandbox_hint(const std::filesystem::path& path) {
+  if (!std::getenv("INVOCATION_ID")) return "";
+  for (const char* hidden : {"/tmp/", "/var/tmp/", "/home/", "/root/", "/run/user/"})
+    if (path.string().starts_with(hidden))
+      return "; this daemon runs under systemd, whose unit (PrivateTmp=, ProtectHome=) hides " +
+             std::string(hidden, std::strlen(hidden) - 1) + " from it: put the file elsewhere, e.g. /srv or /var/lib/quadcrl";
+  return "";
+}
+
 }  // namespace
 
 bool Credentials::in_group(gid_t g) const { return gid == g || std::find(groups.begin(), groups.end(), g) != groups.end(); }
@@ -157,7 +169,8 @@ int drop_to(const Credentials& c) {
 }
 
 UnreadableFile::UnreadableFile(const std::filesystem::path& path)
-    : std::runtime_error("cannot read " + path.string() + " (missing, not a regular file, or not readable by you)") {}
+    : std::runtime_error("cannot read " + path.string() + " (missing, not a regular file, or not readable by you)" +
+                         sandbox_hint(path)) {}
 
 std::uintmax_t file_size(const OwnedFd& fd) {
   struct stat st {};

@@ -1077,6 +1077,27 @@ TEST(Daemon, TakesASocketFromSystemdAndNotifiesIt) {
   fs::remove_all(dir);
 }
 
+// Under systemd (INVOCATION_ID set) a file under /tmp or /home that looks missing is said to
+// be hidden by the unit's sandbox; outside systemd nothing is said of it.
+TEST(Daemon, AMissingFileUnderTmpNamesTheUnitsSandboxUnderSystemd) {
+  const fs::path dir = fresh_dir("sandbox_hint");
+  const auto refusal = [&](const fs::path& state) {
+    Daemon daemon(state);
+    Connection c(daemon.socket());
+    json spec = cartpole_job("serial", 1000);
+    spec["resume"] = "/tmp/quadcrl-no-such-checkpoint.qcrl";
+    const json r = c.request({{"cmd", "submit"}, {"spec", spec}});
+    EXPECT_EQ(daemon.stop(), 0);
+    return quadcrl::test::reply_error_message(r);
+  };
+  EXPECT_EQ(refusal(dir / "plain").find("PrivateTmp"), std::string::npos);
+  const quadcrl::test::ScopedEnvironment systemd("INVOCATION_ID", "0123456789abcdef");
+  const std::string told = refusal(dir / "service");
+  EXPECT_NE(told.find("cannot read /tmp/quadcrl-no-such-checkpoint.qcrl"), std::string::npos) << told;
+  EXPECT_NE(told.find("(PrivateTmp=, ProtectHome=) hides /tmp from it"), std::string::npos) << told;
+  fs::remove_all(dir);
+}
+
 TEST(Daemon, RefusesAClientOfAnotherUser) {
   if (::geteuid() != 0) GTEST_SKIP() << "needs root: the daemon switches to another uid";
   const fs::path dir = fresh_dir("uid");
