@@ -150,6 +150,9 @@ add_dependencies(daemon_test quadcrl quadcrld soiamd)
 # For daemon/quadcrld/privilege_test.cpp: a plugin that records the uid it was loaded as.
 quadcrl_test_plugin(records_euid daemon/quadcrld/records_euid.cpp)
 add_dependencies(daemon_test quadcrl_test_plugin_records_euid)
+# For daemon/quadcrld/server_test.cpp: a plugin whose step() never returns.
+quadcrl_test_plugin(hangs daemon/quadcrld/hangs.cpp)
+add_dependencies(daemon_test quadcrl_test_plugin_hangs)
 
 # The dashboard in headless Chromium: node runs test/browser/dashboard_test.mjs itself (its
 # checks drive the browser in JavaScript; a GoogleTest wrapper would only pass its exit code on).

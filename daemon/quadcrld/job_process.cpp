@@ -6,7 +6,9 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
+#include <cmath>
 #include <csignal>
 #include <cstdio>
 #include <cstring>
@@ -24,8 +26,32 @@ namespace {
 
 workers::RunSignals g_signals;
 
-extern "C" void on_stop(int) { g_signals.stop.store(true); }
+// Told to stop, the job has the spec's stop_timeout to do so: past it, the alarm ends the
+// process, whatever user code (a plugin's step() that never returns) holds it, and says why.
+// Its workers die with it (PR_SET_PDEATHSIG). Set before the handlers are installed.
+unsigned g_stop_timeout_s = 120;
+char g_overdue_reason[256];
+std::size_t g_overdue_size = 0;
+
+extern "C" void on_stop(int) {
+  g_signals.stop.store(true);
+  if (const unsigned left = ::alarm(g_stop_timeout_s); left != 0) ::alarm(left);  // a second request does not extend the first
+}
 extern "C" void on_checkpoint(int) { g_signals.checkpoint_now.store(true); }
+extern "C" void on_overdue(int) {
+  [[maybe_unused]] ssize_t n = ::write(kReportFd, g_overdue_reason, g_overdue_size);
+  n = ::write(STDOUT_FILENO, g_overdue_reason, g_overdue_size);
+  ::_exit(kRunnerOverdue);
+}
+
+void set_stop_timeout(double seconds) {
+  g_stop_timeout_s = static_cast<unsigned>(std::ceil(seconds));
+  const int n = std::snprintf(g_overdue_reason, sizeof g_overdue_reason,
+                              "the job did not stop within %u s (stop_timeout) of being told to: stuck in code that does "
+                              "not return, such as a plugin's step()?\n",
+                              g_stop_timeout_s);
+  g_overdue_size = n > 0 ? std::min(static_cast<std::size_t>(n), sizeof g_overdue_reason - 1) : 0;
+}
 
 // The daemon forks with SIGTERM, SIGUSR1 and others blocked: the handlers are in place
 // before they are unblocked, so a signal sent right after the fork is not lost or fatal.
@@ -37,6 +63,8 @@ void install_handlers() {
   sigaction(SIGINT, &action, nullptr);
   action.sa_handler = on_checkpoint;
   sigaction(SIGUSR1, &action, nullptr);
+  action.sa_handler = on_overdue;
+  sigaction(SIGALRM, &action, nullptr);
   signal(SIGHUP, SIG_IGN);
   signal(SIGPIPE, SIG_IGN);
   signal(SIGCHLD, SIG_DFL);
@@ -189,6 +217,8 @@ int run_on_hosts(const workers::JobSpec& spec, const std::filesystem::path& dir,
 void run_job_process(pid_t daemon, const workers::JobSpec& job_spec, const std::filesystem::path& job_dir,
                      const std::string& run_id, const Credentials& owner, const workers::MpirunLauncher& mpirun) {
   close_daemon_descriptors();
+  ::setpgid(0, 0);  // a group of its own with its workers, which the daemon can kill whole
+  set_stop_timeout(job_spec.stop_timeout);
   std::filesystem::path dir = job_dir;
   if (switches_to(owner)) {
     become_owner(owner, job_dir);

@@ -2,8 +2,10 @@
 // the job's folder (checkpoint.qcrl, metrics.csv, eval.csv, best.qcrl, log) and forks the
 // job's workers itself, so the daemon's event loop never blocks on training. It dies with
 // the daemon (PR_SET_PDEATHSIG: SIGTERM, then a final checkpoint), resumes from the folder's
-// checkpoint when there is one, and answers SIGTERM (stop, with a checkpoint) and SIGUSR1
-// (checkpoint now). It runs as the job's owner (docs/service.md, "Security").
+// checkpoint when there is one, and answers SIGTERM (stop, with a checkpoint — within the
+// spec's stop_timeout, or the process ends itself, kRunnerOverdue) and SIGUSR1 (checkpoint
+// now). It leads a process group with its workers. It runs as the job's owner
+// (docs/service.md, "Security").
 //
 // A job on several hosts (its spec names `hosts` or a `hostfile`; workers/jobs/hosts.hpp) is
 // run by mpirun instead: the job process writes the ranks' spec (mpi-spec.json, resuming from
@@ -27,6 +29,7 @@ inline constexpr int kRunnerFinished = 0;  // the budget is spent
 inline constexpr int kRunnerFailed = 1;    // the reason is on the report pipe and in DIR/log
 inline constexpr int kRunnerStopped = 3;   // stopped on request after a final checkpoint
 inline constexpr int kRunnerRankDied = 4;  // a rank of a job on several hosts was killed (restarts as a crash)
+inline constexpr int kRunnerOverdue = 5;   // did not stop within the spec's stop_timeout of being told (reason reported)
 
 // The daemon's end of a pipe the job process reports its failure on — not through the job
 // folder, whose disk may be the thing that failed.

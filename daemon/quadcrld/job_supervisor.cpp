@@ -32,19 +32,25 @@ namespace quadcrl::daemon {
 namespace {
 
 constexpr std::size_t kMaxMetricsBytesPerTick = 1 << 20;
+// Past a job's stop_timeout it ends itself (job_process.hpp); this much later the daemon kills
+// its process group, should it not have (SIGALRM blocked by user code).
+constexpr double kKillMarginS = 10.0;
 
 }  // namespace
 
 // A job process: this daemon's child (reaped by waitpid), or one a previous daemon left,
-// adopted (watched through its pidfd, killed past `kill_at_s`).
+// adopted (watched through its pidfd). Told to stop, it is killed past `kill_at_s`.
 struct JobSupervisor::RunningJob {
   pid_t pid = 0;
   std::string store;     // its shared-memory store (job_segments.hpp); empty when adopted
   int report_fd = -1;    // the read end of the job process's report pipe; -1 when adopted
   int pidfd = -1;        // adopted only
-  double kill_at_s = 0;  // adopted only: monotonic_s() past which it is killed
+  double started_s = 0;  // monotonic_s() at its start (this daemon's children)
+  double kill_at_s = 0;  // once told to stop: monotonic_s() past which its process group is killed
   std::uintmax_t metrics_offset = 0;
-  bool interrupt = false;  // stop it and resume it later (daemon shutdown)
+  bool interrupt = false;    // stop it and resume it later (daemon shutdown)
+  bool out_of_time = false;  // told to stop when its max_seconds (and stop_timeout) ran out
+  bool killed = false;       // killed for not stopping in time
 
   ~RunningJob() {
     for (int fd : {report_fd, pidfd})
@@ -56,6 +62,18 @@ struct JobSupervisor::RunningJob {
       ::pidfd_send_signal(pidfd, number, nullptr, 0);  // never another process that took the pid
     else
       ::kill(pid, number);
+  }
+  // SIGTERM, and the deadline past which the group dies.
+  void tell_to_stop(const workers::JobSpec& spec) {
+    signal(SIGTERM);
+    if (kill_at_s == 0) kill_at_s = monotonic_s() + spec.stop_timeout + kKillMarginS;
+  }
+  // The job process and its workers: the group it leads. Adopted, only while the pidfd says
+  // the leader lives (the group's id is then its own).
+  void kill_group() {
+    killed = true;
+    if (!adopted() || ::pidfd_send_signal(pidfd, 0, nullptr, 0) == 0) ::kill(-pid, SIGKILL);
+    signal(SIGKILL);
   }
 };
 
@@ -87,8 +105,7 @@ void JobSupervisor::adopt_previous() {
       auto running = std::make_unique<RunningJob>();
       running->pid = j.runner_pid;
       running->pidfd = pidfd;
-      running->kill_at_s = monotonic_s() + workers::kStopTimeoutS;
-      running->signal(SIGTERM);
+      running->tell_to_stop(j.spec);
       running_[j.id] = std::move(running);
       log_.info("job " + j.id + ": the previous daemon's process " + std::to_string(j.runner_pid) +
                 " is still stopping; the job resumes once it has");
@@ -194,8 +211,10 @@ void JobSupervisor::start(JobRecord& job) {
     run_job_process(daemon, job.spec, dir, run_id, job.owner, mpirun_launcher());
   }
   ::close(report[1]);
+  ::setpgid(pid, pid);  // as the child does: whichever runs first
   auto running = std::make_unique<RunningJob>();
   running->pid = pid;
+  running->started_s = monotonic_s();
   running->store = run_id;
   running->report_fd = report[0];
   running_[job.id] = std::move(running);
@@ -247,15 +266,19 @@ void JobSupervisor::finish(JobRecord& job, int status) {
     job.state = JobState::kDone;
   } else if (job.cancel_requested) {
     job.state = JobState::kCancelled;
+  } else if (running->out_of_time && exited && code == kRunnerStopped) {
+    job.state = JobState::kDone;  // its max_seconds spent
   } else if (running->interrupt || (exited && code == kRunnerStopped) ||
-             crashed_and_restarts(job, status, reason_text, refused_restart)) {
+             (!running->killed && crashed_and_restarts(job, status, reason_text, refused_restart))) {
     job.state = JobState::kQueued;  // resumes from its checkpoint
   } else {
     job.state = JobState::kFailed;
     job.error = !refused_restart.empty() ? refused_restart
                 : !reason_text.empty()   ? reason_text
-                : exited                 ? "the job process exited with code " + std::to_string(code) + " (see its log)"
-                                         : "the job process was killed by signal " + std::to_string(WTERMSIG(status));
+                : running->killed        ? "the job did not stop within " + std::to_string(job.spec.stop_timeout) +
+                                        " s (stop_timeout) of being told to, and was killed with its workers"
+                : exited ? "the job process exited with code " + std::to_string(code) + " (see its log)"
+                         : "the job process was killed by signal " + std::to_string(WTERMSIG(status));
   }
   job.runner_pid = 0;
   job.runner_start_ticks = 0;
@@ -304,8 +327,19 @@ void JobSupervisor::tick() {
   reap();  // a SIGCHLD may be merged with another
   const double now = monotonic_s();
   for (auto& [id, running] : running_) {
-    if (JobRecord* j = recorder_.table().find(id)) follow_metrics(*j, *running);
-    if (running->adopted() && now > running->kill_at_s) running->signal(SIGKILL);
+    JobRecord* j = recorder_.table().find(id);
+    if (j) follow_metrics(*j, *running);
+    if (running->kill_at_s > 0 && now > running->kill_at_s && !running->killed) {
+      log_.error("job " + id + ": not stopped within its stop_timeout; killing its processes");
+      running->kill_group();
+    }
+    // A job stops itself at its max_seconds; one that has not, stop_timeout later, is told to.
+    if (j && !running->adopted() && j->spec.max_seconds > 0 && !running->out_of_time &&
+        now - running->started_s > j->spec.max_seconds + j->spec.stop_timeout) {
+      log_.warning("job " + id + ": still running past its max_seconds; telling it to stop");
+      running->out_of_time = true;
+      running->tell_to_stop(j->spec);
+    }
   }
   if (limits_.checkpoint_seconds > 0 && now - last_checkpoint_request_ >= limits_.checkpoint_seconds) {
     for (auto& [id, running] : running_) running->signal(SIGUSR1);
@@ -343,7 +377,7 @@ void JobSupervisor::cancel(JobRecord& job) {
   }
   job.cancel_requested = true;
   recorder_.changed();
-  running_.at(job.id)->signal(SIGTERM);
+  running_.at(job.id)->tell_to_stop(job.spec);
   log_.info("job " + job.id + " cancelled; its process checkpoints and stops");
 }
 
@@ -352,19 +386,17 @@ void JobSupervisor::request_checkpoint(const JobRecord& job) { running_.at(job.i
 void JobSupervisor::stop_all() {
   for (auto& [id, r] : running_) {
     r->interrupt = true;
-    r->signal(SIGTERM);
+    r->tell_to_stop(recorder_.table().find(id)->spec);
   }
-  const double deadline = monotonic_s() + workers::kStopTimeoutS;
   while (!running_.empty()) {
     reap();
     std::vector<pollfd> adopted;
     add_poll_fds(adopted);
     ::poll(adopted.data(), adopted.size(), 0);
     handle(adopted);
-    if (running_.empty()) break;
-    if (monotonic_s() > deadline)
-      for (auto& [id, r] : running_) r->signal(SIGKILL);
-    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    for (auto& [id, r] : running_)
+      if (monotonic_s() > r->kill_at_s && !r->killed) r->kill_group();
+    if (!running_.empty()) std::this_thread::sleep_for(std::chrono::milliseconds(50));
   }
 }
 

@@ -38,6 +38,7 @@ struct JobSpec {
   std::int64_t batch_steps = TrainerConfig{}.batch_steps;
   std::int64_t max_steps = RunBudget{}.max_steps;
   double max_seconds = RunBudget{}.max_seconds;
+  double stop_timeout = kStopTimeoutS;
   int envs = TrainerConfig{}.envs;
   int checkpoint_every = RunBudget{}.checkpoint_every;
   int keep_checkpoints = RunBudget{}.keep_checkpoints;
@@ -97,6 +98,8 @@ void visit_job_fields(Spec& s, Visitor& v) {
             "Env steps per update (whole episodes are kept)");
   v.integer("max_steps", s.max_steps, std::int64_t{1}, std::int64_t{1} << 40, "Budget in env steps (counted across resumes)");
   v.number("max_seconds", s.max_seconds, 0.0, 1e7, "Budget in wall-clock seconds (0: none)");
+  v.number("stop_timeout", s.stop_timeout, 1.0, 86400.0,
+           "Seconds a job may take to stop once told to (cancel, shutdown, past max_seconds); then its processes are killed");
   v.integer("envs", s.envs, 1, 1024, "Environments stepped together (split among the workers)");
   v.integer("checkpoint_every", s.checkpoint_every, 1, 1'000'000, "Updates between checkpoints");
   v.integer("keep_checkpoints", s.keep_checkpoints, 1, 100, "Checkpoints kept: checkpoint.qcrl, checkpoint.1.qcrl, …");

@@ -437,6 +437,75 @@ TEST(Daemon, KilledJobProcessRestartsFromItsCheckpointWithinItsBudget) {
   fs::remove_all(dir);
 }
 
+// A serial job whose plugin's step() never returns, stopping within `stop_timeout` = 1 s.
+json stuck_job() {
+  json spec = cartpole_job("serial", 1'000'000);
+  spec["task"] = "plugin:" + std::string(QUADCRL_BINARY_DIR) + "/test/libquadcrl_test_plugin_hangs.so";
+  spec["stop_timeout"] = 1.0;
+  return spec;
+}
+
+// Its process group: the job process and what it forked.
+bool group_gone_within(pid_t leader, double seconds) {
+  const auto deadline = Clock::now() + std::chrono::duration<double>(seconds);
+  for (; ::kill(-leader, 0) == 0; std::this_thread::sleep_for(std::chrono::milliseconds(20)))
+    if (Clock::now() > deadline) return false;
+  return true;
+}
+
+// A daemon with stuck_job() in its first step().
+class StuckJob : public testing::Test {
+ protected:
+  void SetUp() override {
+    daemon_.emplace(dir_);
+    c_.emplace(daemon_->socket());
+    job_ = submit(*c_, stuck_job());
+    runner_ = runner_other_than(daemon_->socket(), job_, 0);
+    ASSERT_GT(runner_, 0) << daemon_->log();
+    std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+
+  const fs::path dir_ = fresh_dir("stuck_job");
+  std::optional<Daemon> daemon_;
+  std::optional<Connection> c_;
+  std::string job_;
+  pid_t runner_ = 0;
+};
+
+// User code that never returns cannot hold a job: cancelled, it ends cancelled within its
+// stop_timeout, its processes gone.
+TEST_F(StuckJob, IsCancelledWithinItsStopTimeout) {
+  const auto cancelled_at = Clock::now();
+  ASSERT_TRUE(c_->request({{"cmd", "cancel"}, {"job", job_}}).value("ok", false));
+  EXPECT_EQ(state_of(watch_to_end(daemon_->socket(), job_)), "cancelled") << daemon_->log();
+  EXPECT_LT(std::chrono::duration<double>(Clock::now() - cancelled_at).count(), 5.0);
+  EXPECT_TRUE(group_gone_within(runner_, 5)) << "the job's processes outlived it";
+  EXPECT_EQ(daemon_->stop(), 0);
+}
+
+// A daemon killed by kill -9 leaves no stuck job behind: told to stop by its parent's death
+// (PR_SET_PDEATHSIG), the job process ends within its stop_timeout.
+TEST_F(StuckJob, EndsWithinItsStopTimeoutWhenTheDaemonDies) {
+  daemon_->kill9();
+  EXPECT_TRUE(group_gone_within(runner_, 5)) << "the stuck job outlived its daemon";
+}
+
+// Stuck past its max_seconds, a job is told to stop stop_timeout later and fails saying why.
+TEST(Daemon, AJobStuckPastItsMaxSecondsFailsSayingSo) {
+  const fs::path dir = fresh_dir("stuck_budget");
+  Daemon daemon(dir);
+  Connection c(daemon.socket());
+  json spec = stuck_job();
+  spec["max_seconds"] = 1.0;
+  const std::string job = submit(c, spec);
+  const json end = watch_to_end(daemon.socket(), job);
+  EXPECT_EQ(state_of(end), "failed") << end.dump();
+  EXPECT_NE(end.value("error", "").find("did not stop within 1 s (stop_timeout)"), std::string::npos) << end.dump();
+  EXPECT_EQ(daemon.stop(), 0);
+  fs::remove_all(dir);
+}
+
 // A full /dev/shm (a 64-KiB tmpfs on it, in the daemon's own mount namespace): the job fails
 // at once, naming it, instead of dying by SIGBUS and restarting over its budget.
 TEST(Daemon, AFullDevShmFailsTheJobOnceAndClearly) {

@@ -2,6 +2,7 @@
 // built-in environments do: it must load (the helper is in the header, so nothing of
 // quadcrl's has to be exported to it) and run.
 #include "sim/plugins/env_plugin.hpp"
+#include "test/sim/plugins/one_dimensional_spec.hpp"
 
 namespace {
 
@@ -16,13 +17,7 @@ class Counter final : public quadcrl::sim::Env {
   }
 
  private:
-  const quadcrl::sim::EnvSpec spec_{.name = "counter",
-                                    .observation_size = 1,
-                                    .action_size = 1,
-                                    .action_low = {-1.0},
-                                    .action_high = {1.0},
-                                    .control_period_s = 1.0,
-                                    .max_episode_steps = 10};
+  const quadcrl::sim::EnvSpec spec_ = quadcrl::testing::one_dimensional_spec("counter");
   double total_ = 0;
 };
 
