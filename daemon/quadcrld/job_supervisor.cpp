@@ -262,12 +262,13 @@ void JobSupervisor::finish(JobRecord& job, int status) {
   const bool exited = WIFEXITED(status);
   const int code = exited ? WEXITSTATUS(status) : -1;
   std::string refused_restart;
-  if (exited && code == kRunnerFinished) {
+  // Finished, or stopped because its max_seconds ran out (unless it was cancelled too).
+  const bool budget_spent =
+      exited && (code == kRunnerFinished || (running->out_of_time && code == kRunnerStopped && !job.cancel_requested));
+  if (budget_spent) {
     job.state = JobState::kDone;
   } else if (job.cancel_requested) {
     job.state = JobState::kCancelled;
-  } else if (running->out_of_time && exited && code == kRunnerStopped) {
-    job.state = JobState::kDone;  // its max_seconds spent
   } else if (running->interrupt || (exited && code == kRunnerStopped) ||
              (!running->killed && crashed_and_restarts(job, status, reason_text, refused_restart))) {
     job.state = JobState::kQueued;  // resumes from its checkpoint
