@@ -64,7 +64,7 @@ policy::soiam::DemonstrationLearned learn_in_batches(SoiamClient& client, std::s
   const std::size_t back =
       samples.size() <= kLearnBatch ? 0 : static_cast<std::size_t>(delay_undone(client, teacher_delay_steps));
   for (std::size_t begin = 0; begin + policy::soiam::kWindow <= samples.size(); begin += kLearnBatch) {
-    const std::size_t start = begin == 0 ? 0 : begin - std::min(begin, back);
+    const std::size_t start = begin - std::min(begin, back);
     const std::size_t end = std::min(samples.size(), begin + kLearnBatch + policy::soiam::kWindow - 1);
     const auto l = client.learn(samples.subspan(start, end - start), planes, teacher_delay_steps);
     total.windows += l.windows;

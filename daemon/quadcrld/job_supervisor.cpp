@@ -13,6 +13,7 @@ extern "C" {
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstring>
 #include <thread>
 
@@ -73,7 +74,7 @@ struct JobSupervisor::RunningJob {
   void kill_group() {
     killed = true;
     if (!adopted() || ::pidfd_send_signal(pidfd, 0, nullptr, 0) == 0) ::kill(-pid, SIGKILL);
-    signal(SIGKILL);
+    signal(SIGKILL);  // the leader itself: one a daemon before process groups started leads none
   }
 };
 
@@ -276,8 +277,9 @@ void JobSupervisor::finish(JobRecord& job, int status) {
     job.state = JobState::kFailed;
     job.error = !refused_restart.empty() ? refused_restart
                 : !reason_text.empty()   ? reason_text
-                : running->killed        ? "the job did not stop within " + std::to_string(job.spec.stop_timeout) +
-                                        " s (stop_timeout) of being told to, and was killed with its workers"
+                : running->killed
+                    ? "the job did not stop within " + std::to_string(static_cast<long long>(std::ceil(job.spec.stop_timeout))) +
+                          " s (stop_timeout) of being told to, and was killed with its workers"
                 : exited ? "the job process exited with code " + std::to_string(code) + " (see its log)"
                          : "the job process was killed by signal " + std::to_string(WTERMSIG(status));
   }
