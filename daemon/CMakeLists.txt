@@ -5,14 +5,14 @@ add_subdirectory(soiamd)
 add_subdirectory(quadcrld)
 add_subdirectory(client)
 
-# The installed service (FHS paths under the prefix): the units and the example configuration
+# The installed service (FHS paths under the prefix): the units and the example configurations
 # (systemd/install_units.cmake), the system user and the state directory (sysusers.d,
 # tmpfiles.d), the docs, the man pages and the Debian package — the service parts only with
 # systemd (QUADCRL_SYSTEMD).
 include(GNUInstallDirs)
 if(QUADCRL_SYSTEMD)
   install(CODE "set(quadcrl_systemd_dir \"${CMAKE_CURRENT_SOURCE_DIR}/systemd\")
-                set(quadcrl_config_file \"${CMAKE_CURRENT_SOURCE_DIR}/quadcrld/quadcrld.conf\")
+                set(quadcrl_config_files \"${CMAKE_CURRENT_SOURCE_DIR}/quadcrld/quadcrld.conf;${CMAKE_CURRENT_SOURCE_DIR}/soiamd/soiamd.conf\")
                 set(quadcrl_staged_units_dir \"${CMAKE_CURRENT_BINARY_DIR}/installed_units\")")
   install(SCRIPT systemd/install_units.cmake)
   install(FILES systemd/quadcrl.sysusers DESTINATION lib/sysusers.d RENAME quadcrl.conf)

@@ -1,5 +1,5 @@
 # The Debian package quadcrl_<version>_amd64.deb (scripts/package runs cpack -G DEB): what
-# `cmake --install` puts under /usr, /etc/quadcrl/quadcrld.conf as a conffile, dependencies
+# `cmake --install` puts under /usr, /etc/quadcrl/quadcrld.conf and soiamd.conf as conffiles, dependencies
 # from dpkg-shlibdeps on the programs (the Debian packages of the libraries they link) plus
 # what the maintainer scripts (postinst, prerm, postrm beside this file) run.
 set(CPACK_GENERATOR DEB)
@@ -20,7 +20,7 @@ set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS ON)
 set(CPACK_DEBIAN_PACKAGE_DEPENDS "adduser, passwd, init-system-helpers (>= 1.54~)")
 set(CPACK_DEBIAN_PACKAGE_SUGGESTS "libmujoco-samples, gnuplot-nox")
 set(quadcrl_debian_dir ${CMAKE_CURRENT_LIST_DIR})
-file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/debian/conffiles "/etc/quadcrl/quadcrld.conf\n")
+file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/debian/conffiles "/etc/quadcrl/quadcrld.conf\n/etc/quadcrl/soiamd.conf\n")
 set(CPACK_DEBIAN_PACKAGE_CONTROL_EXTRA
     ${quadcrl_debian_dir}/postinst ${quadcrl_debian_dir}/prerm ${quadcrl_debian_dir}/postrm
     ${CMAKE_CURRENT_BINARY_DIR}/debian/conffiles)

@@ -5,7 +5,7 @@
 //
 // Exit codes: 0 after SIGTERM, SIGINT or a shutdown request (running jobs checkpointed and
 // stopped, to resume at the next start); 1 a runtime failure, or a job table that could not be
-// saved at the end (jobs.json holds an older state); 2 bad options or configuration.
+// saved at the end (the job records hold an older state); 2 bad options or configuration.
 
 #include <CLI/CLI.hpp>
 
@@ -20,6 +20,7 @@ using quadcrl::daemon::DaemonConfig;
 void add_options(CLI::App& app, DaemonConfig& c) {
   app.set_version_flag("--version", quadcrl::daemon::version_line("quadcrld"));
   app.set_config("--config", "", "Read these options from a file (INI or TOML: key = value, e.g. max-jobs = 2)");
+  app.allow_config_extras(CLI::config_extras_mode::error);  // a misspelt option is named, not ignored
   app.add_option("--socket", c.socket_path, "Control socket (created 0660; ignored when systemd passes one)")
       ->capture_default_str();
   app.add_option("--state-dir", c.state_dir, "Job table and job folders")->capture_default_str();

@@ -22,6 +22,7 @@ using quadcrl::daemon::SoiamConfig;
 void add_options(CLI::App& app, SoiamConfig& c) {
   app.set_version_flag("--version", quadcrl::daemon::version_line("soiamd"));
   app.set_config("--config", "", "Read these options from a file (INI or TOML: key = value, e.g. save-every = 30)");
+  app.allow_config_extras(CLI::config_extras_mode::error);  // a misspelt option is named, not ignored
   app.add_option("--socket", c.socket_path, "Socket (created 0660; ignored when systemd passes one)")->capture_default_str();
   app.add_option("--memory", c.memory_path, "Memory file: loaded at start if it exists, saved atomically")->capture_default_str();
   app.add_option("--save-every", c.save_every_s, "Save this often when something changed (s; 0: on request and at exit only)")

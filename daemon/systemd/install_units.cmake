@@ -3,10 +3,10 @@
 # configured for /usr/local):
 #   - the units of daemon/systemd/, their /usr/local paths rewritten to the prefix
 #     (the configuration to SYSCONFDIR), into PREFIX/lib/systemd/system;
-#   - the example configuration into SYSCONFDIR/quadcrl (/etc for the prefix /usr, as
+#   - the example configurations into SYSCONFDIR/quadcrl (/etc for the prefix /usr, as
 #     GNUInstallDirs has it, else PREFIX/etc) unless a configuration is there already: an
 #     admin's edits survive a reinstall (the package's dpkg treats it as a conffile).
-# quadcrl_systemd_dir, quadcrl_config_file and quadcrl_staged_units_dir (in the build tree)
+# quadcrl_systemd_dir, quadcrl_config_files and quadcrl_staged_units_dir (in the build tree)
 # are set by daemon/CMakeLists.txt.
 if(CMAKE_INSTALL_PREFIX STREQUAL "/usr")
   set(sysconfdir /etc)
@@ -23,8 +23,11 @@ foreach(unit quadcrld.service quadcrld.socket soiamd.service soiamd.socket)
   file(WRITE ${staged}/${unit} "${text}")
   file(INSTALL ${staged}/${unit} DESTINATION ${CMAKE_INSTALL_PREFIX}/lib/systemd/system)
 endforeach()
-if(EXISTS "$ENV{DESTDIR}${sysconfdir}/quadcrl/quadcrld.conf")
-  message(STATUS "Kept: $ENV{DESTDIR}${sysconfdir}/quadcrl/quadcrld.conf")
-else()
-  file(INSTALL ${quadcrl_config_file} DESTINATION ${sysconfdir}/quadcrl)
-endif()
+foreach(config ${quadcrl_config_files})
+  get_filename_component(name ${config} NAME)
+  if(EXISTS "$ENV{DESTDIR}${sysconfdir}/quadcrl/${name}")
+    message(STATUS "Kept: $ENV{DESTDIR}${sysconfdir}/quadcrl/${name}")
+  else()
+    file(INSTALL ${config} DESTINATION ${sysconfdir}/quadcrl)
+  endif()
+endforeach()

@@ -61,6 +61,7 @@ const std::vector<std::string> kInstalledFiles = {
     "/usr/lib/sysusers.d/quadcrl.conf",
     "/usr/lib/tmpfiles.d/quadcrl.conf",
     "/etc/quadcrl/quadcrld.conf",
+    "/etc/quadcrl/soiamd.conf",
     "/usr/share/quadcrl/mujoco/inverted_pendulum.xml",
     "/usr/share/quadcrl/mujoco/reacher.xml",
     "/usr/share/doc/quadcrl/docs/protocol.md",
@@ -76,7 +77,7 @@ const std::vector<std::string> kEnabledSockets = {"/etc/systemd/system/sockets.t
 void expect_installed_files() {
   for (const auto& f : kInstalledFiles) EXPECT_TRUE(fs::exists(f)) << f << " is not installed";
   for (const auto& s : kEnabledSockets) EXPECT_TRUE(fs::is_symlink(s)) << s << ": the socket is not enabled";
-  EXPECT_EQ(run("dpkg-query --control-show quadcrl conffiles").output, "/etc/quadcrl/quadcrld.conf\n");
+  EXPECT_EQ(run("dpkg-query --control-show quadcrl conffiles").output, "/etc/quadcrl/quadcrld.conf\n/etc/quadcrl/soiamd.conf\n");
   for (const std::string program : {"quadcrl", "quadcrld", "soiamd"}) {
     const CommandResult version = run("/usr/bin/" + program + " --version");
     EXPECT_EQ(version.status, 0);
@@ -151,7 +152,8 @@ TEST(Package, InstallsAServiceThatRunsAJobAndPurgesCleanly) {
   const CommandResult removal = run("dpkg --remove quadcrl");
   ASSERT_EQ(removal.status, 0) << removal.output;
   EXPECT_FALSE(fs::exists("/usr/bin/quadcrld"));
-  EXPECT_TRUE(fs::exists("/etc/quadcrl/quadcrld.conf")) << "dpkg -r removed the conffile";
+  for (const char* conffile : {"/etc/quadcrl/quadcrld.conf", "/etc/quadcrl/soiamd.conf"})
+    EXPECT_TRUE(fs::exists(conffile)) << "dpkg -r removed the conffile " << conffile;
   EXPECT_TRUE(fs::exists("/var/lib/quadcrl")) << "dpkg -r removed the daemons' state";
 
   const CommandResult purge = run("dpkg --purge quadcrl");
