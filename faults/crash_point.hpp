@@ -29,7 +29,7 @@ enum class CrashPoint {
   kMetricsRingWrite,  // a worker, half-way through writing a metrics record into the ring
   kCheckpointWrite,   // the job runner, with half of the checkpoint's temporary file written
   kCheckpointRotate,  // the job runner, between the steps of rotating checkpoint.1
-  kJobTableSave,      // quadcrld, with half of jobs.json's temporary file written
+  kJobTableSave,      // quadcrld, with half of a job record's temporary file written
   kMemorySave,        // soiamd, with half of a memory file's temporary file written
   kMpiExchange,       // a rank's job runner, about to exchange its host's sum or change with the other ranks
   kSubmitCheck,       // quadcrld's vetting thread, about to open a file a submit names, as the client

@@ -188,9 +188,18 @@ void add_metrics(CLI::App& app) {
   });
 }
 
-// cancel, checkpoint, watch: a job id and one request.
+// The line a job command prints for its reply.
+std::string job_command_outcome(const std::string& command, const nlohmann::json& reply) {
+  if (command == "cancel") return reply["state"].get<std::string>();
+  return command == "forget" ? "forgotten" : "checkpoint requested";
+}
+
+// cancel, forget, checkpoint, watch: a job id and one request.
 void add_job_commands(CLI::App& app) {
   for (const auto& [name, help] : {std::pair{"cancel", "Cancel a job (a running one checkpoints first)"},
+                                   std::pair{"forget",
+                                             "Remove a finished job: its record and its folder (checkpoints, logs) "
+                                             "are deleted"},
                                    std::pair{"checkpoint", "Ask a running job to write a checkpoint now"},
                                    std::pair{"watch", "Follow a job's progress to its end (exit code 1 if it fails)"}}) {
     auto o = std::make_shared<ClientOptions>();
@@ -208,8 +217,7 @@ void add_job_commands(CLI::App& app) {
       if (o->json)
         print_json(reply);
       else
-        std::printf("%s: %s\n", o->job.c_str(),
-                    command == "cancel" ? reply["state"].get<std::string>().c_str() : "checkpoint requested");
+        std::printf("%s: %s\n", o->job.c_str(), job_command_outcome(command, reply).c_str());
     });
   }
   auto o = std::make_shared<ClientOptions>();

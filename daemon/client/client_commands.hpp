@@ -1,4 +1,4 @@
-// The client side of quadcrld: `quadcrl submit | status | list | watch | cancel | checkpoint |
+// The client side of quadcrld: `quadcrl submit | status | list | watch | cancel | forget | checkpoint |
 // shutdown | metrics`. Every command takes --socket and --json (the daemon's replies as JSON
 // lines).
 //

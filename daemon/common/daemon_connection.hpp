@@ -42,7 +42,7 @@ class DaemonConnection {
 
  private:
   int fd_ = -1;
-  static constexpr std::size_t kMaxReplyBytes = 1 << 20;  // a reply line longer than this is refused
+  static constexpr std::size_t kMaxReplyBytes = 4 << 20;  // a reply line longer than this is refused (a daemon sends no more)
   std::string socket_path_, daemon_, buffer_;
 };
 

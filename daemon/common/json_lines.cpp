@@ -2,6 +2,8 @@
 
 #include <unistd.h>
 
+#include <charconv>
+#include <cmath>
 #include <cstdlib>
 #include <functional>
 #include <set>
@@ -97,6 +99,32 @@ nlohmann::json parse_request_object(std::string_view line, std::size_t max_bytes
 std::string ok_line(nlohmann::json body) {
   body["ok"] = true;
   return body.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace) + "\n";
+}
+
+void JsonObjectWriter::start(std::string_view key) {
+  if (!first_) out_ += ',';
+  first_ = false;
+  out_ += '"';
+  out_ += key;
+  out_ += "\":";
+}
+
+JsonObjectWriter& JsonObjectWriter::field(std::string_view key, std::string_view value) {
+  start(key);
+  out_ += nlohmann::json(value).dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
+  return *this;
+}
+
+JsonObjectWriter& JsonObjectWriter::field(std::string_view key, double value) {
+  start(key);
+  if (!std::isfinite(value)) {
+    out_ += "null";
+    return *this;
+  }
+  char text[32];
+  // The shortest text that reads back the same double (32 bytes hold any).
+  out_.append(text, std::to_chars(text, text + sizeof text, value).ptr);
+  return *this;
 }
 
 std::string error_line(const std::string& code, const std::string& message) {

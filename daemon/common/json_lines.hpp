@@ -6,6 +6,7 @@
 #pragma once
 
 #include <array>
+#include <concepts>
 #include <cstddef>
 #include <span>
 #include <stdexcept>
@@ -64,6 +65,31 @@ const CommandEntry<Command>& parse_command(const nlohmann::json& request, const 
 // One reply line each, newline included.
 std::string ok_line(nlohmann::json body = nlohmann::json::object());
 std::string error_line(const std::string& code, const std::string& message);
+
+// A JSON object written straight into text, for a reply of thousands of objects (a daemon's
+// job list), where building a json value of each costs more than the rest of the request.
+// Keys are the caller's literals, written as they are; strings are escaped as ok_line()
+// escapes them; a number that is not finite is written null. Closed by its destructor.
+class JsonObjectWriter {
+ public:
+  explicit JsonObjectWriter(std::string& out) : out_(out) { out_ += '{'; }
+  ~JsonObjectWriter() { out_ += '}'; }
+  JsonObjectWriter(const JsonObjectWriter&) = delete;
+  JsonObjectWriter& operator=(const JsonObjectWriter&) = delete;
+
+  JsonObjectWriter& field(std::string_view key, std::string_view value);
+  JsonObjectWriter& field(std::string_view key, double value);
+  JsonObjectWriter& field(std::string_view key, std::integral auto value) {
+    start(key);
+    out_ += std::to_string(value);
+    return *this;
+  }
+
+ private:
+  void start(std::string_view key);
+  std::string& out_;
+  bool first_ = true;
+};
 
 // Where a daemon's clients meet it by default: $<variable>, else $RUNTIME_DIRECTORY/<daemon>.sock
 // (systemd), else /run/<daemon>/<daemon>.sock for root and $XDG_RUNTIME_DIR/<daemon>.sock (or

@@ -225,7 +225,7 @@ void JobSupervisor::start(JobRecord& job) {
   job.started_unix = wall_clock_s();
   ++job.starts;
   job.error.clear();
-  recorder_.changed();
+  recorder_.changed(job);
   log_.info("job " + job.id + " started (process " + std::to_string(pid) + (job.starts > 1 ? ", resuming" : "") + ")");
   notify_service_manager("STATUS=" + std::to_string(running_.size()) + " jobs running");
 }
@@ -293,7 +293,7 @@ void JobSupervisor::record_change(JobRecord& job) {
     job.finished_unix = wall_clock_s();
     restarts_.erase(job.id);
   }
-  recorder_.changed();
+  recorder_.changed(job);
   (job.state == JobState::kFailed ? log_.error("job " + job.id + " failed: " + job.error)
                                   : log_.info("job " + job.id + " " + to_string(job.state)));
   notify_(job, ok_line({{"event", is_final(job.state) ? "end" : "interrupted"},
@@ -379,7 +379,7 @@ void JobSupervisor::cancel(JobRecord& job) {
     return;
   }
   job.cancel_requested = true;
-  recorder_.changed();
+  recorder_.changed(job);
   running_.at(job.id)->tell_to_stop(job.spec);
   log_.info("job " + job.id + " cancelled; its process checkpoints and stops");
 }

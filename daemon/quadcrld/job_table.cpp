@@ -2,9 +2,14 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <array>
+#include <charconv>
 #include <fstream>
+#include <optional>
 #include <stdexcept>
+#include <string_view>
+#include <utility>
 
 #include "policy/io/atomic_file.hpp"
 
@@ -13,6 +18,19 @@ namespace quadcrl::daemon {
 namespace {
 
 constexpr std::array<const char*, 5> kStateNames{"queued", "running", "done", "failed", "cancelled"};
+
+// Beside the job folders: the highest id given out, kept once its folder may be gone.
+constexpr const char* kLastIdFile = ".last-id";
+
+// N of a job folder's name job-N.
+std::optional<std::int64_t> id_number(std::string_view name) {
+  if (!name.starts_with("job-")) return std::nullopt;
+  name.remove_prefix(4);
+  std::int64_t n = 0;
+  const auto [end, error] = std::from_chars(name.data(), name.data() + name.size(), n);
+  if (error != std::errc() || end != name.data() + name.size() || n <= 0) return std::nullopt;
+  return n;
+}
 
 JobState parse_state(const std::string& name) {
   for (std::size_t k = 0; k < kStateNames.size(); ++k)
@@ -70,29 +88,64 @@ nlohmann::json to_json(const JobRecord& r) {
 }
 
 nlohmann::json progress_of(const JobRecord& j) {
-  return {{"job", j.id},
-          {"state", to_string(j.state)},
-          {"env_steps", j.env_steps},
-          {"max_steps", j.spec.max_steps},
-          {"max_seconds", j.spec.max_seconds},
-          {"updates", j.updates},
-          {"wall_s", j.wall_s},
-          {"mean_return", j.mean_return},
-          {"steps_per_s", j.steps_per_s}};
+  nlohmann::json out = nlohmann::json::object();
+  for_each_progress_field(j, [&](std::string_view key, const auto& value) { out[std::string(key)] = value; });
+  return out;
 }
 
-JobTable::JobTable(std::filesystem::path path) : path_(std::move(path)) {
-  policy::remove_abandoned_temporaries(path_);  // jobs.json.tmp.<pid> of a writer that died mid-save
-  std::ifstream in(path_);
-  if (!in) return;  // a first start
+JobTable::JobTable(const std::filesystem::path& state_dir) : jobs_dir_(state_dir / "jobs") {
+  std::filesystem::create_directories(jobs_dir_);
+  const std::filesystem::path old_table = state_dir / "jobs.json";
+  policy::remove_abandoned_temporaries(old_table);
+  if (std::filesystem::exists(old_table)) migrate(old_table);
+  read_records();
+}
+
+// A daemon before one file per job kept them all in jobs.json: each record goes to its job's
+// folder (unless a migration cut short wrote it already), then jobs.json goes.
+void JobTable::migrate(const std::filesystem::path& old_table) {
+  std::vector<JobRecord> records;
+  std::int64_t next_id = 1;
   try {
-    const nlohmann::json table = nlohmann::json::parse(in);
-    next_id_ = table.at("next_id").get<std::int64_t>();
-    for (const nlohmann::json& j : table.at("jobs")) jobs_.push_back(record_from_json(j));
+    const nlohmann::json table = nlohmann::json::parse(std::ifstream(old_table));
+    next_id = table.at("next_id").get<std::int64_t>();
+    for (const nlohmann::json& j : table.at("jobs")) records.push_back(record_from_json(j));
   } catch (const std::exception& e) {
-    throw std::runtime_error("job table " + path_.string() + " is damaged (" + e.what() +
+    throw std::runtime_error("job table " + old_table.string() + " is damaged (" + e.what() +
                              "); move it aside to start with an empty table");
   }
+  for (const JobRecord& r : records) {
+    const std::filesystem::path folder = jobs_dir_ / r.id;
+    if (std::filesystem::exists(record_file(folder))) continue;
+    std::filesystem::create_directories(folder);
+    write_record(folder, record_text(r));
+  }
+  write_last_id(jobs_dir_, next_id - 1);
+  std::filesystem::remove(old_table);
+}
+
+void JobTable::read_records() {
+  std::int64_t last = 0;
+  std::ifstream last_id_file(jobs_dir_ / kLastIdFile);
+  last_id_file >> last;
+  for (const auto& entry : std::filesystem::directory_iterator(jobs_dir_)) {
+    const std::string name = entry.path().filename();
+    const std::optional<std::int64_t> number = id_number(name);
+    const std::filesystem::path file = record_file(entry.path());
+    if (!number || !entry.is_directory()) continue;
+    last = std::max(last, *number);  // a folder without a record keeps its id too
+    policy::remove_abandoned_temporaries(file);
+    if (!std::filesystem::exists(file)) continue;
+    try {
+      jobs_.push_back(record_from_json(nlohmann::json::parse(std::ifstream(file))));
+      if (jobs_.back().id != name) throw std::runtime_error("it names " + jobs_.back().id);
+    } catch (const std::exception& e) {
+      throw std::runtime_error("job record " + file.string() + " is damaged (" + e.what() + "); move " + entry.path().string() +
+                               " aside to start without that job");
+    }
+  }
+  std::sort(jobs_.begin(), jobs_.end(), [](const JobRecord& a, const JobRecord& b) { return id_number(a.id) < id_number(b.id); });
+  next_id_ = last + 1;
 }
 
 JobRecord& JobTable::add(const workers::JobSpec& spec, const Credentials& owner, double now_unix) {
@@ -105,27 +158,30 @@ JobRecord& JobTable::add(const workers::JobSpec& spec, const Credentials& owner,
   return jobs_.back();
 }
 
-void JobTable::withdraw(const std::string& id) {
+void JobTable::withdraw_or_erase(const std::string& id, bool reuse_id) {
   std::erase_if(jobs_, [&](const JobRecord& r) { return r.id == id; });
-  if (id == "job-" + std::to_string(next_id_ - 1)) --next_id_;
+  if (reuse_id && id == "job-" + std::to_string(next_id_ - 1)) --next_id_;
 }
 
-JobRecord* JobTable::find(const std::string& id) {
-  for (JobRecord& r : jobs_)
-    if (r.id == id) return &r;
-  return nullptr;
+const JobRecord* JobTable::find(const std::string& id) const {
+  const auto it = std::find_if(jobs_.begin(), jobs_.end(), [&](const JobRecord& r) { return r.id == id; });
+  return it == jobs_.end() ? nullptr : &*it;
 }
 
-std::string JobTable::text() const {
-  nlohmann::json table{{"version", 1}, {"next_id", next_id_}, {"jobs", nlohmann::json::array()}};
-  for (const JobRecord& r : jobs_) table["jobs"].push_back(to_json(r));
+JobRecord* JobTable::find(const std::string& id) { return const_cast<JobRecord*>(std::as_const(*this).find(id)); }
+
+std::string JobTable::record_text(const JobRecord& job) {
   // Replacing what is no UTF-8 rather than refusing it: a job's error is its process's text,
-  // any bytes, and a table that cannot be written would stop every job from starting.
-  return table.dump(1, ' ', false, nlohmann::json::error_handler_t::replace) + "\n";
+  // any bytes, and a record that cannot be written would stop the job's change being kept.
+  return to_json(job).dump(1, ' ', false, nlohmann::json::error_handler_t::replace) + "\n";
 }
 
-void JobTable::write(const std::filesystem::path& path, const std::string& text) {
-  policy::write_file_atomically(path, text, faults::CrashPoint::kJobTableSave);
+void JobTable::write_record(const std::filesystem::path& job_folder, const std::string& text) {
+  policy::write_file_atomically(record_file(job_folder), text, faults::CrashPoint::kJobTableSave);
+}
+
+void JobTable::write_last_id(const std::filesystem::path& jobs_dir, std::int64_t last_id) {
+  policy::write_file_atomically(jobs_dir / kLastIdFile, std::to_string(last_id) + "\n");
 }
 
 }  // namespace quadcrl::daemon

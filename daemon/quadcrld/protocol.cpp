@@ -10,17 +10,19 @@ namespace {
 
 using workers::FieldError;
 
-constexpr std::array<CommandEntry<Command>, 8> kCommands{{{"submit", Command::kSubmit, {"spec"}},
+constexpr std::array<CommandEntry<Command>, 9> kCommands{{{"submit", Command::kSubmit, {"spec"}},
                                                           {"status", Command::kStatus, {"job"}},
                                                           {"list", Command::kList, {}},
                                                           {"cancel", Command::kCancel, {"job"}},
+                                                          {"forget", Command::kForget, {"job"}},
                                                           {"watch", Command::kWatch, {"job"}},
                                                           {"metrics", Command::kMetrics, {"job", "rows", "file"}},
                                                           {"checkpoint", Command::kCheckpoint, {"job"}},
                                                           {"shutdown", Command::kShutdown, {}}}};
 
 bool needs_job(Command c) {
-  return c == Command::kCancel || c == Command::kWatch || c == Command::kMetrics || c == Command::kCheckpoint;
+  return c == Command::kCancel || c == Command::kForget || c == Command::kWatch || c == Command::kMetrics ||
+         c == Command::kCheckpoint;
 }
 
 void read_job(const nlohmann::json& request, Request& r) {

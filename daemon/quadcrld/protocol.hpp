@@ -14,11 +14,11 @@ namespace quadcrl::daemon {
 
 inline constexpr std::size_t kMaxLineBytes = 64 * 1024;  // a request or reply line, newline excluded
 
-enum class Command { kSubmit, kStatus, kList, kCancel, kWatch, kMetrics, kCheckpoint, kShutdown };
+enum class Command { kSubmit, kStatus, kList, kCancel, kForget, kWatch, kMetrics, kCheckpoint, kShutdown };
 
 struct Request {
   Command command = Command::kList;
-  std::string job;               // status (optional), cancel, watch, metrics, checkpoint
+  std::string job;               // status (optional), cancel, forget, watch, metrics, checkpoint
   workers::JobSpec spec;         // submit
   int rows = 20;                 // metrics: the last N rows
   std::string file = "metrics";  // metrics: of metrics.csv, or of eval.csv ("eval")

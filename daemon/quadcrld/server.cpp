@@ -97,9 +97,11 @@ Server::~Server() {
 // A job folder the table does not know (not the work of a daemon) is reported and left alone.
 void Server::report_unknown_folders() {
   std::error_code error;
-  for (const auto& entry : std::filesystem::directory_iterator(state_dir_ / "jobs", error))
-    if (!recorder_.table().find(entry.path().filename()))
-      log_.warning("job folder " + entry.path().string() + " belongs to no job in " + recorder_.table().path().string());
+  for (const auto& entry : std::filesystem::directory_iterator(state_dir_ / "jobs", error)) {
+    const std::string name = entry.path().filename();
+    if (!name.starts_with('.') && !recorder_.table().find(name))
+      log_.warning("job folder " + entry.path().string() + " belongs to no job (it holds no record.json)");
+  }
 }
 
 void Server::reconfigure(const DaemonConfig& c) {
@@ -135,8 +137,8 @@ bool Server::run() {
   supervisor_.stop_all();
   vetting_.drain();  // submits checked meanwhile are refused: the daemon stops
   if (!recorder_.save_before_exit()) {
-    log_.error("stopped, but the job table could not be saved: " + recorder_.table().path().string() +
-               " holds an older state (jobs it shows running resume at the next start)");
+    log_.error("stopped, but the job table could not be saved: the records in " + recorder_.table().jobs_dir().string() +
+               " hold an older state (jobs it shows running resume at the next start)");
     return false;
   }
   log_.info("stopped");
@@ -149,11 +151,13 @@ nlohmann::json Server::handle(Client& c, const std::string& line) {
     case Command::kSubmit:
       return submit(c, r.spec);
     case Command::kStatus:
-      return r.job.empty() ? list() : status(r.job);
+      return r.job.empty() ? list(c) : status(r.job);
     case Command::kList:
-      return list();
+      return list(c);
     case Command::kCancel:
       return cancel(c, r.job);
+    case Command::kForget:
+      return forget(c, r.job);
     case Command::kWatch:
       watch(c, r.job);
       return nullptr;
@@ -257,18 +261,23 @@ nlohmann::json Server::status(const std::string& id) {
   return {{"job", out}};
 }
 
-nlohmann::json Server::list() {
-  nlohmann::json jobs = nlohmann::json::array();
+// Written straight into its line (json_lines.hpp, JsonObjectWriter): a table of thousands
+// of jobs is answered within milliseconds.
+nlohmann::json Server::list(Client& c) {
+  std::string line = "{\"ok\":true,\"jobs\":[";
+  bool first = true;
   for (const JobRecord& j : recorder_.table().jobs()) {
     if (!recorder_.recorded(j.id)) continue;
-    nlohmann::json p = progress_of(j);
-    p["task"] = j.spec.env.task;
-    p["mode"] = j.spec.mode;
-    p["workers"] = JobSupervisor::workers_of(j.spec);
-    if (!j.error.empty()) p["error"] = j.error;
-    jobs.push_back(p);
+    if (!first) line += ',';
+    first = false;
+    JsonObjectWriter entry(line);
+    for_each_progress_field(j, [&](std::string_view key, const auto& value) { entry.field(key, value); });
+    entry.field("task", j.spec.env.task).field("mode", j.spec.mode).field("workers", JobSupervisor::workers_of(j.spec));
+    if (!j.error.empty()) entry.field("error", j.error);
   }
-  return {{"jobs", jobs}};
+  line += "]}\n";
+  lines_->send(c, line);
+  return nullptr;
 }
 
 // Answered once the cancel is on disk: a daemon that dies before the job has stopped leaves
@@ -278,7 +287,7 @@ nlohmann::json Server::cancel(Client& c, const std::string& id) {
   if (is_final(j.state)) throw ProtocolError("invalid_state", "job " + id + " is already " + to_string(j.state));
   supervisor_.cancel(j);
   const std::uint64_t ticket = lines_->defer(c);
-  recorder_.when_saved([this, ticket, id](const std::optional<ProtocolError>& error) {
+  recorder_.when_saved(j, [this, ticket, id](const std::optional<ProtocolError>& error) {
     if (error) {
       lines_->answer(
           ticket, error_line(error->code, std::string(error->what()) + " (the job stops now; a daemon restarted before the table "
@@ -286,6 +295,24 @@ nlohmann::json Server::cancel(Client& c, const std::string& id) {
       return;
     }
     lines_->answer(ticket, ok_line({{"job", id}, {"state", to_string(recorder_.table().find(id)->state)}}));
+  });
+  return nullptr;
+}
+
+// Answered once the job's folder is gone from the job folders (a daemon restarted after the
+// answer never shows it again).
+nlohmann::json Server::forget(Client& c, const std::string& id) {
+  const JobRecord& j = own_job(peer_credentials(c.fd), id, "forget");
+  if (!is_final(j.state))
+    throw ProtocolError("invalid_state", "job " + id + " is " + to_string(j.state) + ": cancel it first, or let it end");
+  const std::uint64_t ticket = lines_->defer(c);
+  recorder_.forget(id, [this, ticket, id](const std::optional<ProtocolError>& error) {
+    if (error) {
+      lines_->answer(ticket, error_line(error->code, error->what()));
+      return;
+    }
+    log_.info("job " + id + " forgotten: its record and folder are removed");
+    lines_->answer(ticket, ok_line({{"job", id}, {"forgotten", true}}));
   });
   return nullptr;
 }

@@ -60,7 +60,7 @@ class Server {
 
   // Serves until SIGTERM, SIGINT or a shutdown request; then checkpoints and stops the
   // running jobs (they resume when a daemon starts again) and returns whether the job table
-  // holds how they ended (false: its last save failed, jobs.json holds an older state).
+  // holds how they ended (false: its last save failed, the job records hold an older state).
   bool run();
   // The new limits (socket, state directory, groups and plugin folder stay as they were).
   void reconfigure(const DaemonConfig& config);
@@ -72,8 +72,9 @@ class Server {
   nlohmann::json submit(Client& c, const workers::JobSpec& spec);
   void submit_vetted(std::uint64_t ticket, const Credentials& peer, const workers::JobSpec& spec);
   nlohmann::json status(const std::string& id);
-  nlohmann::json list();
+  nlohmann::json list(Client& c);  // answers itself
   nlohmann::json cancel(Client& c, const std::string& id);
+  nlohmann::json forget(Client& c, const std::string& id);
   nlohmann::json metrics(const std::string& id, int rows, const std::string& file);
   nlohmann::json checkpoint(const Credentials& peer, const std::string& id);
   nlohmann::json shutdown(const Credentials& peer);

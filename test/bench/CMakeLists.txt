@@ -15,6 +15,12 @@ target_include_directories(bench_soiamd PRIVATE ${PROJECT_SOURCE_DIR})
 target_compile_definitions(bench_soiamd PRIVATE QUADCRL_BINARY_DIR="${PROJECT_BINARY_DIR}")
 add_dependencies(bench_soiamd soiamd)
 
+add_executable(bench_quadcrld bench_quadcrld.cpp)
+target_link_libraries(bench_quadcrld PRIVATE quadcrl_daemon_common)
+target_include_directories(bench_quadcrld PRIVATE ${PROJECT_SOURCE_DIR})
+target_compile_definitions(bench_quadcrld PRIVATE QUADCRL_BINARY_DIR="${PROJECT_BINARY_DIR}")
+add_dependencies(bench_quadcrld quadcrld quadcrl_test_plugin_hangs)
+
 if(QUADCRL_MUJOCO)
   add_executable(bench_mujoco bench_mujoco.cpp)
   target_link_libraries(bench_mujoco PRIVATE quadcrl_workers benchmark::benchmark)

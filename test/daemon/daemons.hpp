@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <chrono>
 #include <filesystem>
+#include <fstream>
 #include <string>
 #include <thread>
 #include <vector>
@@ -83,6 +84,17 @@ inline nlohmann::json steady_samples(int n, double ex, double command) {
 inline nlohmann::json cartpole_job(const std::string& mode, std::int64_t max_steps) {
   return {{"task", "cartpole"},  {"mode", mode},           {"workers", 2},         {"policy", "mlp"},
           {"batch_steps", 2000}, {"max_steps", max_steps}, {"checkpoint_every", 2}};
+}
+
+// A quadcrld job's record as its state directory holds it, read and written while no daemon runs.
+inline std::filesystem::path job_record_file(const std::filesystem::path& state, const std::string& job) {
+  return state / "jobs" / job / "record.json";
+}
+inline nlohmann::json job_record(const std::filesystem::path& state, const std::string& job) {
+  return nlohmann::json::parse(file_text(job_record_file(state, job)));
+}
+inline void write_job_record(const std::filesystem::path& state, const nlohmann::json& record) {
+  std::ofstream(job_record_file(state, record["id"])) << record.dump();
 }
 
 inline std::string submit(Connection& c, const nlohmann::json& spec) {

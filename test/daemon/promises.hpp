@@ -56,20 +56,22 @@ inline std::vector<std::string> leaked_segments(const std::vector<pid_t>& daemon
   return found;
 }
 
-// The ids in quadcrld's jobs.json against the folders in jobs/.
+// quadcrld's job folders against the records in them (jobs/ID/record.json, naming ID), once
+// a daemon has started on them: nothing left aside by a submit or a forget that a crash cut short.
 inline std::vector<std::string> table_disagreements(const std::filesystem::path& state) {
-  std::set<std::string> in_table, folders;
-  if (std::filesystem::exists(state / "jobs.json")) {
-    const nlohmann::json table = nlohmann::json::parse(file_text(state / "jobs.json"));
-    for (const nlohmann::json& record : table["jobs"]) in_table.insert(record["id"].get<std::string>());
-  }
-  if (std::filesystem::exists(state / "jobs"))
-    for (const auto& entry : std::filesystem::directory_iterator(state / "jobs")) folders.insert(entry.path().filename());
   std::vector<std::string> found;
-  for (const std::string& id : in_table)
-    if (!folders.count(id)) found.push_back("job " + id + " is in the table but has no folder");
-  for (const std::string& id : folders)
-    if (!in_table.count(id)) found.push_back("job folder " + id + " is not in the table");
+  if (!std::filesystem::exists(state / "jobs")) return found;
+  for (const auto& entry : std::filesystem::directory_iterator(state / "jobs")) {
+    const std::string name = entry.path().filename();
+    const std::filesystem::path record = entry.path() / "record.json";
+    if (name == ".last-id") continue;
+    if (name.starts_with('.'))
+      found.push_back(name + " is left aside");
+    else if (!std::filesystem::exists(record))
+      found.push_back("job folder " + name + " holds no record");
+    else if (nlohmann::json::parse(file_text(record)).value("id", "") != name)
+      found.push_back("job folder " + name + " holds another job's record");
+  }
   return found;
 }
 

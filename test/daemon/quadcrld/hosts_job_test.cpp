@@ -27,6 +27,7 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 using quadcrl::test::Connection;
 using quadcrl::test::file_text;
+using quadcrl::test::job_record;
 using quadcrl::test::job_status;
 using quadcrl::test::submit;
 using quadcrl::test::wait_for_updates;
@@ -101,7 +102,7 @@ TEST(DaemonOnHosts, RunsATwoRankJobThatCheckpointsStopsResumesAndCancels) {
   const std::int64_t before_stop = job_status(daemon.socket(), job)["updates"];
   EXPECT_EQ(daemon.stop(), 0) << daemon.log();
   EXPECT_TRUE(none_within(folder.string(), 30)) << "a rank outlived its stopped job";
-  EXPECT_EQ(json::parse(file_text(dir / "state" / "jobs.json"))["jobs"][0]["state"], "queued");
+  EXPECT_EQ(job_record(dir / "state", job)["state"], "queued");
   const std::int64_t saved = checkpoint_updates(checkpoint);
   EXPECT_GE(saved, before_stop);
 

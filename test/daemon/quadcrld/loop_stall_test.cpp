@@ -22,6 +22,8 @@
 
 namespace quadcrl::test {
 namespace {
+using quadcrl::test::job_record;
+using quadcrl::test::write_job_record;
 
 namespace fs = std::filesystem;
 using nlohmann::json;
@@ -39,13 +41,13 @@ pid_t stubborn_process() {
   return pid;
 }
 
-// The table of a daemon that died while `job` ran as `runner`.
-void record_running(const fs::path& table_file, pid_t runner) {
-  json table = json::parse(file_text(table_file));
-  table["jobs"][0]["state"] = "running";
-  table["jobs"][0]["runner_pid"] = runner;
-  table["jobs"][0]["runner_start_ticks"] = process_start_ticks(runner);
-  std::ofstream(table_file) << table.dump();
+// The record of a daemon that died while `job` ran as `runner`.
+void record_running(const fs::path& state, const std::string& job, pid_t runner) {
+  json record = job_record(state, job);
+  record["state"] = "running";
+  record["runner_pid"] = runner;
+  record["runner_start_ticks"] = process_start_ticks(runner);
+  write_job_record(state, record);
 }
 
 double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
@@ -61,7 +63,7 @@ TEST(QuadcrldLoop, AnswersAtOnceWhileFilesSavesAndAStoppingJobAreInFlight) {
     EXPECT_EQ(first.stop(), 0);
   }
   const pid_t runner = stubborn_process();
-  record_running(dir / "state" / "jobs.json", runner);
+  record_running(dir / "state", adopted, runner);
   for (const char* name : {"resume.qcrl", "demos.csv", "hosts"}) std::ofstream(dir / name) << "not what it should be\n";
 
   const ScopedEnvironment slow("QUADCRL_STALL_AT", "submit-check:1000,job-table-save:3000");

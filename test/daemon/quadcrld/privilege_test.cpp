@@ -21,6 +21,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "test/daemon/daemons.hpp"
 #include "test/daemon/process_helpers.hpp"
 
 namespace {
@@ -30,6 +31,7 @@ using nlohmann::json;
 using quadcrl::test::as_nobody;
 using quadcrl::test::Connection;
 using quadcrl::test::file_text;
+using quadcrl::test::job_record;
 using quadcrl::test::reply_error_code;
 using quadcrl::test::reply_error_message;
 
@@ -308,10 +310,8 @@ TEST_F(QuadcrldPrivilege, ADaemonThatIsNotRootRunsOtherUsersPluginsOnlyFromItsPl
   ASSERT_TRUE(linked.value("ok", false)) << linked.dump();
   fs::remove(link);
   fs::create_symlink(dir_ / "librecords_euid.so", link);
-  const json jobs = json::parse(file_text(dir_ / "state" / "jobs.json"))["jobs"];
-  const auto recorded = std::find_if(jobs.begin(), jobs.end(), [&](const json& job) { return job["id"] == linked["job"]; });
-  ASSERT_NE(recorded, jobs.end());
-  EXPECT_EQ((*recorded)["spec"]["task"], "plugin:" + fs::canonical(dir_ / "plugins" / "librecords_euid.so").string());
+  EXPECT_EQ(job_record(dir_ / "state", linked["job"])["spec"]["task"],
+            "plugin:" + fs::canonical(dir_ / "plugins" / "librecords_euid.so").string());
   ::kill(daemon, SIGTERM);
   int status = 0;
   ::waitpid(daemon, &status, 0);

@@ -29,13 +29,18 @@
 #include "policy/checkpoint.hpp"
 #include "test/daemon/daemons.hpp"
 #include "test/daemon/process_helpers.hpp"
+#include "test/daemon/promises.hpp"
 #include "test/policy/same_training_state.hpp"
+#include "workers/jobs/job_spec.hpp"
 
 namespace {
 
 using quadcrl::test::children_of;
 using quadcrl::test::Connection;
 using quadcrl::test::file_text;
+using quadcrl::test::job_record;
+using quadcrl::test::job_record_file;
+using quadcrl::test::write_job_record;
 
 namespace fs = std::filesystem;
 using nlohmann::json;
@@ -153,9 +158,9 @@ TEST(Daemon, AQueuedJobCancelledEndsAtOnceAndIsRecorded) {
   c.request({{"cmd", "cancel"}, {"job", running}});
   EXPECT_EQ(watch_to_end(daemon.socket(), running)["state"], "cancelled");
   EXPECT_EQ(daemon.stop(), 0);
-  const json table = json::parse(file_text(dir / "state" / "jobs.json"));
-  EXPECT_EQ(table["jobs"][1]["state"], "cancelled") << table.dump();
-  EXPECT_EQ(table["jobs"][1]["starts"], 0) << "the cancelled job started";
+  const json record = job_record(dir / "state", queued);
+  EXPECT_EQ(record["state"], "cancelled") << record.dump();
+  EXPECT_EQ(record["starts"], 0) << "the cancelled job started";
   fs::remove_all(dir);
 }
 
@@ -551,10 +556,9 @@ TEST(Daemon, AJobThatDiesBeforeItsFirstCheckpointFailsSayingItHasNone) {
 // The budget the job's record holds in the state directory: lowered while the daemon is down,
 // the restarted job resumes at its budget and makes no update.
 void set_persisted_budget(const fs::path& state_dir, const std::string& job, std::int64_t max_steps) {
-  json table = json::parse(file_text(state_dir / "jobs.json"));
-  for (json& record : table["jobs"])
-    if (record["id"] == job) record["spec"]["max_steps"] = max_steps;
-  std::ofstream(state_dir / "jobs.json") << table.dump();
+  json record = job_record(state_dir, job);
+  record["spec"]["max_steps"] = max_steps;
+  write_job_record(state_dir, record);
 }
 
 TEST(Daemon, KilledDaemonRestartsAndTheJobResumesFromItsCheckpoint) {
@@ -673,8 +677,8 @@ TEST(Daemon, AFailureTextThatIsNotUtf8IsRecordedAndTheTableStillSaves) {
   EXPECT_FALSE(submit(c, cartpole_job("serial", 2000)).empty());
   EXPECT_EQ(daemon.log().find("could not save the job table"), std::string::npos) << daemon.log();
   EXPECT_EQ(daemon.stop(), 0);
-  EXPECT_NE(file_text(daemon.state_dir() / "jobs.json").find("\xef\xbf\xbd"), std::string::npos)
-      << "the table does not hold the byte as U+FFFD";
+  EXPECT_NE(file_text(job_record_file(daemon.state_dir(), job)).find("\xef\xbf\xbd"), std::string::npos)
+      << "the record does not hold the byte as U+FFFD";
   fs::remove_all(dir);
 }
 
@@ -712,8 +716,7 @@ TEST(Daemon, ASubmitAfterAShutdownIsRefused) {
   EXPECT_TRUE(c.reply(10).value("stopping", false));
   EXPECT_EQ(quadcrl::test::reply_error_code(c.reply(10)), "invalid_state");
   EXPECT_EQ(daemon.wait(), 0);
-  const fs::path table = daemon.state_dir() / "jobs.json";  // written once a job is recorded
-  EXPECT_TRUE(!fs::exists(table) || json::parse(file_text(table))["jobs"].empty()) << file_text(table);
+  EXPECT_TRUE(fs::is_empty(daemon.state_dir() / "jobs")) << "a job was recorded";
   fs::remove_all(dir);
 }
 
@@ -847,11 +850,11 @@ TEST(Daemon, AJobThatFinishedIsNotRunAgainWhenItsEndWentUnrecorded) {
   const pid_t gone = ::fork();  // a pid that no process has
   if (gone == 0) ::_exit(0);
   ::waitpid(gone, nullptr, 0);
-  json table = json::parse(file_text(dir / "state" / "jobs.json"));
-  table["jobs"][0]["state"] = "running";  // as the table was while the job ran
-  table["jobs"][0]["runner_pid"] = gone;
-  table["jobs"][0]["runner_start_ticks"] = 1;
-  std::ofstream(dir / "state" / "jobs.json") << table.dump();
+  json record = job_record(dir / "state", job);
+  record["state"] = "running";  // as the record was while the job ran
+  record["runner_pid"] = gone;
+  record["runner_start_ticks"] = 1;
+  write_job_record(dir / "state", record);
   daemon.start();
   const json status = job_status(daemon.socket(), job);
   EXPECT_EQ(status["state"], "done") << status.dump() << daemon.log();
@@ -860,9 +863,10 @@ TEST(Daemon, AJobThatFinishedIsNotRunAgainWhenItsEndWentUnrecorded) {
   fs::remove_all(dir);
 }
 
-// Dies half-way through writing the job table (QUADCRL_CRASH_AT=job-table-save, the save of
-// the second submit): the restarted daemon loads the table as it was, removes what the
-// unrecorded submit left, and nothing of the dead daemon stays (segments, processes).
+// Dies half-way through writing a job's record (QUADCRL_CRASH_AT=job-table-save, the save of
+// the second submit, in its folder written aside): the restarted daemon loads the table as it
+// was, removes what the unrecorded submit left, and nothing of the dead daemon stays
+// (segments, processes).
 TEST(Daemon, KilledMidTableSaveRestartsFromTheIntactTable) {
   const fs::path dir = fresh_dir("crash_save");
   const fs::path state = dir / "state";
@@ -879,9 +883,9 @@ TEST(Daemon, KilledMidTableSaveRestartsFromTheIntactTable) {
   const int status = daemon->wait();
   ASSERT_TRUE(WIFSIGNALED(status) && WTERMSIG(status) == SIGKILL) << daemon->log();
   bool torn = false;
-  for (const auto& entry : fs::directory_iterator(state))
-    torn = torn || entry.path().filename().string().starts_with("jobs.json.tmp.");
-  EXPECT_TRUE(torn) << "no temporary table left: not killed mid-save";
+  for (const auto& entry : fs::directory_iterator(state / "jobs" / ".submit-job-2"))
+    torn = torn || entry.path().filename().string().starts_with("record.json.tmp.");
+  EXPECT_TRUE(torn) << "no temporary record left: not killed mid-save";
   ASSERT_TRUE(quadcrl::test::exits_within(runner, 60)) << "the job process outlived its daemon";
 
   daemon->start();
@@ -889,14 +893,91 @@ TEST(Daemon, KilledMidTableSaveRestartsFromTheIntactTable) {
   const json listed = after.request({{"cmd", "list"}});
   ASSERT_EQ(listed["jobs"].size(), 1u) << listed.dump() << daemon->log();
   EXPECT_EQ(listed["jobs"][0]["job"], job);
-  std::vector<std::string> kept = folder_names(state);
-  std::erase(kept, "jobs.json.tmp." + std::to_string(daemon->pid()));  // a save of its own, in flight
-  EXPECT_EQ(kept, (std::vector<std::string>{"jobs", "jobs.json", "quadcrld.lock"}));
+  EXPECT_EQ(folder_names(state), (std::vector<std::string>{"jobs", "quadcrld.lock"}));
   EXPECT_EQ(folder_names(state / "jobs"), std::vector<std::string>{job});
   EXPECT_EQ(segments_of(crashed), std::vector<std::string>{});
   EXPECT_EQ(submit(after, cartpole_job("serial", 4'000)), "job-2");
   for (const std::string& id : {job, std::string("job-2")}) after.request({{"cmd", "cancel"}, {"job", id}});
   EXPECT_EQ(daemon->stop(), 0);
+  fs::remove_all(dir);
+}
+
+// A finished job forgotten is gone for good: from the list, its folder, and after a restart;
+// its id is not given out again. A job that has not ended is refused.
+TEST(Daemon, AForgottenJobIsGoneForGoodAndItsIdIsNotUsedAgain) {
+  const fs::path dir = fresh_dir("forget");
+  Daemon daemon(dir);
+  Connection c(daemon.socket());
+  const std::string kept = submit(c, cartpole_job("serial", 2'000));
+  const std::string job = submit(c, cartpole_job("serial", 2'000));
+  ASSERT_EQ(state_of(watch_to_end(daemon.socket(), job)), "done");
+  const std::string running = running_job(c, daemon.socket(), cartpole_job("serial", 100'000'000));
+  EXPECT_EQ(quadcrl::test::reply_error_code(c.request({{"cmd", "forget"}, {"job", running}})), "invalid_state");
+  c.request({{"cmd", "cancel"}, {"job", running}});
+  ASSERT_EQ(state_of(watch_to_end(daemon.socket(), running)), "cancelled");
+  const json forgotten = c.request({{"cmd", "forget"}, {"job", running}});
+  EXPECT_TRUE(forgotten.value("forgotten", false)) << forgotten.dump();
+  EXPECT_EQ(c.request({{"cmd", "forget"}, {"job", job}}).value("forgotten", false), true);
+  EXPECT_FALSE(fs::exists(daemon.job_dir(running)));
+  EXPECT_EQ(quadcrl::test::reply_error_code(c.request({{"cmd", "status"}, {"job", job}})), "not_found");
+  EXPECT_EQ(daemon.stop(), 0);
+  daemon.start();
+  Connection after(daemon.socket());
+  const json listed = after.request({{"cmd", "list"}});
+  ASSERT_EQ(listed["jobs"].size(), 1u) << listed.dump();
+  EXPECT_EQ(listed["jobs"][0]["job"], kept);
+  EXPECT_EQ(submit(after, cartpole_job("serial", 2'000)), "job-4") << "the forgotten job-3's id was used again";
+  EXPECT_EQ(daemon.stop(), 0);
+  EXPECT_EQ(quadcrl::test::table_disagreements(daemon.state_dir()), std::vector<std::string>{});
+  fs::remove_all(dir);
+}
+
+// The table of a daemon before one record per job (STATE/jobs.json) is moved into the job
+// folders at the first start: every job and its state kept, ids going on from its next_id.
+TEST(Daemon, AJobTableOfAnOlderDaemonIsMovedIntoTheJobFolders) {
+  const fs::path dir = fresh_dir("migrate");
+  fs::create_directories(dir / "state" / "jobs" / "job-3");
+  const json spec = quadcrl::workers::to_json(quadcrl::workers::job_spec_from_json(cartpole_job("serial", 2'000)));
+  std::ofstream(dir / "state" / "jobs.json")
+      << json{{"version", 1},
+              {"next_id", 7},
+              {"jobs",
+               {{{"id", "job-3"}, {"spec", spec}, {"state", "done"}, {"updates", 5}},
+                {{"id", "job-6"}, {"spec", spec}, {"state", "failed"}, {"error", "it broke"}}}}}
+             .dump();
+  Daemon daemon(dir);
+  Connection c(daemon.socket());
+  const json listed = c.request({{"cmd", "list"}});
+  ASSERT_EQ(listed["jobs"].size(), 2u) << listed.dump() << daemon.log();
+  EXPECT_EQ(listed["jobs"][0]["job"], "job-3");
+  EXPECT_EQ(listed["jobs"][0]["updates"], 5);
+  EXPECT_EQ(listed["jobs"][1]["error"], "it broke");
+  EXPECT_FALSE(fs::exists(dir / "state" / "jobs.json"));
+  EXPECT_EQ(submit(c, cartpole_job("serial", 2'000)), "job-7");
+  EXPECT_EQ(daemon.stop(), 0);
+  EXPECT_EQ(quadcrl::test::table_disagreements(daemon.state_dir()), std::vector<std::string>{});
+  fs::remove_all(dir);
+}
+
+// A damaged record stops the daemon before it serves, naming the file: no job is lost to it.
+TEST(Daemon, ADamagedJobRecordIsNamedAndNothingStarts) {
+  const fs::path dir = fresh_dir("damaged_record");
+  {
+    Daemon daemon(dir);
+    Connection c(daemon.socket());
+    ASSERT_EQ(state_of(watch_to_end(daemon.socket(), submit(c, cartpole_job("serial", 2'000)))), "done");
+    EXPECT_EQ(daemon.stop(), 0);
+  }
+  const fs::path record = quadcrl::test::job_record_file(dir / "state", "job-1");
+  std::ofstream(record) << "{\"id\": \"job-1\", \"spe";
+  quadcrl::test::Process daemon;
+  daemon.start({kQuadcrld, "--socket", (dir / "sock").string(), "--state-dir", (dir / "state").string()}, dir / "log");
+  ASSERT_TRUE(quadcrl::test::exits_within(daemon.pid(), 20)) << "it serves: " << file_text(dir / "log");
+  const int status = daemon.wait();
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 1) << status;
+  EXPECT_NE(file_text(dir / "log").find("job record " + record.string() + " is damaged"), std::string::npos)
+      << file_text(dir / "log");
+  EXPECT_FALSE(fs::exists(dir / "sock"));
   fs::remove_all(dir);
 }
 
@@ -911,8 +992,8 @@ TEST(Daemon, SigtermCheckpointsRunningJobsThatResumeAtTheNextStart) {
   ASSERT_TRUE(wait_for_updates(daemon.socket(), job, 2));
   const pid_t stopped = daemon.pid();
   EXPECT_EQ(daemon.stop(), 0);
-  const json table = json::parse(file_text(dir / "state" / "jobs.json"));
-  EXPECT_EQ(table["jobs"][0]["state"], "queued") << table.dump();
+  const json record = job_record(dir / "state", job);
+  EXPECT_EQ(record["state"], "queued") << record.dump();
   EXPECT_EQ(segments_of(stopped), std::vector<std::string>{});
   const auto saved = quadcrl::policy::load_checkpoint(daemon.job_dir(job) / "checkpoint.qcrl");
   EXPECT_GE(saved.counters.updates, 2);
@@ -1185,6 +1266,31 @@ TEST(Daemon, RefusesAClientOfAnotherUser) {
   EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << daemon.log();
   EXPECT_NE(daemon.log().find("refused a client of uid 65534"), std::string::npos);
   EXPECT_EQ(daemon.stop(), 0);
+  fs::remove_all(dir);
+}
+
+// The configurations the units read (installed to /etc/quadcrl) start their daemons as they
+// are; an option misspelt in one is named, and the daemon does not start.
+TEST(Daemon, TheShippedConfigurationsStartTheirDaemons) {
+  const fs::path dir = fresh_dir("shipped_configs"), source = fs::path(QUADCRL_SOURCE_DIR) / "daemon";
+  Daemon quadcrld(dir / "quadcrld", {"--config", (source / "quadcrld" / "quadcrld.conf").string()});
+  quadcrl::test::Soiamd soiamd(dir / "soiamd", {"--config", (source / "soiamd" / "soiamd.conf").string()});
+  Connection to_quadcrld(quadcrld.socket()), to_soiamd(soiamd.socket());
+  EXPECT_TRUE(to_quadcrld.request({{"cmd", "list"}}).value("ok", false)) << quadcrld.log();
+  EXPECT_TRUE(to_soiamd.request({{"cmd", "stats"}}).value("ok", false)) << soiamd.log();
+  EXPECT_EQ(quadcrld.stop(), 0);
+  EXPECT_EQ(soiamd.stop(), 0);
+  std::ofstream(dir / "misspelt.conf") << "log-levle = debug\n";
+  for (const std::string& program :
+       {"quadcrld --state-dir " + (dir / "state").string(), "soiamd --memory " + (dir / "m.soim").string()}) {
+    // Bounded: a daemon that started serves until it is killed.
+    const std::string command = "timeout 20 " + std::string(QUADCRL_BINARY_DIR) + "/bin/" + program + " --config " +
+                                (dir / "misspelt.conf").string() + " --socket " + (dir / "x.sock").string() + " > " +
+                                (dir / "out").string() + " 2>&1";
+    const int status = std::system(command.c_str());
+    EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 2) << program << ": " << status;
+    EXPECT_NE(file_text(dir / "out").find("log-levle"), std::string::npos) << program << ": " << file_text(dir / "out");
+  }
   fs::remove_all(dir);
 }
 
