@@ -6,6 +6,8 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "core/bad_file_error.hpp"
+
 namespace quadcrl::sim {
 
 namespace {
@@ -37,16 +39,16 @@ double parse_finite(const std::string& text, const std::string& name) {
 void read_csv_rows(const std::filesystem::path& path, const std::string& header, const std::string& what,
                    const std::function<void(const std::string&)>& row) {
   std::ifstream in(path);
-  if (!in) throw std::runtime_error("cannot read " + what + " " + path.string());
+  if (!in) throw BadFileError("cannot read " + what + " " + path.string());
   std::string line;
   if (!read_line(in, line) || line != header)
-    throw std::runtime_error(path.string() + " is not " + what + " (its first line must be '" + header + "')");
+    throw BadFileError(path.string() + " is not " + what + " (its first line must be '" + header + "')");
   for (int number = 2; read_line(in, line); ++number) {
     if (line.empty()) continue;
     try {
       row(line);
     } catch (const std::invalid_argument& e) {
-      throw std::runtime_error(path.string() + ":" + std::to_string(number) + ": " + e.what());
+      throw BadFileError(path.string() + ":" + std::to_string(number) + ": " + e.what());
     }
   }
 }

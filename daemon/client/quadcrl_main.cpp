@@ -10,6 +10,8 @@
 
 #include <CLI/CLI.hpp>
 
+#include "core/bad_file_error.hpp"
+
 #include "daemon/client/client_commands.hpp"
 #include "daemon/client/dashboard/dashboard_command.hpp"
 #include "daemon/client/demo_command.hpp"
@@ -38,6 +40,9 @@ int main(int argc, char** argv) {
   } catch (const CLI::ParseError& e) {
     return app.exit(e) == 0 ? 0 : 2;  // --help, or bad options
   } catch (const std::invalid_argument& e) {
+    std::fprintf(stderr, "quadcrl: error: %s\n", e.what());
+    return 2;
+  } catch (const quadcrl::BadFileError& e) {  // a checkpoint, memory or CSV named that is not one
     std::fprintf(stderr, "quadcrl: error: %s\n", e.what());
     return 2;
   } catch (const std::exception& e) {

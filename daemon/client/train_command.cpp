@@ -8,6 +8,7 @@
 #include <ctime>
 #include <filesystem>
 #include <fstream>
+#include <optional>
 #include <stdexcept>
 
 #include "daemon/client/progress.hpp"
@@ -56,11 +57,15 @@ int run_job(const workers::JobSpec& spec, const std::string& out, const std::str
         "", world);
     return 0;
   }
-  const std::int64_t start_steps = spec.resume.empty() ? 0 : policy::load_checkpoint(spec.resume).counters.env_steps;
+  std::optional<policy::Checkpoint> resumed;
+  if (!spec.resume.empty()) resumed = policy::load_checkpoint(spec.resume);
+  const std::int64_t start_steps = resumed ? resumed->counters.env_steps : 0;
+  // The policy as trained: a kind that differs from the resumed checkpoint's is refused here.
+  const std::string kind = policy::trunk_name(workers::trainer_config(spec, resumed ? &*resumed : nullptr).network);
   std::string mode = spec.mode == "serial" ? "serial" : spec.mode + ", " + std::to_string(spec.workers) + " workers";
   if (world.distributed()) mode += " on each of " + std::to_string(world.size) + " ranks";
   std::fprintf(stderr, "quadcrl train: task %s, %s policy, %s, seed %lld, batch %lld steps, budget %lld steps%s → %s\n",
-               spec.env.task.c_str(), spec.policy.c_str(), mode.c_str(), static_cast<long long>(spec.seed),
+               spec.env.task.c_str(), kind.c_str(), mode.c_str(), static_cast<long long>(spec.seed),
                static_cast<long long>(spec.batch_steps), static_cast<long long>(spec.max_steps),
                spec.max_seconds > 0 ? (" or " + std::to_string(static_cast<int>(spec.max_seconds)) + " s").c_str() : "",
                out.c_str());

@@ -60,8 +60,9 @@ json recalled_json(const Recalled& r) {
   return {{"command", {r.roll, r.pitch, r.vertical}}, {"fine_xy", r.fine_xy}, {"fine_z", r.fine_z}};
 }
 
-// A load: the file opened as `who`, its first bytes checked, then read and parsed whole, on
-// the loader thread — never the event loop; `pool`, or in `error` why not.
+// A load: the file opened as `who`, its first bytes checked, its CRC in pieces, and only then
+// read and parsed whole, on the loader thread — never the event loop; `pool`, or in `error`
+// why not.
 struct Loaded {
   std::unique_ptr<DataPool> pool;
   std::string error;
@@ -73,6 +74,7 @@ void load_file(const Credentials& who, const std::filesystem::path& path, const 
     const std::uintmax_t size = file_size(file);
     if (size > policy::kMaxBinaryFileBytes) throw std::runtime_error("larger than 1 GiB");
     policy::soiam::check_memory_file_head(read_at(file, 0, policy::kFrameHeaderBytes));  // a foreign file is read no further
+    policy::check_crc_in_pieces(size, [&](std::uintmax_t at, std::size_t n) { return read_at(file, at, n); });
     out.pool =
         std::make_unique<DataPool>(config, policy::soiam::parse_memories(read_at(file, 0, static_cast<std::size_t>(size))));
   } catch (const UnreadableFile& e) {

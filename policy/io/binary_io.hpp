@@ -3,6 +3,7 @@
 // the CRC-32 every file ends with. Header-only.
 #pragma once
 
+#include <algorithm>
 #include <cstdint>
 #include <cstring>
 #include <filesystem>
@@ -17,6 +18,8 @@
 #include <Eigen/Core>
 #include <boost/crc.hpp>
 
+#include "core/bad_file_error.hpp"
+
 namespace quadcrl::policy {
 
 inline std::uint32_t crc32(const char* data, std::size_t n) {
@@ -27,24 +30,24 @@ inline std::uint32_t crc32(const char* data, std::size_t n) {
 
 inline constexpr std::uintmax_t kMaxBinaryFileBytes = std::uintmax_t{1} << 30;
 
-// Reads a whole file and parses it; throws std::runtime_error "<kind> <path>: <problem>"
+// Reads a whole file and parses it; throws BadFileError "<kind> <path>: <problem>"
 // when it is not a regular file of at most 1 GiB (a FIFO would block the reader, a device
 // never end), cannot be opened, or `parse` throws.
 template <class Parse>
 auto load_binary_file(const std::filesystem::path& path, const std::string& kind, Parse parse) {
   std::error_code error;
   if (std::filesystem::exists(path, error) && !std::filesystem::is_regular_file(path, error))
-    throw std::runtime_error(kind + " " + path.string() + ": not a regular file");
+    throw BadFileError(kind + " " + path.string() + ": not a regular file");
   if (const auto size = std::filesystem::file_size(path, error); !error && size > kMaxBinaryFileBytes)
-    throw std::runtime_error(kind + " " + path.string() + ": larger than 1 GiB");
+    throw BadFileError(kind + " " + path.string() + ": larger than 1 GiB");
   std::ifstream in(path, std::ios::binary);
-  if (!in) throw std::runtime_error(kind + " " + path.string() + ": cannot open (missing or unreadable)");
+  if (!in) throw BadFileError(kind + " " + path.string() + ": cannot open (missing or unreadable)");
   std::ostringstream bytes;
   bytes << in.rdbuf();
   try {
     return parse(bytes.str());
   } catch (const std::exception& e) {
-    throw std::runtime_error(kind + " " + path.string() + ": " + e.what());
+    throw BadFileError(kind + " " + path.string() + ": " + e.what());
   }
 }
 
@@ -122,6 +125,27 @@ class Reader {
 // check_frame() verifies the whole frame (a foreign file, another version, damage) and
 // returns a Reader positioned at the body.
 inline constexpr std::size_t kFrameHeaderBytes = 8 + sizeof(std::uint32_t);
+
+// The CRC-32 every file ends with, checked on a file of `size` bytes read through
+// `read(offset, n)` (returning a std::string) in pieces of at most 1 MiB: a file that passed
+// its header check but is not whole is refused without being held in memory. Throws
+// std::runtime_error.
+template <class Read>
+void check_crc_in_pieces(std::uintmax_t size, Read read) {
+  constexpr std::uintmax_t kPiece = 1 << 20;
+  std::uint32_t stored_crc;
+  if (size < kFrameHeaderBytes + sizeof stored_crc) throw std::runtime_error("truncated");
+  const std::uintmax_t body = size - sizeof stored_crc;
+  boost::crc_32_type crc;
+  for (std::uintmax_t at = 0; at < body; at += kPiece) {
+    const std::string piece = read(at, static_cast<std::size_t>(std::min(kPiece, body - at)));
+    crc.process_bytes(piece.data(), piece.size());
+  }
+  const std::string tail = read(body, sizeof stored_crc);
+  if (tail.size() != sizeof stored_crc) throw std::runtime_error("truncated");
+  std::memcpy(&stored_crc, tail.data(), sizeof stored_crc);
+  if (crc.checksum() != stored_crc) throw std::runtime_error("damaged (CRC-32 mismatch)");
+}
 
 inline void check_header(std::string_view head, const char (&magic)[8], std::uint32_t version, const std::string& kind) {
   if (head.size() < kFrameHeaderBytes || std::memcmp(head.data(), magic, sizeof magic) != 0)

@@ -27,7 +27,7 @@ struct JobSpec {
   int rollout_threads = TrainerConfig{}.rollout_threads;
   int max_respawns = WorkerJobConfig{}.max_respawns;
   double respawn_window = WorkerJobConfig{}.respawn_window_s;
-  std::string policy = policy::trunk_name(TrainerConfig{}.network);
+  std::string policy = "auto";                              // the thesis's lstm (or, resuming, the checkpoint's kind)
   int policy_hidden = TrainerConfig{}.policy_sizes.hidden;  // 0: the policy kind's default
   int policy_trunk = TrainerConfig{}.policy_sizes.trunk;
   double initial_sigma = TrainerConfig{}.initial_sigma;
@@ -80,7 +80,9 @@ void visit_job_fields(Spec& s, Visitor& v) {
   v.integer("max_respawns", s.max_respawns, 0, 1000,
             "Dead workers respawned within any respawn_window seconds; one more ends the job (sync, async)");
   v.number("respawn_window", s.respawn_window, 1.0, 1e7, "Seconds over which max_respawns counts (sync, async)");
-  v.choice("policy", s.policy, {"lstm", "mlp"}, "Policy (lstm: the thesis's dense 128 → LSTM 128; mlp: 64-64)");
+  v.choice("policy", s.policy, {"auto", "lstm", "mlp"},
+           "Policy (lstm: the thesis's dense 128 → LSTM 128; mlp: 64-64; auto: lstm, or resuming, the checkpoint's kind, "
+           "which a kind given must equal)");
   v.integer("policy_hidden", s.policy_hidden, 0, 4096,
             "Width of the policy's dense layer (0: lstm 128, mlp 64; resuming: the checkpoint's)");
   v.integer("policy_trunk", s.policy_trunk, 0, 4096,

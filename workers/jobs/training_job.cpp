@@ -20,6 +20,9 @@ int resumed_size(const char* field, int given, int saved) {
 // The architecture and normalisation of a resumed run are the checkpoint's: what the spec
 // leaves to the default ("auto", 0) is taken from it, what it gives must agree.
 void adopt_checkpoint(const JobSpec& s, const policy::Checkpoint& saved, TrainerConfig& c) {
+  if (s.policy != "auto" && c.network != saved.policy.trunk)
+    throw FieldError("policy", "'" + s.policy + "' differs from the resumed checkpoint's '" +
+                                   policy::trunk_name(saved.policy.trunk) + "' (leave it auto to resume)");
   c.network = saved.policy.trunk;
   c.initial_sigma = saved.policy.initial_sigma;
   c.policy_sizes = {resumed_size("policy_hidden", s.policy_hidden, saved.policy.hidden_size),
@@ -63,7 +66,7 @@ TrainerConfig trainer_config(const JobSpec& s, const policy::Checkpoint* resume)
   TrainerConfig c;
   c.task = s.env.task;
   c.env = s.env.to_env_options();
-  c.network = policy::parse_trunk(s.policy);
+  if (s.policy != "auto") c.network = policy::parse_trunk(s.policy);
   c.policy_sizes = {s.policy_hidden, s.policy_trunk};
   if (s.value_network != "auto") c.value_network = policy::parse_trunk(s.value_network);
   c.value_sizes = {s.value_hidden, s.value_trunk};

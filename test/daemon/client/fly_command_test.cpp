@@ -13,6 +13,8 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "test/daemon/process_helpers.hpp"
+
 namespace {
 
 struct CommandRun {
@@ -82,6 +84,21 @@ TEST(FlyCommand, BadInputGetsAClearErrorAndExitCode) {
   EXPECT_NE(r.exit_code, 0);
   r = quadcrl("fly --wind nan,0,0");
   EXPECT_NE(r.exit_code, 0);
+}
+
+// A file named as a checkpoint or memory that is missing or another file is bad input (2).
+TEST(FlyCommand, AFileThatIsNoCheckpointOrMemoryIsBadInput) {
+  const auto dir = quadcrl::test::fresh_dir("quadcrl_fly_bad_files");
+  std::filesystem::create_directories(dir);
+  const std::string demo = (dir / "demo.csv").string();
+  std::ofstream(demo) << "t,x\n0,1\n";
+  for (const std::string& args : {"fly --controller policy:" + demo, "fly --controller policy:" + (dir / "missing.qcrl").string(),
+                                  "fly --controller soiam:" + demo, "eval --task hover --checkpoint " + demo}) {
+    const CommandRun r = quadcrl(args + " --seconds 1");
+    EXPECT_EQ(r.exit_code, 2) << args << ": " << r.output;
+    EXPECT_NE(r.output.find(dir.string()), std::string::npos) << args << ": " << r.output;
+  }
+  std::filesystem::remove_all(dir);
 }
 
 TEST(FlyCommand, WritesTrajectoryAndPlot) {

@@ -40,6 +40,15 @@ std::string output_of(const std::string& args) {
   return out;
 }
 
+// What the command wrote on stderr; its exit code goes to `code`.
+std::string stderr_of(const std::string& args, int& code) {
+  const std::string log = (fresh_dir("quadcrl_stderr").string() + ".txt");
+  code = WEXITSTATUS(std::system((kQuadcrl + " " + args + " > /dev/null 2> " + log).c_str()));
+  std::string text = file_text(log);
+  std::filesystem::remove(log);
+  return text;
+}
+
 TEST(TrainCommand, WritesMetricsAndACheckpointThatEvalAndFlyUse) {
   const auto dir = fresh_dir("quadcrl_train");
   output_of("train --task hover --policy mlp --batch-steps 2000 --max-steps 4000 --out " + dir.string());
@@ -141,6 +150,25 @@ TEST(TrainCommand, ARunResumedFromAnOlderCheckpointLogsEachUpdateOnce) {
   EXPECT_GT(last, first);
   EXPECT_EQ(updates_logged(dir / "metrics.csv"), one_to(last));
   EXPECT_EQ(updates_logged(dir / "eval.csv"), one_to(last));
+  std::filesystem::remove_all(dir);
+}
+
+// Resuming an MLP's checkpoint with --policy lstm is refused before anything is trained or
+// written (it once said "lstm policy" and trained the MLP); without --policy, the MLP resumes.
+TEST(TrainCommand, AResumedPolicyOfAnotherKindIsRefused) {
+  const auto dir = fresh_dir("quadcrl_train_resume_kind");
+  const std::string train = "train --task cartpole --batch-steps 500 --out " + dir.string();
+  output_of(train + " --policy mlp --max-steps 1000");
+  const auto checkpoint = dir / "checkpoint.qcrl";
+  std::filesystem::copy_file(checkpoint, dir / "resume.qcrl");
+  const std::string resume = " --max-steps 2000 --resume " + (dir / "resume.qcrl").string();
+  int code = 0;
+  const std::string refused = stderr_of(train + " --policy lstm" + resume, code);
+  EXPECT_EQ(code, 2) << refused;
+  EXPECT_NE(refused.find("'lstm' differs from the resumed checkpoint's 'mlp'"), std::string::npos) << refused;
+  EXPECT_EQ(file_text(checkpoint), file_text(dir / "resume.qcrl")) << "the refused run wrote a checkpoint";
+  EXPECT_NE(stderr_of(train + resume, code).find("mlp policy"), std::string::npos);
+  EXPECT_EQ(code, 0);
   std::filesystem::remove_all(dir);
 }
 
@@ -264,13 +292,6 @@ TEST(TrainCommand, BadOptionsAreRefused) {
 }
 
 // `--spec FILE`: the job as quadcrld takes it, read as strictly (what an mpirun rank runs).
-std::string stderr_of(const std::string& args, int& code) {
-  const std::string log = (fresh_dir("quadcrl_stderr").string() + ".txt");
-  code = WEXITSTATUS(std::system((kQuadcrl + " " + args + " > /dev/null 2> " + log).c_str()));
-  std::string text = file_text(log);
-  std::filesystem::remove(log);
-  return text;
-}
 
 TEST(TrainCommand, SpecFileRunsTheJobItHoldsAndWritesTheResult) {
   const auto dir = fresh_dir("quadcrl_spec");

@@ -21,6 +21,7 @@
 
 #include "daemon/common/daemon_connection.hpp"
 #include "daemon/soiamd/soiam_client.hpp"
+#include "policy/io/binary_io.hpp"
 #include "policy/soiam/memory_file.hpp"
 #include "test/daemon/daemons.hpp"
 #include "test/daemon/process_helpers.hpp"
@@ -377,6 +378,25 @@ TEST(Soiamd, RefusesToLoadADamagedMemoryAndKeepsItsOwn) {
   fs::remove_all(dir);
 }
 
+// A file with a memory's header and 512 MiB of anything else is refused by its CRC, read in
+// pieces: soiamd never holds it (it read all of it into memory once).
+TEST(Soiamd, RefusesALargeFileWithAMemorysHeaderWithoutHoldingIt) {
+  const fs::path dir = fresh_dir("load_large");
+  Soiamd d(dir);
+  Connection c(d.socket());
+  learn_two_demonstrations(c);
+  ASSERT_TRUE(c.request({{"cmd", "save"}}).value("ok", false));
+  const fs::path large = dir / "large.soim";
+  std::ofstream(large, std::ios::binary) << file_text(d.memory()).substr(0, quadcrl::policy::kFrameHeaderBytes);
+  fs::resize_file(large, std::uintmax_t{512} << 20);  // sparse: the rest reads as zeros
+  const json r = c.request({{"cmd", "load"}, {"path", large.string()}});
+  EXPECT_EQ(code_of(r), "bad_memory_file") << r.dump();
+  EXPECT_NE(r["error"].value("message", "").find("CRC-32"), std::string::npos) << r.dump();
+  EXPECT_LT(quadcrl::test::peak_rss_kib(d.pid()), 128 * 1024) << "soiamd held the file in memory";
+  EXPECT_EQ(d.stop(), 0);
+  fs::remove_all(dir);
+}
+
 // A load is answered once its thread is done; a request sent behind it in the same write waits
 // for that answer: replies keep the order of requests.
 TEST(Soiamd, ARequestPipelinedBehindALoadIsAnsweredAfterIt) {
@@ -511,12 +531,12 @@ TEST(SoiamFlight, LocalMemoryWaypointsAndBadInput) {
   const fs::path bad = dir / "bad.csv";
   std::ofstream(bad) << "episode,plane,time_s,ex_m,ey_m,ez_m,roll,pitch,yaw_rate,vertical_speed\n0,xy,0,0,0,0,7,0,0,0\n";
   const std::string memory_before = file_text(memory);
-  EXPECT_EQ(quadcrl_soiam("learn --demo " + bad.string() + " --memory " + memory.string(), out), 1);
+  EXPECT_EQ(quadcrl_soiam("learn --demo " + bad.string() + " --memory " + memory.string(), out), 2);
   EXPECT_NE(file_text(out).find("bad.csv:2: roll"), std::string::npos) << file_text(out);
   EXPECT_EQ(file_text(memory), memory_before);
   EXPECT_EQ(quadcrl_run("fly --controller pid --learn-online", out), 2);
   EXPECT_NE(file_text(out).find("--learn-online needs"), std::string::npos) << file_text(out);
-  EXPECT_EQ(quadcrl_run("fly --controller soiam:" + (dir / "none.soim").string(), out), 1);
+  EXPECT_EQ(quadcrl_run("fly --controller soiam:" + (dir / "none.soim").string(), out), 2);
   EXPECT_NE(file_text(out).find("none.soim"), std::string::npos) << file_text(out);
   EXPECT_EQ(quadcrl_run("fly --controller pid:1,2", out), 2);
   EXPECT_NE(file_text(out).find("KP,KI,KD"), std::string::npos) << file_text(out);

@@ -279,7 +279,7 @@ TEST(SerialTrainer, AResumeRefusesContradictingArchitectureFields) {
   config.policy_sizes = {32, 16};
   const policy::Checkpoint saved = SerialTrainer(config).checkpoint();
   JobSpec spec;
-  spec.env.task = "cartpole";  // and --policy lstm, the default: the checkpoint's kind wins
+  spec.env.task = "cartpole";  // and policy auto, the default: the checkpoint's kind
   const TrainerConfig adopted = trainer_config(spec, &saved);
   EXPECT_EQ(adopted.network, policy::Trunk::kMlp);
   EXPECT_EQ(policy_spec_for(adopted, sim::make_env("cartpole", {})->spec()), saved.policy);
@@ -298,6 +298,9 @@ TEST(SerialTrainer, AResumeRefusesContradictingArchitectureFields) {
             "policy_hidden: 64 differs from the resumed checkpoint's 32 (leave it 0 to resume)");
   EXPECT_EQ(refused_field([](JobSpec& s) { s.policy_trunk = 16; }), "(accepted)");
   EXPECT_EQ(refused_field([](JobSpec& s) { s.value_trunk = 17; }).substr(0, 12), "value_trunk:");
+  EXPECT_EQ(refused_field([](JobSpec& s) { s.policy = "lstm"; }),
+            "policy: 'lstm' differs from the resumed checkpoint's 'mlp' (leave it auto to resume)");
+  EXPECT_EQ(refused_field([](JobSpec& s) { s.policy = "mlp"; }), "(accepted)");
   EXPECT_EQ(refused_field([](JobSpec& s) { s.value_network = "lstm"; }),
             "value_network: 'lstm' differs from the resumed checkpoint's 'mlp' (leave it auto to resume)");
 }
