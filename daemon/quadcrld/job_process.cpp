@@ -4,6 +4,7 @@
 #include <linux/close_range.h>
 #include <sys/prctl.h>
 #include <sys/wait.h>
+#include <time.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -43,6 +44,44 @@ extern "C" void on_overdue(int) {
   n = ::write(STDOUT_FILENO, g_overdue_reason, g_overdue_size);
   ::_exit(kRunnerOverdue);
 }
+
+// A serial job's heartbeat: a finished update restarts a timer of the spec's
+// heartbeat_timeout; past it the process ends itself saying why (its user code is stuck in a
+// step() or reset() that never returns), unless it was told to stop — the stop alarm rules
+// then. A POSIX timer of its own signal: the stop's alarm() stays untouched. (A sync or async
+// job's workers have their heartbeats in the segment, watched by their runner.)
+timer_t g_heartbeat;
+char g_stuck_reason[256];
+std::size_t g_stuck_size = 0;
+itimerspec g_heartbeat_period{};
+
+extern "C" void on_stuck(int) {
+  if (g_signals.stop.load()) return;
+  [[maybe_unused]] ssize_t n = ::write(kReportFd, g_stuck_reason, g_stuck_size);
+  n = ::write(STDOUT_FILENO, g_stuck_reason, g_stuck_size);
+  ::_exit(kRunnerOverdue);
+}
+
+void start_heartbeat(double seconds) {
+  const int n = std::snprintf(g_stuck_reason, sizeof g_stuck_reason,
+                              "the job finished no update for %.0f s (heartbeat_timeout): stuck in code that does not "
+                              "return, such as a plugin's step()?\n",
+                              seconds);
+  g_stuck_size = n > 0 ? std::min(static_cast<std::size_t>(n), sizeof g_stuck_reason - 1) : 0;
+  struct sigaction action {};
+  sigemptyset(&action.sa_mask);
+  action.sa_handler = on_stuck;
+  sigaction(SIGRTMIN, &action, nullptr);
+  sigevent event{};
+  event.sigev_notify = SIGEV_SIGNAL;
+  event.sigev_signo = SIGRTMIN;
+  if (::timer_create(CLOCK_MONOTONIC, &event, &g_heartbeat) != 0)
+    throw std::runtime_error(std::string("timer_create: ") + std::strerror(errno));
+  g_heartbeat_period.it_value.tv_sec = static_cast<time_t>(std::ceil(seconds));
+  ::timer_settime(g_heartbeat, 0, &g_heartbeat_period, nullptr);
+}
+
+void beat() { ::timer_settime(g_heartbeat, 0, &g_heartbeat_period, nullptr); }
 
 void set_stop_timeout(double seconds) {
   g_stop_timeout_s = static_cast<unsigned>(std::ceil(seconds));
@@ -121,7 +160,10 @@ void print_result(const workers::RunResult& r) {
 }
 
 int run_locally(const workers::JobSpec& spec, const std::filesystem::path& dir, const std::string& run_id) {
-  const workers::JobCallbacks callbacks{nullptr, [](const std::string& line) { std::printf("%s\n", line.c_str()); }};
+  const bool serial = spec.mode == "serial";
+  if (serial) start_heartbeat(spec.heartbeat_timeout);
+  workers::JobCallbacks callbacks{nullptr, [](const std::string& line) { std::printf("%s\n", line.c_str()); }};
+  if (serial) callbacks.on_update = [](const workers::UpdateReport&) { beat(); };
   const workers::RunResult r = workers::run_training_job(spec, dir, g_signals, callbacks, run_id);
   print_result(r);
   return r.stopped ? kRunnerStopped : kRunnerFinished;

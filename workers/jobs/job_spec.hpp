@@ -39,6 +39,7 @@ struct JobSpec {
   std::int64_t max_steps = RunBudget{}.max_steps;
   double max_seconds = RunBudget{}.max_seconds;
   double stop_timeout = kStopTimeoutS;
+  double heartbeat_timeout = WorkerJobConfig{}.heartbeat_timeout_s;
   int envs = TrainerConfig{}.envs;
   int checkpoint_every = RunBudget{}.checkpoint_every;
   int keep_checkpoints = RunBudget{}.keep_checkpoints;
@@ -102,6 +103,9 @@ void visit_job_fields(Spec& s, Visitor& v) {
   v.number("max_seconds", s.max_seconds, 0.0, 1e7, "Budget in wall-clock seconds (0: none)");
   v.number("stop_timeout", s.stop_timeout, 1.0, 86400.0,
            "Seconds a job may take to stop once told to (cancel, shutdown, past max_seconds); then its processes are killed");
+  v.number("heartbeat_timeout", s.heartbeat_timeout, 1.0, 86400.0,
+           "Seconds without a finished update after which user code counts as stuck: a worker is killed and respawned "
+           "(sync, async); a serial job of quadcrld fails saying so");
   v.integer("envs", s.envs, 1, 1024, "Environments stepped together (split among the workers)");
   v.integer("checkpoint_every", s.checkpoint_every, 1, 1'000'000, "Updates between checkpoints");
   v.integer("keep_checkpoints", s.keep_checkpoints, 1, 100, "Checkpoints kept: checkpoint.qcrl, checkpoint.1.qcrl, …");

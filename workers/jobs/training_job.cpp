@@ -119,6 +119,7 @@ workers::RunResult run_training_job(const JobSpec& spec, const std::filesystem::
                                      .job_id = job_id,
                                      .max_respawns = spec.max_respawns,
                                      .respawn_window_s = spec.respawn_window,
+                                     .heartbeat_timeout_s = spec.heartbeat_timeout,
                                      .world = world};
   return workers::run_worker_training(job, std::move(resume), out_dir, signals, callbacks.on_update, callbacks.log);
 }

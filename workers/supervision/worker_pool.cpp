@@ -51,6 +51,7 @@ WorkerPool::WorkerPool(const WorkerPoolConfig& config, shm::ParameterStore& stor
       run_worker_(std::move(run_worker)),
       log_(log),
       pids_(config.workers, 0),
+      silent_(config.workers, 0),
       respawns_(config.max_respawns, config.respawn_window_s) {}
 
 WorkerPool::~WorkerPool() { kill_all(); }
@@ -61,6 +62,7 @@ void WorkerPool::spawn_all() {
 
 void WorkerPool::spawn(int k) {
   store_.slot(k).heartbeat_ns.store(monotonic_ns());
+  silent_[k] = 0;
   pids_[k] = fork_child([this, k] { return run_worker_(k); }, "worker " + std::to_string(k));
 }
 
@@ -83,7 +85,11 @@ void WorkerPool::reap(bool stopping) {
 void WorkerPool::on_exit(int k, pid_t pid, int status, bool stopping) {
   const bool clean = WIFEXITED(status) && WEXITSTATUS(status) == 0;
   if (clean && (stopping || store_.stop_requested() || store_.env_steps().load() >= config_.max_steps)) return;
-  std::string why = "worker " + std::to_string(k) + " (pid " + std::to_string(pid) + ") " + describe_exit(status);
+  std::string why =
+      "worker " + std::to_string(k) + " (pid " + std::to_string(pid) + ") " +
+      (silent_[k] ? "killed: it finished no update for " + std::to_string(static_cast<long long>(config_.heartbeat_timeout_s)) +
+                        " s (heartbeat_timeout), stuck in code that does not return?"
+                  : describe_exit(status));
   const shm::WorkerSlot& slot = store_.slot(k);
   if (slot.state.load() == shm::WorkerState::kFailed) why += ": " + std::string(slot.last_error);
   if (stopping) {
@@ -117,6 +123,7 @@ void WorkerPool::check_heartbeats(bool stopping) {
     if (silent_s > config_.heartbeat_timeout_s) {
       log_("worker " + std::to_string(k) + " sent no heartbeat for " + std::to_string(static_cast<int>(silent_s)) +
            " s; killing it");
+      silent_[k] = 1;
       ::kill(pids_[k], SIGKILL);
     }
   }

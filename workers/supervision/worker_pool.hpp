@@ -83,6 +83,7 @@ class WorkerPool {
   const std::function<int(int)> run_worker_;
   const LogLine& log_;
   std::vector<pid_t> pids_;
+  std::vector<char> silent_;  // killed for its lost heartbeat, until respawned
   RespawnBudget respawns_;
 };
 

@@ -511,6 +511,28 @@ TEST(Daemon, AJobStuckPastItsMaxSecondsFailsSayingSo) {
   fs::remove_all(dir);
 }
 
+// Stuck in its first step(), a job with a heartbeat_timeout of 1 s is not left hanging until its
+// budget: serial, the job process ends itself saying why; async, its runner kills the silent
+// workers, respawns them, and gives up past max_respawns.
+TEST(Daemon, AJobStuckPastItsHeartbeatTimeoutFailsSayingSo) {
+  const fs::path dir = fresh_dir("stuck_heartbeat");
+  Daemon daemon(dir);
+  Connection c(daemon.socket());
+  for (const std::string mode : {"serial", "async"}) {
+    json spec = stuck_job();
+    spec["mode"] = mode;
+    spec["heartbeat_timeout"] = 1.0;
+    spec["max_respawns"] = 0;
+    const std::string job = submit(c, spec);
+    const json end = watch_to_end(daemon.socket(), job);
+    EXPECT_EQ(state_of(end), "failed") << end.dump();
+    EXPECT_NE(end.value("error", "").find("finished no update for 1 s (heartbeat_timeout)"), std::string::npos)
+        << mode << ": " << end.dump();
+  }
+  EXPECT_EQ(daemon.stop(), 0);
+  fs::remove_all(dir);
+}
+
 // A full /dev/shm (a 64-KiB tmpfs on it, in the daemon's own mount namespace): the job fails
 // at once, naming it, instead of dying by SIGBUS and restarting over its budget.
 TEST(Daemon, AFullDevShmFailsTheJobOnceAndClearly) {
