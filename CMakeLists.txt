@@ -93,8 +93,8 @@ quadcrl_optional(QUADCRL_MUJOCO ${quadcrl_found} "the MuJoCo tasks of chapter 4 
 pkg_check_modules(SYSTEMD IMPORTED_TARGET libsystemd)
 quadcrl_optional(QUADCRL_SYSTEMD "${SYSTEMD_FOUND}" "systemd's notification and socket activation, the units, the Debian package and their tests" "libsystemd-dev")
 
-# quadcrl dashboard: an HTTP server (cpp-httplib) and its page with uPlot from npm, embedded at
-# build time (daemon/client/dashboard/dashboard.cmake).
+# quadcrl dashboard: an HTTP server (Boost.Beast) and its page with uPlot from npm, embedded at
+# build time (daemon/client/dashboard/dashboard.cmake); its tests speak HTTP with cpp-httplib.
 pkg_check_modules(HTTPLIB IMPORTED_TARGET cpp-httplib)
 set(quadcrl_found OFF)
 if(HTTPLIB_FOUND AND EXISTS ${PROJECT_SOURCE_DIR}/daemon/client/dashboard/web/node_modules/uplot/dist/uPlot.iife.min.js)

@@ -126,7 +126,7 @@ set(QUADCRL_TEST_LIBS quadcrl_quadcrld)
 quadcrl_test(protocol_test daemon/quadcrld/protocol_test.cpp)
 
 if(QUADCRL_DASHBOARD)
-  set(QUADCRL_TEST_LIBS quadcrl_client)
+  set(QUADCRL_TEST_LIBS quadcrl_client PkgConfig::HTTPLIB)  # httplib: the tests' HTTP client
   quadcrl_test(dashboard_test
     daemon/client/dashboard/dashboard_server_test.cpp
     daemon/client/dashboard/request_guard_test.cpp

@@ -1,9 +1,9 @@
 # Included by daemon/client/CMakeLists.txt (the generated source's rule must be in the folder of
-# the target that compiles it). quadcrl dashboard: an HTTP server (cpp-httplib, Debian's libcpp-httplib-dev) and its page,
+# the target that compiles it). quadcrl dashboard: an HTTP server (Boost.Beast) and its page,
 # whose files — with the charting library uPlot, installed from npm by scripts/setup-deps
 # (web/package.json, web/package-lock.json) — are embedded into the program at build time.
 set(dashboard_dir ${CMAKE_CURRENT_LIST_DIR})
-if(NOT QUADCRL_DASHBOARD)  # the top-level CMakeLists.txt found no cpp-httplib or no npm packages
+if(NOT QUADCRL_DASHBOARD)  # the top-level CMakeLists.txt found no cpp-httplib (the tests') or no npm packages
   target_sources(quadcrl_client PRIVATE dashboard/dashboard_none.cpp)
   return()
 endif()
@@ -33,4 +33,4 @@ target_sources(quadcrl_client PRIVATE
   dashboard/request_guard.cpp
   ${dashboard_assets_cpp}
 )
-target_link_libraries(quadcrl_client PUBLIC PkgConfig::HTTPLIB)
+target_link_libraries(quadcrl_client PRIVATE Boost::headers)
