@@ -196,16 +196,20 @@ OwnedFd open_as(const Credentials& c, const std::filesystem::path& path) {
   return OwnedFd(fd);
 }
 
-std::string read_at(const OwnedFd& fd, std::uintmax_t offset, std::size_t max_bytes) {
-  std::string bytes(max_bytes, '\0');
+std::size_t read_into(const OwnedFd& fd, std::uintmax_t offset, std::span<char> into) {
   std::size_t got = 0;
-  while (got < max_bytes) {
-    const ssize_t n = ::pread(fd.get(), bytes.data() + got, max_bytes - got, static_cast<off_t>(offset + got));
+  while (got < into.size()) {
+    const ssize_t n = ::pread(fd.get(), into.data() + got, into.size() - got, static_cast<off_t>(offset + got));
     if (n < 0 && errno == EINTR) continue;
     if (n <= 0) break;
     got += static_cast<std::size_t>(n);
   }
-  bytes.resize(got);
+  return got;
+}
+
+std::string read_at(const OwnedFd& fd, std::uintmax_t offset, std::size_t max_bytes) {
+  std::string bytes(max_bytes, '\0');
+  bytes.resize(read_into(fd, offset, bytes));
   return bytes;
 }
 

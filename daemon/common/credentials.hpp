@@ -10,6 +10,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <span>
 #include <stdexcept>
 #include <string>
 #include <utility>
@@ -79,6 +80,8 @@ OwnedFd open_as(const Credentials& c, const std::filesystem::path& path);
 
 // Up to `max_bytes` of an open file from `offset` on (fewer at its end or at a read error).
 std::string read_at(const OwnedFd& fd, std::uintmax_t offset, std::size_t max_bytes);
+// The same into `into`; returns how many bytes it read.
+std::size_t read_into(const OwnedFd& fd, std::uintmax_t offset, std::span<char> into);
 std::uintmax_t file_size(const OwnedFd& fd);  // throws std::system_error
 
 }  // namespace quadcrl::daemon

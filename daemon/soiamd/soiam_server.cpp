@@ -74,7 +74,7 @@ void load_file(const Credentials& who, const std::filesystem::path& path, const 
     const std::uintmax_t size = file_size(file);
     if (size > policy::kMaxBinaryFileBytes) throw std::runtime_error("larger than 1 GiB");
     policy::soiam::check_memory_file_head(read_at(file, 0, policy::kFrameHeaderBytes));  // a foreign file is read no further
-    policy::check_crc_in_pieces(size, [&](std::uintmax_t at, std::size_t n) { return read_at(file, at, n); });
+    policy::check_crc_in_pieces(size, [&](std::uintmax_t at, std::span<char> into) { return read_into(file, at, into); });
     out.pool =
         std::make_unique<DataPool>(config, policy::soiam::parse_memories(read_at(file, 0, static_cast<std::size_t>(size))));
   } catch (const UnreadableFile& e) {

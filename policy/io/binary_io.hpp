@@ -8,6 +8,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <span>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -127,23 +128,25 @@ class Reader {
 inline constexpr std::size_t kFrameHeaderBytes = 8 + sizeof(std::uint32_t);
 
 // The CRC-32 every file ends with, checked on a file of `size` bytes read through
-// `read(offset, n)` (returning a std::string) in pieces of at most 1 MiB: a file that passed
-// its header check but is not whole is refused without being held in memory. Throws
-// std::runtime_error.
+// `read(offset, std::span<char>)` (returning the bytes it read) into one buffer of at most
+// 1 MiB: a file that passed its header check but is not whole is refused without being held
+// in memory. Throws std::runtime_error.
 template <class Read>
 void check_crc_in_pieces(std::uintmax_t size, Read read) {
   constexpr std::uintmax_t kPiece = 1 << 20;
   std::uint32_t stored_crc;
   if (size < kFrameHeaderBytes + sizeof stored_crc) throw std::runtime_error("truncated");
   const std::uintmax_t body = size - sizeof stored_crc;
+  std::vector<char> piece(static_cast<std::size_t>(std::min(kPiece, body)));
   boost::crc_32_type crc;
-  for (std::uintmax_t at = 0; at < body; at += kPiece) {
-    const std::string piece = read(at, static_cast<std::size_t>(std::min(kPiece, body - at)));
-    crc.process_bytes(piece.data(), piece.size());
+  for (std::uintmax_t at = 0; at < body; at += piece.size()) {
+    const std::span<char> part(piece.data(), static_cast<std::size_t>(std::min<std::uintmax_t>(piece.size(), body - at)));
+    if (read(at, part) != part.size()) throw std::runtime_error("truncated");
+    crc.process_bytes(part.data(), part.size());
   }
-  const std::string tail = read(body, sizeof stored_crc);
-  if (tail.size() != sizeof stored_crc) throw std::runtime_error("truncated");
-  std::memcpy(&stored_crc, tail.data(), sizeof stored_crc);
+  char tail[sizeof stored_crc];
+  if (read(body, std::span<char>(tail, sizeof tail)) != sizeof tail) throw std::runtime_error("truncated");
+  std::memcpy(&stored_crc, tail, sizeof stored_crc);
   if (crc.checksum() != stored_crc) throw std::runtime_error("damaged (CRC-32 mismatch)");
 }
 
