@@ -1,9 +1,13 @@
 // scripts/fault-soak's engine: one quadcrld on a private state directory, training short
-// jobs, while each round kill -9s one of its processes — the daemon, a job process or a
-// worker, chosen at random — at a random moment. After every round it checks the promises
-// of docs/reliability.md (test/daemon/promises.hpp): every checkpoint intact and never going
-// back, the job table agreeing with the job folders, no segment or process of a dead daemon
-// left; at the end every job done with its whole budget and nothing outliving the daemon.
+// jobs, while each round, at a random moment, does one of these, chosen at random: kill -9s
+// one of its processes — the daemon, a job process or a worker; starts a second quadcrld on
+// the same state directory (it must refuse, the first's job running on); cancels the running
+// job and kill -9s the daemon before the job has stopped (it must end cancelled); forgets a
+// finished job and kill -9s the daemon (it must stay gone). After every round it checks the
+// promises of docs/reliability.md (test/daemon/promises.hpp): every checkpoint intact and
+// never going back, the job table agreeing with the job folders, no forgotten job back, no
+// segment or process of a dead daemon left; at the end every job done with its whole budget
+// (those cancelled, cancelled) and nothing outliving the daemon.
 // Prints one line per round and a summary table (Markdown), also written to --out.
 #include <signal.h>
 #include <sys/wait.h>
@@ -18,6 +22,7 @@
 #include <map>
 #include <memory>
 #include <random>
+#include <set>
 #include <sstream>
 #include <string>
 #include <thread>
@@ -36,10 +41,10 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 using Clock = std::chrono::steady_clock;
 
-constexpr std::int64_t kJobBudget = 80'000;  // 40 updates of 2,000 steps: a job lives through several rounds
+constexpr std::int64_t kJobBudget = 400'000;  // 200 updates of 2,000 steps: a job lives through several rounds
 
 struct Tally {
-  int kills = 0;
+  int rounds = 0;
   int violations = 0;
 };
 
@@ -57,9 +62,9 @@ class Soak {
     const std::string victim = kill_one();
     const std::vector<std::string> broken = check();
     Tally& t = tallies_[victim];
-    ++t.kills;
+    ++t.rounds;
     t.violations += static_cast<int>(broken.size());
-    std::printf("round %3d  killed %-11s  %s\n", number, victim.c_str(), broken.empty() ? "ok" : "VIOLATED:");
+    std::printf("round %3d  %-15s  %s\n", number, victim.c_str(), broken.empty() ? "ok" : "VIOLATED:");
     for (const std::string& b : broken) std::printf("           %s\n", b.c_str());
     std::fflush(stdout);
     for (const std::string& b : broken) problems_.push_back("round " + std::to_string(number) + ": " + b);
@@ -71,11 +76,12 @@ class Soak {
       const std::string id = record["job"];
       const json end = watch_to_end(daemon_->socket(), id);
       ++jobs_[end.value("state", "lost")];
-      if (end.value("state", "") != "done") problems_.push_back("job " + id + " ended " + end.dump());
+      const std::string expected = cancelled_.count(id) ? "cancelled" : "done";
+      if (end.value("state", "") != expected) problems_.push_back("job " + id + " ended " + end.dump() + ", not " + expected);
       add(checkpoint_problems(daemon_->job_dir(id), seen_updates_[id]));
       const json status = job_status(daemon_->socket(), id);
       starts_ += status.value("starts", 0);
-      if (status.value("env_steps", 0) < kJobBudget)
+      if (expected == "done" && status.value("env_steps", 0) < kJobBudget)
         problems_.push_back("job " + id + " stopped short of its budget: " + status.dump());
     }
     add(table_disagreements(daemon_->state_dir()));
@@ -87,11 +93,11 @@ class Soak {
 
   std::string summary(int rounds, double seconds) const {
     std::ostringstream out;
-    out << "| victim | kills | violations |\n|---|---|---|\n";
-    for (const auto& [victim, t] : tallies_) out << "| " << victim << " | " << t.kills << " | " << t.violations << " |\n";
+    out << "| fault | rounds | violations |\n|---|---|---|\n";
+    for (const auto& [victim, t] : tallies_) out << "| " << victim << " | " << t.rounds << " | " << t.violations << " |\n";
     out << "\n" << rounds << " rounds in " << static_cast<int>(seconds) << " s; " << submitted_ << " jobs submitted, ";
     for (const auto& [state, n] : jobs_) out << n << " " << state << ", ";
-    out << starts_ << " job process starts; " << daemons_.size() << " daemon starts.\n";
+    out << forgotten_.size() << " forgotten; " << starts_ << " job process starts; " << daemons_.size() << " daemon starts.\n";
     out << (problems_.empty() ? "Nothing lost, nothing leaked.\n" : std::to_string(problems_.size()) + " promises broken:\n");
     for (const std::string& p : problems_) out << "- " << p << "\n";
     return out.str();
@@ -125,7 +131,7 @@ class Soak {
   std::string kill_one() {
     const std::vector<pid_t> runner = job_processes();
     const std::vector<pid_t> workers = runner.empty() ? std::vector<pid_t>{} : children_of(runner[0]);
-    const int pick = std::uniform_int_distribution<int>(0, 2)(random_);
+    const int pick = std::uniform_int_distribution<int>(0, 5)(random_);
     if (pick == 1 && !runner.empty()) {
       ::kill(runner[0], SIGKILL);
       return "job process";
@@ -134,14 +140,64 @@ class Soak {
       ::kill(workers[std::uniform_int_distribution<std::size_t>(0, workers.size() - 1)(random_)], SIGKILL);
       return "worker";
     }
+    if (pick == 3) return second_daemon();
+    if (pick == 4 && answered(job_in("running"), "cancel", cancelled_)) return restart_killed("cancel, daemon");
+    if (pick == 5 && answered(job_in("done"), "forget", forgotten_)) return restart_killed("forget, daemon");
+    return restart_killed("daemon");
+  }
+
+  std::string restart_killed(const std::string& victim) {
     daemon_->kill9();
     daemon_->start();
     daemons_.push_back(daemon_->pid());
-    return "daemon";
+    return victim;
+  }
+
+  // A job of the table in `state`, if there is one.
+  std::string job_in(const std::string& state) {
+    for (const json& record : list_jobs(daemon_->socket()))
+      if (record["state"] == state && !forgotten_.count(record["job"])) return record["job"];
+    return "";
+  }
+
+  // Sends `command` for `job`; an answer that says it was done puts the job in `done`.
+  bool answered(const std::string& job, const std::string& command, std::set<std::string>& done) {
+    if (job.empty()) return false;
+    Connection c(daemon_->socket());
+    if (!c.request({{"cmd", command}, {"job", job}}).value("ok", false)) return false;
+    done.insert(job);
+    return true;
+  }
+
+  // A second daemon on the state directory must exit 1 naming the first; the first's job
+  // process runs on (unless its job ends meanwhile).
+  std::string second_daemon() {
+    const std::string job = job_in("running");
+    const pid_t runner = job.empty() ? 0 : job_status(daemon_->socket(), job).value("runner_pid", 0);
+    Process second;
+    second.start({kQuadcrld, "--socket", (dir_ / "second.sock").string(), "--state-dir", daemon_->state_dir().string()},
+                 dir_ / "second.log");
+    if (!exits_within(second.pid(), 10)) {
+      second.kill9();
+      second_daemon_problems_.push_back("a second daemon served on the state directory");
+    }
+    const int status = second.wait();
+    if (!WIFEXITED(status) || WEXITSTATUS(status) != 1 ||
+        file_text(dir_ / "second.log").find("in use by pid " + std::to_string(daemon_->pid())) == std::string::npos)
+      second_daemon_problems_.push_back("a second daemon ended with status " + std::to_string(status) + ": " +
+                                        file_text(dir_ / "second.log"));
+    if (runner > 0 && ::kill(runner, 0) != 0 && job_status(daemon_->socket(), job).value("state", "") != "done")
+      second_daemon_problems_.push_back("the first daemon's job process " + std::to_string(runner) + " of " + job + " died");
+    return "second daemon";
   }
 
   std::vector<std::string> check() {
     std::vector<std::string> broken = table_disagreements(daemon_->state_dir());
+    broken.insert(broken.end(), second_daemon_problems_.begin(), second_daemon_problems_.end());
+    second_daemon_problems_.clear();
+    for (const std::string& id : forgotten_)
+      if (fs::exists(daemon_->job_dir(id)) || !job_status(daemon_->socket(), id).is_null())
+        broken.push_back("the forgotten job " + id + " is back");
     if (fs::exists(daemon_->state_dir() / "jobs"))
       for (const auto& entry : fs::directory_iterator(daemon_->state_dir() / "jobs")) {
         const std::string id = entry.path().filename();
@@ -186,7 +242,8 @@ class Soak {
   std::map<std::string, Tally> tallies_;
   std::map<std::string, std::int64_t> seen_updates_;
   std::map<std::string, int> jobs_;
-  std::vector<std::string> problems_;
+  std::set<std::string> cancelled_, forgotten_;  // as the daemon answered
+  std::vector<std::string> problems_, second_daemon_problems_;
   int submitted_ = 0, starts_ = 0;
 };
 
