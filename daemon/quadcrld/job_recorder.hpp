@@ -3,11 +3,12 @@
 // coalesce: at most one is in flight; the records changed meanwhile go with the next one,
 // and a save writes only the records that changed.
 //
-// A submitted job is recorded before its client is told: its folder (spec.json and
-// record.json) is written aside and only then moved to its name — so a job folder never
-// exists without its record, and a submit that cannot be recorded leaves nothing behind (no
-// folder, no id used). Until then the job is in the table but not yet recorded(): the daemon
-// neither shows nor starts it. A forgotten job's folder is moved aside, then removed.
+// A submitted job is recorded before its client is told: its folder (spec.json) is written
+// aside, its record (STATE/records/job-N.json) written, and only then the folder moved to its
+// name — so a job folder never has its name without its record, and a submit that cannot be
+// recorded leaves nothing behind (no folder, no record, no id used). Until then the job is in
+// the table but not yet recorded(): the daemon neither shows nor starts it. A forgotten job's
+// folder is moved aside, its record removed, then the folder.
 //
 // When a save fails the previous records stay intact, unsaved() holds, and retry() (each
 // tick) saves again. Not thread-safe: the daemon's loop owns the recorder.
@@ -61,8 +62,8 @@ class JobRecorder {
 
   // Where submitted folders are written before the table records their jobs.
   static std::filesystem::path staged_folder(const std::filesystem::path& state_dir, const std::string& id);
-  // Removes what a daemon that died left staged or half forgotten; returns the folders removed.
-  std::vector<std::filesystem::path> remove_staged();
+  // Settles what a daemon that died left aside, half submitted or half forgotten (logged).
+  void settle_folders_aside();
 
  private:
   struct Submit {
@@ -74,6 +75,7 @@ class JobRecorder {
   void start_save();
   void saved(const Outcome& outcome, Batch& batch);
   std::vector<std::pair<std::string, std::string>> changed_records() const;  // id, text
+  bool has_changes() const;  // a change to save (a job being forgotten keeps its for later)
 
   std::filesystem::path state_dir_;
   Log& log_;

@@ -93,16 +93,17 @@ nlohmann::json progress_of(const JobRecord& j) {
   return out;
 }
 
-JobTable::JobTable(const std::filesystem::path& state_dir) : jobs_dir_(state_dir / "jobs") {
+JobTable::JobTable(const std::filesystem::path& state_dir) : jobs_dir_(state_dir / "jobs"), records_dir_(state_dir / "records") {
   std::filesystem::create_directories(jobs_dir_);
+  std::filesystem::create_directories(records_dir_);
   const std::filesystem::path old_table = state_dir / "jobs.json";
   policy::remove_abandoned_temporaries(old_table);
   if (std::filesystem::exists(old_table)) migrate(old_table);
   read_records();
 }
 
-// A daemon before one file per job kept them all in jobs.json: each record goes to its job's
-// folder (unless a migration cut short wrote it already), then jobs.json goes.
+// A daemon before one file per job kept them all in jobs.json: each record gets its file
+// (unless a migration cut short wrote it already), then jobs.json goes.
 void JobTable::migrate(const std::filesystem::path& old_table) {
   std::vector<JobRecord> records;
   std::int64_t next_id = 1;
@@ -115,33 +116,32 @@ void JobTable::migrate(const std::filesystem::path& old_table) {
                              "); move it aside to start with an empty table");
   }
   for (const JobRecord& r : records) {
-    const std::filesystem::path folder = jobs_dir_ / r.id;
-    if (std::filesystem::exists(record_file(folder))) continue;
-    std::filesystem::create_directories(folder);
-    write_record(folder, record_text(r));
+    std::filesystem::create_directories(jobs_dir_ / r.id);  // that daemon left it to the job's start
+    if (!std::filesystem::exists(record_file(records_dir_, r.id))) write_record(records_dir_, r.id, record_text(r));
   }
-  write_last_id(jobs_dir_, next_id - 1);
-  std::filesystem::remove(old_table);
+  write_last_id(records_dir_, next_id - 1);
+  policy::remove_file_durably(old_table);
 }
 
 void JobTable::read_records() {
   std::int64_t last = 0;
-  std::ifstream last_id_file(jobs_dir_ / kLastIdFile);
+  std::ifstream last_id_file(records_dir_ / kLastIdFile);
   last_id_file >> last;
-  for (const auto& entry : std::filesystem::directory_iterator(jobs_dir_)) {
+  for (const auto& entry : std::filesystem::directory_iterator(jobs_dir_))
+    if (const auto number = id_number(entry.path().filename().string())) last = std::max(last, *number);  // a folder keeps its id
+  policy::remove_abandoned_temporaries_in(records_dir_);  // a submit's first save cut short gave no id
+  for (const auto& entry : std::filesystem::directory_iterator(records_dir_)) {
     const std::string name = entry.path().filename();
-    const std::optional<std::int64_t> number = id_number(name);
-    const std::filesystem::path file = record_file(entry.path());
-    if (!number || !entry.is_directory()) continue;
-    last = std::max(last, *number);  // a folder without a record keeps its id too
-    policy::remove_abandoned_temporaries(file);
-    if (!std::filesystem::exists(file)) continue;
+    const std::string id = name.substr(0, name.size() - std::min<std::size_t>(name.size(), 5));
+    if (!name.ends_with(".json") || !id_number(id)) continue;  // .last-id, a live writer's temporary
+    const std::filesystem::path file = entry.path();
+    last = std::max(last, *id_number(id));
     try {
       jobs_.push_back(record_from_json(nlohmann::json::parse(std::ifstream(file))));
-      if (jobs_.back().id != name) throw std::runtime_error("it names " + jobs_.back().id);
+      if (jobs_.back().id != id) throw std::runtime_error("it names " + jobs_.back().id);
     } catch (const std::exception& e) {
-      throw std::runtime_error("job record " + file.string() + " is damaged (" + e.what() + "); move " + entry.path().string() +
-                               " aside to start without that job");
+      throw std::runtime_error("job record " + file.string() + " is damaged (" + e.what() +
+                               "); move it aside to start without that job");
     }
   }
   std::sort(jobs_.begin(), jobs_.end(), [](const JobRecord& a, const JobRecord& b) { return id_number(a.id) < id_number(b.id); });
@@ -176,12 +176,12 @@ std::string JobTable::record_text(const JobRecord& job) {
   return to_json(job).dump(1, ' ', false, nlohmann::json::error_handler_t::replace) + "\n";
 }
 
-void JobTable::write_record(const std::filesystem::path& job_folder, const std::string& text) {
-  policy::write_file_atomically(record_file(job_folder), text, faults::CrashPoint::kJobTableSave);
+void JobTable::write_record(const std::filesystem::path& records_dir, const std::string& id, const std::string& text) {
+  policy::write_file_atomically(record_file(records_dir, id), text, faults::CrashPoint::kJobTableSave);
 }
 
-void JobTable::write_last_id(const std::filesystem::path& jobs_dir, std::int64_t last_id) {
-  policy::write_file_atomically(jobs_dir / kLastIdFile, std::to_string(last_id) + "\n");
+void JobTable::write_last_id(const std::filesystem::path& records_dir, std::int64_t last_id) {
+  policy::write_file_atomically(records_dir / kLastIdFile, std::to_string(last_id) + "\n");
 }
 
 }  // namespace quadcrl::daemon

@@ -1,7 +1,9 @@
 // quadcrld's job table: every job it was given, its state and where it stands, each job's
-// record kept in its own file (STATE/jobs/job-N/record.json, written atomically when that
-// job changes), so that a change costs the same with ten jobs or ten thousand and a restarted
-// daemon knows what was running and resumes it. Not thread-safe: the daemon's loop owns the
+// record kept in its own file (STATE/records/job-N.json, written atomically when that job
+// changes), so that a change costs the same with ten jobs or ten thousand and a restarted
+// daemon knows what was running and resumes it. The records are the daemon's alone: a job's
+// folder (STATE/jobs/job-N) is handed to its owner, whose code must not be able to rewrite
+// whom the job runs as. Not thread-safe: the daemon's loop owns the
 // table; a save elsewhere writes record_text()s.
 //
 // Lifecycle: queued → running → done | failed | cancelled (→ forgotten: record and folder
@@ -64,8 +66,8 @@ nlohmann::json progress_of(const JobRecord& job);
 
 class JobTable {
  public:
-  // Reads the records in STATE/jobs; a table of an older daemon (STATE/jobs.json) is moved
-  // into them first. Throws std::runtime_error naming a damaged file. Removes the temporary
+  // Reads the records in STATE/records; a table of an older daemon (STATE/jobs.json) is
+  // moved into them first. Throws std::runtime_error naming a damaged file. Removes the temporary
   // files of saves that a crash cut short.
   explicit JobTable(const std::filesystem::path& state_dir);
 
@@ -80,24 +82,27 @@ class JobTable {
   const JobRecord* find(const std::string& id) const;
   std::vector<JobRecord>& jobs() { return jobs_; }
   const std::filesystem::path& jobs_dir() const { return jobs_dir_; }
+  const std::filesystem::path& records_dir() const { return records_dir_; }
   // The highest id ever given out (ids are not used again once forgotten).
   std::int64_t last_id() const { return next_id_ - 1; }
 
   // A record as its file holds it.
   static std::string record_text(const JobRecord& job);
-  static std::filesystem::path record_file(const std::filesystem::path& job_folder) { return job_folder / "record.json"; }
-  // Writes a record into its job's folder atomically (write, fsync, rename); throws
-  // std::system_error (ENOSPC, ...) and keeps the old file. Any thread: it touches no table.
-  static void write_record(const std::filesystem::path& job_folder, const std::string& text);
-  // Keeps STATE/jobs/.last-id at `last_id`, for a forget that removes the highest id's folder.
-  static void write_last_id(const std::filesystem::path& jobs_dir, std::int64_t last_id);
+  static std::filesystem::path record_file(const std::filesystem::path& records_dir, const std::string& id) {
+    return records_dir / (id + ".json");
+  }
+  // Writes a record atomically (write, fsync, rename); throws std::system_error (ENOSPC, ...)
+  // and keeps the old file. Any thread: it touches no table.
+  static void write_record(const std::filesystem::path& records_dir, const std::string& id, const std::string& text);
+  // Keeps STATE/records/.last-id at `last_id`, for a forget that removes the highest id's record.
+  static void write_last_id(const std::filesystem::path& records_dir, std::int64_t last_id);
 
  private:
   void read_records();
   void migrate(const std::filesystem::path& old_table);
   void withdraw_or_erase(const std::string& id, bool reuse_id);
 
-  std::filesystem::path jobs_dir_;
+  std::filesystem::path jobs_dir_, records_dir_;
   std::int64_t next_id_ = 1;
   std::vector<JobRecord> jobs_;  // by id
 };

@@ -77,8 +77,7 @@ Server::Server(const DaemonConfig& config, Log& log, int listen_fd, std::functio
   // SIGUSR1 is blocked too (and never read): job processes inherit the mask, so a checkpoint
   // request that reaches one before its handler is installed waits instead of killing it.
   signal_fd_ = create_signal_fd({SIGCHLD, SIGTERM, SIGINT, SIGHUP}, {SIGUSR1});
-  for (const std::filesystem::path& staged : recorder_.remove_staged())
-    log_.warning("removed " + staged.string() + ": the folder of a submit the previous daemon did not record");
+  recorder_.settle_folders_aside();
   supervisor_.adopt_previous();
   report_unknown_folders();
   const LineServerConfig lines{"quadcrld", config_.socket_path, config_.group, config_.clients, kMaxLineBytes};
@@ -100,7 +99,8 @@ void Server::report_unknown_folders() {
   for (const auto& entry : std::filesystem::directory_iterator(state_dir_ / "jobs", error)) {
     const std::string name = entry.path().filename();
     if (!name.starts_with('.') && !recorder_.table().find(name))
-      log_.warning("job folder " + entry.path().string() + " belongs to no job (it holds no record.json)");
+      log_.warning("job folder " + entry.path().string() + " belongs to no job (no record in " +
+                   recorder_.table().records_dir().string() + ")");
   }
 }
 

@@ -48,24 +48,35 @@ std::filesystem::path temporary_sibling(const std::filesystem::path& path) {
   return tmp;
 }
 
-int remove_abandoned_temporaries(const std::filesystem::path& path) {
-  const std::string prefix = temporary_sibling(path).filename().string();
-  const std::string stem = prefix.substr(0, prefix.rfind('.') + 1);  // "<name>.tmp."
-  const std::filesystem::path dir = path.has_parent_path() ? path.parent_path() : ".";
+namespace {
+
+// Removes the temporaries in `dir` whose names start with `stem` (empty: any) and end in
+// ".tmp.<pid>" of a writer that is gone.
+int remove_dead_writers_temporaries(const std::filesystem::path& dir, std::string_view stem) {
   int removed = 0;
   std::error_code error;
   for (const auto& entry : std::filesystem::directory_iterator(dir, error)) {
     const std::string name = entry.path().filename();
-    if (!name.starts_with(stem)) continue;
-    const std::string_view suffix = std::string_view(name).substr(stem.size());
+    const std::size_t marker = name.rfind(".tmp.");
+    if (!name.starts_with(stem) || marker == std::string::npos || marker + 5 < stem.size()) continue;
+    const std::string_view suffix = std::string_view(name).substr(marker + 5);
     pid_t pid = 0;
     const auto [end, parsed] = std::from_chars(suffix.data(), suffix.data() + suffix.size(), pid);
     if (parsed != std::errc() || end != suffix.data() + suffix.size() || pid <= 0) continue;  // no writer's name: not ours
-    const bool writer_alive = pid_alive(pid);
-    if (!writer_alive && std::filesystem::remove(entry.path(), error)) ++removed;
+    if (!pid_alive(pid) && std::filesystem::remove(entry.path(), error)) ++removed;
   }
   return removed;
 }
+
+}  // namespace
+
+int remove_abandoned_temporaries(const std::filesystem::path& path) {
+  const std::string prefix = temporary_sibling(path).filename().string();
+  const std::string stem = prefix.substr(0, prefix.rfind('.') + 1);  // "<name>.tmp."
+  return remove_dead_writers_temporaries(path.has_parent_path() ? path.parent_path() : ".", stem);
+}
+
+int remove_abandoned_temporaries_in(const std::filesystem::path& dir) { return remove_dead_writers_temporaries(dir, ""); }
 
 void commit_file(const std::filesystem::path& from, const std::filesystem::path& to) {
   if (::rename(from.c_str(), to.c_str()) != 0) {
@@ -76,10 +87,16 @@ void commit_file(const std::filesystem::path& from, const std::filesystem::path&
   fsync_directory_of(to);
 }
 
+void remove_file_durably(const std::filesystem::path& path) {
+  if (::unlink(path.c_str()) != 0 && errno != ENOENT) throw_errno(errno, "unlink", path);
+  fsync_directory_of(path);
+}
+
 void write_file_atomically(const std::filesystem::path& path, std::string_view content,
                            std::optional<faults::CrashPoint> midway) {
   const std::filesystem::path tmp = temporary_sibling(path);
-  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  // O_NOFOLLOW: a symbolic link planted under the temporary's name is not written through.
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC | O_NOFOLLOW, 0644);
   if (fd < 0) throw_errno(errno, "create", tmp);
   auto fail = [&](const char* call) {
     const int error = errno;

@@ -25,8 +25,13 @@ std::filesystem::path temporary_sibling(const std::filesystem::path& path);
 // (temporary_sibling names them after their process, so no later write replaces them); a
 // live writer's stays. Returns how many it removed.
 int remove_abandoned_temporaries(const std::filesystem::path& path);
+// The same for every file of `dir`, in one pass over it.
+int remove_abandoned_temporaries_in(const std::filesystem::path& dir);
 
 // Renames `from` over `to` and fsyncs the directory; throws std::system_error.
 void commit_file(const std::filesystem::path& from, const std::filesystem::path& to);
+
+// Removes `path` (gone already is fine) and fsyncs its directory; throws std::system_error.
+void remove_file_durably(const std::filesystem::path& path);
 
 }  // namespace quadcrl::policy

@@ -88,7 +88,7 @@ inline nlohmann::json cartpole_job(const std::string& mode, std::int64_t max_ste
 
 // A quadcrld job's record as its state directory holds it, read and written while no daemon runs.
 inline std::filesystem::path job_record_file(const std::filesystem::path& state, const std::string& job) {
-  return state / "jobs" / job / "record.json";
+  return state / "records" / (job + ".json");
 }
 inline nlohmann::json job_record(const std::filesystem::path& state, const std::string& job) {
   return nlohmann::json::parse(file_text(job_record_file(state, job)));

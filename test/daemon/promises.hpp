@@ -56,22 +56,36 @@ inline std::vector<std::string> leaked_segments(const std::vector<pid_t>& daemon
   return found;
 }
 
-// quadcrld's job folders against the records in them (jobs/ID/record.json, naming ID), once
-// a daemon has started on them: nothing left aside by a submit or a forget that a crash cut short.
+// quadcrld's job folders against its records (STATE/records/ID.json, naming ID), once a
+// daemon has started on them: every record with its folder and every folder with its record,
+// nothing left aside by a submit or a forget that a crash cut short.
 inline std::vector<std::string> table_disagreements(const std::filesystem::path& state) {
   std::vector<std::string> found;
-  if (!std::filesystem::exists(state / "jobs")) return found;
-  for (const auto& entry : std::filesystem::directory_iterator(state / "jobs")) {
-    const std::string name = entry.path().filename();
-    const std::filesystem::path record = entry.path() / "record.json";
-    if (name == ".last-id") continue;
-    if (name.starts_with('.'))
-      found.push_back(name + " is left aside");
-    else if (!std::filesystem::exists(record))
-      found.push_back("job folder " + name + " holds no record");
-    else if (nlohmann::json::parse(file_text(record)).value("id", "") != name)
-      found.push_back("job folder " + name + " holds another job's record");
-  }
+  std::set<std::string> records, folders;
+  if (std::filesystem::exists(state / "records"))
+    for (const auto& entry : std::filesystem::directory_iterator(state / "records")) {
+      const std::string name = entry.path().filename();
+      if (name == ".last-id" || name.find(".json.tmp.") != std::string::npos) continue;  // a live daemon's save
+      const std::string id = name.substr(0, name.size() - std::min<std::size_t>(name.size(), 5));
+      if (!name.ends_with(".json"))
+        found.push_back("records/" + name + " is no record");
+      else if (nlohmann::json::parse(file_text(entry.path())).value("id", "") != id)
+        found.push_back("records/" + name + " holds another job's record");
+      else
+        records.insert(id);
+    }
+  if (std::filesystem::exists(state / "jobs"))
+    for (const auto& entry : std::filesystem::directory_iterator(state / "jobs")) {
+      const std::string name = entry.path().filename();
+      if (name.starts_with('.'))
+        found.push_back("jobs/" + name + " is left aside");
+      else
+        folders.insert(name);
+    }
+  for (const std::string& id : records)
+    if (!folders.count(id)) found.push_back("job " + id + " has a record but no folder");
+  for (const std::string& id : folders)
+    if (!records.count(id)) found.push_back("job folder " + id + " has no record");
   return found;
 }
 

@@ -112,6 +112,39 @@ TEST_F(QuadcrldPrivilege, AClientsPluginRunsAsTheClient) {
   EXPECT_EQ(daemon.stop(), 0);
 }
 
+// A job's folder is its owner's (its code runs there with it as its working directory), but
+// not its record: whom the job runs as is the daemon's to say. A record the owner's code
+// plants in the folder is not read, and the real one cannot be reached from there.
+TEST_F(QuadcrldPrivilege, ARecordTheJobsOwnerPlantsIsNotRead) {
+  std::string job;
+  {
+    RootDaemon daemon(dir_);
+    const json submitted = request_as_nobody(daemon.socket(), {{"cmd", "submit"}, {"spec", serial_cartpole(1000)}});
+    ASSERT_TRUE(submitted.value("ok", false)) << submitted.dump();
+    job = submitted["job"];
+    ASSERT_EQ(watch_to_end(daemon.socket(), job).value("state", ""), "done") << daemon.log();
+    EXPECT_EQ(daemon.stop(), 0);
+  }
+  json forged = job_record(dir_ / "state", job);
+  forged["state"] = "queued";
+  forged["owner"] = {{"uid", 0}, {"gid", 0}, {"groups", json::array()}};
+  const int folder = ::open((dir_ / "state" / "jobs" / job).c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  ASSERT_GE(folder, 0);
+  const std::string planted = as_nobody({}, [&] {
+    if (::fchdir(folder) != 0) return std::string("cannot enter the job folder");
+    std::ofstream("record.json") << forged.dump();  // where the record would be, were it the folder's
+    const int real = ::open(("../../records/" + job + ".json").c_str(), O_WRONLY | O_CLOEXEC);
+    return std::string(real >= 0 ? "the real record is writable" : "planted");
+  });
+  ::close(folder);
+  EXPECT_EQ(planted, "planted");
+  RootDaemon again(dir_);
+  const json status = Connection(again.socket()).request({{"cmd", "status"}, {"job", job}})["job"];
+  EXPECT_EQ(status.value("state", ""), "done") << status.dump() << again.log();
+  EXPECT_EQ(status.value("starts", 0), 1) << "the job ran again, as root";
+  EXPECT_EQ(again.stop(), 0);
+}
+
 // A client in more supplementary groups than the daemon's first guess (256) is still known:
 // its request is answered, not failed as internal.
 TEST_F(QuadcrldPrivilege, AClientInManyGroupsIsServed) {

@@ -738,7 +738,7 @@ TEST(Daemon, ASubmitAfterAShutdownIsRefused) {
   EXPECT_TRUE(c.reply(10).value("stopping", false));
   EXPECT_EQ(quadcrl::test::reply_error_code(c.reply(10)), "invalid_state");
   EXPECT_EQ(daemon.wait(), 0);
-  EXPECT_TRUE(fs::is_empty(daemon.state_dir() / "jobs")) << "a job was recorded";
+  EXPECT_TRUE(fs::is_empty(daemon.state_dir() / "jobs") && fs::is_empty(daemon.state_dir() / "records")) << "a job was recorded";
   fs::remove_all(dir);
 }
 
@@ -886,7 +886,7 @@ TEST(Daemon, AJobThatFinishedIsNotRunAgainWhenItsEndWentUnrecorded) {
 }
 
 // Dies half-way through writing a job's record (QUADCRL_CRASH_AT=job-table-save, the save of
-// the second submit, in its folder written aside): the restarted daemon loads the table as it
+// the second submit, its folder written aside): the restarted daemon loads the table as it
 // was, removes what the unrecorded submit left, and nothing of the dead daemon stays
 // (segments, processes).
 TEST(Daemon, KilledMidTableSaveRestartsFromTheIntactTable) {
@@ -905,8 +905,8 @@ TEST(Daemon, KilledMidTableSaveRestartsFromTheIntactTable) {
   const int status = daemon->wait();
   ASSERT_TRUE(WIFSIGNALED(status) && WTERMSIG(status) == SIGKILL) << daemon->log();
   bool torn = false;
-  for (const auto& entry : fs::directory_iterator(state / "jobs" / ".submit-job-2"))
-    torn = torn || entry.path().filename().string().starts_with("record.json.tmp.");
+  for (const auto& entry : fs::directory_iterator(state / "records"))
+    torn = torn || entry.path().filename().string().starts_with("job-2.json.tmp.");
   EXPECT_TRUE(torn) << "no temporary record left: not killed mid-save";
   ASSERT_TRUE(quadcrl::test::exits_within(runner, 60)) << "the job process outlived its daemon";
 
@@ -915,7 +915,7 @@ TEST(Daemon, KilledMidTableSaveRestartsFromTheIntactTable) {
   const json listed = after.request({{"cmd", "list"}});
   ASSERT_EQ(listed["jobs"].size(), 1u) << listed.dump() << daemon->log();
   EXPECT_EQ(listed["jobs"][0]["job"], job);
-  EXPECT_EQ(folder_names(state), (std::vector<std::string>{"jobs", "quadcrld.lock"}));
+  EXPECT_EQ(folder_names(state), (std::vector<std::string>{"jobs", "quadcrld.lock", "records"}));
   EXPECT_EQ(folder_names(state / "jobs"), std::vector<std::string>{job});
   EXPECT_EQ(segments_of(crashed), std::vector<std::string>{});
   EXPECT_EQ(submit(after, cartpole_job("serial", 4'000)), "job-2");
