@@ -83,6 +83,11 @@ void start_heartbeat(double seconds) {
 
 void beat() { ::timer_settime(g_heartbeat, 0, &g_heartbeat_period, nullptr); }
 
+void stop_heartbeat() {
+  const itimerspec disarmed{};
+  ::timer_settime(g_heartbeat, 0, &disarmed, nullptr);
+}
+
 void set_stop_timeout(double seconds) {
   g_stop_timeout_s = static_cast<unsigned>(std::ceil(seconds));
   const int n = std::snprintf(g_overdue_reason, sizeof g_overdue_reason,
@@ -165,6 +170,7 @@ int run_locally(const workers::JobSpec& spec, const std::filesystem::path& dir, 
   workers::JobCallbacks callbacks{nullptr, [](const std::string& line) { std::printf("%s\n", line.c_str()); }};
   if (serial) callbacks.on_update = [](const workers::UpdateReport&) { beat(); };
   const workers::RunResult r = workers::run_training_job(spec, dir, g_signals, callbacks, run_id);
+  if (serial) stop_heartbeat();  // what follows the run is no update's to time
   print_result(r);
   return r.stopped ? kRunnerStopped : kRunnerFinished;
 }

@@ -105,7 +105,8 @@ void visit_job_fields(Spec& s, Visitor& v) {
            "Seconds a job may take to stop once told to (cancel, shutdown, past max_seconds); then its processes are killed");
   v.number("heartbeat_timeout", s.heartbeat_timeout, 1.0, 86400.0,
            "Seconds without a finished update after which user code counts as stuck: a worker is killed and respawned "
-           "(sync, async); a serial job of quadcrld fails saying so");
+           "(sync, async); a serial job of quadcrld fails saying so (longer than an update with its evaluation and "
+           "checkpoint)");
   v.integer("envs", s.envs, 1, 1024, "Environments stepped together (split among the workers)");
   v.integer("checkpoint_every", s.checkpoint_every, 1, 1'000'000, "Updates between checkpoints");
   v.integer("keep_checkpoints", s.keep_checkpoints, 1, 100, "Checkpoints kept: checkpoint.qcrl, checkpoint.1.qcrl, …");

@@ -119,6 +119,7 @@ struct DashboardServer::Connection {
   boost::beast::flat_buffer buffer;  // what was read past the last request
   std::optional<Clock::time_point> deadline;
   bool reading = false;       // waiting for a request: the first to give way to a new client
+  bool shut = false;          // its socket was shut down (its deadline, or another's place)
   Clock::time_point since{};  // when it began waiting
 };
 
@@ -134,6 +135,7 @@ struct DashboardServer::Listener {
     ::shutdown(c.socket.native_handle(), SHUT_RDWR);
     c.deadline.reset();
     c.reading = false;
+    c.shut = true;
   }
 };
 
@@ -165,15 +167,21 @@ void DashboardServer::run() {
       failure = error.message();
       break;
     }
-    std::lock_guard lock(listener_->mutex);
+    std::unique_lock lock(listener_->mutex);
     ++listener_->threads;
-    std::thread([this, c = std::make_unique<Connection>(std::move(socket))]() mutable {
-      serve(*c);
-      c.reset();  // the socket closed before run() may return and the io_context go
-      std::lock_guard ended(listener_->mutex);
+    try {
+      std::thread([this, c = std::make_unique<Connection>(std::move(socket))]() mutable {
+        serve(*c);
+        c.reset();  // the socket closed before run() may return and the io_context go
+        std::lock_guard ended(listener_->mutex);
+        --listener_->threads;
+        listener_->changed.notify_all();
+      }).detach();
+    } catch (const std::system_error&) {  // no thread to be had (the user's process limit): this client waits for none
       --listener_->threads;
-      listener_->changed.notify_all();
-    }).detach();
+      lock.unlock();
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
   }
   stopping_ = true;
   {
@@ -228,6 +236,15 @@ void DashboardServer::serve(Connection& c) {
   listener_->open.remove(&c);
 }
 
+// A request read whole: no deadline while it is worked on (a flight takes a second or so),
+// unless the connection was shut meanwhile (it gave its place): then it is not served.
+bool DashboardServer::read_whole(Connection& c) {
+  std::lock_guard lock(listener_->mutex);
+  c.deadline.reset();
+  c.reading = false;
+  return !c.shut;
+}
+
 void DashboardServer::start_deadline(Connection& c, bool reading) {
   std::lock_guard lock(listener_->mutex);
   c.since = Clock::now();
@@ -242,13 +259,15 @@ bool DashboardServer::serve_request(Connection& c) {
   parser.body_limit(config_.max_body_bytes);
   boost::system::error_code error;
   http::read(c.socket, c.buffer, parser, error);
-  if (error == http::error::body_limit)
-    return write_reply(
-        c, Reply::json({{"error", "a request body is at most " + std::to_string(config_.max_body_bytes) + " bytes"}}, 413), 11,
-        false);
-  if (error) return false;  // closed, shut at its deadline, or not HTTP
+  if (error == http::error::body_limit) {
+    write_reply(c,
+                Reply::json({{"error", "a request body is at most " + std::to_string(config_.max_body_bytes) + " bytes"}}, 413),
+                parser.get().version(), false);
+    linger_until_read(c);
+    return false;
+  }
+  if (error || !read_whole(c)) return false;  // closed, shut, or not HTTP
   const http::request<http::string_body>& req = parser.get();
-  start_deadline(c, false);
   const std::string target(req.target());
   const std::string path = target.substr(0, target.find('?'));
   const std::string query = target.size() > path.size() ? target.substr(path.size() + 1) : "";
@@ -294,6 +313,17 @@ bool DashboardServer::write_reply(Connection& c, Reply reply, unsigned version, 
   boost::system::error_code error;
   http::write(c.socket, res, error);
   return !error && keep_alive;
+}
+
+// The reply sent, what the client still sends is read and dropped until it closes or the
+// deadline passes: closing with its body unread would reset the connection and could wipe
+// out the reply before the client reads it.
+void DashboardServer::linger_until_read(Connection& c) {
+  start_deadline(c, false);
+  boost::system::error_code error;
+  c.socket.shutdown(tcp::socket::shutdown_send, error);
+  char drop[4096];
+  while (!error) c.socket.read_some(asio::buffer(drop), error);
 }
 
 bool DashboardServer::write_all(Connection& c, const std::string& bytes) {

@@ -70,6 +70,8 @@ class DashboardServer {
   void stream_events(Connection& c, const std::string& job, unsigned version);
   bool write_reply(Connection& c, Reply reply, unsigned version, bool keep_alive);
   bool write_all(Connection& c, const std::string& bytes);
+  void linger_until_read(Connection& c);
+  bool read_whole(Connection& c);
   void start_deadline(Connection& c, bool reading);
   void watch_deadlines();
 

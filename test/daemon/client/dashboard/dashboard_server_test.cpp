@@ -146,6 +146,8 @@ Trickled trickle(const DashboardConfig& c, int clients) {
     slow.push_back(connect_to(server.port()));
     ::send(slow.back(), head.data(), head.size(), MSG_NOSIGNAL);
   }
+  // Until the server holds them all: a page asked for earlier would be the oldest in wait.
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
   httplib::Client client("127.0.0.1", server.port());
   client.set_read_timeout(2, 0);
   Trickled t;
