@@ -30,6 +30,8 @@ struct JobRecorder::Outcome {
   int error = 0;
   std::string what;
   std::vector<std::string> warnings;
+
+  static Outcome failed(const std::system_error& e) { return {false, e.code().default_error_condition().value(), e.what(), {}}; }
 };
 
 // What one save carries, kept for the loop's half.
@@ -115,10 +117,9 @@ void JobRecorder::forget(const std::string& id, Saved done) {
             set_aside = true;
           }
           policy::remove_file_durably(record);
-        } catch (const std::exception& e) {
+        } catch (const std::system_error& e) {  // filesystem_error too
           if (set_aside && std::filesystem::exists(record)) std::filesystem::rename(aside, folder, ignored);
-          const auto* system = dynamic_cast<const std::system_error*>(&e);
-          *outcome = {false, system ? system->code().default_error_condition().value() : EIO, e.what(), {}};
+          *outcome = Outcome::failed(e);
           return;
         }
         std::filesystem::remove_all(aside, ignored);  // what stays is removed at the next start
@@ -184,7 +185,7 @@ void JobRecorder::start_save() {
             std::filesystem::remove(JobTable::record_file(records_dir, s.id), ignored);
             std::filesystem::remove_all(s.folder, ignored);
           }
-          *outcome = {false, e.code().default_error_condition().value(), e.what(), {}};
+          *outcome = Outcome::failed(e);
           return;
         }
         for (const Staged& s : staged) {
