@@ -981,6 +981,29 @@ TEST(Daemon, AJobTableOfAnOlderDaemonIsMovedIntoTheJobFolders) {
   fs::remove_all(dir);
 }
 
+// The disk as a daemon that died between a job's record and its folder's rename leaves it: a
+// submit's folder still aside (its record written), a forget's folder aside (its record not
+// yet removed). The next start gives each folder its name back: the jobs and their
+// checkpoints are there.
+TEST(Daemon, AFolderLeftAsideWithItsRecordTakesItsNameAgain) {
+  const fs::path dir = fresh_dir("aside");
+  Daemon daemon(dir);
+  Connection c(daemon.socket());
+  const std::string submitted = submit(c, cartpole_job("serial", 2'000)), forgotten = submit(c, cartpole_job("serial", 2'000));
+  for (const std::string& job : {submitted, forgotten}) ASSERT_EQ(state_of(watch_to_end(daemon.socket(), job)), "done");
+  EXPECT_EQ(daemon.stop(), 0);
+  fs::rename(daemon.job_dir(submitted), dir / "state" / "jobs" / (".submit-" + submitted));
+  fs::rename(daemon.job_dir(forgotten), dir / "state" / "jobs" / (".forget-" + forgotten));
+  daemon.start();
+  for (const std::string& job : {submitted, forgotten}) {
+    EXPECT_EQ(job_status(daemon.socket(), job).value("state", ""), "done") << job << daemon.log();
+    EXPECT_TRUE(fs::exists(daemon.job_dir(job) / "checkpoint.qcrl")) << job << ": its folder was not named again";
+  }
+  EXPECT_EQ(quadcrl::test::table_disagreements(daemon.state_dir()), std::vector<std::string>{});
+  EXPECT_EQ(daemon.stop(), 0);
+  fs::remove_all(dir);
+}
+
 // A damaged record stops the daemon before it serves, naming the file: no job is lost to it.
 TEST(Daemon, ADamagedJobRecordIsNamedAndNothingStarts) {
   const fs::path dir = fresh_dir("damaged_record");
